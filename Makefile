@@ -1,0 +1,47 @@
+# asm-envs: one-command set-up. `make demo` and `make test` each create .venv if needed and install.
+PYTHON ?= python3
+VENV   := .venv
+VPY    := $(VENV)/bin/python
+STAMP  := $(VENV)/.installed-stamp
+# Headless rendering through EGL (Mesa); override with MUJOCO_GL=osmesa if EGL is unavailable.
+export MUJOCO_GL ?= egl
+export PYOPENGL_PLATFORM ?= $(MUJOCO_GL)
+
+.PHONY: help install sysdeps demo test test-fast lint bench clean
+
+help:  ## list targets
+	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | sed 's/:.*## /\t/'
+
+$(VPY):
+	$(PYTHON) -m venv $(VENV)
+
+# torch==2.13.0 first: it is the CPU build on this machine's disk. Any other torch request
+# would pull a multi-GB CUDA build; pyproject keeps the open range torch>=2.3.
+$(STAMP): pyproject.toml | $(VPY)
+	$(VPY) -m pip install --quiet --upgrade pip
+	$(VPY) -m pip install --quiet torch==2.13.0
+	$(VPY) -m pip install --quiet -e '.[all,dev]'
+	touch $(STAMP)
+
+sysdeps:  ## Debian packages for headless rendering (EGL/OSMesa), installed only if missing
+	@bash .ci/sysdeps.sh
+
+install: sysdeps $(STAMP)  ## create .venv and install the project with all extras
+
+demo: install  ## run the main job with its defaults
+	$(VPY) scripts/demo_dmp.py
+
+test: install  ## the whole test suite (slow tests included)
+	$(VPY) -m pytest
+
+test-fast: install  ## the test suite without tests marked slow
+	$(VPY) -m pytest -m "not slow"
+
+lint: install  ## ruff
+	$(VPY) -m ruff check .
+
+bench: install  ## the benchmark scripts; results under runs/bench
+	$(VPY) scripts/bench_dmp.py --out runs/bench/dmp
+
+clean:  ## remove the venv and run outputs
+	rm -rf $(VENV) runs .pytest_cache .ruff_cache

@@ -1,0 +1,1 @@
+"""asm-envs: tilted-board scraping environments for learning sensor feedback models."""

@@ -1,0 +1,190 @@
+"""Properties of the BioTac-like electrode model (asm_envs.sim.tactile)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from asm_envs.sim.tactile import (
+    MAX_COUNT,
+    N_ELECTRODES,
+    BioTacArray,
+    TactileConfig,
+    default_pad_layout,
+    load_electrodes,
+)
+
+# Electrode pairs that the published layout mirrors in y (1-6 <-> 11-16, 8 <-> 9), 0-based.
+MIRROR = {i: i + 10 for i in range(6)} | {i + 10: i for i in range(6)} | {7: 8, 8: 7}
+
+
+def mirror_index() -> np.ndarray:
+    return np.array([MIRROR.get(k, k) for k in range(N_ELECTRODES)])
+
+
+def quiet(**kw) -> TactileConfig:
+    return TactileConfig(noise_std_counts=0.0, drift_std_counts=0.0, **kw)
+
+
+def test_electrode_layout_is_metric_with_unit_normals():
+    pos, nrm = load_electrodes()
+    assert pos.shape == (19, 3) and nrm.shape == (19, 3)
+    assert np.abs(pos).max() < 0.02  # mm were converted to m
+    np.testing.assert_allclose(np.linalg.norm(nrm, axis=1), 1.0, atol=1e-12)
+    # The contact face is -z: every electrode normal points away from +z.
+    assert np.all(nrm[:, 2] < 0)
+    # The layout is mirror-symmetric in y.
+    flipped = pos[mirror_index()] * np.array([1, -1, 1])
+    np.testing.assert_allclose(flipped, pos, atol=1e-9)
+
+
+def test_pad_layout_lies_on_the_skin_surface():
+    r = 0.007
+    pos, nrm = default_pad_layout(6, 4, skin_radius_m=r)
+    assert pos.shape == (24, 3)
+    np.testing.assert_allclose(np.linalg.norm(nrm, axis=1), 1.0)
+    body = pos[:, 0] <= 0
+    np.testing.assert_allclose(np.hypot(pos[body, 1], pos[body, 2]), r)
+    np.testing.assert_allclose(np.linalg.norm(pos[~body], axis=1), r)  # hemispherical cap
+    # Normals are outward: along the radial direction of the surface.
+    radial = pos.copy()
+    radial[body, 0] = 0.0
+    radial /= np.linalg.norm(radial, axis=1, keepdims=True)
+    np.testing.assert_allclose(nrm, radial, atol=1e-12)
+    assert np.all(pos[:, 2] < 0)
+
+
+def test_response_is_zero_without_load_and_saturates():
+    pos, nrm = default_pad_layout()
+    arr = BioTacArray(pos, nrm, quiet())
+    zero = arr.response(np.zeros((2, len(pos))), np.zeros((2, 3)))
+    np.testing.assert_array_equal(zero, 0.0)
+    huge = arr.response(np.full((2, len(pos)), 1e6), np.zeros((2, 3)))
+    c = arr.config.saturation_counts
+    assert np.all(huge <= c + 1e-9)
+    loaded = huge > 0
+    np.testing.assert_allclose(huge[loaded], c, rtol=1e-6)
+
+
+def test_pressure_under_an_electrode_raises_it_most():
+    pos, nrm = load_electrodes()
+    # Pads exactly at the electrodes: pressing pad k must excite electrode k the most.
+    arr = BioTacArray(pos, nrm, quiet())
+    for k in range(N_ELECTRODES):
+        f = np.zeros((1, N_ELECTRODES))
+        f[0, k] = 0.5
+        resp = BioTacArray(pos, nrm, quiet(), n_fingers=1).response(f, np.zeros((1, 3)))[0]
+        assert int(np.argmax(resp)) == k
+    assert arr.n_channels == 38
+
+
+def test_mirrored_pressure_gives_mirrored_signals():
+    pos, nrm = default_pad_layout(6, 4)
+    arr = BioTacArray(pos, nrm, quiet(), n_fingers=1)
+    rng = np.random.default_rng(3)
+    forces = rng.uniform(0, 0.4, size=(1, len(pos)))
+    # default_pad_layout orders pads (along, across) with across symmetric in angle.
+    mirrored = forces.reshape(6, 4)[:, ::-1].reshape(1, -1)
+    a = arr.response(forces, np.zeros((1, 3)))[0]
+    b = arr.response(mirrored, np.zeros((1, 3)))[0]
+    np.testing.assert_allclose(b, a[mirror_index()], rtol=1e-9, atol=1e-9)
+
+
+def test_shear_moves_side_electrodes_in_opposite_directions():
+    pos, nrm = default_pad_layout()
+    arr = BioTacArray(pos, nrm, quiet(), n_fingers=1)
+    e_pos, e_nrm = load_electrodes()
+    resp = arr.response(np.zeros((1, len(pos))), np.array([[0.0, 0.5, 0.0]]))[0]
+    plus_y = e_nrm[:, 1] > 0.5
+    minus_y = e_nrm[:, 1] < -0.5
+    assert np.all(resp[plus_y] > 0) and np.all(resp[minus_y] < 0)
+    np.testing.assert_allclose(resp[plus_y].sum(), -resp[minus_y].sum())
+    # Electrodes facing straight down (17-19) do not see lateral shear.
+    np.testing.assert_allclose(resp[16:19], 0.0, atol=1e-12)
+
+
+def test_lowpass_step_response_matches_first_order_solution():
+    pos, nrm = default_pad_layout()
+    cfg = quiet(lowpass_hz=5.0)
+    arr = BioTacArray(pos, nrm, cfg)
+    arr.reset(np.random.default_rng(0))
+    zero_f, shear = np.zeros((2, len(pos))), np.zeros((2, 3))
+    first = arr.sample(zero_f, shear)
+    np.testing.assert_array_equal(first, np.rint(arr.baseline).ravel())
+    step_f = np.full((2, len(pos)), 0.3)
+    target = (arr.baseline + arr.response(step_f, shear)).ravel()
+    alpha = 1.0 - math.exp(-2 * math.pi * cfg.lowpass_hz / cfg.rate_hz)
+    for n in range(1, 40):
+        got = arr.sample(step_f, shear)
+        expect = target + (arr.baseline.ravel() - target) * (1 - alpha) ** n
+        np.testing.assert_allclose(got, expect, atol=0.5 + 1e-9)
+
+
+def test_counts_are_12_bit_integers_and_clip():
+    pos, nrm = default_pad_layout()
+    arr = BioTacArray(pos, nrm, TactileConfig(baseline_counts=(3400.0, 3495.0)))
+    arr.reset(np.random.default_rng(1))
+    out = arr.sample(np.full((2, len(pos)), 1e3), np.zeros((2, 3)))
+    assert out.dtype == np.int32 and out.shape == (38,)
+    assert out.min() >= 0 and out.max() <= MAX_COUNT
+
+
+def test_noise_and_drift_statistics_match_config():
+    pos, nrm = default_pad_layout()
+    arr = BioTacArray(pos, nrm, TactileConfig(noise_std_counts=2.0, drift_std_counts=0.0))
+    arr.reset(np.random.default_rng(7))
+    f, s = np.full((2, len(pos)), 0.1), np.zeros((2, 3))
+    x = np.stack([arr.sample(f, s) for _ in range(4000)]).astype(float)
+    # Rounding adds 1/12 count^2 of variance to the electronic noise.
+    assert np.sqrt(np.mean(x.var(axis=0))) == pytest.approx(math.sqrt(4 + 1 / 12), rel=0.05)
+    cfg = TactileConfig(noise_std_counts=0.0, drift_std_counts=3.0, drift_time_constant_s=0.5)
+    arr = BioTacArray(pos, nrm, cfg)
+    arr.reset(np.random.default_rng(8))
+    x = np.stack([arr.sample(f, s) for _ in range(6000)]).astype(float)
+    # The OU drift is stationary with the configured std (filter barely attenuates it).
+    assert np.sqrt(np.mean(x.var(axis=0))) == pytest.approx(3.0, rel=0.12)
+
+
+def test_same_seed_same_counts_and_baselines_fixed_by_sensor_id():
+    pos, nrm = default_pad_layout()
+    f = np.random.default_rng(0).uniform(0, 0.3, (2, len(pos)))
+    s = np.zeros((2, 3))
+    runs = []
+    for _ in range(2):
+        arr = BioTacArray(pos, nrm)
+        arr.reset(np.random.default_rng(42))
+        runs.append(np.stack([arr.sample(f, s) for _ in range(20)]))
+    np.testing.assert_array_equal(runs[0], runs[1])
+    other = BioTacArray(pos, nrm, TactileConfig(sensor_id=1))
+    assert not np.allclose(other.baseline, BioTacArray(pos, nrm).baseline)
+
+
+def test_sample_before_reset_is_an_error():
+    pos, nrm = default_pad_layout()
+    with pytest.raises(RuntimeError, match="reset"):
+        BioTacArray(pos, nrm).sample(np.zeros((2, len(pos))), np.zeros((2, 3)))
+
+
+@pytest.mark.parametrize(
+    ("kw", "name"),
+    [
+        ({"rate_hz": 0.0}, "rate_hz"),
+        ({"kernel_sigma_m": -1.0}, "kernel_sigma_m"),
+        ({"lowpass_hz": 80.0}, "lowpass_hz"),
+        ({"noise_std_counts": -0.1}, "noise_std_counts"),
+        ({"baseline_counts": (3000.0, 3900.0)}, "baseline_counts"),
+    ],
+)
+def test_bad_config_names_the_parameter(kw, name):
+    with pytest.raises(ValueError, match=name):
+        TactileConfig(**kw)
+
+
+def test_bad_pad_shapes_are_rejected():
+    pos, nrm = default_pad_layout()
+    with pytest.raises(ValueError, match="pad_normals"):
+        BioTacArray(pos, nrm[:-1])
+    with pytest.raises(ValueError, match="n_across"):
+        default_pad_layout(n_across=0)
