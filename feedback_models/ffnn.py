@@ -1,0 +1,135 @@
+"""Feed-forward network baseline (FFNN), Section "Performance Comparison between FFNN and PMNN".
+
+The paper compares PMNN-100 with "two hidden layers with 100 and 25 nodes
+each, which is equivalent to PMNN with one regular hidden layer of 100 nodes
+but de-activating the phase modulation". As a normal FFNN it has an output
+bias and all-tanh hidden layers, so nothing forces ``C = 0`` at ``u = 0``.
+``phase_inputs=True`` is the alternative the paper discusses: append ``p``
+and ``u`` to the inputs (phase-aware, still without a convergence guarantee).
+
+As with PMNN there is one network per output dimension, batched over M (no loop).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+import torch
+
+from .base import TorchFeedbackModel, check_layers
+
+__all__ = ["FFNN"]
+
+
+class FFNN(TorchFeedbackModel):
+    """Fully connected tanh network per output dimension.
+
+    Parameters
+    ----------
+    hidden : tuple of int
+        Hidden widths; the paper's comparison network is ``(100, 25)``.
+    phase_inputs : bool
+        If True the inputs are ``[dS, p, u]`` instead of ``dS``.
+    dropout : float
+        Dropout rate during training on every hidden layer except the last,
+        mirroring PMNN, whose dropout is on the regular layers but not on the
+        25-node phase layer that FFNN's last hidden layer stands in for; so the
+        two differ only in the phase modulation.
+    lr, batch_size, max_steps, eval_every, patience, min_delta, rms_alpha, rms_eps, seed, \
+num_threads
+        Training knobs, see :class:`~feedback_models.base.TorchFeedbackModel`.
+
+    Notes
+    -----
+    Output normalisation is ``C = mean(C) + std(C) * y`` (with offset), as
+    usual for an unconstrained regressor. Parameter tensors (leading axis M):
+    ``W{l}`` (M, H_l, H_{l-1}), ``b{l}`` (M, H_l), ``w`` (M, H_L), ``b`` (M,).
+    """
+
+    family = "ffnn"
+    center_output = True
+
+    def __init__(
+        self,
+        hidden: tuple[int, ...] = (100, 25),
+        phase_inputs: bool = False,
+        dropout: float = 0.5,
+        *,
+        lr: float = 1e-3,
+        batch_size: int = 128,
+        max_steps: int = 5000,
+        eval_every: int = 100,
+        patience: int = 10,
+        min_delta: float = 0.0,
+        rms_alpha: float = 0.9,
+        rms_eps: float = 1e-8,
+        seed: int = 0,
+        num_threads: int | None = None,
+    ) -> None:
+        self.hidden = check_layers("hidden", hidden, allow_empty=False)
+        if not isinstance(phase_inputs, bool | np.bool_):
+            raise ValueError(f"phase_inputs: expected a bool, got {phase_inputs!r}")
+        self.phase_inputs = bool(phase_inputs)
+        super().__init__(
+            dict(hidden=self.hidden, phase_inputs=self.phase_inputs),
+            dropout=dropout, lr=lr, batch_size=batch_size, max_steps=max_steps,
+            eval_every=eval_every, patience=patience, min_delta=min_delta,
+            rms_alpha=rms_alpha, rms_eps=rms_eps, seed=seed, num_threads=num_threads,
+        )
+
+    def _inputs(self, dS: np.ndarray, p: np.ndarray, u: np.ndarray) -> np.ndarray:
+        if not self.phase_inputs:
+            return dS
+        return np.concatenate([dS, p[:, None], u[:, None]], axis=1)
+
+    def _net_inputs(self) -> int:
+        return int(self._n_inputs) + (2 if self.phase_inputs else 0)
+
+    def _init_params(self, n_in: int, n_out: int,
+                     gen: torch.Generator) -> dict[str, torch.Tensor]:
+        M = n_out
+        params: dict[str, torch.Tensor] = {}
+        prev = n_in
+        for i, width in enumerate(self.hidden):
+            params[f"W{i}"] = self._uniform((M, width, prev), prev, gen)
+            params[f"b{i}"] = self._uniform((M, width), prev, gen)
+            prev = width
+        params["w"] = self._uniform((M, prev), prev, gen)
+        params["b"] = self._uniform((M,), prev, gen)
+        return params
+
+    def _forward(self, params: Mapping[str, torch.Tensor], x: torch.Tensor,
+                 phase: torch.Tensor, gen: torch.Generator | None) -> torch.Tensor:
+        # ``phase`` is empty: p and u enter, if at all, as input columns of x.
+        dt = params["w"].dtype
+        h = x.to(dt)  # (n, D), shared by all M networks
+        last = len(self.hidden) - 1
+        for i in range(len(self.hidden)):
+            W, b = params[f"W{i}"], params[f"b{i}"]
+            # (n, D) @ (M, D, H) broadcasts to (M, n, H); later (M, n, K) @ (M, K, H).
+            h = torch.tanh(torch.matmul(h, W.transpose(1, 2)) + b[:, None, :])
+            if i < last:
+                h = self._dropout(h, gen)
+        return ((h * params["w"][:, None, :]).sum(dim=-1) + params["b"][:, None]).T  # (n, M)
+
+    def _build_fast(self) -> dict[str, Any]:
+        nz = self._require_fitted()
+        P = {k: v.detach().double().numpy().copy() for k, v in self._params.items()}
+        layers = [[P[f"W{i}"], P[f"b{i}"]] for i in range(len(self.hidden))]
+        W = layers[0][0] / nz.x_std  # fold the input normalisation into layer 0
+        layers[0] = [W, layers[0][1] - W @ nz.x_mean]
+        return {
+            "layers": [(np.ascontiguousarray(W), np.ascontiguousarray(b)) for W, b in layers],
+            "w": P["w"] * nz.c_scale[:, None],  # fold the output de-normalisation
+            "b": P["b"] * nz.c_scale + nz.c_offset,
+        }
+
+    def _predict_one_fast(self, fast: dict[str, Any], x: np.ndarray, p: float,
+                          u: float) -> np.ndarray:
+        h = np.concatenate([x, (p, u)]) if self.phase_inputs else x
+        for i, (W, b) in enumerate(fast["layers"]):
+            z = W @ h if i == 0 else (W @ h[:, :, None])[:, :, 0]
+            h = np.tanh(z + b)
+        return np.einsum("mk,mk->m", fast["w"], h) + fast["b"]
