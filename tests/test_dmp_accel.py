@@ -1,0 +1,73 @@
+"""The optional numba kernels and the numpy/Python fallback give the same results.
+
+numba is optional: without it only the fallback runs (and these comparisons
+are skipped); with it both paths are exercised here.
+"""
+
+import numpy as np
+import pytest
+
+from asm_envs.dmp import (
+    DMP,
+    QuaternionDMP,
+    _accel,
+    batch_forcing,
+    quat_from_rotvec,
+    quat_mul,
+    rollout_batch,
+)
+
+
+def fitted():
+    T, dt = 601, 1 / 300
+    s = np.linspace(0, 1, T)
+    mj = 10 * s**3 - 15 * s**4 + 6 * s**5
+    y = np.stack([0.05 * mj, (s * (1 - s)) ** 3 * 2, -0.087 * mj], axis=1)
+    Q = quat_from_rotvec(np.radians([4.0, -2.0, 3.0]) * mj[:, None])
+    return DMP(3).fit(y, dt), QuaternionDMP().fit(Q, dt), dt
+
+
+def run_all(dmp, qd, dt):
+    rng = np.random.default_rng(0)
+    B, n = 4, 650
+    taus = rng.uniform(1.5, 2.5, B)
+    starts = quat_mul(quat_from_rotvec(rng.normal(size=(B, 3)) * 0.1), qd.Q0)
+    C = rng.normal(size=(B, n, 3)) * 0.1
+    single_q = qd.rollout(n, dt, tau=taus[0], coupling=C[0], omega0=np.array([0.1, 0, 0.2]))
+    single_p = dmp.rollout(n, dt, tau=taus[0], coupling=C[0])
+    bp = rollout_batch(dmp, n, dt, tau=taus, coupling=C)
+    bq = rollout_batch(qd, n, dt, starts=starts, tau=taus, coupling=C)
+    f = batch_forcing([dmp, qd], taus, n, dt)[2]
+    return single_q, single_p, bp, bq, f
+
+
+@pytest.mark.skipif(not _accel._HAVE_NUMBA, reason="numba not installed")
+def test_numba_matches_fallback(monkeypatch):
+    dmp, qd, dt = fitted()
+    monkeypatch.setenv("ASM_ENVS_DMP_NUMBA", "1")
+    assert _accel.enabled()
+    fast = run_all(dmp, qd, dt)
+    monkeypatch.setenv("ASM_ENVS_DMP_NUMBA", "0")
+    assert not _accel.enabled()
+    slow = run_all(dmp, qd, dt)
+    sq, sp, bp, bq, f = fast
+    sq2, sp2, bp2, bq2, f2 = slow
+    np.testing.assert_allclose(sq.Q, sq2.Q, atol=1e-13)
+    np.testing.assert_allclose(sq.omega, sq2.omega, atol=1e-11)
+    np.testing.assert_allclose(sq.domega, sq2.domega, atol=1e-9)
+    np.testing.assert_allclose(sp.y, sp2.y, atol=1e-13)
+    np.testing.assert_allclose(bp.y, bp2.y, atol=1e-12)
+    np.testing.assert_allclose(bp.ddy, bp2.ddy, atol=1e-8)
+    np.testing.assert_allclose(bq.Q, bq2.Q, atol=1e-12)
+    np.testing.assert_allclose(bq.domega, bq2.domega, atol=1e-8)
+    np.testing.assert_allclose(f, f2, atol=1e-12)
+
+
+def test_fallback_path_batch_equals_loop(monkeypatch):
+    """The pure numpy path (what runs without numba) also matches single rollouts."""
+    monkeypatch.setenv("ASM_ENVS_DMP_NUMBA", "0")
+    dmp, qd, dt = fitted()
+    sq, sp, bp, bq, _ = run_all(dmp, qd, dt)
+    np.testing.assert_allclose(bp.y[0], sp.y, atol=1e-12)
+    np.testing.assert_allclose(np.linalg.norm(bq.Q, axis=-1), 1.0, atol=1e-14)
+    np.testing.assert_allclose(np.linalg.norm(sq.Q, axis=-1), 1.0, atol=1e-14)
