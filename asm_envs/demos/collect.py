@@ -1,0 +1,249 @@
+"""Demo collection: run the simulator under the scripted teacher and record ``Demo``s."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+from tqdm.auto import tqdm
+
+from asm_envs.demos.demonstrator import (
+    DemonstratorConfig,
+    Plan,
+    PlanLike,
+    RollTeacher,
+    nominal_trajectory,
+)
+from asm_envs.demos.records import METRIC_NAMES, Demo
+from asm_envs.dmp import segment_zero_velocity
+from asm_envs.sim.simulator import ScrapingSim
+
+_MODES = ("nominal", "corrected")
+
+
+def segment_demo(pose: np.ndarray, dt: float, plan_boundaries: tuple[int, int] | None = None
+                 ) -> np.ndarray:
+    """Primitive boundaries ``[0, b1, b2, n]`` from ZVC on the z and y velocities.
+
+    ``b1`` is the stop of the first moving interval of z (down to contact), ``b2`` the start
+    of the longest moving interval of y (the stroke), as in the paper. Falls back to the
+    plan's boundaries only if the velocity signal has no such interval (a failed episode).
+    """
+    n = pose.shape[0]
+    vz = np.gradient(pose[:, 2], dt)
+    vy = np.gradient(pose[:, 1], dt)
+    iz = segment_zero_velocity(vz, dt)
+    iy = segment_zero_velocity(vy, dt)
+    fb = plan_boundaries if plan_boundaries is not None else (n // 3, 2 * n // 3)
+    b1 = int(iz[0, 1]) if len(iz) else int(fb[0])
+    if len(iy):
+        longest = int(np.argmax(iy[:, 1] - iy[:, 0]))
+        b2 = int(iy[longest, 0])
+    else:
+        b2 = int(fb[1])
+    b2 = max(b2, b1)
+    return np.array([0, b1, b2, n], dtype=np.int64)
+
+
+def run_episode(
+    sim: ScrapingSim,
+    plan: PlanLike,
+    *,
+    roll_deg: float,
+    seed: int,
+    trial: int = 0,
+    mode: str = "nominal",
+    roll_compliance: bool | None = None,
+    teacher: RollTeacher | None = None,
+) -> Demo:
+    """Execute ``plan`` once and record it.
+
+    Force control (z, 1 N) runs from the plan's primitive 2 on; roll compliance too when
+    ``roll_compliance`` (default: on in ``"corrected"`` mode); ``teacher`` (if any) pushes
+    the roll.
+    """
+    if mode not in _MODES:
+        raise ValueError(f"mode={mode!r} is out of range; allowed: {_MODES}")
+    if roll_compliance is None:
+        roll_compliance = mode == "corrected"
+    sim.reset(roll_deg=roll_deg, seed=seed)
+    n = int(plan.n_steps)
+    b1 = int(plan.boundaries[0])
+    n_tac = n // sim.tactile_every + 1
+    pose = np.empty((n, 7))
+    desired = np.empty((n, 7))
+    wrench = np.empty((n, 6))
+    push = np.zeros(n)
+    metrics = np.empty((n, len(METRIC_NAMES)))
+    t_tac = np.empty(n_tac)
+    tac = np.empty((n_tac, sim.tactile.shape[0]), dtype=np.int32)
+    j = 0
+    if teacher is not None:
+        teacher.prepare(n)
+    for k in range(n):
+        sim.pose_into(pose[k])
+        wrench[k] = sim.wrench
+        metrics[k] = (sim.paint_fraction, sim.flat_contact_fraction, sim.misalignment_deg,
+                      sim.normal_force, sim.contact_force_z)
+        if sim.new_tactile:
+            t_tac[j] = k * sim.dt
+            tac[j] = sim.tactile
+            j += 1
+        target = plan(k)
+        desired[k] = target
+        on = k >= b1
+        tau = teacher(k, sim.hand_roll) if (teacher is not None and on) else 0.0
+        push[k] = tau
+        sim.step(target, force_control=on, roll_compliance=roll_compliance and on,
+                 external_roll_torque=tau)
+        if sim.sim_unstable:
+            break
+    t_pose = np.arange(n) * sim.dt
+    segments = segment_demo(pose, sim.dt, (b1, int(plan.boundaries[1])))
+    return Demo(
+        roll_deg=float(roll_deg), trial=trial, t_pose=t_pose, pose=pose,
+        t_tactile=t_tac[:j].copy(), tactile=tac[:j].copy(), segments=segments, mode=mode,
+        seed=int(seed), desired_pose=desired, wrench=wrench, external_roll_torque=push,
+        metrics=metrics, grasp_slip=float(sim.grasp_slip), sim_unstable=bool(sim.sim_unstable),
+        plan_boundaries=(b1, int(plan.boundaries[1])),
+    )
+
+
+def _as_plan(plan: object) -> PlanLike:
+    if isinstance(plan, np.ndarray):
+        raise ValueError(
+            "plan given as a bare array has no primitive boundaries; wrap it as "
+            "Plan(poses, boundaries=(b1, b2))"
+        )
+    for attr in ("n_steps", "boundaries"):
+        if not hasattr(plan, attr):
+            raise ValueError(f"plan={plan!r} lacks {attr!r}; expected a Plan-like object")
+    if not callable(plan):
+        raise ValueError(f"plan={plan!r} is not callable; expected plan(step_index) -> (7,)")
+    return plan  # type: ignore[return-value]
+
+
+def collect_demo(
+    roll_deg: float,
+    trial: int,
+    *,
+    seed: int = 0,
+    setting_index: int = 0,
+    mode: str = "nominal",
+    plan: PlanLike | None = None,
+    sim: ScrapingSim | None = None,
+    config: DemonstratorConfig | None = None,
+) -> Demo:
+    """Collect one demonstration; :func:`collect_demos` is a loop over this.
+
+    The demo's randomness (episode seed and teacher noise) derives from
+    ``(seed, setting_index, trial)`` alone, so any single demo of a collection can be
+    reproduced -- or collected again after an interruption -- on its own.
+
+    Parameters
+    ----------
+    roll_deg : float
+        Board roll [deg], in [-20, 20].
+    trial : int
+        Index of the demo within its setting.
+    seed : int
+        Master seed of the collection.
+    setting_index : int
+        Index of the setting within the collection.
+    mode : {"nominal", "corrected"}
+        See :func:`collect_demos`.
+    plan : Plan-like, optional
+        The plan executed in corrected mode (default: the teacher's mean trajectory).
+    sim : ScrapingSim, optional
+        Simulator to use (a default one is built otherwise).
+    config : DemonstratorConfig, optional
+        Teacher calibration.
+    """
+    if mode not in _MODES:
+        raise ValueError(f"mode={mode!r} is out of range; allowed: {_MODES}")
+    cfg = config if config is not None else DemonstratorConfig()
+    sim = sim if sim is not None else ScrapingSim()
+    ss = np.random.SeedSequence([int(seed), int(setting_index), int(trial)])
+    ep_seed = int(ss.generate_state(1, dtype=np.uint32)[0])
+    rng = np.random.default_rng(ss.spawn(1)[0])
+    if mode == "nominal":
+        p = nominal_trajectory(sim.geometry, sim.dt, cfg, rng)
+        return run_episode(sim, p, roll_deg=roll_deg, seed=ep_seed, trial=trial, mode=mode)
+    base_plan = _as_plan(plan) if plan is not None else nominal_trajectory(
+        sim.geometry, sim.dt, cfg)
+    b1, b2 = (int(b) for b in base_plan.boundaries)
+    teacher = RollTeacher(math.radians(roll_deg), b1, max(1, b2 - b1), sim.dt, cfg, rng)
+    return run_episode(sim, base_plan, roll_deg=roll_deg, seed=ep_seed, trial=trial,
+                       mode=mode, teacher=teacher)
+
+
+def collect_demos(
+    settings_deg: Sequence[float] = (0.0,),
+    n_demos: int = 15,
+    seed: int = 0,
+    mode: str = "nominal",
+    plan: PlanLike | None = None,
+    progress: bool = True,
+    *,
+    sim: ScrapingSim | None = None,
+    config: DemonstratorConfig | None = None,
+) -> list[Demo]:
+    """Collect demonstrations with the scripted teacher.
+
+    Parameters
+    ----------
+    settings_deg : sequence of float
+        Board roll of each setting [deg], each in [-20, 20].
+    n_demos : int
+        Demos per setting (>= 1).
+    seed : int
+        Master seed; each demo's seed is derived from (seed, setting index, trial).
+    mode : {"nominal", "corrected"}
+        ``"nominal"``: the teacher's own varied trajectories (z force control in primitives
+        2-3, no roll compliance). ``"corrected"``: the robot executes ``plan`` with z force
+        control and roll torque control at 0 N m in primitives 2-3; the teacher pushes the
+        roll toward flat contact.
+    plan : Plan-like, optional
+        Used in corrected mode (ignored in nominal mode, where each trial is the teacher's
+        own): an object with ``n_steps``, ``boundaries`` and ``__call__(step) -> (7,)``,
+        e.g. :class:`~asm_envs.demos.demonstrator.Plan`. None: the teacher's mean nominal
+        trajectory.
+    progress : bool
+        Show a tqdm progress bar.
+    sim : ScrapingSim, optional
+        Simulator to use (a default one is built otherwise).
+    config : DemonstratorConfig, optional
+        Teacher calibration.
+
+    Returns
+    -------
+    list of Demo
+        Setting-major order.
+    """
+    if mode not in _MODES:
+        raise ValueError(f"mode={mode!r} is out of range; allowed: {_MODES}")
+    if int(n_demos) != n_demos or n_demos < 1:
+        raise ValueError(f"n_demos={n_demos!r} is out of range; allowed: integer >= 1")
+    settings = [float(s) for s in settings_deg]
+    for s in settings:
+        if not (math.isfinite(s) and -20.0 <= s <= 20.0):
+            raise ValueError(f"settings_deg contains {s!r}; allowed: [-20, 20] deg")
+    cfg = config if config is not None else DemonstratorConfig()
+    sim = sim if sim is not None else ScrapingSim()
+    base_plan = None
+    if mode == "corrected":
+        base_plan = _as_plan(plan) if plan is not None else nominal_trajectory(
+            sim.geometry, sim.dt, cfg)
+    demos: list[Demo] = []
+    total = len(settings) * int(n_demos)
+    with tqdm(total=total, disable=not progress, desc=f"{mode} demos", unit="demo") as bar:
+        for si, roll in enumerate(settings):
+            for trial in range(int(n_demos)):
+                demos.append(collect_demo(roll, trial, seed=seed, setting_index=si, mode=mode,
+                                          plan=base_plan, sim=sim, config=cfg))
+                bar.update(1)
+    return demos
+
+
+__all__ = ["Plan", "collect_demo", "collect_demos", "run_episode", "segment_demo"]

@@ -1,0 +1,171 @@
+"""Controllers that run at the 300 Hz control rate on top of MuJoCo's PD actuators.
+
+The hand's Cartesian impedance controller is the set of MuJoCo position actuators (PD in
+C, see :mod:`asm_envs.sim.scene`). The controllers here only *shift the PD targets*:
+
+* :class:`PIForceController` -- the paper's "z 1 N" PI force control: it offsets the
+  desired z so the measured upward board force on the tool goes to the set point.
+* :class:`PIRollTorqueController` -- the paper's "roll 0 Nm" PI torque control: it offsets
+  the desired roll in the direction of the measured roll torque, so the hand yields to a
+  torque (admittance), which is what lets a demonstrator push the roll.
+
+Both use plain Python floats: they run once per control step and must cost well under a
+microsecond each.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+
+def _check(name: str, value: float, ok: bool, allowed: str) -> None:
+    if not ok:
+        raise ValueError(f"{name}={value!r} is out of range; allowed: {allowed}")
+
+
+@dataclass(frozen=True)
+class ForceControlConfig:
+    """Gains of the z force loop.
+
+    Attributes
+    ----------
+    target_force : float
+        Set point of the upward contact force on the tool [N] (the paper's 1 N downward push).
+    kp : float
+        Proportional gain [m/N]: desired-z offset per newton of force error.
+    ki : float
+        Integral gain [m/(N s)].
+    max_offset : float
+        Anti-windup bound on the |z offset| [m].
+    filter_hz : float
+        Cut-off of the first-order filter on the measured force [Hz].
+    """
+
+    target_force: float = 1.0
+    kp: float = 2.0e-4
+    ki: float = 6.0e-3
+    max_offset: float = 0.03
+    filter_hz: float = 30.0
+
+    def __post_init__(self) -> None:
+        _check("target_force", self.target_force, self.target_force >= 0, ">= 0")
+        _check("kp", self.kp, self.kp >= 0, ">= 0")
+        _check("ki", self.ki, self.ki >= 0, ">= 0")
+        _check("max_offset", self.max_offset, self.max_offset > 0, "> 0")
+        _check("filter_hz", self.filter_hz, self.filter_hz > 0, "> 0")
+
+
+@dataclass(frozen=True)
+class RollControlConfig:
+    """Gains of the roll torque loop (admittance about the hand's roll axis).
+
+    Attributes
+    ----------
+    target_torque : float
+        Set point of the roll torque [N m] (0: compliant).
+    kp : float
+        Proportional gain [rad/(N m)].
+    ki : float
+        Integral gain [rad/(N m s)]: roll rate per newton-metre of torque error. With the
+        default, the few mN m a tilted board exerts turn the hand by about a degree per
+        second, while a demonstrator's push of tens of mN m turns it in a fraction of a
+        second -- like a lightly damped real arm.
+    max_offset : float
+        Anti-windup bound on the |roll offset| [rad].
+    filter_hz : float
+        Cut-off of the first-order filter on the measured torque [Hz].
+    """
+
+    target_torque: float = 0.0
+    kp: float = 0.5
+    ki: float = 4.0
+    max_offset: float = math.radians(25.0)
+    filter_hz: float = 30.0
+
+    def __post_init__(self) -> None:
+        _check("kp", self.kp, self.kp >= 0, ">= 0")
+        _check("ki", self.ki, self.ki >= 0, ">= 0")
+        _check("max_offset", self.max_offset, self.max_offset > 0, "> 0")
+        _check("filter_hz", self.filter_hz, self.filter_hz > 0, "> 0")
+
+
+class _PI:
+    """Discrete PI with a first-order measurement filter and integrator clamping."""
+
+    __slots__ = ("kp", "ki", "target", "limit", "dt", "alpha", "sign", "meas", "integral",
+                 "offset", "active")
+
+    def __init__(self, kp: float, ki: float, target: float, limit: float, filter_hz: float,
+                 dt: float, sign: float) -> None:
+        self.kp, self.ki, self.target, self.limit, self.dt = kp, ki, target, limit, dt
+        self.alpha = 1.0 - math.exp(-2.0 * math.pi * filter_hz * dt)
+        self.sign = sign
+        self.reset()
+
+    def reset(self) -> None:
+        self.meas = 0.0
+        self.integral = 0.0
+        self.offset = 0.0
+        self.active = False
+
+    def update(self, measurement: float, on: bool) -> float:
+        """Filter ``measurement``; when ``on``, return the new target offset (else 0)."""
+        self.meas += self.alpha * (measurement - self.meas)
+        if not on:
+            # Hand back smoothly: keep the last offset while off would fight the plan, so
+            # the loop restarts from zero integral each time it is switched on.
+            self.active = False
+            self.integral = 0.0
+            self.offset = 0.0
+            return 0.0
+        self.active = True
+        err = self.target - self.meas
+        integral = self.integral + err * self.dt
+        lim = self.limit
+        out = self.sign * (self.kp * err + self.ki * integral)
+        if -lim < out < lim:
+            self.integral = integral  # only integrate while unsaturated (anti-windup)
+        else:
+            out = lim if out > 0 else -lim
+        self.offset = out
+        return out
+
+
+class PIForceController(_PI):
+    """PI force control on the desired z: more force needed -> move the target down.
+
+    Parameters
+    ----------
+    config : ForceControlConfig
+    dt : float
+        Control period [s].
+    """
+
+    def __init__(self, config: ForceControlConfig, dt: float) -> None:
+        super().__init__(config.kp, config.ki, config.target_force, config.max_offset,
+                         config.filter_hz, dt, sign=-1.0)
+        self.config = config
+
+
+class PIRollTorqueController(_PI):
+    """PI roll-torque control: the desired roll moves with the measured roll torque.
+
+    The measured torque is the external torque on the hand about its roll axis at the TCP
+    (board contact plus any push by the demonstrator). Driving its error to zero makes the
+    hand comply with it.
+    """
+
+    def __init__(self, config: RollControlConfig, dt: float) -> None:
+        # err = target - tau; offset = -(kp err + ki int err) moves *with* the torque.
+        super().__init__(config.kp, config.ki, config.target_torque, config.max_offset,
+                         config.filter_hz, dt, sign=-1.0)
+        self.config = config
+
+
+__all__ = [
+    "ForceControlConfig",
+    "PIForceController",
+    "PIRollTorqueController",
+    "RollControlConfig",
+]

@@ -1,0 +1,404 @@
+"""The scraping scene, built in code with :class:`mujoco.MjSpec`.
+
+Frames and axes (world frame, z up)
+-----------------------------------
+* The scraping stroke runs along world **+y**; the 11 mm blade edge lies along world **x**.
+* Board **roll** is a rotation about world **y** (the stroke axis): it tilts the surface
+  *under* the edge, so one end of the edge touches first. Board **pitch** is a rotation
+  about world **x** (it tilts the path up/down the stroke). The board orientation is
+  ``R_board = R_y(roll) @ R_x(pitch)``; its pivot is the board-frame origin, which lies on
+  the painted surface at the middle of the path, so a tilt keeps the path at the same height.
+* The board is a static body; :func:`set_board_tilt` edits ``model.body_quat`` (no rebuild).
+
+The hand
+--------
+Three slides (x, y, z) and three hinges (yaw about z, pitch about x, roll about y, in that
+chain order, so ``R_hand = R_z(yaw) @ R_x(pitch) @ R_y(roll)``), each driven by a MuJoCo
+position actuator: the Cartesian impedance controller runs in C. All joint axes pass
+through the tool centre point (TCP), the nominal centre of the blade edge, so the hand
+pose *is* the TCP pose and a roll turns the edge about its own centre.
+
+The hand body carries a wrist force/torque sensor (``force`` + ``torque`` sensors at the
+``wrist`` site, placed at the TCP: a wrist sensor whose wrench is expressed at the tool
+point) and two fingers. Each finger is a slide along the pinch axis (hand x) with a
+position actuator that squeezes the adapter (grasp compliance). The fingertip body frame
+*is* the BioTac sensor frame (+x distal = down, contact face -z = toward the adapter), with
+a ``force`` sensor at its origin (the fingertip's total contact force, for the shear
+channels). Its skin is a set of small sphere pads at
+:func:`asm_envs.sim.tactile.default_pad_layout` points, each inside a site of the same name.
+
+The tool
+--------
+A free body: a box-shaped adapter pinched between the fingertips, carrying a thin scraper
+blade whose 11 mm edge is a row of 7 small sphere geoms, each on its own sprung slide
+(edge compliance), so the load distribution along the edge follows the tilt instead of
+collapsing onto one corner. ``touch`` sensors on the pad/edge sites are optional
+(``touch_sensors``); the simulator reads the same normal forces from the contact list.
+
+Collision filtering: pads collide only with the adapter, edge spheres only with the board
+(contype/conaffinity bits), so nothing else can touch.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+
+from asm_envs.sim.tactile import default_pad_layout
+
+HAND_JOINTS = ("hand_x", "hand_y", "hand_z", "hand_yaw", "hand_pitch", "hand_roll")
+FINGER_JOINTS = ("finger0_slide", "finger1_slide")
+
+_PAD_BIT = 1  # pads <-> adapter
+_EDGE_BIT = 2  # edge spheres <-> board
+
+
+@dataclass(frozen=True)
+class SceneConfig:
+    """Geometry and physical parameters of the scene (SI units).
+
+    Defaults and why
+    ----------------
+    * ``timestep`` 1/600 s: two substeps per 300 Hz control step, below the 2 ms bound.
+    * **Edge compliance.** The 11 mm edge is 7 spheres (radius 0.9 mm), each on its own
+      sprung slide along the blade axis (``edge_stiffness`` 500 N/m per segment, critically
+      damped; ``edge_travel`` 3 mm). Under the 1 N contact load a segment flexes by
+      ~0.3 mm, comparable with the height drop across the edge at a few degrees of tilt
+      (11 mm * sin 2.5 deg = 0.48 mm), so the load spreads over the edge and its centroid
+      (and the contact torque) keeps growing over 0-10 deg: all 7 segments loaded at
+      2.5 deg, 6 at 5 deg, 4 at 10 deg. A rigid edge (or MuJoCo soft contact alone, whose
+      penetration is ~0.1 mm) puts the load on one corner at any tilt: sign only.
+    * **Skin.** 10 pads per finger: the two central rows (+-12 deg) of the BioTac face at
+      5 stations along it (``pad_n_along``/``pad_n_across``/``pad_x_range``/
+      ``pad_half_angle_deg``, via :func:`~asm_envs.sim.tactile.default_pad_layout`); the
+      +-36 deg rows of the 6 x 4 default sit 1.2 mm behind the face and never touch the
+      flat adapter. Friction 1.2 (silicone on plastic). The contact is stiff-ish
+      (``pad_solref``/``pad_solimp``) and ``impratio`` is 30 with elliptic cones: MuJoCo's
+      soft friction otherwise *creeps* (a 6 N grip let the tool slide ~2 cm during a
+      stroke at impratio 10 with soft pads; now <= ~1.2 mm, mostly elastic). For a rigid
+      tool on linear pad springs the pressure *distribution* follows from equilibrium, so
+      stiffer pads do not weaken the tactile signal. This is the main physics cost.
+    * **Grasp compliance.** Finger slides with ``finger_kp`` 400 N/m squeezing to
+      ``grip_force`` 6 N (15 mm preload): the adapter can shift/rotate slightly in the
+      pinch, and any lateral load moves force from one finger to the other.
+    * **Tool.** 0.2 kg (a metal scraper, 60 % of the mass below the grasp, in a light
+      printed adapter). Its weight, seen in the hand frame after the hand rolls to a tilted
+      board, shifts the pinch balance by ``m g sin(tilt)`` -- one of the ways the tilt
+      magnitude reaches the pads, together with the tilted contact normal and the edge's
+      load centroid before the correction.
+    * **Hand impedance.** 3000 N/m translational, 30 N m/rad rotational, critically damped
+      (MuJoCo position actuators); the known tool weight is fed forward (no sag).
+    """
+
+    timestep: float = 1.0 / 600.0
+    # Board / tilt stage
+    board_size: tuple[float, float, float] = (0.10, 0.12, 0.005)  # half sizes [m]
+    board_friction: float = 0.3
+    # Nominal hand home: TCP above the board origin [m]
+    home_pos: tuple[float, float, float] = (0.0, -0.0325, 0.087)
+    # Hand impedance
+    hand_kp_lin: float = 3000.0
+    hand_kp_rot: float = 30.0
+    hand_mass: float = 0.3
+    # Tool
+    edge_width: float = 0.011
+    n_edge: int = 7
+    edge_radius: float = 0.0009
+    edge_solref: tuple[float, float] = (0.004, 1.0)
+    edge_solimp: tuple[float, float, float, float, float] = (0.9, 0.95, 0.001, 0.5, 2.0)
+    edge_stiffness: float = 500.0  # per edge segment [N/m]
+    edge_mass: float = 0.001  # per segment [kg]
+    edge_armature: float = 0.001  # [kg], adds inertia to keep the spring stable at dt
+    edge_travel: float = 0.003  # max flex of a segment [m]
+    edge_friction: float = 0.3
+    blade_height: float = 0.040  # edge to adapter bottom [m]
+    blade_thickness: float = 0.001
+    adapter_half: tuple[float, float, float] = (0.008, 0.006, 0.015)  # half sizes [m]
+    adapter_center_z: float = 0.055  # above the TCP [m]
+    tool_mass: float = 0.2  # adapter + blade [kg]
+    blade_mass_fraction: float = 0.6  # metal scraper below the grasp, light printed adapter
+    # Fingers / skin
+    pad_n_along: int = 5
+    pad_n_across: int = 2
+    pad_x_range: tuple[float, float] = (-0.0145, -0.0001)  # sensor-frame x span [m]
+    pad_half_angle_deg: float = 12.0
+    pad_radius: float = 0.0015
+    pad_solref: tuple[float, float] = (0.01, 1.0)
+    pad_solimp: tuple[float, float, float, float, float] = (0.95, 0.99, 0.001, 0.5, 2.0)
+    pad_friction: float = 1.2
+    finger_mass: float = 0.02
+    finger_kp: float = 400.0
+    finger_damping: float = 4.0
+    grip_force: float = 6.0
+    # Solver
+    impratio: float = 30.0
+    iterations: int = 50
+    touch_sensors: bool = False
+    pad_layout: tuple[np.ndarray, np.ndarray] | None = field(default=None, compare=False)
+
+    def __post_init__(self) -> None:
+        if not 0.0 < self.timestep <= 0.002:
+            raise ValueError(f"timestep={self.timestep!r} is out of range; allowed: (0, 0.002]")
+        if self.n_edge < 2:
+            raise ValueError(f"n_edge={self.n_edge!r} is out of range; allowed: >= 2")
+        if self.grip_force <= 0:
+            raise ValueError(f"grip_force={self.grip_force!r} is out of range; allowed: > 0")
+
+
+def pad_layout(config: SceneConfig) -> tuple[np.ndarray, np.ndarray]:
+    """Pad skin points and outward normals (sensor frame) for ``config``."""
+    if config.pad_layout is not None:
+        return config.pad_layout
+    return default_pad_layout(config.pad_n_along, config.pad_n_across,
+                              x_range_m=config.pad_x_range,
+                              half_angle_deg=config.pad_half_angle_deg)
+
+
+def _mat_to_quat(mat: np.ndarray) -> np.ndarray:
+    q = np.zeros(4)
+    mujoco.mju_mat2Quat(q, np.asarray(mat, dtype=np.float64).ravel())
+    return q
+
+
+def _look_at(eye: np.ndarray, target: np.ndarray) -> list[float]:
+    """Camera ``xyaxes`` looking from ``eye`` at ``target`` with world z up."""
+    fwd = target - eye
+    fwd /= np.linalg.norm(fwd)
+    right = np.cross(fwd, [0.0, 0.0, 1.0])
+    right /= np.linalg.norm(right)
+    up = np.cross(right, fwd)
+    return [*right.tolist(), *up.tolist()]
+
+
+def finger_sensor_rotation(side: int) -> np.ndarray:
+    """Rotation hand <- BioTac sensor frame for finger ``side`` (0 at -x, 1 at +x).
+
+    Sensor +x (distal) points down (hand -z); the contact face -z points at the adapter.
+    """
+    x_s = np.array([0.0, 0.0, -1.0])
+    z_s = np.array([-1.0, 0.0, 0.0]) if side == 0 else np.array([1.0, 0.0, 0.0])
+    y_s = np.cross(z_s, x_s)
+    return np.stack([x_s, y_s, z_s], axis=1)
+
+
+def build_spec(config: SceneConfig | None = None) -> mujoco.MjSpec:
+    """Build the scene as an :class:`mujoco.MjSpec` (see the module docstring)."""
+    cfg = config if config is not None else SceneConfig()
+    spec = mujoco.MjSpec()
+    spec.modelname = "tilt_board_scraping"
+    spec.compiler.degree = False  # all angles in this file are radians
+    opt = spec.option
+    opt.timestep = cfg.timestep
+    opt.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
+    opt.impratio = cfg.impratio
+    opt.iterations = cfg.iterations
+    opt.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    spec.visual.global_.offwidth = 1280
+    spec.visual.global_.offheight = 960
+    spec.visual.quality.shadowsize = 2048
+
+    world = spec.worldbody
+    world.add_light(pos=[0.15, -0.2, 0.5], dir=[-0.3, 0.4, -1.0], diffuse=[0.8, 0.8, 0.8])
+    world.add_light(pos=[-0.2, 0.1, 0.6], dir=[0.3, -0.1, -1.0], diffuse=[0.4, 0.4, 0.4])
+    world.add_geom(
+        type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0.5, 0.5, 0.01], pos=[0, 0, -0.08],
+        rgba=[0.85, 0.85, 0.82, 1], contype=0, conaffinity=0,
+    )
+    # --- board on the tilt stage: static body, orientation edited at reset ---
+    stage = world.add_body(name="stage", pos=[0, 0, -0.04])
+    stage.add_geom(type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[0.03, 0.035, 0], pos=[0, 0, -0.005],
+                   rgba=[0.3, 0.3, 0.32, 1], contype=0, conaffinity=0)
+    board = world.add_body(name="board", pos=[0, 0, 0])
+    bx, by, bz = cfg.board_size
+    board.add_geom(
+        name="board", type=mujoco.mjtGeom.mjGEOM_BOX, size=[bx, by, bz], pos=[0, 0, -bz],
+        rgba=[0.95, 0.95, 0.95, 1], friction=[cfg.board_friction, 0.005, 0.0001],
+        contype=0, conaffinity=_EDGE_BIT, condim=3,
+    )
+    board.add_site(name="board_frame", size=[0.002, 0, 0], rgba=[0, 0, 0, 0])
+
+    # --- hand: 3 slides + 3 hinges, axes through the TCP ---
+    parent = world
+    axes = {
+        "hand_x": (mujoco.mjtJoint.mjJNT_SLIDE, [1, 0, 0]),
+        "hand_y": (mujoco.mjtJoint.mjJNT_SLIDE, [0, 1, 0]),
+        "hand_z": (mujoco.mjtJoint.mjJNT_SLIDE, [0, 0, 1]),
+        "hand_yaw": (mujoco.mjtJoint.mjJNT_HINGE, [0, 0, 1]),
+        "hand_pitch": (mujoco.mjtJoint.mjJNT_HINGE, [1, 0, 0]),
+        "hand_roll": (mujoco.mjtJoint.mjJNT_HINGE, [0, 1, 0]),
+    }
+    link_mass = cfg.hand_mass / 6.0
+    for i, name in enumerate(HAND_JOINTS):
+        body = parent.add_body(name=name + "_link", pos=list(cfg.home_pos) if i == 0 else [0, 0, 0])
+        body.mass = link_mass
+        body.inertia = [1e-4, 1e-4, 1e-4]
+        body.explicitinertial = True
+        body.gravcomp = 1.0
+        jtype, axis = axes[name]
+        jnt = body.add_joint(name=name, type=jtype, axis=axis, damping=0.0, armature=0.01)
+        if jtype == mujoco.mjtJoint.mjJNT_HINGE:
+            jnt.range = [-0.7, 0.7]
+            jnt.limited = mujoco.mjtLimited.mjLIMITED_TRUE
+        parent = body
+    hand = parent.add_body(name="hand", gravcomp=1.0)
+    hand.add_site(name="tcp", size=[0.001, 0, 0], rgba=[1, 0, 0, 0])
+    # F/T sensor site at the TCP: a wrist sensor whose reading is expressed at the tool point
+    hand.add_site(name="wrist", pos=[0, 0, 0], size=[0.004, 0, 0], rgba=[0.2, 0.2, 0.2, 0])
+    hand.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.03, 0.015, 0.012], pos=[0, 0, 0.1],
+                  rgba=[0.25, 0.27, 0.3, 1], contype=0, conaffinity=0, mass=0.05)
+
+    # --- fingers ---
+    pad_pos, pad_nrm = pad_layout(cfg)
+    ax, ay, az = cfg.adapter_half
+    pad_face_z = float(np.min(pad_pos[:, 2]))  # most protruding skin point (sensor -z)
+    for side in (0, 1):
+        rot = finger_sensor_rotation(side)
+        sign = -1.0 if side == 0 else 1.0
+        # sensor origin such that pads centred on the adapter and the skin just touches it
+        x_center = 0.5 * (pad_pos[:, 0].min() + pad_pos[:, 0].max())
+        origin = np.array([sign * (ax - pad_face_z), 0.0, cfg.adapter_center_z + x_center])
+        fbody = hand.add_body(name=f"finger{side}", pos=origin.tolist(),
+                              quat=_mat_to_quat(rot).tolist())
+        fbody.mass = cfg.finger_mass
+        fbody.inertia = [2e-6, 2e-6, 2e-6]
+        fbody.explicitinertial = True
+        fbody.gravcomp = 1.0
+        # slide along -z_sensor: positive q closes the finger onto the adapter
+        fbody.add_joint(name=FINGER_JOINTS[side], type=mujoco.mjtJoint.mjJNT_SLIDE,
+                        axis=[0, 0, -1], damping=cfg.finger_damping, armature=0.001,
+                        range=[-0.01, 0.03], limited=mujoco.mjtLimited.mjLIMITED_TRUE)
+        fbody.add_site(name=f"fingertip{side}", size=[0.001, 0, 0], rgba=[0, 0, 0, 0])
+        # BioTac body: visual capsule along sensor x
+        fbody.add_geom(type=mujoco.mjtGeom.mjGEOM_CAPSULE, fromto=[-0.03, 0, 0, 0.0, 0, 0],
+                       size=[0.0068, 0, 0], rgba=[0.85, 0.7, 0.45, 1], contype=0, conaffinity=0,
+                       mass=0.0)
+        for j, (p, n) in enumerate(zip(pad_pos, pad_nrm, strict=True)):
+            c = p - cfg.pad_radius * n
+            fbody.add_geom(
+                name=f"pad{side}_{j}", type=mujoco.mjtGeom.mjGEOM_SPHERE,
+                size=[cfg.pad_radius, 0, 0], pos=c.tolist(), rgba=[0.95, 0.8, 0.6, 1],
+                contype=_PAD_BIT, conaffinity=0, condim=3, priority=1,
+                friction=[cfg.pad_friction, 0.005, 0.0001],
+                solref=list(cfg.pad_solref), solimp=list(cfg.pad_solimp), mass=0.0,
+            )
+            fbody.add_site(name=f"pad{side}_{j}", pos=c.tolist(),
+                           size=[1.07 * cfg.pad_radius, 0, 0], rgba=[0, 0, 0, 0])
+
+    # --- tool: free body (adapter + blade + soft edge) ---
+    tool = world.add_body(name="tool", pos=list(cfg.home_pos))
+    tool.add_freejoint(name="tool_free")
+    tool.add_geom(
+        name="adapter", type=mujoco.mjtGeom.mjGEOM_BOX, size=[ax, ay, az],
+        pos=[0, 0, cfg.adapter_center_z], rgba=[0.2, 0.55, 0.3, 1],
+        contype=0, conaffinity=_PAD_BIT, condim=3, friction=[cfg.pad_friction, 0.005, 0.0001],
+        mass=(1.0 - cfg.blade_mass_fraction) * cfg.tool_mass,
+    )
+    bh = cfg.blade_height
+    blade_z0 = cfg.edge_radius
+    blade_top = cfg.adapter_center_z - az
+    tool.add_geom(
+        name="blade", type=mujoco.mjtGeom.mjGEOM_BOX,
+        size=[0.5 * cfg.edge_width, 0.5 * cfg.blade_thickness, 0.5 * (blade_top - blade_z0)],
+        pos=[0, 0, 0.5 * (blade_top + blade_z0)], rgba=[0.7, 0.72, 0.75, 1],
+        contype=0, conaffinity=0, mass=cfg.blade_mass_fraction * cfg.tool_mass,
+    )
+    del bh
+    half = 0.5 * cfg.edge_width - cfg.edge_radius
+    for k, x in enumerate(np.linspace(-half, half, cfg.n_edge)):
+        # Each edge segment flexes on its own spring (a "bristle" of the blade's edge):
+        # a slide along the blade axis with stiffness edge_stiffness, critically damped.
+        seg = tool.add_body(name=f"edge{k}", pos=[float(x), 0.0, 0.0])
+        seg.mass = cfg.edge_mass
+        seg.inertia = [1e-9, 1e-9, 1e-9]
+        seg.explicitinertial = True
+        meff = cfg.edge_mass + cfg.edge_armature
+        seg.add_joint(
+            name=f"edge{k}_flex", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[0, 0, 1],
+            stiffness=cfg.edge_stiffness, damping=2.0 * np.sqrt(cfg.edge_stiffness * meff),
+            armature=cfg.edge_armature, range=[-0.0005, cfg.edge_travel],
+            limited=mujoco.mjtLimited.mjLIMITED_TRUE,
+        )
+        pos = [0.0, 0.0, cfg.edge_radius]
+        seg.add_geom(
+            name=f"edge{k}", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[cfg.edge_radius, 0, 0],
+            pos=pos, rgba=[0.55, 0.55, 0.6, 1], contype=_EDGE_BIT, conaffinity=0, condim=3,
+            priority=1, friction=[cfg.edge_friction, 0.005, 0.0001],
+            solref=list(cfg.edge_solref), solimp=list(cfg.edge_solimp), mass=0.0,
+        )
+        seg.add_site(name=f"edge{k}", pos=pos, size=[1.07 * cfg.edge_radius, 0, 0],
+                     rgba=[0, 0, 0, 0])
+    tool.add_site(name="tool_tcp", size=[0.001, 0, 0], rgba=[0, 0, 0, 0])
+
+    # --- actuators: hand impedance (PD in C) and finger grip ---
+    for name in HAND_JOINTS:
+        act = spec.add_actuator(name=name, trntype=mujoco.mjtTrn.mjTRN_JOINT, target=name)
+        kp = cfg.hand_kp_lin if name in ("hand_x", "hand_y", "hand_z") else cfg.hand_kp_rot
+        act.set_to_position(kp=kp, dampratio=1.0)
+    for name in FINGER_JOINTS:
+        act = spec.add_actuator(name=name, trntype=mujoco.mjtTrn.mjTRN_JOINT, target=name)
+        act.set_to_position(kp=cfg.finger_kp, kv=0.0)
+
+    # --- sensors ---
+    site = mujoco.mjtObj.mjOBJ_SITE
+    spec.add_sensor(name="wrist_force", type=mujoco.mjtSensor.mjSENS_FORCE, objtype=site,
+                    objname="wrist")
+    spec.add_sensor(name="wrist_torque", type=mujoco.mjtSensor.mjSENS_TORQUE, objtype=site,
+                    objname="wrist")
+    for side in (0, 1):
+        # fingertip force/torque: what the fingertip exerts on the hand (shear for tactile)
+        spec.add_sensor(name=f"fingertip{side}_force", type=mujoco.mjtSensor.mjSENS_FORCE,
+                        objtype=site, objname=f"fingertip{side}")
+    if cfg.touch_sensors:
+        # Optional: MuJoCo touch sensors per pad / edge sphere (the simulator reads the
+        # same forces from the contact list, which is cheaper than 34 touch sensors).
+        for side in (0, 1):
+            for j in range(len(pad_pos)):
+                spec.add_sensor(name=f"touch_pad{side}_{j}", type=mujoco.mjtSensor.mjSENS_TOUCH,
+                                objtype=site, objname=f"pad{side}_{j}")
+        for k in range(cfg.n_edge):
+            spec.add_sensor(name=f"touch_edge{k}", type=mujoco.mjtSensor.mjSENS_TOUCH,
+                            objtype=site, objname=f"edge{k}")
+
+    # --- cameras (look-at placed, so they frame the path, blade and paint) ---
+    target = np.array([0.0, 0.0, 0.045])
+    for name, eye in (("side", (0.21, -0.19, 0.17)), ("front", (0.0, -0.27, 0.12)),
+                      ("closeup", (0.07, -0.085, 0.035))):
+        look = target if name != "closeup" else np.array([0.0, -0.02, 0.0])
+        world.add_camera(name=name, pos=list(eye), xyaxes=_look_at(np.array(eye), look))
+    return spec
+
+
+def build_scene(config: SceneConfig | None = None) -> mujoco.MjModel:
+    """Compile the scene (see the module docstring for frames and parts)."""
+    return build_spec(config).compile()
+
+
+def board_quat(roll: float, pitch: float) -> np.ndarray:
+    """Board orientation ``R_y(roll) @ R_x(pitch)`` as a w-first quaternion (angles in rad)."""
+    qr = np.array([np.cos(0.5 * roll), 0.0, np.sin(0.5 * roll), 0.0])
+    qp = np.array([np.cos(0.5 * pitch), np.sin(0.5 * pitch), 0.0, 0.0])
+    out = np.zeros(4)
+    mujoco.mju_mulQuat(out, qr, qp)
+    return out
+
+
+def set_board_tilt(model: mujoco.MjModel, data: mujoco.MjData, roll: float, pitch: float) -> None:
+    """Set the tilt stage's roll (about world y) and pitch (about world x) [rad], no rebuild."""
+    bid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "board")
+    model.body_quat[bid] = board_quat(roll, pitch)
+    mujoco.mj_kinematics(model, data)
+
+
+__all__ = [
+    "FINGER_JOINTS",
+    "HAND_JOINTS",
+    "SceneConfig",
+    "board_quat",
+    "build_scene",
+    "build_spec",
+    "finger_sensor_rotation",
+    "pad_layout",
+    "set_board_tilt",
+]

@@ -1,0 +1,621 @@
+"""``ScrapingSim``: the facade over the scene, controllers, tactile and paint models.
+
+One call to :meth:`ScrapingSim.step` is one 300 Hz control step: it maps the desired TCP
+pose (plus the force/roll-torque loop offsets) to PD targets, runs ``n_substeps`` physics
+steps in C, and every ``tactile_every``-th step (100 Hz) reads the contacts once (one
+numpy pass) to update the tactile sample, the paint layer and the contact metrics.
+
+Measured quantities and where they come from
+--------------------------------------------
+* Wrench: a force/torque sensor whose site sits at the TCP in the hand frame (a wrist
+  F/T sensor with its reading transformed to the tool point, as a robot controller does).
+  It is gravity compensated with the known payload (hand subtree + tool mass and centre of
+  mass, identified once in free air after the grasp settles) and reported as the
+  *external* wrench on hand + tool in the hand frame: board contact and any push.
+* Tactile: pad normal forces and the total fingertip contact force, from the contact list.
+* Metrics: edge sphere normal forces from the contact list; the tilt is never read, except
+  by the board's own pose (paint lives in the board frame, the misalignment compares the
+  blade's and the board's frames). Contact-derived quantities (pad/edge forces, tactile,
+  flat-contact fraction, normal force, misalignment, slip) update at the tactile rate
+  (100 Hz) and the paint at 50 Hz, sweeping the path since its last update; the wrench
+  updates every control step.
+* Instability (NaN/Inf, MuJoCo's bad-qacc/qpos/qvel or full-buffer warnings, or MuJoCo's
+  automatic reset) sets ``sim_unstable`` instead of raising.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+
+from asm_envs.sim.controllers import (
+    ForceControlConfig,
+    PIForceController,
+    PIRollTorqueController,
+    RollControlConfig,
+)
+from asm_envs.sim.paint import PaintGrid, edge_half_width
+from asm_envs.sim.scene import (
+    FINGER_JOINTS,
+    HAND_JOINTS,
+    SceneConfig,
+    build_spec,
+    pad_layout,
+    set_board_tilt,
+)
+from asm_envs.sim.tactile import BioTacArray, TactileConfig
+
+_GRAVITY = 9.81
+_TILT_LIMIT_DEG = 20.0
+_WARN_BAD = np.array([
+    int(mujoco.mjtWarning.mjWARN_BADQACC),
+    int(mujoco.mjtWarning.mjWARN_BADQPOS),
+    int(mujoco.mjtWarning.mjWARN_BADQVEL),
+    int(mujoco.mjtWarning.mjWARN_CONTACTFULL),
+    int(mujoco.mjtWarning.mjWARN_CNSTRFULL),
+])
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    """Everything the facade needs; every field is a knob.
+
+    Attributes
+    ----------
+    scene : SceneConfig
+        Geometry and physics of the scene.
+    tactile : TactileConfig
+        Electrode model parameters.
+    force : ForceControlConfig
+        z force loop.
+    roll : RollControlConfig
+        Roll torque loop.
+    control_hz : float
+        Control rate [Hz]; ``1 / (control_hz * scene.timestep)`` must be an integer.
+    settle_time : float
+        Time the grasp settles in free air before each (cached) episode [s].
+    edge_load_threshold : float
+        Normal force above which an edge sphere counts as loaded [N].
+    paint_length : float
+        Length of the painted strip along the path [m].
+    paint_width : float
+        Width of the painted strip across the path [m]. 9 mm, 2 mm narrower than the
+        11 mm edge: the nominal plan varies by about 0.7 mm across demos and the tool
+        shifts about 0.4 mm in the grasp once the hand rolls, so a strip as wide as the
+        edge would lose a 1 mm column to the lateral jitter alone, whatever the roll.
+    """
+
+    scene: SceneConfig = field(default_factory=SceneConfig)
+    tactile: TactileConfig = field(default_factory=TactileConfig)
+    force: ForceControlConfig = field(default_factory=ForceControlConfig)
+    roll: RollControlConfig = field(default_factory=RollControlConfig)
+    control_hz: float = 300.0
+    settle_time: float = 1.0
+    edge_load_threshold: float = 0.01
+    paint_length: float = 0.065
+    paint_width: float = 0.009
+
+    def __post_init__(self) -> None:
+        for name in ("paint_length", "paint_width"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f"{name}={value!r} is out of range; allowed: > 0 m")
+        ratio = 1.0 / (self.control_hz * self.scene.timestep)
+        if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+            raise ValueError(
+                f"control_hz={self.control_hz!r} is out of range; allowed: 1/(control_hz*timestep)"
+                f" a positive integer (timestep={self.scene.timestep})"
+            )
+        tac = self.control_hz / self.tactile.rate_hz
+        if abs(tac - round(tac)) > 1e-9:
+            raise ValueError(
+                f"control_hz={self.control_hz!r} is out of range; allowed: a multiple of the "
+                f"tactile rate {self.tactile.rate_hz}"
+            )
+
+
+@dataclass(frozen=True)
+class Geometry:
+    """Nominal geometry a demonstrator or planner needs (world frame, SI units)."""
+
+    home_pos: np.ndarray  # TCP home position [m]
+    home_quat: np.ndarray  # TCP home orientation (w, x, y, z)
+    board_surface_z: float  # height of the painted surface at the tilt pivot [m]
+    path_start: np.ndarray  # TCP at the start of the stroke, on the surface [m]
+    path_end: np.ndarray  # TCP at the end of the stroke [m]
+    edge_width: float  # [m]
+
+
+def quat_to_zxy(qw: float, qx: float, qy: float, qz: float) -> tuple[float, float, float]:
+    """(yaw, pitch, roll) [rad] with ``R = R_z(yaw) R_x(pitch) R_y(roll)`` from a quaternion."""
+    r21 = 2.0 * (qy * qz + qw * qx)
+    r20 = 2.0 * (qx * qz - qw * qy)
+    r22 = 1.0 - 2.0 * (qx * qx + qy * qy)
+    r01 = 2.0 * (qx * qy - qw * qz)
+    r11 = 1.0 - 2.0 * (qx * qx + qz * qz)
+    pitch = math.asin(max(-1.0, min(1.0, r21)))
+    roll = math.atan2(-r20, r22)
+    yaw = math.atan2(-r01, r11)
+    return yaw, pitch, roll
+
+
+def zxy_to_quat(yaw: float, pitch: float, roll: float) -> np.ndarray:
+    """Quaternion (w, x, y, z) of ``R_z(yaw) R_x(pitch) R_y(roll)`` (angles in rad)."""
+    cz, sz = math.cos(0.5 * yaw), math.sin(0.5 * yaw)
+    cx, sx = math.cos(0.5 * pitch), math.sin(0.5 * pitch)
+    cy, sy = math.cos(0.5 * roll), math.sin(0.5 * roll)
+    # qz * qx
+    w1, x1, y1, z1 = cz * cx, cz * sx, sz * sx, sz * cx
+    # (qz qx) * qy
+    return np.array([
+        w1 * cy - y1 * sy,
+        x1 * cy - z1 * sy,
+        w1 * sy + y1 * cy,
+        z1 * cy + x1 * sy,
+    ])
+
+
+class ScrapingSim:
+    """Tilted-board scraping simulator (see the module docstring).
+
+    Parameters
+    ----------
+    config : SimConfig, optional
+        All parameters; defaults give the calibrated scene.
+
+    Notes
+    -----
+    Typical use::
+
+        sim = ScrapingSim()
+        sim.reset(roll_deg=5.0, seed=0)
+        for pose in plan:                       # (7,) x y z qw qx qy qz at 300 Hz
+            sim.step(pose, force_control=True, roll_compliance=False)
+            if sim.new_tactile:
+                counts = sim.tactile            # (38,) int32
+    """
+
+    def __init__(self, config: SimConfig | None = None) -> None:
+        self.config = cfg = config if config is not None else SimConfig()
+        scfg = cfg.scene
+        pad_pos, pad_nrm = pad_layout(scfg)
+        self.scene_config = scfg
+        self.pad_positions, self.pad_normals = pad_pos, pad_nrm
+        self.n_pads = len(pad_pos)
+        self.model = m = build_spec(scfg).compile()
+        self.data = d = mujoco.MjData(m)
+        self.dt = 1.0 / cfg.control_hz
+        self.n_substeps = round(1.0 / (cfg.control_hz * scfg.timestep))
+        self.tactile_every = round(cfg.control_hz / cfg.tactile.rate_hz)
+
+        name2id = mujoco.mj_name2id
+        obj = mujoco.mjtObj
+        self._hand_id = name2id(m, obj.mjOBJ_BODY, "hand")
+        self._tool_id = name2id(m, obj.mjOBJ_BODY, "tool")
+        self._board_id = name2id(m, obj.mjOBJ_BODY, "board")
+        self._finger_ids = [name2id(m, obj.mjOBJ_BODY, f"finger{s}") for s in (0, 1)]
+        self._tcp_site = name2id(m, obj.mjOBJ_SITE, "tcp")
+        self._hand_act = np.array([name2id(m, obj.mjOBJ_ACTUATOR, n) for n in HAND_JOINTS])
+        self._finger_act = np.array([name2id(m, obj.mjOBJ_ACTUATOR, n) for n in FINGER_JOINTS])
+        if not np.array_equal(self._hand_act, np.arange(6)):
+            raise RuntimeError("hand actuators must be the first six")
+        self._hand_qadr = np.array(
+            [m.jnt_qposadr[name2id(m, obj.mjOBJ_JOINT, n)] for n in HAND_JOINTS]
+        )
+        fs = m.sensor_adr[name2id(m, obj.mjOBJ_SENSOR, "wrist_force")]
+        ts = m.sensor_adr[name2id(m, obj.mjOBJ_SENSOR, "wrist_torque")]
+        self._f_sl = slice(fs, fs + 3)
+        self._t_sl = slice(ts, ts + 3)
+        # geom -> role lookup tables for the one-pass contact read
+        self._pad_lut = np.full(m.ngeom, -1, dtype=np.int64)
+        for s in (0, 1):
+            for j in range(self.n_pads):
+                self._pad_lut[name2id(m, obj.mjOBJ_GEOM, f"pad{s}_{j}")] = s * self.n_pads + j
+        self._edge_geoms = np.array(
+            [name2id(m, obj.mjOBJ_GEOM, f"edge{k}") for k in range(scfg.n_edge)]
+        )
+        # one role per geom: pads 0 .. 2*n_pads-1, then edge spheres; -1 for the rest
+        self._n_roles = 2 * self.n_pads + scfg.n_edge
+        self._role_lut = np.maximum(self._pad_lut, -1)
+        self._role_lut[self._edge_geoms] = 2 * self.n_pads + np.arange(scfg.n_edge)
+        self._ff_sl = []
+        for side in (0, 1):
+            a = m.sensor_adr[name2id(m, obj.mjOBJ_SENSOR, f"fingertip{side}_force")]
+            self._ff_sl.append(slice(a, a + 3))
+        self._finger_mass = float(m.body_mass[self._finger_ids[0]])
+        self._home = np.array(scfg.home_pos, dtype=np.float64)
+        # payload feedforward: the controller knows the tool's weight (as a robot does after
+        # payload identification), so the hand does not sag by m g / kp
+        self._z_ff = float(m.body_subtreemass[self._tool_id]) * _GRAVITY / scfg.hand_kp_lin
+        self._home_l = self._home.tolist()
+
+        self.tactile_model = BioTacArray(pad_pos, pad_nrm, cfg.tactile, n_fingers=2)
+        half_path = 0.5 * cfg.paint_length
+        self.geometry = Geometry(
+            home_pos=self._home.copy(),
+            home_quat=np.array([1.0, 0.0, 0.0, 0.0]),
+            board_surface_z=0.0,
+            path_start=np.array([0.0, -half_path, 0.0]),
+            path_end=np.array([0.0, half_path, 0.0]),
+            edge_width=scfg.edge_width,
+        )
+        self.paint = PaintGrid(width_m=cfg.paint_width, length_m=cfg.paint_length,
+                               cell_m=0.001, y_start_m=-half_path)
+        self._edge_hw = edge_half_width(scfg.edge_width, scfg.n_edge)
+        self.force_ctrl = PIForceController(cfg.force, self.dt)
+        self.roll_ctrl = PIRollTorqueController(cfg.roll, self.dt)
+
+        # preallocated outputs
+        self._tactile = np.zeros(2 * 19, dtype=np.int32)
+        # cached views into MjData (its buffers never move), so the hot path does no lookups
+        self._ctrl = d.ctrl
+        if self._t_sl.start != self._f_sl.stop:
+            raise RuntimeError("wrist force and torque sensors must be adjacent")
+        self._ft_view = d.sensordata[self._f_sl.start : self._t_sl.stop]
+        self._hand_zrow = d.xmat[self._hand_id, 6:9]
+        self._finger_zrows = [d.xmat[i, 6:9] for i in self._finger_ids]
+        self._ff_views = [d.sensordata[sl] for sl in self._ff_sl]
+        self._tool_x = d.xmat[self._tool_id, 0:9:3]  # tool x axis (blade edge) in world
+        self._fz_world = 0.0
+        self._loads = np.zeros(self._n_roles)
+        # views into the one load vector
+        self._pad_forces = self._loads[: 2 * self.n_pads].reshape(2, self.n_pads)
+        self._edge_forces = self._loads[2 * self.n_pads :]
+        self._shear = np.zeros((2, 3))
+        self._paint_phase = 0
+        self._wrench = [0.0] * 6
+        self._prev_edge_xy: np.ndarray | None = None
+        self._settled: dict[str, np.ndarray] | None = None
+        self._renderer: mujoco.Renderer | None = None
+        self._rng: np.random.Generator | None = None
+        self.step_count = 0
+        self.new_tactile = False
+        self.sim_unstable = False
+        self.grasp_slip = 0.0
+        self.paint_fraction = 0.0
+        self.flat_contact_fraction = 0.0
+        self.misalignment_deg = 0.0
+        self.normal_force = 0.0
+        self.roll_rad = 0.0
+        self.pitch_rad = 0.0
+
+    # ------------------------------------------------------------------ reset
+    def _settle(self) -> dict[str, np.ndarray]:
+        """Close the fingers on the adapter in free air; cache the settled state."""
+        m, d = self.model, self.data
+        mujoco.mj_resetData(m, d)
+        set_board_tilt(m, d, 0.0, 0.0)
+        d.ctrl[:] = 0.0
+        grip = self.scene_config.grip_force / self.scene_config.finger_kp
+        d.ctrl[self._finger_act] = grip
+        n = max(1, round(self.config.settle_time / m.opt.timestep))
+        # First close the grip without gravity (as a hand closes before lifting), then let
+        # the payload hang in the grasp.
+        gravity = m.opt.gravity.copy()
+        m.opt.gravity[:] = 0.0
+        try:
+            mujoco.mj_step(m, d, n // 2)
+        finally:
+            m.opt.gravity[:] = gravity
+        mujoco.mj_step(m, d, n - n // 2)
+        if not np.all(np.isfinite(d.qpos)):
+            raise RuntimeError("the grasp did not settle (non-finite state)")
+        state = {
+            "qpos": d.qpos.copy(), "qvel": d.qvel.copy(), "act": d.act.copy(),
+            "ctrl": d.ctrl.copy(), "qacc_warmstart": d.qacc_warmstart.copy(),
+        }
+        # Payload identification: mass and centre of mass (hand subtree + tool), hand frame.
+        rot = d.xmat[self._hand_id].reshape(3, 3)
+        org = d.xpos[self._hand_id]
+        m_sub = float(m.body_subtreemass[self._hand_id])
+        m_tool = float(m.body_subtreemass[self._tool_id])
+        com = m_sub * d.subtree_com[self._hand_id] + m_tool * d.subtree_com[self._tool_id]
+        com /= m_sub + m_tool
+        self._payload_mass = m_sub + m_tool
+        self._payload_weight = -_GRAVITY * self._payload_mass
+        self._payload_com = (rot.T @ (com - org)).tolist()
+        # Tool pose in the hand frame: the reference for slip.
+        self._tool_ref = rot.T @ (d.xpos[self._tool_id] - org)
+        return state
+
+    def reset(self, roll_deg: float = 0.0, pitch_deg: float = 0.0,
+              seed: int | None = None) -> None:
+        """Start an episode with the board at the given tilt.
+
+        Parameters
+        ----------
+        roll_deg : float
+            Board roll about the stroke axis (world y) [deg], in [-20, 20].
+        pitch_deg : float
+            Board pitch about world x [deg], in [-20, 20]. The scripted teacher and its
+            nominal plan assume pitch 0 (as in the paper): a constant-height stroke over a
+            board pitched by many degrees digs into it or leaves it.
+        seed : int or None
+            Seed of the episode's generators (tactile noise and drift).
+
+        Notes
+        -----
+        The grasp is settled once per simulator (in free air, at the home pose) and cached;
+        every reset restores that state exactly, so episodes are bit-reproducible.
+        """
+        for name, value in (("roll_deg", roll_deg), ("pitch_deg", pitch_deg)):
+            if not (math.isfinite(value) and -_TILT_LIMIT_DEG <= value <= _TILT_LIMIT_DEG):
+                raise ValueError(
+                    f"{name}={value!r} is out of range; allowed: [-{_TILT_LIMIT_DEG}, "
+                    f"{_TILT_LIMIT_DEG}] deg"
+                )
+        if self._settled is None:
+            self._settled = self._settle()
+        m, d = self.model, self.data
+        mujoco.mj_resetData(m, d)
+        for key, value in self._settled.items():
+            getattr(d, key)[:] = value
+        self.roll_rad = math.radians(roll_deg)
+        self.pitch_rad = math.radians(pitch_deg)
+        set_board_tilt(m, d, self.roll_rad, self.pitch_rad)
+        mujoco.mj_forward(m, d)
+        self._warnings = d.warning
+        self._warn0 = d.warning.number[_WARN_BAD].copy()
+        self._rng = np.random.default_rng(seed)
+        self.tactile_model.reset(np.random.default_rng(self._rng.bit_generator.random_raw()))
+        self.paint.reset()
+        self.force_ctrl.reset()
+        self.roll_ctrl.reset()
+        self._board_rot = d.xmat[self._board_id].reshape(3, 3).copy()
+        self._board_pos = d.xpos[self._board_id].copy()
+        self._board_normal = self._board_rot[:, 2].copy()
+        self._nb = self._board_normal.tolist()
+        self.paint_fraction = 0.0
+        self._paint_phase = 0
+        self._prev_edge_xy = None
+        self._push = 0.0
+        self.data.xfrc_applied[:] = 0.0
+        self.step_count = 0
+        self.sim_unstable = False
+        self.grasp_slip = 0.0
+        self._update_wrench()
+        self._contact_pass()
+        self._sample_tactile()
+        self.new_tactile = True
+        if not np.isfinite(self._ft_view).all():
+            self.sim_unstable = True
+
+    @property
+    def rng(self) -> np.random.Generator:
+        """The episode's generator (for callers that need more seeded randomness)."""
+        if self._rng is None:
+            raise RuntimeError("call reset() first")
+        return self._rng
+
+    # ------------------------------------------------------------------ step
+    def step(self, desired_pose: np.ndarray, *, force_control: bool, roll_compliance: bool,
+             external_roll_torque: float = 0.0) -> None:
+        """Advance one control step (``1/control_hz`` s).
+
+        Parameters
+        ----------
+        desired_pose : array_like, shape (7,)
+            Desired TCP pose ``[x, y, z, qw, qx, qy, qz]`` [m], world frame.
+        force_control : bool
+            Run the z force loop (primitives 2 and 3).
+        roll_compliance : bool
+            Run the roll-torque loop at its set point (demonstration mode).
+        external_roll_torque : float
+            Pure torque about world y applied to the hand [N m] (a demonstrator's push).
+
+        Raises
+        ------
+        ValueError
+            If ``desired_pose`` is not finite (the quaternion is renormalised otherwise).
+
+        Notes
+        -----
+        After a divergence (``sim_unstable``) the call is a no-op until :meth:`reset`.
+        """
+        if self.sim_unstable:
+            return
+        if isinstance(desired_pose, np.ndarray):
+            x, y, z, qw, qx, qy, qz = desired_pose.tolist()
+        else:
+            x, y, z, qw, qx, qy, qz = (float(v) for v in desired_pose)
+        n2 = qw * qw + qx * qx + qy * qy + qz * qz
+        if not math.isfinite(x + y + z + n2) or n2 < 1e-12:
+            raise ValueError(f"desired_pose={desired_pose!r} is not a finite pose with a "
+                             "nonzero quaternion")
+        if abs(n2 - 1.0) > 1e-12:
+            inv = 1.0 / math.sqrt(n2)
+            qw, qx, qy, qz = qw * inv, qx * inv, qy * inv, qz * inv
+        yaw, pitch, roll = quat_to_zxy(qw, qx, qy, qz)
+        z += self.force_ctrl.update(self._fz_world, force_control)
+        roll += self.roll_ctrl.update(self._wrench[4], roll_compliance)
+        h = self._home_l
+        self._ctrl[:6] = (x - h[0], y - h[1], z - h[2] + self._z_ff, yaw, pitch, roll)
+        if external_roll_torque != self._push:
+            self._push = float(external_roll_torque)
+            self.data.xfrc_applied[self._hand_id, 4] = self._push
+        d = self.data
+        t0 = d.time
+        mujoco.mj_step(self.model, d, self.n_substeps)
+        self.step_count += 1
+        if d.time <= t0:  # MuJoCo reset the state after a divergence
+            self.sim_unstable = True
+        self._update_wrench()
+        if self.step_count % self.tactile_every == 0:
+            self._contact_pass()
+            self._sample_tactile()
+            self.new_tactile = True
+            self._check_warnings()
+        else:
+            self.new_tactile = False
+
+    def _update_wrench(self) -> None:
+        fx, fy, fz, tx, ty, tz = self._ft_view.tolist()
+        r6, r7, r8 = self._hand_zrow.tolist()  # world z in the hand frame (row 2 of R)
+        mg = self._payload_weight
+        gx, gy, gz = mg * r6, mg * r7, mg * r8  # payload weight in the hand frame
+        cx, cy, cz = self._payload_com
+        # The sensor reports the parent's wrench on the hand subtree; external = -(that) -
+        # gravity (quasi-static balance of hand subtree + tool).
+        ex, ey, ez = -fx - gx, -fy - gy, -fz - gz
+        self._wrench = [
+            ex, ey, ez,
+            -tx - (cy * gz - cz * gy), -ty - (cz * gx - cx * gz), -tz - (cx * gy - cy * gx),
+        ]
+        self._fz_world = r6 * ex + r7 * ey + r8 * ez
+
+    def _check_warnings(self) -> None:
+        # one vectorised read of all warning counters (a per-warning loop costs ~5 us)
+        counts = self._warnings.number
+        if not np.array_equal(counts[_WARN_BAD], self._warn0):
+            self.sim_unstable = True
+        d = self.data
+        if not math.isfinite(d.qpos[0]) or not math.isfinite(d.qacc[0]):
+            self.sim_unstable = True
+
+    def _contact_pass(self) -> None:
+        """One numpy pass over the contact list: pad and edge normal forces, metrics, paint.
+
+        The fingertip's total contact force comes from a force sensor at its site (the
+        finger's interaction with the hand, minus the finger's own weight).
+        """
+        d = self.data
+        n = d.ncon
+        if n == 0:
+            self._loads[:] = 0.0
+        else:
+            con = d.contact
+            geom = con.geom
+            lut = self._role_lut
+            role = np.maximum(lut[geom[:, 0]], lut[geom[:, 1]])
+            keep = role >= 0
+            # elliptic cones: the first efc row of each contact is its normal force
+            fn = d.efc_force[con.efc_address[keep]]
+            self._loads[:] = np.bincount(role[keep], weights=fn, minlength=self._n_roles)
+        mgf = -_GRAVITY * self._finger_mass
+        shear = self._shear
+        for side in (0, 1):
+            # external force on the fingertip = -(hand's force on it) - its weight
+            np.multiply(self._finger_zrows[side], -mgf, out=shear[side])
+            shear[side] -= self._ff_views[side]
+        edge = self._edge_forces
+        loaded = edge > self.config.edge_load_threshold
+        n_loaded = int(np.count_nonzero(loaded))
+        self.normal_force = float(edge.sum())
+        self.flat_contact_fraction = n_loaded / len(edge)
+        self._paint_phase ^= 1
+        if self._paint_phase or self._prev_edge_xy is None:
+            # paint at half the tactile rate, sweeping the interval since the last update
+            pts = (d.geom_xpos[self._edge_geoms] - self._board_pos) @ self._board_rot
+            xy = pts[:, :2].copy()
+            if n_loaded:
+                self.paint.scrape(xy, loaded, self._edge_hw, self._prev_edge_xy)
+                self.paint_fraction = self.paint.fraction_removed
+            self._prev_edge_xy = xy
+        ex, ey, ez = self._tool_x.tolist()
+        nb = self._nb
+        dot = ex * nb[0] + ey * nb[1] + ez * nb[2]  # blade edge (tool x) . board normal
+        self.misalignment_deg = math.degrees(math.asin(max(-1.0, min(1.0, dot))))
+        hr = d.xmat[self._hand_id]
+        dp = d.xpos[self._tool_id] - d.xpos[self._hand_id]
+        rel = hr.reshape(3, 3).T @ dp - self._tool_ref
+        slip = math.sqrt(float(rel @ rel))
+        if slip > self.grasp_slip:
+            self.grasp_slip = slip
+
+    def _sample_tactile(self) -> None:
+        self._tactile[:] = self.tactile_model.sample(self._pad_forces, self._shear)
+
+    # ------------------------------------------------------------------ readouts
+    @property
+    def time(self) -> float:
+        """Episode time [s] (``step_count / control_hz``)."""
+        return self.step_count * self.dt
+
+    @property
+    def pose(self) -> np.ndarray:
+        """Actual TCP pose ``[x, y, z, qw, qx, qy, qz]`` (world frame), a new array."""
+        out = np.empty(7)
+        out[:3] = self.data.site_xpos[self._tcp_site]
+        out[3:] = self.data.xquat[self._hand_id]
+        return out
+
+    def pose_into(self, out: np.ndarray) -> None:
+        """Write the actual TCP pose into ``out[:7]`` (no allocation)."""
+        out[:3] = self.data.site_xpos[self._tcp_site]
+        out[3:7] = self.data.xquat[self._hand_id]
+
+    @property
+    def wrench(self) -> np.ndarray:
+        """External wrench on hand + tool at the TCP, hand frame ``[fx fy fz tx ty tz]``."""
+        return np.array(self._wrench)
+
+    @property
+    def contact_force_z(self) -> float:
+        """Measured upward contact force (world z) from the F/T sensor [N]."""
+        r = self.data.xmat[self._hand_id]
+        w = self._wrench
+        return float(r[6] * w[0] + r[7] * w[1] + r[8] * w[2])
+
+    @property
+    def roll_torque(self) -> float:
+        """Measured external torque about the hand's roll axis at the TCP [N m]."""
+        return self._wrench[4]
+
+    @property
+    def tactile(self) -> np.ndarray:
+        """Latest 100 Hz tactile sample, int32 (38,) counts (finger 0 first). A view."""
+        return self._tactile
+
+    @property
+    def pad_forces(self) -> np.ndarray:
+        """Latest pad normal forces (2, n_pads) [N] (updated at the tactile rate). A view."""
+        return self._pad_forces
+
+    @property
+    def edge_forces(self) -> np.ndarray:
+        """Latest normal force on each edge sphere (n_edge,) [N] (tactile rate). A view."""
+        return self._edge_forces
+
+    @property
+    def hand_roll(self) -> float:
+        """Actual hand roll joint angle [rad]."""
+        return float(self.data.qpos[self._hand_qadr[5]])
+
+    def metrics(self) -> dict[str, float]:
+        """Contact and paint metrics (updated at the tactile rate, 100 Hz)."""
+        return {
+            "paint_removed": self.paint_fraction,
+            "flat_contact_fraction": self.flat_contact_fraction,
+            "misalignment_deg": self.misalignment_deg,
+            "normal_force": self.normal_force,
+            "contact_force_z": self.contact_force_z,
+            "grasp_slip": self.grasp_slip,
+        }
+
+    # ------------------------------------------------------------------ render
+    def render(self, camera: str | int = "side", width: int = 640, height: int = 480
+               ) -> np.ndarray:
+        """Offscreen RGB frame (uint8, (height, width, 3)) with the remaining paint drawn."""
+        if self._renderer is None or (self._renderer.width, self._renderer.height) != (
+            width, height
+        ):
+            if self._renderer is not None:
+                self._renderer.close()
+            self._renderer = mujoco.Renderer(self.model, height=height, width=width)
+        r = self._renderer
+        r.update_scene(self.data, camera=camera)
+        self.paint.add_to_scene(r.scene, self.data.xpos[self._board_id],
+                                self.data.xmat[self._board_id])
+        return r.render()
+
+    def close(self) -> None:
+        """Release the renderer (if any)."""
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+
+__all__ = ["Geometry", "ScrapingSim", "SimConfig", "quat_to_zxy", "zxy_to_quat"]
