@@ -41,6 +41,8 @@ def make_demo(rng: np.random.Generator, si: int, trial: int) -> DemoRecord:
         "pose": rng.normal(size=(n, 7)),
         "t_tactile": np.arange(m) / 100.0,
         "tactile": rng.integers(0, 4096, size=(m, 38)).astype(np.int32),
+        "segments": np.array([0, 30, 60, n]),
+        "metrics": rng.random((n, 5)),
     }
     return DemoRecord(demo_id_for(si, trial), SETTINGS[si], trial, si, int(rng.integers(1e9)),
                       raw, prims)
@@ -111,6 +113,17 @@ def test_leave_one_demo_out_folds_never_leak(tmp_path):
     assert sorted(seen) == list(range(len(ds)))
     with pytest.raises(ValueError, match="k="):
         ds.leave_one_demo_out(K)
+
+
+def test_nominal_demos_without_pairs_round_trip(tmp_path):
+    demo = make_demos()[0]
+    nominal = DemoRecord(demo.demo_id, 0.0, 0, 0, demo.seed, demo.raw, {})
+    write_dataset(tmp_path / "n.h5", [nominal], META)
+    ds = load_dataset(tmp_path / "n.h5")
+    assert ds.demos[0].primitives == {}
+    np.testing.assert_array_equal(ds.demos[0].raw["segments"], demo.raw["segments"])
+    with pytest.raises(DatasetError, match="nominal"):
+        ds.primitive(2)
 
 
 def test_wrong_version_is_rejected_by_name(tmp_path):

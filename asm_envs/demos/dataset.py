@@ -11,7 +11,11 @@ Layout (``format_version`` 1)::
                                 metadata (JSON: settings, seeds, skill digest, simulator
                                 parameters, package version, sample rates, ...)
     /demos/<demo_id>     attrs: roll_deg, trial, setting_index, seed
+                         attrs: has_pairs (False for nominal demos, which have no pairs)
         raw/t_pose (n,)  raw/pose (n, 7)  raw/t_tactile (m,)  raw/tactile (m, 38) int
+        raw/segments (4,) int: primitive boundaries [0, b1, b2, n] in pose samples
+        raw/metrics (n, 5): paint removed, flat-contact fraction, roll misalignment [deg],
+                    edge normal force [N], F/T z force [N] per pose sample (METRIC_NAMES)
         prim<i>/t (k,)  p (k,)  u (k,)  dS (k, 38)  C_target (k, 3)     for i in 1, 2, 3
 
 ``C_target`` is the full 3-D orientation coupling term [rad/s^2 * s^2 = rad] expressed in
@@ -43,7 +47,7 @@ KIND = "asm_envs.feedback_dataset"
 PRIMITIVES = (1, 2, 3)
 ROLL_AXIS = 1  # column of C_target about world y, the stroke axis (board roll)
 _PRIM_FIELDS = ("t", "p", "u", "dS", "C_target")
-_RAW_FIELDS = ("t_pose", "pose", "t_tactile", "tactile")
+_RAW_FIELDS = ("t_pose", "pose", "t_tactile", "tactile", "segments", "metrics")
 
 
 class DatasetError(ValueError):
@@ -101,9 +105,11 @@ class DemoRecord:
     seed : int
         Seed of the demo's episode.
     raw : dict of str to ndarray
-        ``t_pose`` (n,), ``pose`` (n, 7), ``t_tactile`` (m,), ``tactile`` (m, 38).
+        ``t_pose`` (n,), ``pose`` (n, 7), ``t_tactile`` (m,), ``tactile`` (m, 38),
+        ``segments`` (4,) primitive boundaries in pose samples, ``metrics`` (n, 5) per
+        pose sample (:data:`asm_envs.demos.records.METRIC_NAMES`).
     primitives : dict of int to PrimitivePairs
-        Supervised pairs of primitives 1, 2 and 3.
+        Supervised pairs of primitives 1, 2 and 3; empty for nominal demos.
     """
 
     demo_id: str
@@ -127,6 +133,10 @@ def _atomic_h5(path: Path, fill: Any) -> None:
     try:
         with h5py.File(tmp, "w") as f:
             fill(f)
+        # mkstemp makes the file private; give it the permissions a plain open() would.
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
@@ -138,10 +148,13 @@ def _write_demo_group(group: h5py.Group, demo: DemoRecord) -> None:
     group.attrs["trial"] = int(demo.trial)
     group.attrs["setting_index"] = int(demo.setting_index)
     group.attrs["seed"] = int(demo.seed)
+    group.attrs["has_pairs"] = bool(demo.primitives)
+    if demo.primitives and set(demo.primitives) != set(PRIMITIVES):
+        raise ValueError(f"{demo.demo_id}: primitives {sorted(demo.primitives)}; expected 1, 2, 3")
     raw = group.create_group("raw")
     for name in _RAW_FIELDS:
         raw.create_dataset(name, data=np.asarray(demo.raw[name]))
-    for i in PRIMITIVES:
+    for i in sorted(demo.primitives):
         pairs = demo.primitives[i]
         g = group.create_group(f"prim{i}")
         for name in _PRIM_FIELDS:
@@ -151,9 +164,10 @@ def _write_demo_group(group: h5py.Group, demo: DemoRecord) -> None:
 def _read_demo_group(group: h5py.Group, where: str) -> DemoRecord:
     try:
         raw = {name: group["raw"][name][()] for name in _RAW_FIELDS}
+        with_pairs = PRIMITIVES if bool(group.attrs["has_pairs"]) else ()
         prims = {
             i: PrimitivePairs(**{name: group[f"prim{i}"][name][()] for name in _PRIM_FIELDS})
-            for i in PRIMITIVES
+            for i in with_pairs
         }
         attrs = {k: group.attrs[k] for k in ("roll_deg", "trial", "setting_index", "seed")}
     except KeyError as exc:
@@ -332,6 +346,8 @@ class FeedbackDataset:
         if i not in PRIMITIVES:
             raise ValueError(f"i={i!r} is out of range; allowed: {PRIMITIVES}")
         if i not in self._stacked:
+            if not all(d.primitives for d in self.demos):
+                raise DatasetError(f"{self.path}: holds nominal demos without supervised pairs")
             parts = [d.primitives[i] for d in self.demos]
             index = np.concatenate(
                 [np.full(len(pp.t), j, dtype=np.int64) for j, pp in enumerate(parts)]

@@ -1,0 +1,169 @@
+"""Data card of a feedback dataset: per-setting statistics and the paper-style plots.
+
+The figures follow the paper's figure "robot_coupling_terms_vs_sensor_traces": per setting,
+the roll coupling term on top and one electrode's deviation below, with every demo, the
+demo mean and the mean +- 1 std band.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from asm_envs.demos.dataset import ROLL_AXIS, FeedbackDataset
+
+#: Channel of the paper's plotted electrode: electrode #6 of the second (right) finger.
+DEFAULT_ELECTRODE = 19 + 5
+
+
+def _resample(demos_t: list[np.ndarray], demos_y: list[np.ndarray], n: int = 200
+              ) -> tuple[np.ndarray, np.ndarray]:
+    """Put demos of different lengths on one normalised time grid, for mean/std bands."""
+    grid = np.linspace(0.0, 1.0, n)
+    ys = [np.interp(grid, t / t[-1] if t[-1] > 0 else t, y) for t, y in zip(
+        demos_t, demos_y, strict=True)]
+    duration = float(np.mean([t[-1] for t in demos_t]))
+    return grid * duration, np.stack(ys)
+
+
+def setting_statistics(ds: FeedbackDataset) -> list[dict[str, Any]]:
+    """Per setting and primitive 2/3: demo count, pairs, duration, C_target and dS sizes.
+
+    Returns
+    -------
+    list of dict
+        One row per (setting, primitive) with keys ``roll_deg``, ``primitive``, ``demos``,
+        ``pairs``, ``duration_s`` (mean), ``c_roll_mean``, ``c_roll_std`` (over all pairs),
+        ``c_roll_absmax``, ``ds_rms`` (RMS of dS over channels and pairs) [counts].
+    """
+    rows = []
+    for roll in ds.settings_deg:
+        members = [d for d in ds.demos if d.roll_deg == roll]
+        for prim in (2, 3):
+            pp = [d.primitives[prim] for d in members]
+            c = np.concatenate([p.C_target[:, ROLL_AXIS] for p in pp])
+            dS = np.concatenate([p.dS for p in pp])
+            rows.append({
+                "roll_deg": roll,
+                "primitive": prim,
+                "demos": len(members),
+                "pairs": int(c.size),
+                "duration_s": float(np.mean([p.t[-1] for p in pp])),
+                "c_roll_mean": float(c.mean()),
+                "c_roll_std": float(c.std()),
+                "c_roll_absmax": float(np.abs(c).max()),
+                "ds_rms": float(np.sqrt(np.mean(dS**2))),
+            })
+    return rows
+
+
+def format_statistics(rows: list[dict[str, Any]]) -> str:
+    """The statistics as a Markdown table."""
+    head = ("| roll [deg] | prim | demos | pairs | duration [s] | C_roll mean | C_roll std "
+            "| abs max C_roll | dS rms [counts] |")
+    lines = [head, "|" + "---|" * 9]
+    for r in rows:
+        lines.append(
+            f"| {r['roll_deg']:g} | {r['primitive']} | {r['demos']} | {r['pairs']} "
+            f"| {r['duration_s']:.2f} | {r['c_roll_mean']:.3f} | {r['c_roll_std']:.3f} "
+            f"| {r['c_roll_absmax']:.3f} | {r['ds_rms']:.1f} |"
+        )
+    return "\n".join(lines)
+
+
+def _band(ax: Any, t: np.ndarray, ys: np.ndarray, color: str) -> None:
+    mean, std = ys.mean(axis=0), ys.std(axis=0)
+    ax.plot(t, mean, "k--", lw=1.2)
+    ax.plot(t, mean + std, "k-", lw=0.8)
+    ax.plot(t, mean - std, "k-", lw=0.8)
+    ax.fill_between(t, mean - std, mean + std, color=color, alpha=0.15)
+
+
+def plot_datacard(ds: FeedbackDataset, out_dir: str | Path, *,
+                  electrode: int = DEFAULT_ELECTRODE) -> list[Path]:
+    """Save the data-card figures as PNG files.
+
+    Parameters
+    ----------
+    ds : FeedbackDataset
+        A corrected dataset.
+    out_dir : path-like
+        Where to write the PNGs.
+    electrode : int
+        Channel (0-37) to plot in the sensor-trace figures.
+
+    Returns
+    -------
+    list of Path
+        ``c_target_roll.png`` (per primitive 2/3, C_target vs time for each setting, mean
+        +- 1 std), ``ds_electrode.png`` (the electrode's dS vs time per setting) and
+        ``coupling_vs_traces_prim2.png`` / ``_prim3.png`` (the paper's figure layout).
+    """
+    if not 0 <= electrode < 38:
+        raise ValueError(f"electrode={electrode!r} is out of range; allowed: 0..37")
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    settings = ds.settings_deg
+    colors = plt.cm.viridis(np.linspace(0.1, 0.9, len(settings)))
+    paths = []
+
+    def per_setting(prim: int, roll: float, what: str) -> tuple[list, list]:
+        members = [d.primitives[prim] for d in ds.demos if d.roll_deg == roll]
+        ts = [p.t for p in members]
+        if what == "c":
+            ys = [p.C_target[:, ROLL_AXIS] for p in members]
+        else:
+            ys = [p.dS[:, electrode] for p in members]
+        return ts, ys
+
+    for what, name, ylabel in (
+        ("c", "c_target_roll.png", "C_target roll [rad]"),
+        ("s", "ds_electrode.png", f"dS channel {electrode} [counts]"),
+    ):
+        fig, axes = plt.subplots(1, 2, figsize=(11, 3.8), constrained_layout=True)
+        for ax, prim in zip(axes, (2, 3), strict=True):
+            for color, roll in zip(colors, settings, strict=True):
+                t, ys = _resample(*per_setting(prim, roll, what))
+                mean, std = ys.mean(axis=0), ys.std(axis=0)
+                ax.plot(t, mean, color=color, label=f"{roll:g} deg")
+                ax.fill_between(t, mean - std, mean + std, color=color, alpha=0.2)
+            ax.set_title(f"primitive {prim}")
+            ax.set_xlabel("time since primitive start [s]")
+            ax.set_ylabel(ylabel)
+        axes[0].legend(fontsize=8)
+        fig.savefig(out / name, dpi=110)
+        plt.close(fig)
+        paths.append(out / name)
+
+    for prim in (2, 3):
+        fig, axes = plt.subplots(2, len(settings), figsize=(3.2 * len(settings), 5.2),
+                                 sharex="col", squeeze=False, constrained_layout=True)
+        for col, roll in enumerate(settings):
+            for row, what in enumerate(("c", "s")):
+                ax = axes[row, col]
+                ts, ys = per_setting(prim, roll, what)
+                for t, y in zip(ts, ys, strict=True):
+                    ax.plot(t, y, color="tab:blue", lw=0.5, alpha=0.6)
+                _band(ax, *_resample(ts, ys), "tab:blue")
+                if row == 0:
+                    ax.set_title(f"({chr(97 + col)}) {roll:g} deg roll")
+                else:
+                    ax.set_xlabel("time [s]")
+            axes[0, col].set_ylabel("C roll [rad]" if col == 0 else "")
+            axes[1, col].set_ylabel(f"dS ch {electrode}" if col == 0 else "")
+        fig.suptitle(f"primitive {prim}: roll coupling term (top) vs sensor deviation (bottom)")
+        name = f"coupling_vs_traces_prim{prim}.png"
+        fig.savefig(out / name, dpi=110)
+        plt.close(fig)
+        paths.append(out / name)
+    return paths
+
+
+__all__ = ["DEFAULT_ELECTRODE", "format_statistics", "plot_datacard", "setting_statistics"]

@@ -1,0 +1,120 @@
+#!/usr/bin/env python
+"""Collect the corrected-demonstration dataset (dS, p, u, C_target) of the paper's step 3.
+
+At each tilted setting the robot executes the skill's nominal plan with z force control
+(1 N) and roll torque control (0 N m) on, while the scripted teacher corrects the roll;
+every demo yields the sensor-trace deviation dS and the target coupling term C_target per
+primitive, sampled at 100 Hz. Each finished demo is written atomically to OUT/parts/, so
+an interrupted run resumes where it stopped when rerun with the same arguments; the merged
+file is OUT/dataset.h5 (load it with ``asm_envs.demos.load_dataset``).
+
+Examples
+--------
+  python scripts/collect_demos.py                       # 4 settings x 15 demos
+  python scripts/collect_demos.py --report              # plus the data card (PNG + JSON)
+  python scripts/collect_demos.py --nominal --out runs/nominal   # 15 nominal 0 deg demos
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+
+def _write_json(path: Path, obj: object) -> None:
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    with os.fdopen(fd, "w") as f:
+        json.dump(obj, f, indent=2)
+    os.replace(tmp, path)
+
+
+def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
+    p = argparse.ArgumentParser(
+        description=__doc__.split("\n\n")[0],
+        epilog=__doc__.split("\n\n", 1)[1],
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("--settings-deg", type=float, nargs="+", default=None, metavar="DEG",
+                   help="board roll of each setting [deg] (default: 2.5 5 7.5 10; with "
+                        "--nominal: 0)")
+    p.add_argument("--demos-per-setting", type=int, default=15, metavar="K",
+                   help="demos per setting, the K of leave-one-demo-out (default: 15)")
+    p.add_argument("--seed", type=int, default=0, help="master seed (default: 0)")
+    p.add_argument("--skill", type=Path, default=None, metavar="PATH",
+                   help="skill file (default: the skill shipped with asm_envs)")
+    p.add_argument("--out", type=Path, default=Path("runs/dataset"), metavar="DIR",
+                   help="output directory (default: runs/dataset)")
+    p.add_argument("--nominal", action="store_true",
+                   help="collect the teacher's nominal demos (for fitting a skill) instead")
+    p.add_argument("--minari", metavar="NAME", default=None,
+                   help="also export the corrected demos as a Minari dataset NAME")
+    p.add_argument("--report", action="store_true",
+                   help="print per-setting statistics and save the data-card plots")
+    p.add_argument("--no-progress", action="store_true", help="hide the progress bar")
+    args = p.parse_args(argv)
+    if args.demos_per_setting < 1:
+        p.error(f"--demos-per-setting={args.demos_per_setting} must be >= 1")
+    if args.settings_deg is None:
+        args.settings_deg = [0.0] if args.nominal else [2.5, 5.0, 7.5, 10.0]
+    bad = [s for s in args.settings_deg if not -20.0 <= s <= 20.0]
+    if bad:
+        p.error(f"--settings-deg {bad} outside the tilt stage's range [-20, 20] deg")
+    if args.nominal and (args.minari or args.report):
+        p.error("--minari and --report need a corrected dataset; drop --nominal")
+    if args.skill is not None and not args.skill.exists():
+        p.error(f"--skill {args.skill}: no such file")
+    return args
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(argv)
+    from asm_envs.demos.pipeline import collect_dataset
+
+    skill = None
+    if not args.nominal:
+        from asm_envs.skills import SkillMemory, load_default_skill
+
+        skill = SkillMemory.load(args.skill) if args.skill else load_default_skill()
+    t0 = time.perf_counter()
+    path = collect_dataset(
+        args.out,
+        settings_deg=args.settings_deg,
+        demos_per_setting=args.demos_per_setting,
+        seed=args.seed,
+        mode="nominal" if args.nominal else "corrected",
+        skill=skill,
+        progress=not args.no_progress,
+    )
+    wall = time.perf_counter() - t0
+    n = len(args.settings_deg) * args.demos_per_setting
+    print(f"wrote {path} ({n} demos) in {wall:.1f} s")
+    summary: dict[str, object] = {"dataset": str(path), "demos": n, "wall_time_s": wall,
+                                  "settings_deg": args.settings_deg, "seed": args.seed}
+    if args.report:
+        from asm_envs.demos.datacard import format_statistics, plot_datacard, setting_statistics
+        from asm_envs.demos.dataset import load_dataset
+
+        ds = load_dataset(path)
+        rows = setting_statistics(ds)
+        print(format_statistics(rows))
+        pngs = plot_datacard(ds, args.out / "datacard")
+        summary["statistics"] = rows
+        summary["figures"] = [str(p) for p in pngs]
+        print("figures:", *pngs, sep="\n  ")
+    if args.minari:
+        from asm_envs.demos.minari_export import export_minari
+
+        name = export_minari(path, args.minari, skill=skill)
+        summary["minari_dataset"] = name
+        print(f"exported Minari dataset {name}")
+    _write_json(args.out / "collect_summary.json", summary)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

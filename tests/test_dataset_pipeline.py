@@ -1,0 +1,90 @@
+"""The resumable collection pipeline on the real simulator (nominal mode needs no skill)."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from asm_envs.demos.dataset import load_dataset, read_demos
+from asm_envs.demos.pipeline import collect_dataset
+
+ROOT = Path(__file__).resolve().parents[1]
+SCRIPT = ROOT / "scripts" / "collect_demos.py"
+
+
+def assert_datasets_equal(a: Path, b: Path) -> None:
+    da, db = read_demos(a), read_demos(b)
+    assert [d.demo_id for d in da] == [d.demo_id for d in db]
+    for x, y in zip(da, db, strict=True):
+        assert x.seed == y.seed
+        for key in x.raw:
+            np.testing.assert_array_equal(x.raw[key], y.raw[key])
+
+
+def test_same_seed_gives_identical_arrays(tmp_path):
+    kw = dict(settings_deg=(0.0,), demos_per_setting=2, seed=5, mode="nominal",
+              progress=False)
+    a = collect_dataset(tmp_path / "a", **kw)
+    b = collect_dataset(tmp_path / "b", **kw)
+    assert_datasets_equal(a, b)
+    ds = load_dataset(a)
+    assert len(ds) == 2 and ds.metadata["seed"] == 5
+    seg = ds.demos[0].raw["segments"]
+    assert seg[0] == 0 and seg[-1] == ds.demos[0].raw["pose"].shape[0]
+    assert np.all(np.diff(seg) > 0)
+
+
+def test_rerun_reuses_parts_and_refuses_a_foreign_collection(tmp_path):
+    kw = dict(settings_deg=(0.0,), demos_per_setting=2, mode="nominal", progress=False)
+    collect_dataset(tmp_path, seed=1, **kw)
+    part = next((tmp_path / "parts").glob("*.h5"))
+    mtime = part.stat().st_mtime_ns
+    collect_dataset(tmp_path, seed=1, **kw)
+    assert part.stat().st_mtime_ns == mtime  # reused, not recollected
+    with pytest.raises(ValueError, match="different collection"):
+        collect_dataset(tmp_path, seed=2, **kw)
+
+
+def test_killed_collection_resumes_to_the_uninterrupted_result(tmp_path):
+    args = [sys.executable, str(SCRIPT), "--nominal", "--demos-per-setting", "4", "--seed",
+            "7", "--no-progress"]
+    env = dict(os.environ, PYTHONUNBUFFERED="1")
+    killed = tmp_path / "killed"
+    proc = subprocess.Popen([*args, "--out", str(killed)], env=env, cwd=ROOT,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and proc.poll() is None:
+        if len(list((killed / "parts").glob("*.h5"))) >= 2:
+            break
+        time.sleep(0.05)
+    assert proc.poll() is None, "collection finished before it could be interrupted"
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    done_before = len(list((killed / "parts").glob("*.h5")))
+    assert 2 <= done_before < 4 and not (killed / "dataset.h5").exists()
+    for out in (killed, tmp_path / "whole"):
+        res = subprocess.run([*args, "--out", str(out)], env=env, cwd=ROOT,
+                             capture_output=True, text=True)
+        assert res.returncode == 0, res.stderr[-2000:]
+    whole = tmp_path / "whole"
+    assert_datasets_equal(killed / "dataset.h5", whole / "dataset.h5")
+    assert not list((killed / "parts").glob(".*.tmp"))
+
+
+def test_bad_arguments_are_rejected(tmp_path):
+    with pytest.raises(ValueError, match="skill"):
+        collect_dataset(tmp_path, mode="corrected", skill=None, progress=False)
+    with pytest.raises(ValueError, match="settings_deg"):
+        collect_dataset(tmp_path, settings_deg=(25.0,), mode="nominal", progress=False)
+    with pytest.raises(ValueError, match="demos_per_setting"):
+        collect_dataset(tmp_path, demos_per_setting=0, mode="nominal", progress=False)
+    out = subprocess.run([sys.executable, str(SCRIPT), "--settings-deg", "30"], cwd=ROOT,
+                         capture_output=True, text=True)
+    assert out.returncode == 2 and "[-20, 20]" in out.stderr
