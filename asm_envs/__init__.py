@@ -1,1 +1,52 @@
-"""asm-envs: tilted-board scraping environments for learning sensor feedback models."""
+"""asm-envs: tilted-board scraping environments for learning sensor feedback models.
+
+Importing the package registers the Gymnasium ids below; it builds no model,
+imports no torch and starts no renderer (the env modules load on ``gym.make``)::
+
+    import gymnasium as gym
+    import asm_envs
+
+    gym.register_envs(asm_envs)  # optional; keeps linters from flagging the import
+    env = gym.make("asm_envs/TiltBoardScraping-v0")
+
+or, with no prior import: ``gym.make("asm_envs:asm_envs/TiltBoardScraping-v0")``.
+
+Ids
+---
+``asm_envs/TiltBoardScraping-v0``
+    The whole skill (primitives 1, 2, 3); roll coupling in primitives 2 and 3.
+``asm_envs/TiltBoardScrapingPrim2-v0``, ``asm_envs/TiltBoardScrapingPrim3-v0``
+    One primitive per episode, starting where the previous ones leave the robot.
+``asm_envs/TiltBoardScrapingEpisodic-v0``
+    One-step episodes; the action is the coupling-term weights over the phase kernels.
+"""
+
+from gymnasium.envs.registration import register, registry
+
+__version__ = "0.1.0"
+
+_STEP_ENV = "asm_envs.envs.scraping:TiltBoardScrapingEnv"
+ENV_IDS = (
+    "asm_envs/TiltBoardScraping-v0",
+    "asm_envs/TiltBoardScrapingPrim2-v0",
+    "asm_envs/TiltBoardScrapingPrim3-v0",
+    "asm_envs/TiltBoardScrapingEpisodic-v0",
+)
+_ENTRY = {
+    ENV_IDS[0]: (_STEP_ENV, {}),
+    ENV_IDS[1]: (_STEP_ENV, {"episode_primitives": (2,)}),
+    ENV_IDS[2]: (_STEP_ENV, {"episode_primitives": (3,)}),
+    ENV_IDS[3]: ("asm_envs.envs.episodic:TiltBoardScrapingEpisodicEnv", {}),
+}
+
+
+def _register_all() -> None:
+    for env_id, (entry_point, kwargs) in _ENTRY.items():
+        if env_id not in registry:  # importlib.reload must not raise
+            # Episodes end by themselves (termination at skill completion), so no TimeLimit.
+            register(id=env_id, entry_point=entry_point, kwargs=kwargs)
+
+
+_register_all()
+
+__all__ = ["ENV_IDS", "__version__"]

@@ -1,0 +1,26 @@
+"""Gymnasium envs of the tilted-board scraping task (registered in :mod:`asm_envs`).
+
+Public API
+----------
+TiltBoardScrapingEnv
+    Step-wise env: coupling-term actions at 100 Hz (ids ``asm_envs/TiltBoardScraping-v0``,
+    ``...Prim2-v0``, ``...Prim3-v0``).
+TiltBoardScrapingEpisodicEnv
+    One-step episodic variant (``asm_envs/TiltBoardScrapingEpisodic-v0``).
+NominalPolicy, OraclePolicy, make_policy
+    Reference policies.
+"""
+
+from asm_envs.envs.config import TiltDistribution
+from asm_envs.envs.episodic import TiltBoardScrapingEpisodicEnv  # noqa: F401
+from asm_envs.envs.policies import NominalPolicy, OraclePolicy, make_policy
+from asm_envs.envs.scraping import TiltBoardScrapingEnv
+
+__all__ = [
+    "NominalPolicy",
+    "OraclePolicy",
+    "TiltBoardScrapingEnv",
+    "TiltBoardScrapingEpisodicEnv",
+    "TiltDistribution",
+    "make_policy",
+]

@@ -1,0 +1,641 @@
+"""``TiltBoardScraping``: run the learned scraping skill with agent-chosen DMP coupling terms."""
+
+from __future__ import annotations
+
+import math
+import os
+import sys
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from asm_envs.envs.config import (
+    COUPLING_DIMS,
+    OBS_MODES,
+    TiltDistribution,
+    check_choice,
+    check_finite,
+    check_primitives,
+)
+from asm_envs.skills import N_ELECTRODES, SkillMemory, SkillStepper, load_default_skill
+
+__all__ = ["TACTILE_MAX_COUNTS", "TiltBoardScrapingEnv", "u_min"]
+
+#: Largest 12-bit tactile reading [counts].
+TACTILE_MAX_COUNTS = 4095.0
+def u_min(skill: SkillMemory) -> float:
+    """Smallest phase velocity ``-(a_u / 2) / e`` of the skill's canonical system."""
+    return -0.5 * skill.primitives[0].canonical.alpha_u / math.e
+_LEAD_INS = ("nominal", "oracle")
+_INFO_KEYS = (
+    "roll_misalignment_deg", "paint_removed", "flat_contact", "tilt_deg", "pitch_deg",
+    "primitive", "is_success", "reward_paint", "reward_flat_contact", "reward_misalignment",
+    "reward_action", "sim_unstable", "action_clipped", "action_clipped_total", "time",
+)
+
+
+class TiltBoardScrapingEnv(gym.Env):
+    """Scrape paint off a tilted board by coupling the nominal skill's DMPs.
+
+    An episode executes the skill of :mod:`asm_envs.skills` (the nominal position
+    and quaternion DMPs of primitives 1 "down to contact", 2 "rotate to flat
+    contact", 3 "scrape along y", chained with continuity) on a board whose
+    tilt the agent does not observe. The agent supplies the DMP coupling term
+    ``C`` of eq. OriDMPTransformationSystem (and its position analogue) in the
+    coupled primitives; it observes the tactile deviation ``dS = S_actual -
+    S_expected`` and the movement phase, as the paper's feedback models do.
+
+    Timing
+    ------
+    One env step is one tactile period (100 Hz, ``dt = 0.01`` s): three 300 Hz
+    control steps, each integrating the DMPs one Euler step online with the
+    action's coupling term (held for the three steps) and running the physics
+    substeps. The z force control (1 N) is on in primitives 2 and 3; the roll
+    is position-controlled (no compliance): corrections come only through ``C``.
+    Primitive boundaries fall on env steps (the skill rounds every ``tau`` to
+    whole tactile periods).
+
+    Action space
+    ------------
+    ``Box(-1, 1, (n,), float32)``; the coupling term is ``C = action * scale``:
+
+    =================  ==  ====================================  ============================
+    coupling           n   entries                               scale of ``C`` per unit
+    =================  ==  ====================================  ============================
+    ``"roll"``         1   rotation about world y (stroke axis)  ``orientation_scale`` (rad)
+    ``"orientation"``  3   rotation about world x, y, z          ``orientation_scale`` (rad)
+    ``"pose"``         6   position x, y, z, then rotation       ``position_scale`` (m) x 3,
+                           about world x, y, z                   ``orientation_scale`` x 3
+    =================  ==  ====================================  ============================
+
+    ``C`` has the units of ``tau^2`` times an acceleration: rad for rotations, m
+    for positions. A constant ``C`` holds the desired pose off the nominal one
+    by ``C / (a b) = C / 156.25`` in steady state, so the default
+    ``orientation_scale = 60`` rad lets ``|action| <= 1`` hold up to 22 deg of
+    roll correction (10 deg needs about 0.45). In uncoupled primitives the
+    action has no effect and no cost. Out-of-range actions are clipped and
+    counted (``info["action_clipped"]``); NaN or inf raises ``ValueError``.
+
+    Observation space (``obs_mode="flat"``)
+    ----------------------------------------
+    ``Box(float32, (43,))``:
+
+    =======  ============================================================  ===========
+    index    quantity                                                       range
+    =======  ============================================================  ===========
+    0-37     ``dS / tactile_scale``: electrode counts minus S_expected      +-8192/scale
+             at the current phase (finger 0's 19 first)
+    38       phase ``p`` (1 -> 0 over the current primitive)                [0, 1]
+    39       phase velocity ``u`` (0 -> min -> 0)                           [-a_u/2e, 0]
+    40-42    one-hot current primitive (1, 2, 3)                            {0, 1}
+    =======  ============================================================  ===========
+
+    ``p`` and ``u`` are the exact canonical-system values, unscaled, so a PMNN
+    can compute its phase kernels from them. ``obs_mode="dict"`` gives a
+    ``Dict`` with ``dS`` (38), ``phase`` (2: p, u), ``primitive`` (3, one-hot),
+    ``tactile`` (38 raw counts), ``pose`` (7: actual TCP ``x y z qw qx qy qz``,
+    m), ``wrench`` (6: F/T at the TCP, hand frame, N and N m) and ``time``
+    (1: s since the skill started), all float32.
+
+    Reward (dense; weights are kwargs; ``dt = 0.01`` s)
+    --------------------------------------------------
+    ``r = paint_reward_weight * (paint fraction removed during the step)
+    + flat_contact_reward_weight * flat_contact * dt
+    - misalignment_cost_weight * |roll misalignment in deg| * dt
+    - action_cost_weight * |action|^2 * dt``. The flat-contact and misalignment
+    terms count in primitives 2 and 3 (in contact); the action cost only in
+    coupled primitives. Every term is in ``info`` (``reward_paint``,
+    ``reward_flat_contact``, ``reward_misalignment``, ``reward_action``).
+
+    Success (``info["is_success"]``, separate from the reward, set on the last step)
+    ------------------------------------------------------------------------------
+    At least ``success_paint_fraction`` (0.9) of the path scraped and a mean
+    ``|roll misalignment|`` of at most ``success_misalignment_deg`` (1 deg) over
+    primitive 3. An episode that ends with primitive 2 succeeds when the final
+    misalignment is within ``success_misalignment_deg``.
+
+    Episode end
+    -----------
+    ``terminated`` when the last primitive of ``episode_primitives`` completes;
+    ``truncated`` with ``info["sim_unstable"] = True`` if the physics diverges
+    (never an exception).
+
+    Parameters
+    ----------
+    skill : SkillMemory, str, Path or None
+        The skill, or a skill file; None loads the shipped default.
+    episode_primitives : tuple of int, default (1, 2, 3)
+        Contiguous primitives one episode runs; earlier ones run at reset (the
+        "lead-in"). ``TiltBoardScrapingPrim2-v0`` uses (2,), ``...Prim3-v0`` (3,).
+    coupled_primitives : tuple of int, default (2, 3)
+        Primitives in which the action is applied.
+    coupling : {"roll", "orientation", "pose"}, default "roll"
+    lead_in : {"nominal", "oracle"}, default "oracle"
+        Policy executing the coupled primitives before ``episode_primitives[0]``
+        at reset (Prim3: primitive 2 corrected as in the demonstrations, or not).
+    tilt_distribution : {"uniform", "discrete"}, default "uniform"
+    roll_range_deg : (float, float), default (0, 10)
+        Board roll range of ``"uniform"`` [deg], within [-20, 20].
+    settings_deg : tuple of float, default (0, 2.5, 5, 7.5, 10)
+        Board rolls of ``"discrete"`` [deg].
+    pitch_range_deg : (float, float), default (0, 0)
+        Board pitch, uniform [deg].
+    obs_mode : {"flat", "dict"}, default "flat"
+    tactile_scale : float, default 100
+        Counts per unit of the ``dS`` observation (the coupled primitives' ``dS``
+        spans about +-40 counts at 10 deg).
+    orientation_scale : float, default 60
+        Coupling term per unit action for rotations [rad].
+    position_scale : float, default 1
+        Coupling term per unit action for positions [m] (6.4 mm steady offset).
+    paint_reward_weight, flat_contact_reward_weight : float, default 10, 1
+    misalignment_cost_weight, action_cost_weight : float, default 0.2, 0.1
+    success_paint_fraction : float, default 0.9
+    success_misalignment_deg : float, default 1
+    sim_config : asm_envs.sim.SimConfig, optional
+        Simulator configuration (scene, tactile noise, controllers).
+    render_mode : {"rgb_array", "human"}, optional
+    width, height : int, default 640, 480
+        Size of ``rgb_array`` frames [px].
+    camera : str, default "side"
+        Camera of ``rgb_array`` frames.
+
+    Reset options
+    -------------
+    ``reset(seed=..., options={"roll_deg": r, "pitch_deg": q})`` sets the tilt
+    [deg] (each within [-20, 20]) instead of drawing it.
+
+    Version history
+    ---------------
+    * v0: initial release (asm-envs 0.1).
+    """
+
+    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 100}
+
+    def __init__(
+        self,
+        *,
+        skill: SkillMemory | str | Path | None = None,
+        episode_primitives: tuple[int, ...] = (1, 2, 3),
+        coupled_primitives: tuple[int, ...] = (2, 3),
+        coupling: str = "roll",
+        lead_in: str = "oracle",
+        tilt_distribution: str = "uniform",
+        roll_range_deg: tuple[float, float] = (0.0, 10.0),
+        settings_deg: tuple[float, ...] = (0.0, 2.5, 5.0, 7.5, 10.0),
+        pitch_range_deg: tuple[float, float] = (0.0, 0.0),
+        obs_mode: str = "flat",
+        tactile_scale: float = 100.0,
+        orientation_scale: float = 60.0,
+        position_scale: float = 1.0,
+        paint_reward_weight: float = 10.0,
+        flat_contact_reward_weight: float = 1.0,
+        misalignment_cost_weight: float = 0.2,
+        action_cost_weight: float = 0.1,
+        success_paint_fraction: float = 0.9,
+        success_misalignment_deg: float = 1.0,
+        sim_config: Any = None,
+        render_mode: str | None = None,
+        width: int = 640,
+        height: int = 480,
+        camera: str = "side",
+    ) -> None:
+        self._init_kwargs = {k: v for k, v in locals().items() if k not in ("self", "__class__")}
+        # ---- validation (before building anything)
+        check_choice("coupling", coupling, tuple(COUPLING_DIMS))
+        check_choice("obs_mode", obs_mode, OBS_MODES)
+        check_choice("lead_in", lead_in, _LEAD_INS)
+        if render_mode is not None:
+            check_choice("render_mode", render_mode, self.metadata["render_modes"])
+        ep = check_primitives("episode_primitives", episode_primitives)
+        if list(ep) != list(range(ep[0], ep[-1] + 1)):
+            raise ValueError(f"episode_primitives={episode_primitives!r} is out of range; "
+                             "allowed: contiguous primitives, e.g. (1, 2, 3), (2,), (3,)")
+        self.episode_primitives = ep
+        self.coupled_primitives = check_primitives("coupled_primitives", coupled_primitives,
+                                                   allow_empty=True)
+        self.tilt = TiltDistribution(tilt_distribution, roll_range_deg, settings_deg,
+                                     pitch_range_deg)
+        self.tactile_scale = check_finite("tactile_scale", tactile_scale, low=0.0,
+                                          low_open=True)
+        self.orientation_scale = check_finite("orientation_scale", orientation_scale, low=0.0,
+                                              low_open=True)
+        self.position_scale = check_finite("position_scale", position_scale, low=0.0,
+                                           low_open=True)
+        self.weights = {
+            name: check_finite(name, value, low=0.0)
+            for name, value in (("paint_reward_weight", paint_reward_weight),
+                                ("flat_contact_reward_weight", flat_contact_reward_weight),
+                                ("misalignment_cost_weight", misalignment_cost_weight),
+                                ("action_cost_weight", action_cost_weight))
+        }
+        self.success_paint_fraction = check_finite("success_paint_fraction",
+                                                   success_paint_fraction, low=0.0, high=1.0)
+        self.success_misalignment_deg = check_finite("success_misalignment_deg",
+                                                     success_misalignment_deg, low=0.0)
+        for name, v in (("width", width), ("height", height)):
+            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or not 16 <= v <= 8192:
+                raise ValueError(f"{name}={v!r} is out of range; allowed: integer in [16, 8192]")
+        self.coupling = coupling
+        self.obs_mode = obs_mode
+        self.lead_in = lead_in
+        self.render_mode = render_mode
+        self.width, self.height, self.camera = int(width), int(height), str(camera)
+
+        # ---- skill, integrator, simulator
+        if skill is None:
+            skill = load_default_skill()
+        elif isinstance(skill, (str, Path)):
+            skill = SkillMemory.load(skill)
+        elif not isinstance(skill, SkillMemory):
+            raise ValueError(f"skill={skill!r} is not supported; allowed: a SkillMemory, a skill "
+                             "file path or None")
+        if not skill.has_expected_traces:
+            raise ValueError("skill has no expected tactile traces; allowed: a skill after "
+                             "fit_expected_traces (see asm_envs.skills.build_skill)")
+        self.skill = skill
+        self.stepper = SkillStepper(skill)
+        from asm_envs.sim import ScrapingSim  # heavy (MuJoCo model build); only here
+
+        self.sim = ScrapingSim(sim_config)
+        if abs(self.sim.dt - skill.dt) > 1e-12 or self.sim.tactile_every != skill.tactile_every:
+            raise ValueError(f"sim_config control rate {1 / self.sim.dt:g} Hz / tactile every "
+                             f"{self.sim.tactile_every} steps does not match the skill's "
+                             f"{1 / skill.dt:g} Hz / {skill.tactile_every}")
+        self.substeps = skill.tactile_every
+        self.dt = skill.tactile_dt
+        self.metadata = {**self.metadata, "render_fps": int(round(1.0 / self.dt))}
+
+        # per-primitive tables on the 100 Hz grid: S_expected, p, u
+        self._expected = [skill.expected_tactile(i) for i in (1, 2, 3)]
+        self._phase = []
+        for i, prim in enumerate(skill.primitives, start=1):
+            m = prim.n_steps // self.substeps + 1
+            p, u = skill.phase(i, np.arange(m) * self.dt)
+            self._phase.append((p.tolist(), u.tolist()))
+        self._dims = np.array(COUPLING_DIMS[coupling])
+        self._scales = np.where(self._dims < 3, self.position_scale, self.orientation_scale)
+        self._onehot = np.eye(3, dtype=np.float32)
+        self._dims_l, self._scales_l = self._dims.tolist(), self._scales.tolist()
+        self._n_act = len(self._dims)
+
+        # ---- spaces
+        n_act = len(self._dims)
+        self.action_space = spaces.Box(-1.0, 1.0, (n_act,), dtype=np.float32)
+        ds_lim = 2.0 * (TACTILE_MAX_COUNTS + 1.0) / self.tactile_scale
+        lo = min(float(e.min()) for e in self._expected)
+        hi = max(float(e.max()) for e in self._expected)
+        if lo < -TACTILE_MAX_COUNTS or hi > 2.0 * TACTILE_MAX_COUNTS:
+            raise ValueError(f"skill S_expected spans [{lo:.0f}, {hi:.0f}] counts; allowed: "
+                             f"within [-{TACTILE_MAX_COUNTS:.0f}, {2 * TACTILE_MAX_COUNTS:.0f}]")
+        self._inv_scale = 1.0 / self.tactile_scale
+        self._expected_scaled = [e * self._inv_scale for e in self._expected]
+        self.u_min = u_min(skill)
+        low = np.r_[np.full(N_ELECTRODES, -ds_lim), 0.0, self.u_min - 1e-3, np.zeros(3)]
+        high = np.r_[np.full(N_ELECTRODES, ds_lim), 1.0, 0.0, np.ones(3)]
+        flat = spaces.Box(low.astype(np.float32), high.astype(np.float32), dtype=np.float32)
+        if obs_mode == "flat":
+            self.observation_space = flat
+        else:
+            f32 = np.float32
+            self.observation_space = spaces.Dict({
+                "dS": spaces.Box(-ds_lim, ds_lim, (N_ELECTRODES,), dtype=f32),
+                "phase": spaces.Box(np.array([0.0, self.u_min - 1e-3], f32),
+                                    np.array([1.0, 0.0], f32), dtype=f32),
+                "primitive": spaces.Box(0.0, 1.0, (3,), dtype=f32),
+                "tactile": spaces.Box(0.0, TACTILE_MAX_COUNTS, (N_ELECTRODES,), dtype=f32),
+                "pose": spaces.Box(np.array([-2, -2, -2, -1, -1, -1, -1], f32),
+                                   np.array([2, 2, 2, 1, 1, 1, 1], f32), dtype=f32),
+                "wrench": spaces.Box(-1e4, 1e4, (6,), dtype=f32),
+                "time": spaces.Box(0.0, 1e3, (1,), dtype=f32),
+            })
+        self._viewer = None
+        self._oracle = None
+        self._tilt_deg = (0.0, 0.0)
+        self._ended = True
+        #: Counts resets, so stateful policies notice a new episode.
+        self.episode_id = 0
+
+    # ------------------------------------------------------------------ pickling
+    def __getstate__(self) -> dict:
+        """Configuration only (the MuJoCo state is rebuilt); reset after unpickling."""
+        return {"kwargs": self._init_kwargs, "spec": getattr(self, "spec", None)}
+
+    def __setstate__(self, state: dict) -> None:
+        self.__init__(**state["kwargs"])
+        self.spec = state["spec"]
+
+    # ------------------------------------------------------------------ reset
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        options = dict(options or {})
+        unknown = set(options) - {"roll_deg", "pitch_deg"}
+        if unknown:
+            raise ValueError(f"options has unknown keys {sorted(unknown)}; allowed: "
+                             "'roll_deg', 'pitch_deg'")
+        roll, pitch = self.tilt.sample(self.np_random)
+        if "roll_deg" in options:
+            roll = check_finite("options['roll_deg']", options["roll_deg"], low=-20.0, high=20.0)
+        if "pitch_deg" in options:
+            pitch = check_finite("options['pitch_deg']", options["pitch_deg"], low=-20.0,
+                                 high=20.0)
+        self._tilt_deg = (roll, pitch)
+        self.episode_id += 1
+        sim_seed = int(self.np_random.integers(2**32))
+        self.sim.reset(roll_deg=roll, pitch_deg=pitch, seed=sim_seed)
+        self.stepper.reset()
+        self._ended = False
+        self._clipped_total = 0
+        self._mis_sum = 0.0
+        self._mis_n = 0
+        self._last_paint = 0.0
+        self._zero = np.zeros(len(self._dims))
+        # lead-in: run the primitives before the episode's first one
+        first = self.episode_primitives[0]
+        if first > 1:
+            policy = None
+            if self.lead_in == "oracle" and any(p < first for p in self.coupled_primitives):
+                from asm_envs.envs.policies import OraclePolicy
+
+                policy = OraclePolicy(self)
+            while self.stepper.primitive < first and not self.sim.sim_unstable:
+                a = self._zero if policy is None else policy(None)
+                self._advance(np.clip(np.asarray(a, dtype=np.float64), -1.0, 1.0).tolist())
+            self._last_paint = self.sim.paint_fraction
+        obs = self._observation()
+        info = self._info(reward_terms=(0.0, 0.0, 0.0, 0.0), n_clipped=0, primitive=first,
+                          success=False)
+        if self.render_mode == "human":
+            self.render()
+        return obs, info
+
+    # ------------------------------------------------------------------ step
+    def _advance(self, action: list[float]) -> int:
+        """Run one env step (3 control steps) with a clipped action; returns its primitive."""
+        prim = self.stepper.primitive
+        c = [0.0] * 6
+        if prim in self.coupled_primitives:
+            for d, a, s in zip(self._dims_l, action, self._scales_l, strict=True):
+                c[d] = a * s
+        force = prim >= 2
+        sim, st = self.sim, self.stepper
+        for _ in range(self.substeps):
+            sim.step(st.pose(), force_control=force, roll_compliance=False)
+            st.step(*c)
+            if sim.sim_unstable:
+                break
+        return prim
+
+    def step(self, action):
+        if self._ended:
+            raise RuntimeError("the episode has ended; call reset()")
+        # Python floats: for <= 6 entries this is several times cheaper than numpy calls.
+        try:
+            vals = np.asarray(action, dtype=np.float64).reshape(-1).tolist()
+        except (TypeError, ValueError):
+            raise ValueError(f"action={action!r} is not numeric; allowed: finite values in "
+                             "[-1, 1]") from None
+        if len(vals) != self._n_act:
+            raise ValueError(f"action has shape {np.shape(action)}; allowed: "
+                             f"{self.action_space.shape}")
+        clipped, n_clipped = [], 0
+        for v in vals:
+            if not math.isfinite(v):
+                raise ValueError(f"action={np.asarray(action)!r} contains NaN or inf; allowed: "
+                                 "finite values in [-1, 1]")
+            c = -1.0 if v < -1.0 else (1.0 if v > 1.0 else v)
+            n_clipped += c != v
+            clipped.append(c)
+        self._clipped_total += n_clipped
+        prim = self._advance(clipped)
+        sim = self.sim
+        paint = sim.paint_fraction
+        mis = sim.misalignment_deg
+        r_paint, r_flat, r_mis, r_act = self.reward_terms(
+            paint - self._last_paint, sim.flat_contact_fraction, mis, clipped, prim)
+        self._last_paint = paint
+        if prim == 3:
+            self._mis_sum += abs(mis)
+            self._mis_n += 1
+        unstable = bool(sim.sim_unstable)
+        last = self.episode_primitives[-1]
+        terminated = (not unstable) and (self.stepper.done or self.stepper.primitive > last)
+        success = False
+        if terminated:
+            if last == 3:
+                mean_mis = self._mis_sum / max(1, self._mis_n)
+                success = (paint >= self.success_paint_fraction
+                           and mean_mis <= self.success_misalignment_deg)
+            else:
+                success = abs(mis) <= self.success_misalignment_deg
+        self._ended = terminated or unstable
+        reward = r_paint + r_flat + r_mis + r_act
+        obs = self._observation()
+        info = self._info((r_paint, r_flat, r_mis, r_act), n_clipped, prim, success)
+        if self.render_mode == "human":
+            self.render()
+        return obs, float(reward), terminated, unstable, info
+
+    # ------------------------------------------------------------------ observation
+    def _obs_index(self) -> tuple[int, int]:
+        """(primitive, 100 Hz sample) the observation refers to."""
+        st = self.stepper
+        last = self.episode_primitives[-1]
+        if st.done or st.primitive > last:
+            p = min(last, 3)
+            return p, self.skill.primitives[p - 1].n_steps // self.substeps
+        return st.primitive, st.k // self.substeps
+
+    def observation_from_tactile(self, tactile: np.ndarray, primitive: int, sample: int
+                                 ) -> np.ndarray:
+        """The flat observation for given electrode counts at a point of the skill.
+
+        The env's own observation function, exposed so that recorded demos can be put in
+        the env's observation space (the Minari export does this).
+
+        Parameters
+        ----------
+        tactile : ndarray, shape (38,)
+            Electrode counts.
+        primitive : {1, 2, 3}
+            Current primitive.
+        sample : int
+            100 Hz sample index since the primitive started (0 = its first step).
+
+        Returns
+        -------
+        ndarray of float32, shape (43,)
+        """
+        if primitive not in (1, 2, 3):
+            raise ValueError(f"primitive={primitive!r} is out of range; allowed: 1, 2, 3")
+        n = len(self._phase[primitive - 1][0])
+        if not 0 <= sample < n:
+            raise ValueError(f"sample={sample!r} is out of range; allowed: [0, {n})")
+        return self._flat_observation(np.asarray(tactile), primitive, sample)
+
+    def _flat_observation(self, tac: np.ndarray, prim: int, j: int) -> np.ndarray:
+        # tactile in [0, 4095] and S_expected within the checked table range keep dS
+        # inside the space bounds, so no per-step clip is needed
+        obs = np.empty(N_ELECTRODES + 5, dtype=np.float32)
+        obs[:N_ELECTRODES] = tac * self._inv_scale - self._expected_scaled[prim - 1][j]
+        obs[N_ELECTRODES] = self._phase[prim - 1][0][j]
+        obs[N_ELECTRODES + 1] = self._phase[prim - 1][1][j]
+        obs[N_ELECTRODES + 2:] = self._onehot[prim - 1]
+        return obs
+
+    def _observation(self):
+        prim, j = self._obs_index()
+        tac = self.sim.tactile
+        flat = self._flat_observation(tac, prim, j)
+        if self.obs_mode == "flat":
+            return flat
+        pose = np.nan_to_num(self.sim.pose, nan=0.0, posinf=2.0, neginf=-2.0)
+        pose[:3] = np.clip(pose[:3], -2.0, 2.0)
+        wrench = np.clip(np.nan_to_num(self.sim.wrench), -1e4, 1e4)
+        return {
+            "dS": flat[:N_ELECTRODES].copy(),
+            "phase": flat[N_ELECTRODES:N_ELECTRODES + 2].copy(),
+            "primitive": self._onehot[prim - 1].copy(),
+            "tactile": tac.astype(np.float32),
+            "pose": pose.astype(np.float32),
+            "wrench": wrench.astype(np.float32),
+            "time": np.array([self.sim.time], dtype=np.float32),
+        }
+
+    def reward_terms(self, paint_delta: float, flat_contact: float, misalignment_deg: float,
+                     action, primitive: int) -> tuple[float, float, float, float]:
+        """The four reward terms of one step (see the class docstring), from its metrics.
+
+        Parameters
+        ----------
+        paint_delta : float
+            Fraction of the path's paint removed during the step.
+        flat_contact : float
+            Flat-contact fraction of the edge after the step.
+        misalignment_deg : float
+            Roll misalignment of the blade after the step [deg].
+        action : sequence of float
+            The (clipped) action of the step.
+        primitive : int
+            The primitive the step ran in.
+
+        Returns
+        -------
+        (paint, flat_contact, misalignment, action) : tuple of float
+        """
+        w = self.weights
+        contact = primitive >= 2
+        r_paint = w["paint_reward_weight"] * paint_delta
+        r_flat = w["flat_contact_reward_weight"] * flat_contact * self.dt if contact else 0.0
+        r_mis = -w["misalignment_cost_weight"] * abs(misalignment_deg) * self.dt \
+            if contact else 0.0
+        r_act = -w["action_cost_weight"] * sum(float(c) * float(c) for c in action) * self.dt \
+            if primitive in self.coupled_primitives else 0.0
+        return r_paint, r_flat, r_mis, r_act
+
+    def _info(self, reward_terms, n_clipped: int, primitive: int, success: bool) -> dict:
+        sim = self.sim
+        r_paint, r_flat, r_mis, r_act = reward_terms
+        return {
+            "roll_misalignment_deg": float(sim.misalignment_deg),
+            "paint_removed": float(sim.paint_fraction),
+            "flat_contact": float(sim.flat_contact_fraction),
+            "tilt_deg": self._tilt_deg[0],
+            "pitch_deg": self._tilt_deg[1],
+            "primitive": int(primitive),
+            "is_success": bool(success),
+            "reward_paint": float(r_paint),
+            "reward_flat_contact": float(r_flat),
+            "reward_misalignment": float(r_mis),
+            "reward_action": float(r_act),
+            "sim_unstable": bool(sim.sim_unstable),
+            "action_clipped": int(n_clipped),
+            "action_clipped_total": int(self._clipped_total),
+            "time": float(sim.time),
+        }
+
+    # ------------------------------------------------------------------ privileged
+    def privileged_state(self) -> dict[str, float]:
+        """Ground truth for reference controllers (the oracle); not part of the observation.
+
+        Returns
+        -------
+        dict
+            ``roll``, ``pitch``: board tilt [rad]; ``misalignment``: true roll
+            misalignment of the blade [rad]; ``goal_offset``: (3,) rotation vector
+            [rad] of the evolving goal relative to the primitive's steady-state goal
+            (what the DMP's own spring still pulls towards); ``primitive``; ``coupled``;
+            ``time_coupled``: time since the first coupled primitive of the skill started
+            [s] (lead-in included; 0 before it).
+        """
+        st = self.stepper
+        prim = st.primitive
+        t_couple = 0.0
+        if self.coupled_primitives:
+            start = self.skill.primitive_starts()[self.coupled_primitives[0] - 1]
+            t_couple = max(0.0, self.sim.time - start * self.skill.dt)
+        return {
+            "time_coupled": t_couple,
+            "roll": math.radians(self._tilt_deg[0]),
+            "pitch": math.radians(self._tilt_deg[1]),
+            "misalignment": math.radians(self.sim.misalignment_deg),
+            "goal_offset": st.goal_offset(),
+            "primitive": prim,
+            "coupled": prim in self.coupled_primitives and not st.done,
+        }
+
+    def decode_observation(self, obs) -> tuple[np.ndarray, float, float, int]:
+        """``(dS [counts] (38,) float64, p, u, primitive)`` from a flat or dict observation.
+
+        The inverse of the observation scaling, for feedback models that work in the
+        paper's units (e.g. a PMNN trained on ``dS`` in counts with its own phase kernels).
+        """
+        if isinstance(obs, dict):
+            ds, (p, u), onehot = obs["dS"], obs["phase"], obs["primitive"]
+        else:
+            obs = np.asarray(obs)
+            ds, p, u, onehot = (obs[:N_ELECTRODES], obs[N_ELECTRODES], obs[N_ELECTRODES + 1],
+                                obs[N_ELECTRODES + 2:])
+        return (np.asarray(ds, dtype=np.float64) * self.tactile_scale, float(p), float(u),
+                int(np.argmax(onehot)) + 1)
+
+    def coupling_from_action(self, action: np.ndarray) -> np.ndarray:
+        """The 6-D coupling ``[pos x y z (m), rot x y z (rad)]`` an action applies."""
+        c = np.zeros(6)
+        c[self._dims] = np.clip(np.asarray(action, dtype=np.float64), -1, 1) * self._scales
+        return c
+
+    def action_from_coupling(self, coupling: np.ndarray) -> np.ndarray:
+        """Inverse of :meth:`coupling_from_action` for the coupled dims (float32, unclipped)."""
+        c = np.asarray(coupling, dtype=np.float64).reshape(6)
+        return (c[self._dims] / self._scales).astype(np.float32)
+
+    # ------------------------------------------------------------------ render
+    def render(self):
+        if self.render_mode is None:
+            gym.logger.warn("render() called without a render_mode; pass render_mode="
+                            "'rgb_array' or 'human' to the constructor")
+            return None
+        if self.render_mode == "rgb_array":
+            return self.sim.render(camera=self.camera, width=self.width, height=self.height)
+        if self._viewer is None:
+            if sys.platform.startswith("linux") and not (os.environ.get("DISPLAY")
+                                                         or os.environ.get("WAYLAND_DISPLAY")):
+                raise RuntimeError("render_mode='human' needs a display (DISPLAY or "
+                                   "WAYLAND_DISPLAY is unset); use render_mode='rgb_array' "
+                                   "headless")
+            import mujoco.viewer  # the interactive viewer (paint is drawn in rgb_array only)
+
+            self._viewer = mujoco.viewer.launch_passive(self.sim.model, self.sim.data)
+        self._viewer.sync()
+        return None
+
+    def close(self) -> None:
+        if self._viewer is not None:
+            self._viewer.close()
+            self._viewer = None
+        if getattr(self, "sim", None) is not None:
+            self.sim.close()

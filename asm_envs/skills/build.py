@@ -1,0 +1,118 @@
+"""Build the default skill (pipeline steps 1-4) and load the shipped one."""
+
+from __future__ import annotations
+
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+from tqdm.auto import tqdm
+
+from asm_envs.skills.memory import SkillMemory
+
+__all__ = ["DEFAULT_SKILL_FILE", "build_skill", "default_skill_path", "load_default_skill",
+           "unroll_plan"]
+
+DEFAULT_SKILL_FILE = "default_skill.npz"
+#: SeedSequence tag of the expected-trace unrolls (the nominal demos use tag 0 =
+#: the first setting of collect_demos), so the two streams never share seeds.
+_UNROLL_STREAM = 1_000
+
+
+def unroll_plan(skill: SkillMemory, n_unrolls: int, seed: int, *, sim=None,
+                roll_deg: float = 0.0, progress: bool = False) -> list:
+    """Execute the skill's nominal plan ``n_unrolls`` times with the z force control on.
+
+    Parameters
+    ----------
+    skill : SkillMemory
+    n_unrolls : int
+        Number of executions (>= 1).
+    seed : int
+        Master seed; unroll ``k`` runs with a seed derived from ``(seed, 1000, k)``.
+    sim : ScrapingSim, optional
+        Simulator to reuse.
+    roll_deg : float
+        Board roll [deg].
+    progress : bool
+        Show a tqdm bar.
+
+    Returns
+    -------
+    list of Demo
+        Recorded as ``mode="nominal"``: force control from primitive 2, no roll
+        compliance, no teacher.
+    """
+    from asm_envs.demos import run_episode
+    from asm_envs.sim import ScrapingSim
+
+    if isinstance(n_unrolls, bool) or int(n_unrolls) != n_unrolls or n_unrolls < 1:
+        raise ValueError(f"n_unrolls={n_unrolls!r} is out of range; allowed: integer >= 1")
+    sim = sim if sim is not None else ScrapingSim()
+    plan = skill.plan()
+    out = []
+    for k in tqdm(range(int(n_unrolls)), disable=not progress, desc="expected-trace unrolls",
+                  unit="unroll"):
+        ss = np.random.SeedSequence([int(seed), _UNROLL_STREAM, k])
+        ep_seed = int(ss.generate_state(1, dtype=np.uint32)[0])
+        demo = run_episode(sim, plan, roll_deg=roll_deg, seed=ep_seed, trial=k, mode="nominal")
+        if demo.sim_unstable:
+            raise RuntimeError(f"unroll {k} (seed {ep_seed}) went numerically unstable")
+        out.append(demo)
+    return out
+
+
+def build_skill(seed: int = 0, n_demos: int = 15, progress: bool = True, sim=None,
+                *, n_unrolls: int | None = None, n_basis: int = 25) -> SkillMemory:
+    """Run pipeline steps 1-4 and return the fitted skill.
+
+    1. ``n_demos`` nominal demos at 0 deg (:func:`asm_envs.demos.collect_demos`);
+    2. their ZVC segmentation (done by the demo collection);
+    3. :meth:`SkillMemory.fit` of the per-primitive position and quaternion DMPs;
+    4. ``n_unrolls`` (default ``n_demos``) unrolls of the nominal plan at 0 deg with the
+       z force control on, and :meth:`SkillMemory.fit_expected_traces`.
+
+    Parameters
+    ----------
+    seed : int
+        Master seed of the demos and unrolls.
+    n_demos : int
+        Nominal demos (the paper: 15).
+    progress : bool
+        Show tqdm bars.
+    sim : ScrapingSim, optional
+        Simulator to reuse (default: a new default one).
+    n_unrolls : int, optional
+        Expected-trace unrolls (default ``n_demos``).
+    n_basis : int
+        Basis functions per DMP.
+    """
+    from asm_envs.demos import collect_demos
+    from asm_envs.sim import ScrapingSim
+
+    sim = sim if sim is not None else ScrapingSim()
+    demos = collect_demos((0.0,), n_demos=n_demos, seed=seed, mode="nominal",
+                          progress=progress, sim=sim)
+    bad = [d.trial for d in demos if d.sim_unstable]
+    if bad:
+        raise RuntimeError(f"nominal demos {bad} went numerically unstable")
+    skill = SkillMemory.fit(demos, n_basis=n_basis,
+                            metadata={"seed": int(seed), "n_demos": int(n_demos)})
+    n_unrolls = n_demos if n_unrolls is None else n_unrolls
+    unrolls = unroll_plan(skill, n_unrolls, seed, sim=sim, progress=progress)
+    skill.fit_expected_traces(unrolls)
+    return skill
+
+
+def default_skill_path() -> Path:
+    """Path of the shipped default skill file (package data)."""
+    return Path(str(resources.files("asm_envs") / "data" / DEFAULT_SKILL_FILE))
+
+
+def load_default_skill() -> SkillMemory:
+    """Load the shipped default skill (regenerate it with ``scripts/fit_skill.py``)."""
+    path = default_skill_path()
+    if not path.exists():
+        raise FileNotFoundError(f"default skill file {str(path)!r} is missing; regenerate it "
+                                "with: python scripts/fit_skill.py --out " + str(path))
+    return SkillMemory.load(path)

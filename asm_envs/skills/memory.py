@@ -1,0 +1,435 @@
+"""Associative skill memory: per-primitive DMPs plus the expected sensor traces.
+
+Pipeline steps 3 and 4 of DESIGN.md (Sutanto et al., ICRA 2018, Sec. "Learning
+Pipeline Details"):
+
+* **Nominal DMPs.** Each nominal demo is split into its three primitives by its
+  ZVC ``segments``; per primitive, one 3-D position :class:`~asm_envs.dmp.DMP`
+  and one :class:`~asm_envs.dmp.QuaternionDMP` are fitted to all demos at once.
+* **Expected sensor traces.** The nominal plan is unrolled at 0 deg with the z
+  force control on; the tactile traces of those unrolls are split by the *plan*
+  boundaries (known exactly, so phase-aligned by construction) and each of the
+  38 electrodes becomes one dimension of a 38-D sensor-trace DMP on the same
+  canonical system, with ``tau`` the primitive's ``tau``. Rolling it out gives
+  ``S_expected(p)``.
+
+Timing convention
+-----------------
+Each primitive's ``tau`` is the mean demo duration rounded to a whole number of
+tactile periods, so that a primitive spans ``N_i = tau_i / dt`` control steps
+with ``N_i`` a multiple of ``tactile_dt / dt`` (= 3). The primitive boundaries
+of the plan then fall on tactile samples and on 100 Hz env steps: the tactile
+sample taken ``j`` tactile periods after a primitive starts is exactly at phase
+``p(j tactile_dt)``. Primitive ``i`` occupies plan steps ``[s_i, s_i + N_i)``
+and primitive ``i + 1`` starts from the DMP state at ``t = tau_i``; the plan
+has one extra final sample (primitive 3 at ``t = tau_3``), so a recorded unroll
+also carries the tactile sample at the very end.
+
+Sensor-trace DMPs start at rest at the mean first sample. Their initial evolving
+goal ``g_0`` is not set by the Nemec & Ude rule, which would amplify the tactile
+noise through second differences (about 10^3 x); it is fitted by least squares
+together with the weights, in trajectory space (see :func:`_fit_sensor_dmp`):
+the rollout is linear in both, and the goal term lets the DMP follow the fast
+tactile rise at a primitive's start, where the forcing term vanishes with ``u``.
+All unrolls have the same length, so the fit is to their mean trace.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from asm_envs.demos.demonstrator import Plan
+from asm_envs.dmp import DMP, CanonicalSystem, QuaternionDMP
+from asm_envs.dmp.dmp import ridge_solve
+
+__all__ = ["N_ELECTRODES", "N_PRIMITIVES", "PrimitiveSkill", "SkillMemory"]
+
+N_PRIMITIVES = 3
+N_ELECTRODES = 38
+_DIMS = ("orientation", "position")
+
+
+@dataclass
+class PrimitiveSkill:
+    """One movement primitive of the skill.
+
+    Attributes
+    ----------
+    pos : DMP
+        3-D position DMP of the tool centre point [m].
+    quat : QuaternionDMP
+        Orientation DMP (w, x, y, z).
+    sensor : DMP or None
+        38-D expected-tactile DMP [counts] on the same canonical system, sampled at
+        the tactile period; None until :meth:`SkillMemory.fit_expected_traces`.
+    n_steps : int
+        Control steps of the primitive, ``N = tau / dt`` (a multiple of the
+        tactile decimation).
+    sensor_g0 : ndarray or None, shape (38,)
+        Initial evolving goal of the sensor DMP [counts] (fitted, see
+        :func:`_fit_sensor_dmp`); the sensor DMP starts at rest at ``sensor.y0``.
+    """
+
+    pos: DMP
+    quat: QuaternionDMP
+    sensor: DMP | None
+    n_steps: int
+    sensor_g0: np.ndarray | None = None
+
+    @property
+    def tau(self) -> float:
+        """Time constant = duration of the primitive [s]."""
+        return float(self.pos.tau)
+
+    @property
+    def canonical(self) -> CanonicalSystem:
+        """The canonical system shared by the three DMPs."""
+        return self.pos.cs
+
+
+class SkillMemory:
+    """The learned scraping skill: three primitives with their expected tactile traces.
+
+    Build it with :meth:`fit` (or :func:`asm_envs.skills.build_skill`), store it
+    with :meth:`save` / :meth:`load`.
+
+    Parameters
+    ----------
+    primitives : sequence of PrimitiveSkill
+        The three primitives, in execution order.
+    dt : float
+        Control / pose period [s] (1/300).
+    tactile_dt : float
+        Tactile period [s] (1/100); an integer multiple of ``dt``.
+    metadata : dict, optional
+        Free-form provenance (seed, number of demos, ...); JSON-serialisable.
+
+    Attributes
+    ----------
+    primitives : tuple of PrimitiveSkill
+    dt, tactile_dt : float
+    tactile_every : int
+        ``tactile_dt / dt``.
+    start_pose : ndarray, shape (7,)
+        Start of primitive 1 (mean over the nominal demos) ``[x y z qw qx qy qz]``.
+    """
+
+    def __init__(self, primitives: Sequence[PrimitiveSkill], dt: float, tactile_dt: float,
+                 metadata: dict | None = None) -> None:
+        self.primitives = tuple(primitives)
+        if len(self.primitives) != N_PRIMITIVES:
+            raise ValueError(f"primitives has {len(self.primitives)} entries; allowed: "
+                             f"{N_PRIMITIVES}")
+        self.dt = float(dt)
+        self.tactile_dt = float(tactile_dt)
+        self.tactile_every = _decimation(self.dt, self.tactile_dt)
+        for i, prim in enumerate(self.primitives):
+            if prim.n_steps % self.tactile_every:
+                raise ValueError(f"primitive {i + 1} has n_steps={prim.n_steps}; allowed: a "
+                                 f"multiple of tactile_every={self.tactile_every}")
+        self.metadata = dict(metadata or {})
+        self._expected: list[np.ndarray | None] = [None] * N_PRIMITIVES
+        self._plan: Plan | None = None
+
+    # ------------------------------------------------------------------ fitting
+    @classmethod
+    def fit(cls, nominal_demos: Sequence, expected_unrolls: Sequence | None = None, *,
+            n_basis: int = 25, alpha: float = 25.0, alpha_u: float = 25.0,
+            width_scale: float = 0.55, dt: float | None = None,
+            tactile_dt: float | None = None, metadata: dict | None = None) -> SkillMemory:
+        """Fit the per-primitive position and quaternion DMPs (pipeline step 3).
+
+        Parameters
+        ----------
+        nominal_demos : sequence of Demo
+            Nominal demonstrations (0 deg); each is split by its ``segments``.
+        expected_unrolls : sequence of Demo, optional
+            Unrolls of this skill's nominal plan; if given, :meth:`fit_expected_traces`
+            is called with them. (They can only exist after the plan does, so usually
+            this is a second call; see :func:`asm_envs.skills.build_skill`.)
+        n_basis : int, default 25
+            Basis functions per DMP (and phase kernels of the PMNNs).
+        alpha, alpha_u, width_scale : float
+            DMP gain a, canonical gain a_u and basis width scale (see
+            :class:`~asm_envs.dmp.CanonicalSystem`).
+        dt, tactile_dt : float, optional
+            Pose and tactile periods [s]; default from the demos' time stamps.
+        metadata : dict, optional
+            Provenance stored with the skill.
+
+        Returns
+        -------
+        SkillMemory
+        """
+        demos = list(nominal_demos)
+        if not demos:
+            raise ValueError("nominal_demos is empty; allowed: at least 1 demo")
+        bad = [k for k, d in enumerate(demos) if getattr(d, "sim_unstable", False)]
+        if bad:
+            raise ValueError(f"nominal_demos {bad} are marked sim_unstable; discard them first")
+        dt = _period("dt", dt, demos[0].t_pose)
+        tactile_dt = _period("tactile_dt", tactile_dt, demos[0].t_tactile)
+        every = _decimation(dt, tactile_dt)
+        cs = CanonicalSystem(n_basis=n_basis, alpha_u=alpha_u, width_scale=width_scale)
+        prims = []
+        for i in range(N_PRIMITIVES):
+            segs = [d.pose[d.primitive_slice(i)] for d in demos]
+            short = [k for k, s in enumerate(segs) if s.shape[0] < 20]
+            if short:
+                raise ValueError(f"primitive {i + 1} of demos {short} has < 20 pose samples; "
+                                 "check the segmentation")
+            pos = DMP(3, alpha=alpha, canonical=cs).fit([s[:, :3] for s in segs], dt)
+            quat = QuaternionDMP(alpha=alpha, canonical=cs).fit([s[:, 3:] for s in segs], dt)
+            # Round tau to whole tactile periods (see the module docstring).
+            n = every * max(1, round(pos.tau / (every * dt)))
+            pos.tau = quat.tau = n * dt
+            prims.append(PrimitiveSkill(pos=pos, quat=quat, sensor=None, n_steps=n))
+        meta = {"n_nominal_demos": len(demos)}
+        meta.update(metadata or {})
+        skill = cls(prims, dt, tactile_dt, meta)
+        if expected_unrolls is not None:
+            skill.fit_expected_traces(expected_unrolls)
+        return skill
+
+    def fit_expected_traces(self, unrolls: Sequence) -> None:
+        """Fit ``S_expected`` from unrolls of this skill's nominal plan (pipeline step 4).
+
+        Parameters
+        ----------
+        unrolls : sequence of Demo
+            Executions of :meth:`plan` at 0 deg with the z force control on (no roll
+            compliance), e.g. from :func:`asm_envs.demos.run_episode`. Each is split
+            by the plan boundaries; primitive ``i`` uses the tactile samples at plan
+            steps ``s_i, s_i + 3, ..., s_i + N_i`` (both ends included).
+        """
+        unrolls = list(unrolls)
+        if not unrolls:
+            raise ValueError("unrolls is empty; allowed: at least 1 unroll")
+        starts = self.primitive_starts()
+        for k, d in enumerate(unrolls):
+            if getattr(d, "sim_unstable", False):
+                raise ValueError(f"unrolls[{k}] is marked sim_unstable; discard it first")
+            if tuple(int(b) for b in d.plan_boundaries) != tuple(starts[1:3]):
+                raise ValueError(f"unrolls[{k}].plan_boundaries={tuple(d.plan_boundaries)} do "
+                                 f"not match this skill's plan {tuple(starts[1:3])}; unroll "
+                                 "SkillMemory.plan()")
+        for i, prim in enumerate(self.primitives):
+            m = prim.n_steps // self.tactile_every + 1
+            j0 = starts[i] // self.tactile_every
+            traces = []
+            for k, d in enumerate(unrolls):
+                tr = np.asarray(d.tactile, dtype=np.float64)[j0:j0 + m]
+                t = np.asarray(d.t_tactile)[j0:j0 + m]
+                t_ref = (starts[i] + np.arange(m) * self.tactile_every) * self.dt
+                if tr.shape != (m, N_ELECTRODES) or not np.allclose(t, t_ref, atol=1e-6):
+                    raise ValueError(f"unrolls[{k}] lacks the tactile samples of primitive "
+                                     f"{i + 1} (need {m} samples from t={t_ref[0]:.4f} s at "
+                                     f"{self.tactile_dt} s); was it cut short?")
+                traces.append(tr)
+            prim.sensor, prim.sensor_g0 = _fit_sensor_dmp(
+                traces, prim.canonical, self.tactile_dt, prim.tau, prim.pos.alpha)
+        self.metadata["n_expected_unrolls"] = len(unrolls)
+        self._expected = [None] * N_PRIMITIVES
+
+    # ------------------------------------------------------------------ queries
+    @property
+    def has_expected_traces(self) -> bool:
+        """True once every primitive has its sensor-trace DMP."""
+        return all(p.sensor is not None for p in self.primitives)
+
+    @property
+    def start_pose(self) -> np.ndarray:
+        """Mean start of primitive 1 ``[x y z qw qx qy qz]`` [m] (a new array)."""
+        p = self.primitives[0]
+        return np.concatenate([p.pos.y0, p.quat.Q0])
+
+    def primitive_starts(self) -> tuple[int, int, int, int]:
+        """Plan steps ``(0, s_2, s_3, s_3 + N_3)`` where primitives 2 and 3 start and 3 ends."""
+        n = [p.n_steps for p in self.primitives]
+        return (0, n[0], n[0] + n[1], n[0] + n[1] + n[2])
+
+    def _check_primitive(self, primitive: int) -> PrimitiveSkill:
+        if isinstance(primitive, bool) or primitive not in (1, 2, 3):
+            raise ValueError(f"primitive={primitive!r} is out of range; allowed: 1, 2, 3")
+        return self.primitives[int(primitive) - 1]
+
+    def plan(self) -> Plan:
+        """Nominal desired-pose plan: primitives 1-3 unrolled in sequence at ``dt``.
+
+        Each primitive starts from the previous one's state at ``t = tau`` (position,
+        velocity, acceleration; the evolving goal starts by the Nemec & Ude rule of the
+        DMP core), so the plan is continuous. ``boundaries`` are the first steps of
+        primitives 2 and 3; the plan has ``N_1 + N_2 + N_3 + 1`` steps (the last one is
+        primitive 3 at ``t = tau_3``). Computed once and cached.
+
+        Returns
+        -------
+        Plan
+        """
+        if self._plan is None:
+            pieces = []
+            y0 = dy0 = ddy0 = None
+            Q0 = w0 = dw0 = None
+            for i, prim in enumerate(self.primitives):
+                n = prim.n_steps + 1
+                tp = prim.pos.rollout(n, self.dt, y0=y0, dy0=dy0, ddy0=ddy0)
+                tq = prim.quat.rollout(n, self.dt, Q0=Q0, omega0=w0, domega0=dw0)
+                piece = np.concatenate([tp.y, tq.Q], axis=1)
+                pieces.append(piece if i == N_PRIMITIVES - 1 else piece[:-1])
+                y0, dy0, ddy0 = tp.y[-1], tp.dy[-1], tp.ddy[-1]
+                Q0, w0, dw0 = tq.Q[-1], tq.omega[-1], tq.domega[-1]
+            s = self.primitive_starts()
+            self._plan = Plan(np.concatenate(pieces), boundaries=(s[1], s[2]))
+        return self._plan
+
+    def expected_tactile(self, primitive: int) -> np.ndarray:
+        """``S_expected`` of a primitive at the tactile rate [counts].
+
+        Parameters
+        ----------
+        primitive : {1, 2, 3}
+
+        Returns
+        -------
+        ndarray, shape (N_i / 3 + 1, 38), float64
+            Samples at ``t = 0, tactile_dt, ..., tau_i`` since the primitive's start
+            (both ends included; the last one is the next primitive's first).
+        """
+        prim = self._check_primitive(primitive)
+        if prim.sensor is None:
+            raise ValueError("this skill has no expected traces yet; call "
+                             "fit_expected_traces(unrolls) first")
+        i = int(primitive) - 1
+        if self._expected[i] is None:
+            m = prim.n_steps // self.tactile_every + 1
+            out = prim.sensor.rollout(m, self.tactile_dt, g0=prim.sensor_g0).y
+            out.setflags(write=False)
+            self._expected[i] = out
+        return self._expected[i]
+
+    def phase(self, primitive: int, t: np.ndarray | float) -> tuple[np.ndarray, np.ndarray]:
+        """Phase ``p`` and phase velocity ``u`` at times ``t`` [s] since the primitive's start."""
+        prim = self._check_primitive(primitive)
+        return prim.canonical.phase(t, prim.tau)
+
+    def coupling_target(self, pose: np.ndarray, primitive: int, *,
+                        dims: str = "orientation") -> np.ndarray:
+        """Target coupling term along a demonstrated pose segment of one primitive.
+
+        ``C_target = -a (b 2 log(Qg o Q^*) - tau omega) + tau^2 domega - f`` (eq.
+        OriDMPCouplingTermExtraction) against the primitive's nominal forcing term,
+        with its ``tau`` and steady-state goal; the evolving goal starts by the Nemec &
+        Ude rule from the segment's first samples. ``dims="position"`` gives the
+        position analogue.
+
+        Parameters
+        ----------
+        pose : ndarray, shape (n, 7)
+            Pose samples ``[x y z qw qx qy qz]`` at ``dt`` from the primitive's start.
+        primitive : {1, 2, 3}
+        dims : {"orientation", "position"}
+
+        Returns
+        -------
+        ndarray, shape (n, 3)
+            [rad] (orientation) or [m] (position): units of ``tau^2`` times the
+            angular / linear acceleration.
+        """
+        prim = self._check_primitive(primitive)
+        if dims not in _DIMS:
+            raise ValueError(f"dims={dims!r} is not supported; allowed: {_DIMS}")
+        pose = np.asarray(pose, dtype=np.float64)
+        if pose.ndim != 2 or pose.shape[1] != 7:
+            raise ValueError(f"pose has shape {pose.shape}; allowed: (n, 7)")
+        if dims == "orientation":
+            return prim.quat.coupling_target(pose[:, 3:], self.dt, tau=prim.tau)
+        return prim.pos.coupling_target(pose[:, :3], self.dt, tau=prim.tau)
+
+    # ------------------------------------------------------------------ files
+    def save(self, path) -> None:
+        """Write the skill to a versioned ``.npz`` file (atomically, no pickle)."""
+        from asm_envs.skills.io import save_skill
+
+        save_skill(self, path)
+
+    @classmethod
+    def load(cls, path) -> SkillMemory:
+        """Read a skill written by :meth:`save`; unknown versions raise ValueError."""
+        from asm_envs.skills.io import load_skill
+
+        return load_skill(path)
+
+    def digest(self) -> str:
+        """sha256 (hex) of the saved content: the arrays, names and dtypes, not zip bytes."""
+        from asm_envs.skills.io import content_digest, skill_to_arrays
+
+        return content_digest(skill_to_arrays(self))
+
+    def __repr__(self) -> str:
+        taus = ", ".join(f"{p.tau:.2f}" for p in self.primitives)
+        return (f"SkillMemory(tau=[{taus}] s, dt={self.dt:.6g}, tactile_dt={self.tactile_dt:.6g},"
+                f" expected_traces={self.has_expected_traces})")
+
+
+def _period(name: str, value: float | None, times: np.ndarray) -> float:
+    if value is not None:
+        v = float(value)
+        if not (math.isfinite(v) and v > 0):
+            raise ValueError(f"{name}={value!r} is out of range; allowed: > 0")
+        return v
+    times = np.asarray(times, dtype=np.float64)
+    if times.shape[0] < 2:
+        raise ValueError(f"cannot infer {name} from {times.shape[0]} time stamps; pass {name}")
+    return float(np.median(np.diff(times)))
+
+
+def _decimation(dt: float, tactile_dt: float) -> int:
+    r = tactile_dt / dt
+    if round(r) < 1 or abs(r - round(r)) > 1e-6:
+        raise ValueError(f"tactile_dt={tactile_dt!r} is out of range; allowed: an integer "
+                         f"multiple of dt={dt!r}")
+    return int(round(r))
+
+
+def _fit_sensor_dmp(traces: list[np.ndarray], cs: CanonicalSystem, dt: float, tau: float,
+                    alpha: float, ridge: float = 1e-9) -> tuple[DMP, np.ndarray]:
+    """38-D sensor DMP started at rest, weights and initial goal fitted in trajectory space.
+
+    The rollout from rest at ``y_0`` (the mean first sample) towards ``G`` (the mean
+    last sample) is linear in the initial evolving goal ``g_0`` and the weights ``w``:
+    ``y = y_base + R [g_0; w]``, with ``R`` (m, 1 + N) the responses of the DMP core's
+    rollout to a unit ``g_0`` and to each unit weight. Minimising the *trajectory*
+    error ``|y - mean trace|^2`` (not the forcing-term residual, which weights the
+    fast tactile transients by 1/dt^2) gives the best ``S_expected`` this DMP can
+    represent. ``g_0`` is free because the forcing term vanishes at ``u = 0``; the
+    goal term is what follows the fast rise at a primitive's start (tactile reacts
+    to the hand's acceleration). Returns the DMP and ``g_0`` (38,).
+    """
+    n_basis = cs.n_basis
+    m = traces[0].shape[0]
+    mean = np.mean(traces, axis=0)
+    y0, goal = mean[0], mean[-1]
+    base = DMP(N_ELECTRODES, alpha=alpha, canonical=cs).rollout(
+        m, dt, y0=y0, goal=goal, tau=tau, g0=np.zeros(N_ELECTRODES)).y
+    resp = DMP(1 + n_basis, alpha=alpha, canonical=cs)
+    resp.weights = np.concatenate([np.zeros((n_basis, 1)), np.eye(n_basis)], axis=1)
+    g0_unit = np.zeros(1 + n_basis)
+    g0_unit[0] = 1.0
+    R = resp.rollout(m, dt, y0=np.zeros(1 + n_basis), goal=np.zeros(1 + n_basis), tau=tau,
+                     g0=g0_unit).y
+    # Scale columns to unit norm so the ridge acts evenly, then undo the scaling.
+    norms = np.linalg.norm(R, axis=0)
+    norms[norms == 0.0] = 1.0
+    sol = ridge_solve(R / norms, mean - base, ridge) / norms[:, None]
+    dmp = DMP(N_ELECTRODES, alpha=alpha, canonical=cs)
+    dmp.weights = sol[1:]
+    dmp.y0 = y0.copy()
+    dmp.goal = goal.copy()
+    dmp.tau = tau
+    dmp.dt = dt
+    dmp.fitted = True
+    return dmp, sol[0].copy()
