@@ -84,3 +84,15 @@ def test_roll_correction_grows_with_the_tilt(dataset):
         rows = dataset.primitive(3)
         means[roll] = rows.C[np.isin(rows.demo, idx), ROLL_AXIS].mean()
     assert means[10.0] > 2.0 * means[2.5] > 0.0
+
+
+def test_same_seed_gives_identical_pairs(skill, tmp_path):
+    kw = dict(settings_deg=(7.5,), demos_per_setting=1, seed=21, skill=skill, progress=False)
+    a = load_dataset(collect_dataset(tmp_path / "a", **kw)).demos[0]
+    b = load_dataset(collect_dataset(tmp_path / "b", **kw)).demos[0]
+    for prim in (1, 2, 3):
+        for name in ("t", "p", "u", "dS", "C_target"):
+            x, y = getattr(a.primitives[prim], name), getattr(b.primitives[prim], name)
+            assert x.tobytes() == y.tobytes()
+    for key in a.raw:
+        assert a.raw[key].tobytes() == b.raw[key].tobytes()
