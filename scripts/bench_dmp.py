@@ -14,17 +14,16 @@ available; prints a table.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import platform
 import statistics
 import sys
-import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
 
+from asm_envs.atomic import atomic_path, atomic_write_json
 from asm_envs.dmp import (
     DMP,
     QuaternionDMP,
@@ -60,16 +59,6 @@ def median_time(fn, repeats: int) -> float:
     return statistics.median(ts)
 
 
-def atomic_write_json(path: Path, obj: dict) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as fh:
-            json.dump(obj, fh, indent=2)
-            fh.write("\n")
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -290,10 +279,8 @@ def main(argv: list[str] | None = None) -> int:
     ax.set_ylabel("speedup vs movement-primitives")
     ax.set_title("asm_envs.dmp vs movement_primitives CartesianDMP")
     fig.tight_layout()
-    fd, tmp = tempfile.mkstemp(dir=args.out, suffix=".png")
-    os.close(fd)
-    fig.savefig(tmp, dpi=120)
-    os.replace(tmp, args.out / "bench_dmp.png")
+    with atomic_path(args.out / "bench_dmp.png", suffix=".png") as tmp:
+        fig.savefig(tmp, dpi=120)
     plt.close(fig)
     return 0
 

@@ -36,11 +36,9 @@ Example::
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import platform
 import sys
-import tempfile
 import time
 from pathlib import Path
 
@@ -49,6 +47,7 @@ import mujoco
 import numpy as np
 
 import asm_envs  # noqa: F401  (registers the ids)
+from asm_envs.atomic import atomic_write_json
 from asm_envs.envs import OraclePolicy, make_policy
 
 RESULTS_VERSION = 1
@@ -56,18 +55,6 @@ ENV_ID = "asm_envs/TiltBoardScraping-v0"
 TARGET_OVERHEAD = 1.6
 
 
-def _atomic_write_json(path: Path, payload: dict) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".results.", suffix=".json")
-    try:
-        with os.fdopen(fd, "w") as f:
-            json.dump(payload, f, indent=2)
-            f.write("\n")
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
 
 
 def record_episode(env, seed: int, roll_deg: float, block: int):
@@ -288,7 +275,7 @@ def main(argv: list[str] | None = None) -> int:
         "machine": platform.machine(),
         "cpu_count": os.cpu_count(),
     }
-    _atomic_write_json(args.out / "results.json", results)
+    atomic_write_json(args.out / "results.json", results)
     rows = [
         ("env_steps_per_s (median episode)", f"{results['env_steps_per_s']:.0f}", ""),
         ("overhead_ratio (env / raw mj_step, episode)", f"{results['overhead_ratio']:.2f}",

@@ -21,35 +21,21 @@ Example::
 from __future__ import annotations
 
 import argparse
-import json
-import os
 import platform
 import sys
-import tempfile
 import time
 from pathlib import Path
 
 import mujoco
 import numpy as np
 
+from asm_envs.atomic import atomic_write_json
 from asm_envs.demos import collect_demos, nominal_trajectory
 from asm_envs.sim import ScrapingSim
 
 RESULTS_VERSION = 1
 
 
-def _atomic_write_json(path: Path, payload: dict) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".results.", suffix=".json")
-    try:
-        with os.fdopen(fd, "w") as f:
-            json.dump(payload, f, indent=2)
-            f.write("\n")
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
 
 
 def bench_episodes(sim: ScrapingSim, n: int) -> list[float]:
@@ -141,7 +127,7 @@ def main(argv: list[str] | None = None) -> int:
         "python": sys.version.split()[0],
         "machine": platform.machine(),
     }
-    _atomic_write_json(args.out / "results.json", results)
+    atomic_write_json(args.out / "results.json", results)
     rows = [
         ("real_time_factor (median, full episodes)", f"{results['real_time_factor']:.1f}",
          ">= 60"),

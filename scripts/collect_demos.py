@@ -18,19 +18,9 @@ Examples
 from __future__ import annotations
 
 import argparse
-import json
-import os
 import sys
-import tempfile
 import time
 from pathlib import Path
-
-
-def _write_json(path: Path, obj: object) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    with os.fdopen(fd, "w") as f:
-        json.dump(obj, f, indent=2)
-    os.replace(tmp, path)
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
@@ -73,6 +63,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
 
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
+    from asm_envs.atomic import atomic_write_json
     from asm_envs.demos.pipeline import collect_dataset
 
     skill = None
@@ -112,7 +103,7 @@ def main(argv: list[str] | None = None) -> int:
         name = export_minari(path, args.minari, skill=skill)
         summary["minari_dataset"] = name
         print(f"exported Minari dataset {name}")
-    _write_json(args.out / "collect_summary.json", summary)
+    atomic_write_json(args.out / "collect_summary.json", summary)
     return 0
 
 

@@ -11,14 +11,12 @@ error). Writes DIR/results.json (atomically) and DIR/demo_dmp.png.
 from __future__ import annotations
 
 import argparse
-import json
-import os
-import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
 
+from asm_envs.atomic import atomic_path, atomic_write_json
 from asm_envs.dmp import (
     DMP,
     QuaternionDMP,
@@ -81,11 +79,7 @@ def main(argv: list[str] | None = None) -> int:
         "orientation_goal_error_deg": float(rot_err[-1]),
         "fit_and_rollout_s": elapsed,
     }
-    fd, tmp = tempfile.mkstemp(dir=args.out, suffix=".json.tmp")
-    with os.fdopen(fd, "w") as fh:
-        json.dump(res, fh, indent=2)
-        fh.write("\n")
-    os.replace(tmp, args.out / "results.json")
+    atomic_write_json(args.out / "results.json", res)
 
     print(f"position RMSE        {pos_rmse_mm:.4f} mm")
     print(f"orientation error    RMSE {res['orientation_rmse_deg']:.4f} deg, "
@@ -117,10 +111,8 @@ def main(argv: list[str] | None = None) -> int:
     fig.suptitle(f"scraping-like demo: pos RMSE {pos_rmse_mm:.3f} mm, "
                  f"ori max err {res['orientation_max_err_deg']:.3f} deg")
     fig.tight_layout()
-    fd, tmp = tempfile.mkstemp(dir=args.out, suffix=".png")
-    os.close(fd)
-    fig.savefig(tmp, dpi=110)
-    os.replace(tmp, args.out / "demo_dmp.png")
+    with atomic_path(args.out / "demo_dmp.png", suffix=".png") as tmp:
+        fig.savefig(tmp, dpi=110)
     plt.close(fig)
     print(f"wrote {args.out / 'results.json'} and {args.out / 'demo_dmp.png'}")
     return 0

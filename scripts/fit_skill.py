@@ -15,29 +15,13 @@ Example::
 from __future__ import annotations
 
 import argparse
-import json
-import os
-import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
 
+from asm_envs.atomic import atomic_write_json
 from asm_envs.skills import build_skill, default_skill_path
-
-
-def _atomic_write_json(path: Path, payload: dict) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as f:
-            json.dump(payload, f, indent=2)
-            f.write("\n")
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -75,7 +59,7 @@ def main(argv: list[str] | None = None) -> int:
         "wall_s": wall,
     }
     if args.summary_json is not None:
-        _atomic_write_json(args.summary_json, summary)
+        atomic_write_json(args.summary_json, summary)
     print(f"{'primitive':<10}{'tau [s]':>10}{'steps':>8}")
     for i, p in enumerate(skill.primitives, start=1):
         print(f"{i:<10}{p.tau:>10.3f}{p.n_steps:>8d}")

@@ -12,12 +12,12 @@ from __future__ import annotations
 import hashlib
 import json
 import os
-import tempfile
 import zipfile
 from pathlib import Path
 
 import numpy as np
 
+from asm_envs.atomic import atomic_path
 from asm_envs.dmp import DMP, CanonicalSystem, QuaternionDMP
 from asm_envs.skills.memory import N_ELECTRODES, N_PRIMITIVES, PrimitiveSkill, SkillMemory
 
@@ -77,18 +77,8 @@ def content_digest(arrays: dict[str, np.ndarray]) -> str:
 
 def save_skill(skill: SkillMemory, path: str | os.PathLike) -> None:
     """Write ``skill`` to ``path`` (an ``.npz``), atomically (temp file + ``os.replace``)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            np.savez(f, **skill_to_arrays(skill))
-        os.chmod(tmp, 0o644)  # mkstemp makes it 0600; skill files are shared package data
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    with atomic_path(path) as tmp, open(tmp, "wb") as f:
+        np.savez(f, **skill_to_arrays(skill))
 
 
 def _scalar(arrays: dict, name: str, path: Path):
