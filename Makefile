@@ -28,8 +28,8 @@ sysdeps:  ## Debian packages for headless rendering (EGL/OSMesa), installed only
 
 install: sysdeps $(STAMP)  ## create .venv and install the project with all extras
 
-demo: install  ## run the main job with its defaults
-	$(VPY) scripts/demo_dmp.py
+demo: install  ## the whole pipeline with its defaults (demos, skill, dataset, PMNN, closed loop)
+	$(VPY) scripts/run_pipeline.py
 
 test: install  ## the whole test suite (slow tests included)
 	$(VPY) -m pytest
@@ -40,8 +40,10 @@ test-fast: install  ## the test suite without tests marked slow
 lint: install  ## ruff
 	$(VPY) -m ruff check .
 
-bench: install  ## the benchmark scripts; results under runs/bench
+bench: install  ## the speed benchmarks; results under runs/bench
 	$(VPY) scripts/bench_dmp.py --out runs/bench/dmp
+	$(VPY) scripts/bench_sim.py --out runs/bench/sim
+	$(VPY) scripts/bench_env.py --out runs/bench/env
 
 clean:  ## remove the venv and run outputs
 	rm -rf $(VENV) runs .pytest_cache .ruff_cache

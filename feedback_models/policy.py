@@ -1,0 +1,127 @@
+"""Learned feedback models as env policies: observation -> coupling-term action.
+
+:class:`CouplingPolicy` holds one model per coupled primitive (the paper learns primitives
+2 and 3 separately) and maps a flat ``TiltBoardScraping`` observation to an action in the
+env's normalised units, step by step, with ``predict_one`` (no torch call per step).
+Its bundle file is a directory with one model file per primitive and a small JSON index.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from collections.abc import Mapping
+from pathlib import Path
+
+import numpy as np
+
+from asm_envs.atomic import atomic_write_json
+
+from .base import FeedbackModel
+
+BUNDLE_VERSION = 1
+_INDEX = "policy.json"
+N_ELECTRODES = 38
+ROLL_AXIS = 1  # world y, the stroke axis: the roll column of the 3-D orientation coupling
+
+
+class CouplingPolicy:
+    """Feedback models ``C = h(dS)`` driving a ``TiltBoardScraping`` env.
+
+    Parameters
+    ----------
+    models : mapping of int to FeedbackModel
+        One fitted model per coupled primitive (e.g. ``{2: pmnn2, 3: pmnn3}``), each with
+        a 1-D output (the roll coupling term, rad) or a 3-D one (orientation, rad).
+    env : gymnasium.Env
+        The env (or a wrapper of it) whose action scaling and ``dS`` observation scale
+        the policy uses; it must use flat observations.
+
+    Notes
+    -----
+    In a primitive without a model the action is zero (the nominal plan).
+    """
+
+    def __init__(self, models: Mapping[int, FeedbackModel], env) -> None:
+        base = env.unwrapped
+        if getattr(base, "obs_mode", "flat") != "flat":
+            raise ValueError("CouplingPolicy needs obs_mode='flat'")
+        bad = [k for k in models if k not in (1, 2, 3)]
+        if bad:
+            raise ValueError(f"models has primitives {bad}; allowed: 1, 2, 3")
+        self.models = dict(models)
+        self.env = base
+        self.tactile_scale = float(base.tactile_scale)
+        self._zero = np.zeros(base.action_space.shape, dtype=np.float32)
+        for prim, model in self.models.items():
+            if model.n_outputs not in (1, 3):
+                raise ValueError(
+                    f"model of primitive {prim} has {model.n_outputs} outputs; allowed: 1 "
+                    "(roll) or 3 (orientation)"
+                )
+
+    def coupling(self, obs: np.ndarray) -> tuple[int, np.ndarray]:
+        """The primitive and the 6-D coupling ``[pos (m), rot (rad)]`` for one observation."""
+        obs = np.asarray(obs, dtype=np.float64)
+        prim = int(np.argmax(obs[N_ELECTRODES + 2: N_ELECTRODES + 5])) + 1
+        c = np.zeros(6)
+        model = self.models.get(prim)
+        if model is None:
+            return prim, c
+        dS = obs[:N_ELECTRODES] * self.tactile_scale
+        out = model.predict_one(dS, float(obs[N_ELECTRODES]), float(obs[N_ELECTRODES + 1]))
+        if out.shape[0] == 1:
+            c[3 + ROLL_AXIS] = out[0]
+        else:
+            c[3:] = out
+        return prim, c
+
+    def __call__(self, obs: np.ndarray, info: dict | None = None) -> np.ndarray:
+        """Action for one flat observation, clipped to the action space."""
+        prim, c = self.coupling(obs)
+        if prim not in self.models:
+            return self._zero.copy()
+        return np.clip(self.env.action_from_coupling(c), -1.0, 1.0)
+
+    # ------------------------------------------------------------------ files
+    def save(self, directory: str | os.PathLike) -> Path:
+        """Write the models and a JSON index into ``directory`` (created if missing)."""
+        out = Path(directory)
+        out.mkdir(parents=True, exist_ok=True)
+        files = {}
+        for prim, model in sorted(self.models.items()):
+            name = f"prim{prim}.pt"
+            model.save(out / name)
+            files[str(prim)] = name
+        index = {"format": "asm_envs.coupling_policy", "version": BUNDLE_VERSION,
+                 "models": files}
+        atomic_write_json(out / _INDEX, index)
+        return out
+
+    @staticmethod
+    def load_models(directory: str | os.PathLike) -> dict[int, FeedbackModel]:
+        """Read the per-primitive models of a bundle written by :meth:`save`."""
+        path = Path(directory)
+        index_file = path / _INDEX
+        if not index_file.exists():
+            raise ValueError(f"{path}: not a coupling-policy bundle (no {_INDEX})")
+        try:
+            index = json.loads(index_file.read_text())
+        except json.JSONDecodeError as exc:
+            raise ValueError(f"{index_file}: unreadable index ({exc})") from None
+        if index.get("format") != "asm_envs.coupling_policy":
+            raise ValueError(f"{index_file}: format={index.get('format')!r} is not a policy")
+        if index.get("version") != BUNDLE_VERSION:
+            raise ValueError(
+                f"{index_file}: version={index.get('version')!r} is not supported; this "
+                f"feedback_models reads version {BUNDLE_VERSION}"
+            )
+        return {int(k): FeedbackModel.load(path / v) for k, v in index["models"].items()}
+
+    @classmethod
+    def load(cls, directory: str | os.PathLike, env) -> CouplingPolicy:
+        """A policy for ``env`` from a bundle written by :meth:`save`."""
+        return cls(cls.load_models(directory), env)
+
+
+__all__ = ["BUNDLE_VERSION", "CouplingPolicy"]

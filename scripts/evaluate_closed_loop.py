@@ -1,0 +1,225 @@
+#!/usr/bin/env python
+"""Closed-loop evaluation: nominal vs learned-feedback-adapted vs oracle scraping.
+
+Unrolls asm_envs/TiltBoardScraping-v0 at the trained tilts and at unseen ones, with the
+coupling term computed online by the learned model (a CouplingPolicy bundle directory, as
+written by scripts/run_pipeline.py), and compares with the nominal plan (no coupling) and
+the privileged oracle. Writes OUT/results.json, OUT/table.md, one PNG per trained setting
+in the layout of the paper's robot figure (coupling term on top, one electrode's deviation
+below: demos, demo mean +- 1 std, nominal and adapted unrolls), the inference latency, and,
+with rendering available, OUT/side_by_side_10deg.gif.
+
+Examples
+--------
+  python scripts/evaluate_closed_loop.py --model runs/pipeline/policy_pmnn_100 --out runs/eval
+  python scripts/evaluate_closed_loop.py --model A --ffnn B --dataset runs/dataset/dataset.h5
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+TRAINED = (2.5, 5.0, 7.5, 10.0)
+UNSEEN = (1.25, 6.25, 8.75, 12.0, -5.0)
+
+
+def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
+                                epilog=__doc__.split("\n\n", 1)[1],
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--model", type=Path, required=True, metavar="DIR",
+                   help="coupling-policy bundle of the PMNN (the 'adapted' policy)")
+    p.add_argument("--ffnn", type=Path, default=None, metavar="DIR",
+                   help="optional coupling-policy bundle of an FFNN, evaluated alongside")
+    p.add_argument("--out", type=Path, default=Path("runs/closed_loop"), metavar="DIR",
+                   help="output directory (default: runs/closed_loop)")
+    p.add_argument("--dataset", type=Path, default=None, metavar="PATH",
+                   help="corrected dataset whose demos the trace plots show (optional)")
+    p.add_argument("--seeds", type=int, default=10, help="episodes per tilt (default: 10)")
+    p.add_argument("--trained-tilts", type=float, nargs="+", default=list(TRAINED),
+                   metavar="DEG", help="tilts the model was trained on (default: 2.5 5 7.5 10)")
+    p.add_argument("--unseen-tilts", type=float, nargs="*", default=list(UNSEEN),
+                   metavar="DEG", help="unseen tilts (default: 1.25 6.25 8.75 12 -5)")
+    p.add_argument("--workers", type=int, default=2, help="worker processes (default: 2)")
+    p.add_argument("--no-video", action="store_true", help="skip the side-by-side GIF")
+    p.add_argument("--no-progress", action="store_true", help="hide progress bars")
+    args = p.parse_args(argv)
+    for flag, path in (("--model", args.model), ("--ffnn", args.ffnn), ("--dataset", args.dataset)):
+        if path is not None and not path.exists():
+            p.error(f"{flag} {path}: no such file or directory")
+    if args.seeds < 1 or args.workers < 1:
+        p.error("--seeds and --workers must be >= 1")
+    bad = [t for t in [*args.trained_tilts, *args.unseen_tilts] if not -20 <= t <= 20]
+    if bad:
+        p.error(f"tilts {bad} outside the tilt stage's range [-20, 20] deg")
+    return args
+
+
+def policy_latency(model_dir: Path, repeats: int = 5000) -> dict[str, float]:
+    """Median and p90 wall time of one control step of the policy at batch 1 [us]."""
+    import gymnasium as gym
+
+    import asm_envs  # noqa: F401
+    from feedback_models.policy import CouplingPolicy
+
+    env = gym.make("asm_envs/TiltBoardScraping-v0")
+    policy = CouplingPolicy.load(model_dir, env)
+    obs, _ = env.reset(seed=0, options={"roll_deg": 10.0})
+    for _ in range(300):  # into primitive 2, where the model runs
+        obs, *_ = env.step(policy(obs))
+    times = np.empty(repeats)
+    for i in range(repeats):
+        t0 = time.perf_counter()
+        policy(obs)
+        times[i] = time.perf_counter() - t0
+    env.close()
+    return {"median_us": float(np.median(times) * 1e6),
+            "p90_us": float(np.percentile(times, 90) * 1e6), "repeats": repeats}
+
+
+def plot_traces(results, dataset_path: Path | None, tilts, out: Path) -> list[Path]:
+    """Paper-style per-setting figures: coupling term (top), electrode deviation (bottom)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from feedback_models.closed_loop import TRACE_ELECTRODE
+
+    demos = []
+    if dataset_path is not None:
+        from asm_envs.demos.dataset import ROLL_AXIS, load_dataset
+
+        for d in load_dataset(dataset_path).demos:
+            p2, p3 = d.primitives[2], d.primitives[3]
+            t = np.concatenate([p2.t, p3.t + p2.t[-1] + 0.01])
+            c = np.concatenate([p2.C_target[:, ROLL_AXIS], p3.C_target[:, ROLL_AXIS]])
+            s = np.concatenate([p2.dS[:, TRACE_ELECTRODE], p3.dS[:, TRACE_ELECTRODE]])
+            demos.append((d.roll_deg, t, c, s))
+    paths = []
+    colors = {"nominal": "tab:green", "pmnn": "tab:red", "ffnn": "tab:purple",
+              "oracle": "tab:gray"}
+    for tilt in tilts:
+        fig, axes = plt.subplots(2, 1, figsize=(6, 5.5), sharex=True, constrained_layout=True)
+        mine = [x for x in demos if abs(x[0] - tilt) < 1e-9]
+        if mine:
+            n = min(len(x[1]) for x in mine)
+            for row, k in ((0, 2), (1, 3)):
+                ys = np.stack([x[k][:n] for x in mine])
+                for y in ys:
+                    axes[row].plot(mine[0][1][:n], y, color="tab:blue", lw=0.4, alpha=0.5)
+                m, sd = ys.mean(0), ys.std(0)
+                axes[row].plot(mine[0][1][:n], m, "k--", lw=1.2, label="demo mean")
+                axes[row].plot(mine[0][1][:n], m + sd, "k-", lw=0.7, label="demo +- 1 std")
+                axes[row].plot(mine[0][1][:n], m - sd, "k-", lw=0.7)
+        for r in results:
+            if abs(r.tilt_deg - tilt) > 1e-9 or r.seed != results[0].seed:
+                continue
+            sel = r.trace_primitive >= 2
+            t = r.trace_t[sel] - r.trace_t[sel][0]
+            color = colors.get(r.policy, None)
+            axes[0].plot(t, r.trace_coupling[sel], color=color, lw=1.3, label=r.policy)
+            axes[1].plot(t, r.trace_ds[sel], color=color, lw=1.0, label=r.policy)
+        axes[0].set_ylabel("roll coupling term [rad]")
+        axes[1].set_ylabel(f"dS channel {TRACE_ELECTRODE} [counts]")
+        axes[1].set_xlabel("time since primitive 2 started [s]")
+        axes[0].set_title(f"board roll {tilt:g} deg")
+        handles, labels = axes[0].get_legend_handles_labels()
+        uniq = dict(zip(labels, handles, strict=True))
+        axes[0].legend(uniq.values(), uniq.keys(), fontsize=7, ncol=3)
+        path = out / f"traces_{tilt:g}deg.png"
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        paths.append(path)
+    return paths
+
+
+def side_by_side_video(model_dir: Path, out: Path, tilt: float = 10.0, every: int = 4) -> Path:
+    """GIF of the nominal (left) and adapted (right) runs at ``tilt``, every ``every`` steps."""
+    import gymnasium as gym
+    import imageio.v2 as imageio
+
+    import asm_envs  # noqa: F401
+    from feedback_models.closed_loop import make_policy
+
+    frames = {}
+    for name in ("nominal", "pmnn"):
+        env = gym.make("asm_envs/TiltBoardScraping-v0", render_mode="rgb_array", width=320,
+                       height=240)
+        policy = make_policy(name, env, {"pmnn": model_dir})
+        obs, info = env.reset(seed=0, options={"roll_deg": tilt})
+        frames[name] = [env.render()]
+        done, k = False, 0
+        while not done:
+            obs, _, term, trunc, info = env.step(policy(obs, info))
+            done = term or trunc
+            k += 1
+            if k % every == 0 or done:
+                frames[name].append(env.render())
+        env.close()
+    n = min(len(frames["nominal"]), len(frames["pmnn"]))
+    joined = [np.hstack([frames["nominal"][i], frames["pmnn"][i]]) for i in range(n)]
+    path = out / f"side_by_side_{tilt:g}deg.gif"
+    imageio.mimsave(path, joined, duration=every / 100.0, loop=0)
+    return path
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(argv)
+    # Headless rendering for the video; must be chosen before mujoco makes a GL context.
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    from asm_envs.atomic import atomic_write_json, atomic_write_text
+    from feedback_models.closed_loop import evaluate, format_summary, summarize
+
+    args.out.mkdir(parents=True, exist_ok=True)
+    models = {"pmnn": args.model}
+    policies = ["nominal", "pmnn"]
+    if args.ffnn is not None:
+        models["ffnn"] = args.ffnn
+        policies.append("ffnn")
+    policies.append("oracle")
+    tilts = [*args.trained_tilts, *args.unseen_tilts]
+    t0 = time.perf_counter()
+    results = evaluate(policies, tilts, list(range(args.seeds)), models=models,
+                       workers=args.workers, progress=not args.no_progress)
+    wall = time.perf_counter() - t0
+    summary = summarize(results)
+    table = format_summary(summary)
+    print(table)
+    latency = policy_latency(args.model)
+    print(f"policy latency at batch 1: median {latency['median_us']:.1f} us "
+          f"(p90 {latency['p90_us']:.1f} us)")
+    figures = plot_traces(results, args.dataset, args.trained_tilts, args.out)
+    video = None
+    if not args.no_video:
+        try:
+            video = str(side_by_side_video(args.model, args.out))
+        except Exception as exc:  # rendering is optional: say why it was skipped
+            print(f"video skipped: {type(exc).__name__}: {exc}", file=sys.stderr)
+    doc = {
+        "command": " ".join(
+            [Path(sys.argv[0]).name, *(argv if argv is not None else sys.argv[1:])]),
+        "policies": policies, "trained_tilts_deg": args.trained_tilts,
+        "unseen_tilts_deg": args.unseen_tilts, "seeds": args.seeds, "wall_time_s": wall,
+        "summary": summary, "latency": latency, "figures": [str(f) for f in figures],
+        "video": video,
+        "episodes": [{k: getattr(r, k) for k in ("policy", "tilt_deg", "seed",
+                                                 "misalignment_p3_mean_deg",
+                                                 "misalignment_p3_max_deg", "flat_contact",
+                                                 "paint_removed", "success", "unstable")}
+                     for r in results],
+    }
+    atomic_write_json(args.out / "results.json", doc)
+    atomic_write_text(args.out / "table.md", table + "\n")
+    print(f"wrote {args.out / 'results.json'} ({len(results)} episodes in {wall:.0f} s)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,77 @@
+"""CouplingPolicy: a fitted model as an env policy, in the env's action units."""
+
+from __future__ import annotations
+
+import json
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import asm_envs  # noqa: F401
+from feedback_models import PCARBF, SupervisedSet
+from feedback_models.policy import CouplingPolicy
+
+
+def fitted_model(seed: int = 0) -> PCARBF:
+    rng = np.random.default_rng(seed)
+    n = 1500
+    t = rng.uniform(0, 1, n)
+    p = (1 + 12.5 * t) * np.exp(-12.5 * t)
+    u = -156.25 * t * np.exp(-12.5 * t)
+    dS = rng.normal(0, 5, (n, 38))
+    C = (dS[:, :1] * 0.8 + 3.0) * u[:, None]
+    data = SupervisedSet(dS, p, u, C)
+    model = PCARBF()
+    model.fit(data, data)
+    return model
+
+
+@pytest.fixture(scope="module")
+def env():
+    e = gym.make("asm_envs/TiltBoardScraping-v0")
+    yield e
+    e.close()
+
+
+def test_action_is_the_model_output_in_env_units(env):
+    model = fitted_model()
+    policy = CouplingPolicy({2: model, 3: model}, env)
+    base = env.unwrapped
+    rng = np.random.default_rng(1)
+    for prim in (2, 3):
+        obs = np.zeros(43, dtype=np.float32)
+        obs[:38] = rng.normal(0, 0.05, 38)
+        obs[38], obs[39] = 0.6, -2.0
+        obs[40 + prim - 1] = 1.0
+        c = model.predict_one(obs[:38].astype(np.float64) * base.tactile_scale, 0.6, -2.0)[0]
+        want = np.clip(c / base.orientation_scale, -1, 1)
+        np.testing.assert_allclose(policy(obs), [want], rtol=1e-5, atol=1e-7)
+    # No model for primitive 1, and u = 0 gives C = 0: the nominal plan either way.
+    obs[40:] = (1, 0, 0)
+    assert np.all(policy(obs) == 0)
+    obs[40:] = (0, 1, 0)
+    obs[39] = 0.0
+    np.testing.assert_allclose(policy(obs), 0.0, atol=1e-12)
+
+
+def test_bundle_round_trip_and_bad_bundles(env, tmp_path):
+    model = fitted_model(2)
+    policy = CouplingPolicy({2: model}, env)
+    policy.save(tmp_path / "b")
+    again = CouplingPolicy.load(tmp_path / "b", env)
+    obs = np.zeros(43, dtype=np.float32)
+    obs[:38] = 0.03
+    obs[38:40] = (0.4, -1.5)
+    obs[41] = 1.0
+    np.testing.assert_array_equal(policy(obs), again(obs))
+    index = tmp_path / "b" / "policy.json"
+    doc = json.loads(index.read_text())
+    doc["version"] = 99
+    index.write_text(json.dumps(doc))
+    with pytest.raises(ValueError, match="version"):
+        CouplingPolicy.load(tmp_path / "b", env)
+    with pytest.raises(ValueError, match="bundle"):
+        CouplingPolicy.load(tmp_path, env)
+    with pytest.raises(ValueError, match="primitives"):
+        CouplingPolicy({4: model}, env)
