@@ -11,6 +11,9 @@ via Phase-Modulated Neural Networks". Families, all with the same interface
 * :class:`PCARBF` -- PCA features + phase-modulated linear layer (closed form);
 * :class:`AutoencoderRBF` -- autoencoder features + the same layer.
 
+:class:`CouplingPolicy` turns fitted models (one per coupled primitive) into a policy of
+``asm_envs/TiltBoardScraping-v0``.
+
 This package imports torch; ``asm_envs`` does not.
 """
 
@@ -29,6 +32,7 @@ from .io import FORMAT_VERSION, load_model, save_model
 from .metrics import mean_nmse, nmse
 from .phase import PhaseKernelLayer, default_kernels, phase_kernels, phase_kernels_np
 from .pmnn import PMNN
+from .policy import CouplingPolicy
 from .rbf import PCARBF, AutoencoderRBF, fit_pca
 
 __all__ = [
@@ -37,6 +41,7 @@ __all__ = [
     "PCARBF",
     "PMNN",
     "AutoencoderRBF",
+    "CouplingPolicy",
     "EvalRecord",
     "FeedbackModel",
     "Monitor",
