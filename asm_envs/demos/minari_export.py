@@ -146,6 +146,7 @@ def export_minari(dataset_path: str | Path, name: str, *, skill: SkillMemory | N
         dataset_id=name,
         buffer=buffers,
         env=env,
+        eval_env=ENV_ID,
         algorithm_name="scripted corrective demonstrator (C_target as actions)",
         author=author,
         description=(
