@@ -23,7 +23,8 @@ except ImportError:  # pragma: no cover
     numba = None
     _HAVE_NUMBA = False
 
-__all__ = ["enabled", "quat_rollout", "pos_rollout_batch", "forcing_rows"]
+__all__ = ["enabled", "forcing_rows", "pos_rollout_batch", "quat_rollout", "quat_step",
+           "quat_step_py"]
 
 
 def enabled() -> bool:
@@ -37,6 +38,58 @@ def _jit(fn):
     return fn
 
 
+def _quat_step(qw, qx, qy, qz, wx, wy, wz, gw, gx, gy, gz, fx, fy, fz, kab2, kat, it2,
+               dt):  # pragma: no cover - also compiled
+    """One explicit step of eq. OriDMPTransformationSystem with eq. QuatIntegration.
+
+    The single definition of the orientation step that the DMP core's compiled rollout and
+    the skill stepper (compiled or not) all use. ``f`` is the forcing term plus the
+    coupling term; ``kab2 = 2 a b / tau^2``, ``kat = a / tau``, ``it2 = 1 / tau^2``.
+    Returns the next ``Q`` (4, renormalised), the next ``omega`` (3) and the angular
+    acceleration of this step (3), as one flat tuple.
+    """
+    rw = gw * qw + gx * qx + gy * qy + gz * qz  # R = Qg o Q^*
+    rx = -gw * qx + gx * qw - gy * qz + gz * qy
+    ry = -gw * qy + gx * qz + gy * qw - gz * qx
+    rz = -gw * qz - gx * qy + gy * qx + gz * qw
+    nv = math.sqrt(rx * rx + ry * ry + rz * rz)
+    if nv < 1e-6:  # theta / sin(theta) series near the identity
+        fac = kab2 * (1.0 + nv * nv / 6.0)
+    else:
+        fac = kab2 * math.atan2(nv, abs(rw)) / nv
+    if rw < 0.0:  # shortest arc
+        fac = -fac
+    ax = fac * rx - kat * wx + fx * it2
+    ay = fac * ry - kat * wy + fy * it2
+    az = fac * rz - kat * wz + fz * it2
+    h = 0.5 * dt
+    nw = math.sqrt(wx * wx + wy * wy + wz * wz)
+    phi = nw * h
+    if phi < 1e-2:
+        # Taylor series, truncation < phi^8/9! ~ 3e-22: exact in float64
+        p2 = phi * phi
+        sn = h * (1.0 - p2 / 6.0 * (1.0 - p2 / 20.0 * (1.0 - p2 / 42.0)))
+        ew = 1.0 - p2 / 2.0 * (1.0 - p2 / 12.0 * (1.0 - p2 / 30.0 * (1.0 - p2 / 56.0)))
+    else:
+        sn = math.sin(phi) / nw
+        ew = math.cos(phi)
+    ex = sn * wx
+    ey = sn * wy
+    ez = sn * wz
+    nqw = ew * qw - ex * qx - ey * qy - ez * qz
+    nqx = ew * qx + ex * qw + ey * qz - ez * qy
+    nqy = ew * qy - ex * qz + ey * qw + ez * qx
+    nqz = ew * qz + ex * qy - ey * qx + ez * qw
+    inv = 1.0 / math.sqrt(nqw * nqw + nqx * nqx + nqy * nqy + nqz * nqz)
+    return (nqw * inv, nqx * inv, nqy * inv, nqz * inv, wx + dt * ax, wy + dt * ay,
+            wz + dt * az, ax, ay, az)
+
+
+#: Plain-Python and compiled (when numba is importable) versions of :func:`_quat_step`.
+quat_step_py = _quat_step
+quat_step = _jit(_quat_step)
+
+
 @_jit
 def _quat_one(q0, w0, qG, K, th0, logrho, f, C, dt, tau, alpha, beta, Q, W, A,
               QGout):  # pragma: no cover - compiled
@@ -47,7 +100,6 @@ def _quat_one(q0, w0, qG, K, th0, logrho, f, C, dt, tau, alpha, beta, Q, W, A,
     it2 = 1.0 / (tau * tau)
     kab2 = 2.0 * alpha * beta * it2
     kat = alpha / tau
-    h = 0.5 * dt
     qw, qx, qy, qz = q0[0], q0[1], q0[2], q0[3]
     wx = w0[0]
     wy = w0[1]
@@ -75,49 +127,12 @@ def _quat_one(q0, w0, qG, K, th0, logrho, f, C, dt, tau, alpha, beta, Q, W, A,
         QGout[k, 1] = gx
         QGout[k, 2] = gy
         QGout[k, 3] = gz
-        # R = Qg o Q^*
-        rw = gw * qw + gx * qx + gy * qy + gz * qz
-        rx = -gw * qx + gx * qw - gy * qz + gz * qy
-        ry = -gw * qy + gx * qz + gy * qw - gz * qx
-        rz = -gw * qz - gx * qy + gy * qx + gz * qw
-        nv = math.sqrt(rx * rx + ry * ry + rz * rz)
-        if nv < 1e-6:
-            fac = kab2 * (1.0 + nv * nv / 6.0)
-        else:
-            fac = kab2 * math.atan2(nv, abs(rw)) / nv
-        if rw < 0.0:
-            fac = -fac
-        ax = fac * rx - kat * wx + (f[k, 0] + C[k, 0]) * it2
-        ay = fac * ry - kat * wy + (f[k, 1] + C[k, 1]) * it2
-        az = fac * rz - kat * wz + (f[k, 2] + C[k, 2]) * it2
+        qw, qx, qy, qz, wx, wy, wz, ax, ay, az = quat_step(
+            qw, qx, qy, qz, wx, wy, wz, gw, gx, gy, gz, f[k, 0] + C[k, 0], f[k, 1] + C[k, 1],
+            f[k, 2] + C[k, 2], kab2, kat, it2, dt)
         A[k, 0] = ax
         A[k, 1] = ay
         A[k, 2] = az
-        nw = math.sqrt(wx * wx + wy * wy + wz * wz)
-        phi = nw * h
-        if phi < 1e-2:
-            # Taylor series, truncation < phi^8/9! ~ 3e-22: exact in float64
-            p2 = phi * phi
-            s = h * (1.0 - p2 / 6.0 * (1.0 - p2 / 20.0 * (1.0 - p2 / 42.0)))
-            ew = 1.0 - p2 / 2.0 * (1.0 - p2 / 12.0 * (1.0 - p2 / 30.0 * (1.0 - p2 / 56.0)))
-        else:
-            s = math.sin(phi) / nw
-            ew = math.cos(phi)
-        ex = s * wx
-        ey = s * wy
-        ez = s * wz
-        nqw = ew * qw - ex * qx - ey * qy - ez * qz
-        nqx = ew * qx + ex * qw + ey * qz - ez * qy
-        nqy = ew * qy - ex * qz + ey * qw + ez * qx
-        nqz = ew * qz + ex * qy - ey * qx + ez * qw
-        inv = 1.0 / math.sqrt(nqw * nqw + nqx * nqx + nqy * nqy + nqz * nqz)
-        qw = nqw * inv
-        qx = nqx * inv
-        qy = nqy * inv
-        qz = nqz * inv
-        wx += dt * ax
-        wy += dt * ay
-        wz += dt * az
 
 
 @_jit

@@ -1,8 +1,9 @@
 """Optional numba kernel of one :class:`~asm_envs.skills.SkillStepper` control step.
 
-Same arithmetic, branch for branch, as the plain-Python path of the stepper (and as
-the DMP core's compiled quaternion loop). numba is optional: without it, or with
-``ASM_ENVS_DMP_NUMBA=0`` (the DMP core's switch), the stepper runs in Python floats.
+The orientation step is the DMP core's own :func:`asm_envs.dmp._accel.quat_step`, so the
+stepper, compiled or not, and the core's rollouts share one definition of it. numba is
+optional: without it, or with ``ASM_ENVS_DMP_NUMBA=0`` (the DMP core's switch), the
+stepper runs in Python floats.
 One call costs about 0.6 us against about 5 us for the Python path.
 
 State layout ``s`` (13,): ``y (3), Q (4, w first), dy (3), omega (3)``, so ``s[:7]`` is
@@ -13,8 +14,9 @@ the desired pose. Table row ``tab[k]`` (13,): evolving goal ``g (3)``, position 
 
 from __future__ import annotations
 
-import math
 import os
+
+from asm_envs.dmp._accel import quat_step
 
 try:  # pragma: no cover - depends on the environment
     import numba
@@ -55,45 +57,16 @@ def _advance(s, acc, tab, k, gains, c0, c1, c2, c3, c4, c5, dt):  # pragma: no c
     wx, wy, wz = s[10], s[11], s[12]
     gw, gx, gy, gz = t[6], t[7], t[8], t[9]
     kab2, kat, it2 = gains[3], gains[4], gains[5]
-    rw = gw * qw + gx * qx + gy * qy + gz * qz  # R = Qg o Q^*
-    rx = -gw * qx + gx * qw - gy * qz + gz * qy
-    ry = -gw * qy + gx * qz + gy * qw - gz * qx
-    rz = -gw * qz - gx * qy + gy * qx + gz * qw
-    nv = math.sqrt(rx * rx + ry * ry + rz * rz)
-    if nv < 1e-6:
-        fac = kab2 * (1.0 + nv * nv / 6.0)
-    else:
-        fac = kab2 * math.atan2(nv, abs(rw)) / nv
-    if rw < 0.0:
-        fac = -fac
-    ax = fac * rx - kat * wx + (t[10] + c3) * it2
-    ay = fac * ry - kat * wy + (t[11] + c4) * it2
-    az = fac * rz - kat * wz + (t[12] + c5) * it2
-    h = 0.5 * dt
-    nw = math.sqrt(wx * wx + wy * wy + wz * wz)
-    phi = nw * h
-    if phi < 1e-2:
-        p2 = phi * phi
-        sn = h * (1.0 - p2 / 6.0 * (1.0 - p2 / 20.0 * (1.0 - p2 / 42.0)))
-        ew = 1.0 - p2 / 2.0 * (1.0 - p2 / 12.0 * (1.0 - p2 / 30.0 * (1.0 - p2 / 56.0)))
-    else:
-        sn = math.sin(phi) / nw
-        ew = math.cos(phi)
-    ex = sn * wx
-    ey = sn * wy
-    ez = sn * wz
-    nqw = ew * qw - ex * qx - ey * qy - ez * qz
-    nqx = ew * qx + ex * qw + ey * qz - ez * qy
-    nqy = ew * qy - ex * qz + ey * qw + ez * qx
-    nqz = ew * qz + ex * qy - ey * qx + ez * qw
-    inv = 1.0 / math.sqrt(nqw * nqw + nqx * nqx + nqy * nqy + nqz * nqz)
-    s[3] = nqw * inv
-    s[4] = nqx * inv
-    s[5] = nqy * inv
-    s[6] = nqz * inv
-    s[10] = wx + dt * ax
-    s[11] = wy + dt * ay
-    s[12] = wz + dt * az
+    nqw, nqx, nqy, nqz, nwx, nwy, nwz, ax, ay, az = quat_step(
+        qw, qx, qy, qz, wx, wy, wz, gw, gx, gy, gz, t[10] + c3, t[11] + c4, t[12] + c5,
+        kab2, kat, it2, dt)
+    s[3] = nqw
+    s[4] = nqx
+    s[5] = nqy
+    s[6] = nqz
+    s[10] = nwx
+    s[11] = nwy
+    s[12] = nwz
     acc[3] = ax
     acc[4] = ay
     acc[5] = az

@@ -28,11 +28,10 @@ do the same operations in the same order. Stepping with a coupling sequence repr
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from asm_envs.dmp import quat_conj, quat_log, quat_mul
+from asm_envs.dmp._accel import quat_step_py
 from asm_envs.dmp.dmp import goal_trajectory
 from asm_envs.dmp.quaternion_dmp import quat_goal_trajectory
 from asm_envs.skills import _kernel
@@ -230,38 +229,11 @@ class SkillStepper:
         gw, gx, gy, gz = self._qg[k]
         f = self._fq[k]
         kab2, kat, it2 = self._rot_gains
-        rw = gw * qw + gx * qx + gy * qy + gz * qz  # R = Qg o Q^*
-        rx = -gw * qx + gx * qw - gy * qz + gz * qy
-        ry = -gw * qy + gx * qz + gy * qw - gz * qx
-        rz = -gw * qz - gx * qy + gy * qx + gz * qw
-        nv = math.sqrt(rx * rx + ry * ry + rz * rz)
-        if nv < 1e-6:  # theta / sin(theta) series near the identity
-            fac = kab2 * (1.0 + nv * nv / 6.0)
-        else:
-            fac = kab2 * math.atan2(nv, abs(rw)) / nv
-        if rw < 0.0:  # shortest arc
-            fac = -fac
-        ax = fac * rx - kat * wx + (f[0] + c3) * it2
-        ay = fac * ry - kat * wy + (f[1] + c4) * it2
-        az = fac * rz - kat * wz + (f[2] + c5) * it2
-        h = 0.5 * dt
-        nw = math.sqrt(wx * wx + wy * wy + wz * wz)
-        phi = nw * h
-        if phi < 1e-2:  # Taylor series of sin(phi)/|w| and cos(phi): exact in float64
-            p2 = phi * phi
-            s = h * (1.0 - p2 / 6.0 * (1.0 - p2 / 20.0 * (1.0 - p2 / 42.0)))
-            ew = 1.0 - p2 / 2.0 * (1.0 - p2 / 12.0 * (1.0 - p2 / 30.0 * (1.0 - p2 / 56.0)))
-        else:
-            s = math.sin(phi) / nw
-            ew = math.cos(phi)
-        ex, ey, ez = s * wx, s * wy, s * wz
-        nqw = ew * qw - ex * qx - ey * qy - ez * qz
-        nqx = ew * qx + ex * qw + ey * qz - ez * qy
-        nqy = ew * qy - ex * qz + ey * qw + ez * qx
-        nqz = ew * qz + ex * qy - ey * qx + ez * qw
-        inv = 1.0 / math.sqrt(nqw * nqw + nqx * nqx + nqy * nqy + nqz * nqz)
-        self._q = [nqw * inv, nqx * inv, nqy * inv, nqz * inv]
-        self._w = [wx + dt * ax, wy + dt * ay, wz + dt * az]
+        nqw, nqx, nqy, nqz, nwx, nwy, nwz, ax, ay, az = quat_step_py(
+            qw, qx, qy, qz, wx, wy, wz, gw, gx, gy, gz, f[0] + c3, f[1] + c4, f[2] + c5,
+            kab2, kat, it2, dt)
+        self._q = [nqw, nqx, nqy, nqz]
+        self._w = [nwx, nwy, nwz]
         self._acc_l = [a0, a1, a2, ax, ay, az]
         self._c_hold = (c0, c1, c2, c3, c4, c5)
         self.k = k + 1
