@@ -689,6 +689,30 @@ def _nmse_torch(y: torch.Tensor, t: torch.Tensor, var: np.ndarray) -> np.ndarray
     return out
 
 
+def set_training_knobs(model: Any, *, dropout: float, lr: float, batch_size: int,
+                       max_steps: int, eval_every: int, patience: int, min_delta: float,
+                       rms_alpha: float, rms_eps: float) -> dict[str, Any]:
+    """Validate the RMSProp training knobs, set them as attributes of ``model``, return them.
+
+    Shared by every gradient-trained family (and the autoencoder of AE+RBF), so all of
+    them accept and reject the same values with the same messages.
+    """
+    knobs = {
+        "dropout": check_float("dropout", dropout, 0.0, 1.0, hi_open=True),
+        "lr": check_float("lr", lr, 0.0, lo_open=True),
+        "batch_size": check_int("batch_size", batch_size, 1),
+        "max_steps": check_int("max_steps", max_steps, 0),
+        "eval_every": check_int("eval_every", eval_every, 1),
+        "patience": check_int("patience", patience, 1),
+        "min_delta": check_float("min_delta", min_delta, 0.0),
+        "rms_alpha": check_float("rms_alpha", rms_alpha, 0.0, 1.0, hi_open=True),
+        "rms_eps": check_float("rms_eps", rms_eps, 0.0, lo_open=True),
+    }
+    for name, value in knobs.items():
+        setattr(model, name, value)
+    return knobs
+
+
 class TorchFeedbackModel(FeedbackModel):
     """Base of the gradient-trained families (PMNN, FFNN).
 
@@ -722,20 +746,11 @@ class TorchFeedbackModel(FeedbackModel):
     def __init__(self, config: dict[str, Any], *, dropout: float, lr: float, batch_size: int,
                  max_steps: int, eval_every: int, patience: int, min_delta: float,
                  rms_alpha: float, rms_eps: float, seed: int, num_threads: int | None) -> None:
-        self.dropout = check_float("dropout", dropout, 0.0, 1.0, hi_open=True)
-        self.lr = check_float("lr", lr, 0.0, lo_open=True)
-        self.batch_size = check_int("batch_size", batch_size, 1)
-        self.max_steps = check_int("max_steps", max_steps, 0)
-        self.eval_every = check_int("eval_every", eval_every, 1)
-        self.patience = check_int("patience", patience, 1)
-        self.min_delta = check_float("min_delta", min_delta, 0.0)
-        self.rms_alpha = check_float("rms_alpha", rms_alpha, 0.0, 1.0, hi_open=True)
-        self.rms_eps = check_float("rms_eps", rms_eps, 0.0, lo_open=True)
-        config = dict(config, dropout=self.dropout, lr=self.lr, batch_size=self.batch_size,
-                      max_steps=self.max_steps, eval_every=self.eval_every,
-                      patience=self.patience, min_delta=self.min_delta,
-                      rms_alpha=self.rms_alpha, rms_eps=self.rms_eps)
-        super().__init__(config, seed=seed, num_threads=num_threads)
+        knobs = set_training_knobs(self, dropout=dropout, lr=lr, batch_size=batch_size,
+                                   max_steps=max_steps, eval_every=eval_every,
+                                   patience=patience, min_delta=min_delta,
+                                   rms_alpha=rms_alpha, rms_eps=rms_eps)
+        super().__init__(dict(config, **knobs), seed=seed, num_threads=num_threads)
         self._params: dict[str, torch.Tensor] | None = None
 
     # ------------------------------------------------------------- subclass API

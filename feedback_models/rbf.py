@@ -46,6 +46,7 @@ from .base import (
     check_float,
     check_int,
     check_layers,
+    set_training_knobs,
 )
 from .metrics import nmse
 from .phase import check_kernels, default_kernels, phase_kernels_np
@@ -481,20 +482,12 @@ class AutoencoderRBF(_PhaseLinearModel):
     ) -> None:
         self.latent = None if latent is None else check_int("latent", latent, 1)
         self.hidden = check_layers("hidden", hidden)
-        self.dropout = check_float("dropout", dropout, 0.0, 1.0, hi_open=True)
-        self.lr = check_float("lr", lr, 0.0, lo_open=True)
-        self.batch_size = check_int("batch_size", batch_size, 1)
-        self.max_steps = check_int("max_steps", max_steps, 0)
-        self.eval_every = check_int("eval_every", eval_every, 1)
-        self.patience = check_int("patience", patience, 1)
-        self.min_delta = check_float("min_delta", min_delta, 0.0)
-        self.rms_alpha = check_float("rms_alpha", rms_alpha, 0.0, 1.0, hi_open=True)
-        self.rms_eps = check_float("rms_eps", rms_eps, 0.0, lo_open=True)
+        knobs = set_training_knobs(self, dropout=dropout, lr=lr, batch_size=batch_size,
+                                   max_steps=max_steps, eval_every=eval_every,
+                                   patience=patience, min_delta=min_delta,
+                                   rms_alpha=rms_alpha, rms_eps=rms_eps)
         super().__init__(
-            dict(latent=self.latent, hidden=self.hidden, dropout=self.dropout, lr=self.lr,
-                 batch_size=self.batch_size, max_steps=self.max_steps,
-                 eval_every=self.eval_every, patience=self.patience, min_delta=self.min_delta,
-                 rms_alpha=self.rms_alpha, rms_eps=self.rms_eps),
+            dict(latent=self.latent, hidden=self.hidden, **knobs),
             variance=variance, ridge=ridge, n_phase=n_phase, centers=centers, widths=widths,
             seed=seed, num_threads=num_threads,
         )
