@@ -6,25 +6,9 @@ are skipped); with it both paths are exercised here.
 
 import numpy as np
 import pytest
+from test_dmp_batch import fitted  # the same fitted position + quaternion DMPs
 
-from asm_envs.dmp import (
-    DMP,
-    QuaternionDMP,
-    _accel,
-    batch_forcing,
-    quat_from_rotvec,
-    quat_mul,
-    rollout_batch,
-)
-
-
-def fitted():
-    T, dt = 601, 1 / 300
-    s = np.linspace(0, 1, T)
-    mj = 10 * s**3 - 15 * s**4 + 6 * s**5
-    y = np.stack([0.05 * mj, (s * (1 - s)) ** 3 * 2, -0.087 * mj], axis=1)
-    Q = quat_from_rotvec(np.radians([4.0, -2.0, 3.0]) * mj[:, None])
-    return DMP(3).fit(y, dt), QuaternionDMP().fit(Q, dt), dt
+from asm_envs.dmp import _accel, batch_forcing, quat_from_rotvec, quat_mul, rollout_batch
 
 
 def run_all(dmp, qd, dt):

@@ -204,14 +204,19 @@ class SkillStepper:
         if self.compiled:
             _kernel.advance(self._s, self._acc, self._tab, k, self._gains, c0, c1, c2, c3, c4,
                             c5, dt)
-            self._c_hold = (c0, c1, c2, c3, c4, c5)
-            self.k = k + 1
-            if self.k == self.n_steps:
-                if self.primitive == N_PRIMITIVES:
-                    self.done = True
-                else:
-                    self._hand_over()
-            return
+        else:
+            self._advance_python(k, dt, c0, c1, c2, c3, c4, c5)
+        self._c_hold = (c0, c1, c2, c3, c4, c5)
+        self.k = k + 1
+        if self.k == self.n_steps:
+            if self.primitive == N_PRIMITIVES:
+                self.done = True
+            else:
+                self._hand_over()
+
+    def _advance_python(self, k: int, dt: float, c0: float, c1: float, c2: float, c3: float,
+                        c4: float, c5: float) -> None:
+        """One step in Python floats: the same arithmetic as :func:`_kernel.advance`."""
         # ---- position: explicit Euler
         y0, y1, y2 = self._y
         v0, v1, v2 = self._v
@@ -235,13 +240,6 @@ class SkillStepper:
         self._q = [nqw, nqx, nqy, nqz]
         self._w = [nwx, nwy, nwz]
         self._acc_l = [a0, a1, a2, ax, ay, az]
-        self._c_hold = (c0, c1, c2, c3, c4, c5)
-        self.k = k + 1
-        if self.k == self.n_steps:
-            if self.primitive == N_PRIMITIVES:
-                self.done = True
-            else:
-                self._hand_over()
 
     def _accelerations(self) -> tuple[list[float], list[float]]:
         """Accelerations at the current step under the held coupling (no state change)."""
