@@ -5,7 +5,14 @@ Nominal demonstrations (tilt 0)
 Three stages, each a minimum-jerk profile (zero velocity and acceleration at both ends,
 so the grasp is not jerked and the ZVC segmentation finds the stage boundaries):
 
-1. down to contact: ~2.6 s, 87 mm down, ~5 deg orientation change (pitch 4 deg, yaw 3 deg);
+1. down to contact: ~2.6 s, 87 mm down, ~5 deg orientation change (pitch 4 deg, yaw 3 deg).
+   The stage starts exactly at the home pose (home position, zero yaw/pitch/roll), where
+   the simulated hand rests after :meth:`~asm_envs.sim.ScrapingSim.reset`, and reaches the
+   trial's start offsets on the way down: the stage-2 start 4 mm to -x of the strip (the
+   lateral pre-offset), the start-point offsets and the small roll offset. So every demo
+   starts at rest: a plan that started off the rest pose would be a step at t = 0, the
+   hand would jump toward it (jerking the grasp), and the DMP fit would read that
+   start-up velocity and acceleration as a far-off initial goal;
 2. rotate to flat contact: ~3.7 s, a small lateral shift onto the paint strip (4 mm, plus
    the ~0.5 mm the z force loop settles; the paper's 7 mm is approximated, since a larger
    in-contact shift would drag the edge sideways) and 0.6 deg of pitch -- at the nominal
@@ -13,8 +20,10 @@ so the grasp is not jerked and the ZVC segmentation finds the stage boundaries):
 3. scrape: ~3.6 s, a 65 mm stroke along +y with ~3 deg of pitch.
 
 Human-like variability per trial (all from the trial's generator): stage durations
-+-10 % (uniform), path offsets (start point, contact depth, stroke length), and a random
-monotone time warp of each stage's speed profile.
++-10 % (uniform), path offsets (start point, contact depth, stroke length), orientation
+targets (stage-1 yaw/pitch and roll, later pitches), and a random monotone time warp of
+each stage's speed profile. The home pose at t = 0 is the same in every trial; the
+variability enters from the end of stage 1 on.
 
 Corrected demonstrations (tilted board)
 ---------------------------------------
@@ -40,7 +49,7 @@ from typing import Protocol
 
 import numpy as np
 
-from asm_envs.sim.simulator import Geometry
+from asm_envs.sim.simulator import Geometry, quat_to_zxy
 
 
 class PlanLike(Protocol):
@@ -205,8 +214,11 @@ def nominal_trajectory(
     p2 = p1 + deg(cfg.stage2_pitch_deg + normal(0.3 * a))
     p3 = p2 + deg(cfg.stage3_pitch_deg + normal(a))
     r0 = deg(normal(0.3 * a))
+    # Start exactly where the hand rests at reset (home pose), so the demo starts at rest;
+    # the offsets of the end of stage 1 are reached by its minimum-jerk profile.
+    yaw0, pitch0, roll0 = quat_to_zxy(*(float(q) for q in geometry.home_quat))
     way = np.array([
-        [x_start, start_y, z_top, 0.0, 0.0, r0],
+        [float(home[0]), float(home[1]), z_top, yaw0, pitch0, roll0],
         [x_start, start_y, z_contact, y1, p1, r0],
         [x_end, start_y, z_contact, y1, p2, r0],
         [x_end, start_y + stroke, z_contact, y1, p3, r0],

@@ -25,6 +25,20 @@ and primitive ``i + 1`` starts from the DMP state at ``t = tau_i``; the plan
 has one extra final sample (primitive 3 at ``t = tau_3``), so a recorded unroll
 also carries the tactile sample at the very end.
 
+Initial evolving goal of the pose DMPs
+--------------------------------------
+The plan starts primitive 1 from rest (the robot is still when a skill starts), which
+by the Nemec & Ude rule of the DMP core means ``g_0 = y_0``; primitives 2 and 3 start
+from the previous primitive's end state. Primitive 1 is therefore fitted with each
+demo's evolving goal starting at its first sample too (see :func:`_fit_from_rest`),
+not by the rule applied to the demo's first finite differences: the rule puts ``g_0``
+``tau^2 ddy_0 / (a b)`` (~0.04 s^2 x ddy_0 for tau ~ 2.6 s) away from ``y_0``, so any
+start-up motion in the recording (a hand settling under the payload feed-forward, a
+teacher plan that starts off the rest pose) would become a goal offset of several cm
+that the forcing term learns to cancel -- and that the plan, started from rest, does
+not have, so the cancellation itself becomes a transient of the same size. Primitives
+2 and 3 keep the rule: their plan starts inherit the previous primitive's motion.
+
 Sensor-trace DMPs start at rest at the mean first sample. Their initial evolving
 goal ``g_0`` is not set by the Nemec & Ude rule, which would amplify the tactile
 noise through second differences (about 10^3 x); it is fitted by least squares
@@ -184,6 +198,9 @@ class SkillMemory:
                                  "check the segmentation")
             pos = DMP(3, alpha=alpha, canonical=cs).fit([s[:, :3] for s in segs], dt)
             quat = QuaternionDMP(alpha=alpha, canonical=cs).fit([s[:, 3:] for s in segs], dt)
+            if i == 0:  # the plan starts primitive 1 from rest (see the module docstring)
+                _fit_from_rest(pos, [s[:, :3] for s in segs], dt)
+                _fit_from_rest(quat, [s[:, 3:] for s in segs], dt)
             # Round tau to whole tactile periods (see the module docstring).
             n = every * max(1, round(pos.tau / (every * dt)))
             pos.tau = quat.tau = n * dt
@@ -260,9 +277,10 @@ class SkillMemory:
     def plan(self) -> Plan:
         """Nominal desired-pose plan: primitives 1-3 unrolled in sequence at ``dt``.
 
-        Each primitive starts from the previous one's state at ``t = tau`` (position,
-        velocity, acceleration; the evolving goal starts by the Nemec & Ude rule of the
-        DMP core), so the plan is continuous. ``boundaries`` are the first steps of
+        Primitive 1 starts at rest at the mean demo start (``g_0 = y_0``, as it was
+        fitted); each later primitive starts from the previous one's state at ``t = tau``
+        (position, velocity, acceleration; the evolving goal starts by the Nemec & Ude
+        rule of the DMP core), so the plan is continuous. ``boundaries`` are the first steps of
         primitives 2 and 3; the plan has ``N_1 + N_2 + N_3 + 1`` steps (the last one is
         primitive 3 at ``t = tau_3``). Computed once and cached.
 
@@ -393,6 +411,28 @@ def _decimation(dt: float, tactile_dt: float) -> int:
         raise ValueError(f"tactile_dt={tactile_dt!r} is out of range; allowed: an integer "
                          f"multiple of dt={dt!r}")
     return int(round(r))
+
+
+def _fit_from_rest(dmp: DMP | QuaternionDMP, demos: list[np.ndarray], dt: float) -> None:
+    """Re-fit ``dmp.weights`` with each demo's evolving goal starting at its first sample.
+
+    The rollout from rest (``dy_0 = ddy_0 = 0``) starts its evolving goal at ``y_0``
+    (``Qg_0 = Q_0``); this extracts the forcing targets with that same ``g_0``, instead
+    of the Nemec & Ude rule on the demo's first finite differences that ``fit`` uses, so
+    that the fitted forcing term is the one the rest start needs. Otherwise as ``fit``
+    (``tau = (T - 1) dt`` per demo, goal ``G = y[-1]``, one ridge regression over all
+    demos); ``y0``, ``goal`` and ``tau`` set by ``fit`` are kept.
+    """
+    feats, targets = [], []
+    for y in demos:
+        tau = (y.shape[0] - 1) * dt
+        if isinstance(dmp, QuaternionDMP):
+            targets.append(dmp.forcing_target(y, dt, tau=tau, Qg0=y[0]))
+        else:
+            targets.append(dmp.forcing_target(y, dt, tau=tau, g0=y[0]))
+        _, p, u = dmp.cs.rollout(y.shape[0], dt, tau)
+        feats.append(dmp.cs.phase_kernels(p, u))
+    dmp.weights = ridge_solve(np.concatenate(feats), np.concatenate(targets), dmp.ridge)
 
 
 def _fit_sensor_dmp(traces: list[np.ndarray], cs: CanonicalSystem, dt: float, tau: float,
