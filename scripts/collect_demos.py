@@ -44,7 +44,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--minari", metavar="NAME", default=None,
                    help="also export the corrected demos as a Minari dataset NAME")
     p.add_argument("--report", action="store_true",
-                   help="print per-setting statistics and save the data-card plots")
+                   help="print per-setting statistics and the real-vs-simulated tactile "
+                        "calibration table, and save the data-card plots")
     p.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     args = p.parse_args(argv)
     if args.demos_per_setting < 1:
@@ -87,7 +88,9 @@ def main(argv: list[str] | None = None) -> int:
     summary: dict[str, object] = {"dataset": str(path), "demos": n, "wall_time_s": wall,
                                   "settings_deg": args.settings_deg, "seed": args.seed}
     if args.report:
+        from asm_envs.calibration.dataset_stats import format_comparison
         from asm_envs.demos.datacard import (
+            calibration_table,
             electrode_span,
             format_pca_spectrum,
             format_phase_statistics,
@@ -115,6 +118,15 @@ def main(argv: list[str] | None = None) -> int:
         print(f"\noffset-removed electrode values over primitives 2-3: {span['low']:.0f} .. "
               f"{span['high']:.0f} counts (0.5-99.5 %, median over demos; extremes "
               f"{span['min']:.0f} .. {span['max']:.0f}); DESIGN.md's target: about -40 .. +110")
+        try:
+            calibration = calibration_table(ds)
+        except ValueError as exc:
+            print(f"\nreal-vs-simulated calibration table skipped: {exc}")
+        else:
+            summary["calibration_table"] = calibration
+            print("\nreal trial (+2.5 deg) vs the simulated 2.5 deg demos (bands apply to the "
+                  "simulated values):")
+            print(format_comparison(calibration))
         pngs = plot_datacard(ds, args.out / "datacard")
         summary["statistics"] = rows
         summary["figures"] = [str(p) for p in pngs]

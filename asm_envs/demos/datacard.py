@@ -236,6 +236,36 @@ def format_phase_statistics(rows: list[dict[str, Any]]) -> str:
           f"{r['c_roll_std']:.2f}", f"{r['c_sq_fraction']:.2f}"] for r in rows])
 
 
+def calibration_table(ds: FeedbackDataset) -> list[dict[str, Any]]:
+    """The real-vs-simulated tactile calibration table of ``ds``.
+
+    The authors' real trial (+2.5 deg) against the dataset's corrected demos at 2.5 deg,
+    with the PCA dimensions pooled over every demo of the dataset and the roll coupling
+    term's std over every demo (see :mod:`asm_envs.calibration.dataset_stats`). The
+    calibration bands apply to the simulated values.
+
+    Parameters
+    ----------
+    ds : FeedbackDataset
+        A corrected dataset with demos at 2.5 deg.
+
+    Returns
+    -------
+    list of dict
+        The rows of :func:`asm_envs.calibration.dataset_stats.compare` (``statistic``,
+        ``label``, ``primitive``, ``real``, ``simulated``, ``band``, ``inside``, ``note``);
+        print them with :func:`asm_envs.calibration.dataset_stats.format_comparison`.
+
+    Raises
+    ------
+    ValueError
+        If the dataset has no demo at 2.5 deg, or holds nominal demos without pairs.
+    """
+    from asm_envs.calibration.dataset_stats import compare, real_statistics, simulated_statistics
+
+    return compare(real_statistics(), simulated_statistics(ds.demos))
+
+
 def _band(ax: Any, t: np.ndarray, ys: np.ndarray, color: str) -> None:
     mean, std = ys.mean(axis=0), ys.std(axis=0)
     ax.plot(t, mean, "k--", lw=1.2)
@@ -332,6 +362,7 @@ def plot_datacard(ds: FeedbackDataset, out_dir: str | Path, *,
 __all__ = [
     "DEFAULT_ELECTRODE",
     "PHASE_BANDS",
+    "calibration_table",
     "electrode_span",
     "format_pca_spectrum",
     "format_phase_statistics",

@@ -1,0 +1,294 @@
+"""Tactile calibration statistics: the real trial, synthetic data, the comparison script.
+
+Properties: the real trial's statistics reproduce the published calibration values; on
+synthetic data of known structure the statistics return the known values; simulated demo
+records map onto recordings row for row with the pairs; ``scripts/calibrate_tactile.py``
+runs end to end on a tiny simulated dataset and the data card prints the same table; a
+missing dataset is a clear error.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+from script_loader import load_script
+
+from asm_envs.calibration import CHANNEL_NAMES
+from asm_envs.calibration.dataset_stats import (
+    PUBLISHED_C_ROLL_STD,
+    SIM_CHANNEL_NAMES,
+    compare,
+    format_comparison,
+    real_recording,
+    real_statistics,
+    recordings_from_demo_records,
+    simulated_statistics,
+)
+from asm_envs.calibration.tactile_stats import TactileRecording, tactile_statistics
+
+
+# ---------------------------------------------------------------------------- real trial
+@pytest.fixture(scope="module")
+def real():
+    return real_statistics()
+
+
+def test_real_trial_reproduces_the_published_values(real):
+    p2, p3 = real["primitives"][2], real["primitives"][3]
+    assert p2["rms"] == pytest.approx(17.1, abs=0.2)
+    assert p3["rms"] == pytest.approx(22.1, abs=0.2)
+    assert p2["top_share"] == pytest.approx(0.94, abs=0.01)
+    assert p3["top_share"] == pytest.approx(0.96, abs=0.01)
+    assert p2["pc1_share"] == pytest.approx(0.94, abs=0.01)
+    assert p3["pc1_share"] == pytest.approx(0.92, abs=0.01)
+    assert p2["white_noise"] == pytest.approx(0.62, abs=0.02)
+    assert p3["white_noise"] == pytest.approx(0.70, abs=0.02)
+    assert real["loading"]["max_excursion"] == pytest.approx(444, abs=2)
+    # The real RF6 electrode dominates both primitives, rising.
+    for p in (p2, p3):
+        assert p["strongest"][0]["name"] == "RF6" and p["strongest"][0]["sign"] == 1
+
+
+def test_real_recording_has_primitives_1_to_3_at_100_hz():
+    rec = real_recording()
+    assert sorted(rec.dS) == sorted(rec.raw) == [1, 2, 3]
+    assert rec.c_roll == {}
+    for i in (1, 2, 3):
+        assert rec.dS[i].shape == rec.raw[i].shape and rec.dS[i].shape[1] == 38
+
+
+def test_channel_name_maps():
+    assert SIM_CHANNEL_NAMES[:19] == tuple(f"RF{k}" for k in range(1, 20))
+    assert SIM_CHANNEL_NAMES[19:] == tuple(f"LF{k}" for k in range(1, 20))
+    assert sorted(SIM_CHANNEL_NAMES) == sorted(CHANNEL_NAMES)
+
+
+# ---------------------------------------------------------------------------- synthetic
+N_CH, K, SIGMA = 38, 4000, 0.5
+SIGNAL_CH = (3, 10, 30)
+
+
+def _synthetic(seed: int, amp: float = 20.0, sigma: float = SIGMA):
+    """A rank-one signal on 3 channels plus white noise of std ``sigma`` on all of them."""
+    rng = np.random.default_rng(seed)
+    t = np.linspace(0.0, 1.0, K)
+    a = amp * np.sin(2 * np.pi * t)  # slow: it hardly changes between two samples
+    v = np.zeros(N_CH)
+    v[list(SIGNAL_CH)] = (1.0, -0.5, 0.5)
+    clean = np.outer(a, v)
+    x = clean + sigma * rng.normal(size=(K, N_CH))
+    return x, a, v
+
+
+def test_rank_one_signal_with_white_noise_gives_the_known_statistics():
+    x, a, v = _synthetic(0)
+    rec = TactileRecording(dS={2: x}, raw={2: x + 100.0})
+    stats = tactile_statistics([rec], pooled=[rec], primitives=(2,), n_top=3)
+    row = stats["primitives"][2]
+    sig = np.mean(a**2) * np.sum(v**2)  # mean power of the signal per sample
+    assert row["white_noise"] == pytest.approx(SIGMA, rel=0.05)
+    assert row["rms"] == pytest.approx(math.sqrt((sig + N_CH * SIGMA**2) / N_CH), rel=0.02)
+    want_top = (sig + 3 * SIGMA**2) / (sig + N_CH * SIGMA**2)
+    assert row["top_share"] == pytest.approx(want_top, abs=0.01)
+    sig_var = np.var(a) * np.sum(v**2)
+    want_pc1 = (sig_var + SIGMA**2) / (sig_var + N_CH * SIGMA**2)
+    assert row["pc1_share"] == pytest.approx(want_pc1, abs=0.01)
+    # 1 % of the variance is ~2.3 noise directions' worth here, so 99 % needs many dims ...
+    assert row["dims_one_demo"] > 20
+    # ... and 90 % only the signal's one.
+    s90 = tactile_statistics([rec], pooled=[rec], primitives=(2,), variance=0.9)
+    assert s90["primitives"][2]["dims_one_demo"] == 1 == s90["primitives"][2]["dims_pooled"]
+    assert {e["channel"] for e in row["strongest"]} == set(SIGNAL_CH)
+    signs = {e["channel"]: e["sign"] for e in row["strongest"]}
+    mean_sign = np.sign(x.mean(axis=0))
+    assert all(signs[c] == mean_sign[c] for c in SIGNAL_CH)
+
+
+def test_noise_free_rank_two_signal_needs_two_dims_pooled_and_one_per_demo():
+    x1, _, _ = _synthetic(1, sigma=0.0)
+    x2 = np.roll(x1, 5, axis=1)  # the same signal on other channels: a second direction
+    r1 = TactileRecording(dS={2: x1}, raw={2: x1})
+    r2 = TactileRecording(dS={2: x2}, raw={2: x2})
+    stats = tactile_statistics([r1, r2], pooled=[r1, r2], primitives=(2,))
+    row = stats["primitives"][2]
+    assert row["dims_one_demo"] == 1 and row["dims_one_demo_range"] == [1, 1]
+    assert row["pc1_share"] == pytest.approx(1.0)
+    assert row["dims_pooled"] == 2
+    assert row["white_noise"] < 0.05  # a slow signal has almost no white part
+
+
+def test_primitive_1_loading_of_known_steps():
+    rng = np.random.default_rng(3)
+    raw1 = 0.1 * rng.normal(size=(200, N_CH)) + 50.0
+    steps = np.zeros(N_CH)
+    steps[:6] = (300.0, 200.0, 150.0, 120.0, -110.0, 100.0)
+    raw1[100:] += steps
+    rec = TactileRecording(dS={2: raw1}, raw={1: raw1, 2: raw1})
+    load = tactile_statistics([rec], primitives=(2,))["loading"]
+    assert load["max_excursion"] == pytest.approx(300.0, abs=0.5)
+    assert load["rising_share"] == pytest.approx(5 / 6)
+
+
+# ---------------------------------------------------------------------------- records
+def _record(seed: int, roll: float, lengths=(30, 40, 50)):
+    """A duck-typed demo record: pose at 300 Hz, tactile at 100 Hz, pairs per primitive."""
+    rng = np.random.default_rng(seed)
+    m = sum(lengths)
+    tactile = rng.integers(1000, 1100, size=(m, 38))
+    bounds = np.concatenate([[0], np.cumsum(lengths)])
+    prims = {}
+    for i in (1, 2, 3):
+        sl = slice(bounds[i - 1], bounds[i])
+        prims[i] = SimpleNamespace(dS=tactile[sl] - 1000.0 + 0.5,
+                                   C_target=rng.normal(size=(lengths[i - 1], 3)))
+    raw = {"t_pose": np.arange(3 * m) / 300.0, "t_tactile": np.arange(m) / 100.0,
+           "tactile": tactile, "segments": 3 * bounds}
+    return SimpleNamespace(primitives=prims, raw=raw, roll_deg=roll, demo_id=f"d{seed}")
+
+
+def test_demo_records_map_to_recordings_row_for_row():
+    recs = [_record(0, 2.5), _record(1, 5.0)]
+    out = recordings_from_demo_records(recs)
+    assert [r.label for r in out] == ["d0", "d1"]
+    for rec, r in zip(recs, out, strict=True):
+        for i in (1, 2, 3):
+            np.testing.assert_array_equal(r.raw[i] - 1000.0 + 0.5, r.dS[i])
+            np.testing.assert_array_equal(r.c_roll[i], rec.primitives[i].C_target[:, 1])
+    stats = simulated_statistics(recs)
+    assert stats["n_demos"] == 1 and stats["n_pooled"] == 2
+    c_all = np.concatenate([rec.primitives[3].C_target[:, 1] for rec in recs])
+    assert stats["primitives"][3]["c_roll_std_all"] == pytest.approx(c_all.std())
+    assert stats["primitives"][3]["c_roll_std"] == pytest.approx(
+        recs[0].primitives[3].C_target[:, 1].std())
+
+
+def test_roll_column_is_the_dataset_roll_axis():
+    from asm_envs.calibration import dataset_stats
+    from asm_envs.demos.dataset import ROLL_AXIS
+
+    assert dataset_stats._ROLL_COLUMN == ROLL_AXIS
+
+
+def test_bad_records_are_clear_errors():
+    rec = _record(0, 2.5)
+    nominal = SimpleNamespace(primitives={}, raw=rec.raw, roll_deg=0.0, demo_id="nom")
+    with pytest.raises(ValueError, match="nom: no supervised pairs"):
+        recordings_from_demo_records([nominal])
+    short = _record(0, 2.5)
+    short.raw["segments"] = short.raw["segments"] + np.array([0, 3, 0, 0])
+    with pytest.raises(ValueError, match="primitive 1 has 30 pairs but 31 raw"):
+        recordings_from_demo_records([short])
+    with pytest.raises(ValueError, match="no simulated demo at 2.5 deg"):
+        simulated_statistics([_record(0, 5.0)])
+
+
+def test_compare_rows_cover_the_table(real):
+    sim = simulated_statistics([_record(0, 2.5), _record(1, 5.0)])
+    rows = compare(real, sim)
+    keys = {(r["statistic"], r["primitive"]) for r in rows}
+    for key in ("rms", "top_share", "pc1_share", "dims_one_demo", "dims_pooled",
+                "white_noise", "strongest", "c_roll_std"):
+        assert {(key, 2), (key, 3)} <= keys
+    assert {("loading_max", None), ("loading_rising", None)} <= keys
+    for r in rows:
+        if r["band"] is None:
+            assert r["inside"] is None
+        else:
+            assert r["inside"] == (r["band"][0] <= r["simulated"] <= r["band"][1])
+    c = {r["primitive"]: r for r in rows if r["statistic"] == "c_roll_std"}
+    assert c[2]["real"] == PUBLISHED_C_ROLL_STD[2] == 11.6
+    assert c[3]["real"] == PUBLISHED_C_ROLL_STD[3] == 7.2
+    assert "published" in c[2]["note"]
+    strongest = next(r for r in rows if r["statistic"] == "strongest")
+    assert strongest["real"].startswith("RF6+")
+    table = format_comparison(rows)
+    assert table.startswith("| statistic | prim | real | simulated | band | inside |")
+    assert "var_ground_truth" in table and "RF6+" in table
+
+
+# ---------------------------------------------------------------------------- scripts
+@pytest.fixture(scope="module")
+def tiny_dataset(tmp_path_factory):
+    out = tmp_path_factory.mktemp("calib_tiny")
+    rc = load_script("collect_demos").main(
+        ["--settings-deg", "2.5", "5", "--demos-per-setting", "2", "--out", str(out),
+         "--no-progress"])
+    assert rc == 0
+    return out / "dataset.h5"
+
+
+# About 10 s with the dataset (4 simulated demos), so not marked slow.
+def test_calibrate_script_end_to_end(tiny_dataset, tmp_path, capsys):
+    mod = load_script("calibrate_tactile")
+    out = tmp_path / "cal"
+    assert mod.main(["--out", str(out), "--dataset", str(tiny_dataset)]) == 0
+    printed = capsys.readouterr().out
+    assert "| statistic | prim | real | simulated | band | inside |" in printed
+    doc = json.loads((out / "results.json").read_text())
+    assert set(doc) >= {"real", "simulated", "rows", "all_inside"}
+    assert doc["simulated"]["n_demos"] == 2 and doc["simulated"]["n_pooled"] == 4
+    assert doc["all_inside"] == all(r["inside"] for r in doc["rows"] if r["inside"] is not None)
+    png = (out / "calibration.png").read_bytes()
+    assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10_000
+    # --strict turns a missed band into exit status 1
+    rc = mod.main(["--out", str(out), "--dataset", str(tiny_dataset), "--strict"])
+    assert rc == (0 if doc["all_inside"] else 1)
+
+    # The data card computes the same table from the dataset.
+    from asm_envs.demos.datacard import calibration_table
+    from asm_envs.demos.dataset import load_dataset
+
+    rows = json.loads(json.dumps(calibration_table(load_dataset(tiny_dataset))))
+    assert rows == doc["rows"]
+
+
+def test_missing_dataset_is_a_clear_error(tmp_path, capsys, monkeypatch):
+    mod = load_script("calibrate_tactile")
+    rc = mod.main(["--out", str(tmp_path / "out"), "--dataset", str(tmp_path / "nope.h5")])
+    assert rc == 2
+    err = capsys.readouterr().err
+    assert "nope.h5 is missing" in err and "python scripts/collect_demos.py" in err
+    monkeypatch.chdir(tmp_path)  # the default path, relative to the working directory
+    assert mod.main(["--out", str(tmp_path / "out")]) == 2
+    assert "runs/dataset/dataset.h5 is missing" in capsys.readouterr().err
+    assert not (tmp_path / "out" / "results.json").exists()
+
+
+def test_dataset_stats_does_not_import_the_demos_package():
+    import subprocess
+    import sys
+
+    code = ("import sys, asm_envs.calibration.dataset_stats; "
+            "print(any(m.startswith('asm_envs.demos') for m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout.strip()
+    assert out == "False"
+
+
+def test_fit_distance_is_zero_at_the_real_table_and_grows_away_from_it():
+    fit = load_script("fit_tactile")
+    real = fit.real_statistics()
+    assert fit.distance(real, real) == pytest.approx(0.0, abs=1e-12)
+    import copy
+
+    off = copy.deepcopy(real)
+    off["primitives"][2]["rms"] *= 2.0
+    worse = copy.deepcopy(off)
+    worse["primitives"][2]["rms"] *= 2.0
+    assert 0.0 < fit.distance(off, real) < fit.distance(worse, real)
+    # too many pooled PCA dimensions are penalised beyond the band
+    wide = copy.deepcopy(real)
+    wide["primitives"][3]["dims_pooled"] = 30
+    assert fit.distance(wide, real) > 1.0
+
+
+def test_fit_script_rejects_bad_arguments(capsys):
+    fit = load_script("fit_tactile")
+    with pytest.raises(SystemExit) as exc:
+        fit.main(["--iterations", "0"])
+    assert exc.value.code == 2
+    assert "--iterations must be >= 1" in capsys.readouterr().err
