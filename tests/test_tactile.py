@@ -56,16 +56,65 @@ def test_pad_layout_lies_on_the_skin_surface():
     assert np.all(pos[:, 2] < 0)
 
 
-def test_response_is_zero_without_load_and_saturates():
+def test_response_is_zero_without_load_and_follows_the_thin_film_law():
     pos, nrm = default_pad_layout()
     arr = BioTacArray(pos, nrm, quiet())
     zero = arr.response(np.zeros((2, len(pos))), np.zeros((2, 3)))
     np.testing.assert_array_equal(zero, 0.0)
+    g = arr.config.film_counts
+    # One pad pressed: the drive is linear in the force, the response is D / (1 - D / G).
+    f = np.zeros((1, len(pos)))
+    f[0, 0] = 1.0
+    one = BioTacArray(pos, nrm, quiet(), n_fingers=1)
+    drive = one.response(f * 1e-9, np.zeros((1, 3)))[0] * 1e9  # small signal: gain 1
+    for scale in (0.5, 2.0):
+        got = one.response(f * scale, np.zeros((1, 3)))[0]
+        d = drive * scale
+        np.testing.assert_allclose(got, d / np.maximum(1 - d / g, 1e-3), rtol=1e-6, atol=1e-9)
+    # Convex: compressing by +D raises an electrode more than relieving by -D lowers it.
+    k = int(np.argmax(drive))
+    up = one.response(f * 2.0, np.zeros((1, 3)))[0, k]
+    down = -one.response(-f * 2.0, np.zeros((1, 3)))[0, k]
+    assert up > down > 0
+    # A film that the skin closes reads beyond the ADC's range (clipped in sample()).
     huge = arr.response(np.full((2, len(pos)), 1e6), np.zeros((2, 3)))
-    c = arr.config.saturation_counts
-    assert np.all(huge <= c + 1e-9)
-    loaded = huge > 0
-    np.testing.assert_allclose(huge[loaded], c, rtol=1e-6)
+    assert huge.max() > MAX_COUNT
+
+
+def test_torsion_loads_diagonal_lateral_electrodes():
+    pos, nrm = default_pad_layout(5, 2, x_range_m=(-0.0145, -0.0001), half_angle_deg=12.0)
+    arr = BioTacArray(pos, nrm, quiet(normal_gain=0.0, shear_gain=0.0, torsion_gain=1e4),
+                      n_fingers=1)
+    np.testing.assert_allclose(arr.face_normals[0], [0.0, 0.0, -1.0], atol=1e-12)
+    # A pure moment about the face normal through the patch centre.
+    c = arr.contact_centres[0]
+    tau = np.array([[0.0, 0.0, -0.002]])  # about +z = -0.002 N m about the face normal -z
+    resp = arr.response(np.zeros((1, len(pos))), np.zeros((1, 3)), tau)[0]
+    np.testing.assert_allclose(arr.torsion(np.zeros((1, 3)), tau), [0.002])
+    # electrodes 11 and 6 (0-based 10, 5) against 1 and 16 (0, 15)
+    assert resp[10] * resp[5] > 0 and resp[0] * resp[15] > 0 and resp[10] * resp[0] < 0
+    # the face electrodes 17-19 on the axis of the twist do not see it
+    np.testing.assert_allclose(resp[16:19], 0.0, atol=1e-9)
+    # a force through the centre gives no torsion about it
+    force = np.array([[0.3, -0.2, -1.0]])
+    np.testing.assert_allclose(arr.torsion(force, np.cross(c, force[0])[None]), [0.0],
+                               atol=1e-15)
+
+
+def test_per_finger_layouts_match_single_finger_models():
+    a = default_pad_layout(5, 2, half_angle_deg=12.0, face_angle_deg=90.0)
+    b = default_pad_layout(5, 2, half_angle_deg=12.0, face_angle_deg=-90.0)
+    both = BioTacArray(np.stack([a[0], b[0]]), np.stack([a[1], b[1]]), quiet())
+    rng = np.random.default_rng(5)
+    f, t, q = rng.uniform(0, 1, (2, 10)), rng.normal(size=(2, 3)), rng.normal(size=(2, 3)) * 1e-3
+    got = both.response(f, t, q)
+    for i, lay in enumerate((a, b)):
+        one = BioTacArray(*lay, quiet(), n_fingers=1)
+        np.testing.assert_allclose(got[i], one.response(f[i:i + 1], t[i:i + 1],
+                                                        q[i:i + 1])[0], rtol=1e-12)
+    # a batch of samples equals sample-by-sample evaluation
+    fb, tb = np.stack([f, 2 * f]), np.stack([t, -t])
+    np.testing.assert_allclose(both.response(fb, tb)[1], both.response(2 * f, -t), rtol=1e-12)
 
 
 def test_pressure_under_an_electrode_raises_it_most():
@@ -96,11 +145,12 @@ def test_shear_moves_side_electrodes_in_opposite_directions():
     pos, nrm = default_pad_layout()
     arr = BioTacArray(pos, nrm, quiet(), n_fingers=1)
     e_pos, e_nrm = load_electrodes()
-    resp = arr.response(np.zeros((1, len(pos))), np.array([[0.0, 0.5, 0.0]]))[0]
+    # a small shear, where the thin-film law is linear
+    resp = arr.response(np.zeros((1, len(pos))), np.array([[0.0, 1e-6, 0.0]]))[0]
     plus_y = e_nrm[:, 1] > 0.5
     minus_y = e_nrm[:, 1] < -0.5
     assert np.all(resp[plus_y] > 0) and np.all(resp[minus_y] < 0)
-    np.testing.assert_allclose(resp[plus_y].sum(), -resp[minus_y].sum())
+    np.testing.assert_allclose(resp[plus_y].sum(), -resp[minus_y].sum(), rtol=1e-5)
     # Electrodes facing straight down (17-19) do not see lateral shear.
     np.testing.assert_allclose(resp[16:19], 0.0, atol=1e-12)
 
@@ -174,7 +224,9 @@ def test_sample_before_reset_is_an_error():
         ({"kernel_sigma_m": -1.0}, "kernel_sigma_m"),
         ({"lowpass_hz": 80.0}, "lowpass_hz"),
         ({"noise_std_counts": -0.1}, "noise_std_counts"),
-        ({"baseline_counts": (3000.0, 3900.0)}, "baseline_counts"),
+        ({"baseline_counts": (500.0, 900.0)}, "baseline_counts"),
+        ({"film_counts": 0.0}, "film_counts"),
+        ({"torsion_gain": float("nan")}, "torsion_gain"),
     ],
 )
 def test_bad_config_names_the_parameter(kw, name):

@@ -171,6 +171,13 @@ class TiltBoardScrapingEnv(gym.Env):
     Version history
     ---------------
     * v0: initial release (asm-envs 0.1).
+    * v0, asm-envs 0.2 (unreleased): the tactile calibration against the authors' real
+      trial changes what the observations carry, at the same ids. The pinch now runs along
+      the stroke/roll axis, so a board's roll twists the tool in the grasp; the electrode
+      model gains torsion, a signed shear and a thin-film response, with gains, filter,
+      noise and drift fitted to the real trial's statistics (``scripts/fit_tactile.py``);
+      the teacher's plan starts at the hand's rest pose, which removes primitive 1's
+      0.19 m swing from the default skill. Old datasets and skills are stale.
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 100}

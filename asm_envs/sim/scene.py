@@ -20,11 +20,17 @@ pose *is* the TCP pose and a roll turns the edge about its own centre.
 
 The hand body carries a wrist force/torque sensor (``force`` + ``torque`` sensors at the
 ``wrist`` site, placed at the TCP: a wrist sensor whose wrench is expressed at the tool
-point) and two fingers. Each finger is a slide along the pinch axis (hand x) with a
-position actuator that squeezes the adapter (grasp compliance). The fingertip body frame
+point) and two fingers. Each finger is a slide along the pinch axis with a position
+actuator that squeezes the adapter (grasp compliance). The pinch axis is the hand's y
+(``SceneConfig.pinch_axis``), the stroke and board-roll axis, as a scraper is held between
+thumb and finger across its flat blade: a board's roll then *twists* the tool in the pinch,
+and the fingertips feel it as torsion about their contact faces. That is what the real
+robot's trial shows (its strongest electrodes are lateral ones at diagonal corners of each
+finger, RF11 and RF6 rising where RF1 falls); with the old pinch across the edge
+(``pinch_axis="x"``) the roll shifted pressure along the fingers instead. The fingertip body frame
 *is* the BioTac sensor frame (+x distal = down, contact face -z = toward the adapter), with
-a ``force`` sensor at its origin (the fingertip's total contact force, for the shear
-channels). Its skin is a set of small sphere pads at
+``force`` and ``torque`` sensors at its origin (the fingertip's total contact wrench, for
+the shear and torsion terms of the electrode model). Its skin is a set of small sphere pads at
 :func:`asm_envs.sim.tactile.default_pad_layout` points, each inside a site of the same name.
 
 The tool
@@ -46,7 +52,7 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
-from asm_envs._checks import require
+from asm_envs._checks import check_choice, require
 from asm_envs.sim.tactile import default_pad_layout
 
 HAND_JOINTS = ("hand_x", "hand_y", "hand_z", "hand_yaw", "hand_pitch", "hand_roll")
@@ -133,6 +139,7 @@ class SceneConfig:
     finger_kp: float = 400.0
     finger_damping: float = 4.0
     grip_force: float = 6.0
+    pinch_axis: str = "y"
     # Solver
     impratio: float = 30.0
     iterations: int = 50
@@ -143,6 +150,7 @@ class SceneConfig:
         require("timestep", self.timestep, 0.0 < self.timestep <= 0.002, "(0, 0.002]")
         require("n_edge", self.n_edge, self.n_edge >= 2, ">= 2")
         require("grip_force", self.grip_force, self.grip_force > 0, "> 0")
+        check_choice("pinch_axis", self.pinch_axis, PINCH_AXES)
 
 
 def pad_layout(config: SceneConfig) -> tuple[np.ndarray, np.ndarray]:
@@ -170,13 +178,20 @@ def _look_at(eye: np.ndarray, target: np.ndarray) -> list[float]:
     return [*right.tolist(), *up.tolist()]
 
 
-def finger_sensor_rotation(side: int) -> np.ndarray:
-    """Rotation hand <- BioTac sensor frame for finger ``side`` (0 at -x, 1 at +x).
+PINCH_AXES = ("x", "y")
 
-    Sensor +x (distal) points down (hand -z); the contact face -z points at the adapter.
+
+def finger_sensor_rotation(side: int, pinch_axis: str = "y") -> np.ndarray:
+    """Rotation hand <- BioTac sensor frame for finger ``side`` (0 on the -, 1 on the + side).
+
+    Sensor +x (distal) points down (hand -z); the contact face -z points at the adapter
+    along the hand's ``pinch_axis``.
     """
+    check_choice("pinch_axis", pinch_axis, PINCH_AXES)
     x_s = np.array([0.0, 0.0, -1.0])
-    z_s = np.array([-1.0, 0.0, 0.0]) if side == 0 else np.array([1.0, 0.0, 0.0])
+    axis = np.zeros(3)
+    axis[PINCH_AXES.index(pinch_axis)] = 1.0
+    z_s = -axis if side == 0 else axis
     y_s = np.cross(z_s, x_s)
     return np.stack([x_s, y_s, z_s], axis=1)
 
@@ -251,12 +266,15 @@ def build_spec(config: SceneConfig | None = None) -> mujoco.MjSpec:
     pad_pos, pad_nrm = pad_layout(cfg)
     ax, ay, az = cfg.adapter_half
     pad_face_z = float(np.min(pad_pos[:, 2]))  # most protruding skin point (sensor -z)
+    pinch = PINCH_AXES.index(cfg.pinch_axis)
+    half_pinch = (ax, ay)[pinch]  # adapter half-width between the fingers
     for side in (0, 1):
-        rot = finger_sensor_rotation(side)
+        rot = finger_sensor_rotation(side, cfg.pinch_axis)
         sign = -1.0 if side == 0 else 1.0
         # sensor origin such that pads centred on the adapter and the skin just touches it
         x_center = 0.5 * (pad_pos[:, 0].min() + pad_pos[:, 0].max())
-        origin = np.array([sign * (ax - pad_face_z), 0.0, cfg.adapter_center_z + x_center])
+        origin = np.array([0.0, 0.0, cfg.adapter_center_z + x_center])
+        origin[pinch] = sign * (half_pinch - pad_face_z)
         fbody = hand.add_body(name=f"finger{side}", pos=origin.tolist(),
                               quat=_mat_to_quat(rot).tolist())
         fbody.mass = cfg.finger_mass
@@ -348,6 +366,8 @@ def build_spec(config: SceneConfig | None = None) -> mujoco.MjSpec:
         # fingertip force/torque: what the fingertip exerts on the hand (shear for tactile)
         spec.add_sensor(name=f"fingertip{side}_force", type=mujoco.mjtSensor.mjSENS_FORCE,
                         objtype=site, objname=f"fingertip{side}")
+        spec.add_sensor(name=f"fingertip{side}_torque", type=mujoco.mjtSensor.mjSENS_TORQUE,
+                        objtype=site, objname=f"fingertip{side}")
     if cfg.touch_sensors:
         # Optional: MuJoCo touch sensors per pad / edge sphere (the simulator reads the
         # same forces from the contact list, which is cheaper than 34 touch sensors).
@@ -392,6 +412,7 @@ def set_board_tilt(model: mujoco.MjModel, data: mujoco.MjData, roll: float, pitc
 __all__ = [
     "FINGER_JOINTS",
     "HAND_JOINTS",
+    "PINCH_AXES",
     "SceneConfig",
     "board_quat",
     "build_scene",

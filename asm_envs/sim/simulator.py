@@ -222,9 +222,12 @@ class ScrapingSim:
         self._role_lut = np.maximum(self._pad_lut, -1)
         self._role_lut[self._edge_geoms] = 2 * self.n_pads + np.arange(scfg.n_edge)
         self._ff_sl = []
+        self._ft_sl = []
         for side in (0, 1):
             a = m.sensor_adr[name2id(m, obj.mjOBJ_SENSOR, f"fingertip{side}_force")]
             self._ff_sl.append(slice(a, a + 3))
+            a = m.sensor_adr[name2id(m, obj.mjOBJ_SENSOR, f"fingertip{side}_torque")]
+            self._ft_sl.append(slice(a, a + 3))
         self._finger_mass = float(m.body_mass[self._finger_ids[0]])
         self._home = np.array(scfg.home_pos, dtype=np.float64)
         # payload feedforward: the controller knows the tool's weight (as a robot does after
@@ -258,6 +261,7 @@ class ScrapingSim:
         self._hand_zrow = d.xmat[self._hand_id, 6:9]
         self._finger_zrows = [d.xmat[i, 6:9] for i in self._finger_ids]
         self._ff_views = [d.sensordata[sl] for sl in self._ff_sl]
+        self._fq_views = [d.sensordata[sl] for sl in self._ft_sl]
         self._tool_x = d.xmat[self._tool_id, 0:9:3]  # tool x axis (blade edge) in world
         self._fz_world = 0.0
         self._loads = np.zeros(self._n_roles)
@@ -265,6 +269,7 @@ class ScrapingSim:
         self._pad_forces = self._loads[: 2 * self.n_pads].reshape(2, self.n_pads)
         self._edge_forces = self._loads[2 * self.n_pads :]
         self._shear = np.zeros((2, 3))
+        self._finger_torque = np.zeros((2, 3))
         self._paint_phase = 0
         self._wrench = [0.0] * 6
         self._prev_edge_xy: np.ndarray | None = None
@@ -273,6 +278,10 @@ class ScrapingSim:
         self._rng: np.random.Generator | None = None
         self.step_count = 0
         self.new_tactile = False
+        #: If a list, every tactile sample appends the loads it was computed from:
+        #: ``(pad_forces (2, n_pads), fingertip_forces (2, 3), fingertip_torques (2, 3))``,
+        #: so a tactile model can be re-evaluated offline on the same physics.
+        self.contact_log: list[tuple[np.ndarray, np.ndarray, np.ndarray]] | None = None
         self.sim_unstable = False
         self.grasp_slip = 0.0
         self.paint_fraction = 0.0
@@ -291,6 +300,9 @@ class ScrapingSim:
         d.ctrl[:] = 0.0
         grip = self.scene_config.grip_force / self.scene_config.finger_kp
         d.ctrl[self._finger_act] = grip
+        # Hold the hand at home with the payload feed-forward it uses in every step, so the
+        # episode starts at rest exactly at the home pose (not 0.7 mm below it).
+        d.ctrl[self._hand_act[2]] = self._z_ff
         n = max(1, round(self.config.settle_time / m.opt.timestep))
         # First close the grip without gravity (as a hand closes before lifting), then let
         # the payload hang in the grasp.
@@ -498,6 +510,9 @@ class ScrapingSim:
             # external force on the fingertip = -(hand's force on it) - its weight
             np.multiply(self._finger_zrows[side], -mgf, out=shear[side])
             shear[side] -= self._ff_views[side]
+            # external torque about the sensor origin (the finger's centre of mass, so its
+            # weight has no moment there)
+            np.negative(self._fq_views[side], out=self._finger_torque[side])
         edge = self._edge_forces
         loaded = edge > self.config.edge_load_threshold
         n_loaded = int(np.count_nonzero(loaded))
@@ -524,7 +539,11 @@ class ScrapingSim:
             self.grasp_slip = slip
 
     def _sample_tactile(self) -> None:
-        self._tactile[:] = self.tactile_model.sample(self._pad_forces, self._shear)
+        self._tactile[:] = self.tactile_model.sample(self._pad_forces, self._shear,
+                                                     self._finger_torque)
+        if self.contact_log is not None:
+            self.contact_log.append((self._pad_forces.copy(), self._shear.copy(),
+                                     self._finger_torque.copy()))
 
     # ------------------------------------------------------------------ readouts
     @property
@@ -571,6 +590,16 @@ class ScrapingSim:
     def pad_forces(self) -> np.ndarray:
         """Latest pad normal forces (2, n_pads) [N] (updated at the tactile rate). A view."""
         return self._pad_forces
+
+    @property
+    def fingertip_forces(self) -> np.ndarray:
+        """Latest contact force on each fingertip, sensor frame (2, 3) [N]. A view."""
+        return self._shear
+
+    @property
+    def fingertip_torques(self) -> np.ndarray:
+        """Latest contact torque on each fingertip about its sensor origin (2, 3) [N m]."""
+        return self._finger_torque
 
     @property
     def edge_forces(self) -> np.ndarray:

@@ -13,17 +13,32 @@ Signal chain, per finger ``f`` and electrode ``k`` (all steps are array operatio
 
    a Gaussian in distance weighted by how squarely the pad faces the electrode. The drive
    is ``d_k = g_n * sum_j K_kj F_j`` [counts], with ``F_j`` the pad's normal force [N].
-2. **Shear.** Tangential load drags the skin and the fluid under it toward one side, so the
-   side and tip electrodes see it: ``s_k = g_s * (m_k,x t_x + m_k,y t_y)`` [counts], with
-   ``t`` the fingertip's total contact force in the sensor frame (the face normal is -z, so
-   x and y are the tangential components).
-3. **Saturating gain.** ``delta_k = c_sat * tanh((d_k + s_k) / c_sat)``: the fluid layer
-   stiffens and the electrode impedance saturates under large pressure.
-4. **Sensor electronics.** ``raw = baseline_k + delta_k + drift_k(t)``, low-pass filtered
-   (first order, ``lowpass_hz``), plus white Gaussian noise, rounded and clipped to 12-bit
-   integer counts in ``[0, 4095]``. The baselines are a fixed property of each sensor
-   (derived from ``sensor_id``, not from the episode seed), the drift is an
-   Ornstein-Uhlenbeck process with a slow time constant whose state is drawn per episode.
+2. **Shear.** Tangential load drags the skin and the fluid under it toward one side:
+   ``s_k = g_s * m_k . t_tan`` [counts], with ``t_tan`` the fingertip's total contact force
+   in the sensor frame less its part along the contact face's normal ``n_f`` (the mean
+   normal of the finger's pads).
+3. **Torsion.** A moment ``T`` about ``n_f`` (through the pad patch's centre ``c``) twists
+   the skin along the rotational field ``n_f x (r - c)``: ``q_k = g_t * T * m_k . (n_f x
+   (e_k - c)) / R`` with ``R`` the 7 mm skin radius. It loads the lateral electrodes at
+   diagonal corners (e.g. 11 and 6 against 1 and 16), which is the pattern of the real
+   robot's trial when a board's roll twists the tool in the pinch.
+4. **Thin fluid film.** An electrode reads the impedance of the conductive fluid film
+   between it and the skin, which grows as ``1 / h`` with the film thickness ``h``. The
+   drive closes the film linearly, ``h / h0 = 1 - D / G`` with ``D = d_k + s_k + q_k``, so
+   ``delta_k = D / (1 - D / G)`` [counts]: the small-signal gain is one, a compressed
+   electrode responds more than a relieved one (the real trial's loading excursions are
+   mostly rises), and an electrode whose film the skin closes leaves the ADC's range.
+5. **Sensor electronics.** ``raw = baseline_k + delta_k + drift_k(t)``, low-pass filtered
+   (first order, ``lowpass_hz``: the skin and fluid do not pass the fast contact jitter),
+   plus white Gaussian noise, rounded and clipped to 12-bit integer counts in
+   ``[0, 4095]``. The baselines are a fixed property of each sensor (derived from
+   ``sensor_id``, not from the episode seed), the drift is an Ornstein-Uhlenbeck process
+   with a slow time constant whose state is drawn per episode.
+
+The defaults are a scripted fit (``scripts/fit_tactile.py``) of the gains, film, filter,
+noise and drift to the statistics of the authors' real corrected trial
+(``asm_envs.calibration``): a calibration against a measurement, never against a
+learning result.
 
 Nothing here knows about the board or its tilt: a tilt reaches these counts only through
 the contact forces the physics produces.
@@ -45,6 +60,8 @@ from asm_envs._checks import require
 
 N_ELECTRODES = 19
 MAX_COUNT = 4095  # 12-bit ADC
+_SKIN_RADIUS_M = 0.007  # BioTac skin radius, the length unit of the torsion field
+_FILM_FLOOR = 1e-3  # smallest film thickness ratio h / h0: beyond the ADC's range anyway
 
 
 def load_electrodes() -> tuple[np.ndarray, np.ndarray]:
@@ -76,6 +93,7 @@ def default_pad_layout(
     skin_radius_m: float = 0.007,
     x_range_m: tuple[float, float] = (-0.0145, 0.0035),
     half_angle_deg: float = 36.0,
+    face_angle_deg: float = 0.0,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Points on a BioTac-shaped skin where the fingertip's contact pads sit.
 
@@ -83,7 +101,9 @@ def default_pad_layout(
     the sensor x axis, closed at the distal end (``x > 0``) by a hemisphere of the same
     radius, so distal pads are recessed and tilted toward +x like the real fingertip.
     Pads cover ``n_along`` stations in x and ``n_across`` angles about x, symmetric about
-    the -z direction.
+    the direction ``face_angle_deg`` (measured about x from -z toward +y: 0 is the BioTac's
+    face, whose normal is -z; +90 and -90 are its +y and -y sides, where the lateral
+    electrodes 11-16 and 1-6 sit).
 
     Parameters
     ----------
@@ -94,7 +114,9 @@ def default_pad_layout(
     x_range_m : (float, float)
         First and last pad station along x [m], sensor frame.
     half_angle_deg : float
-        Angular half-span of the pad rows about -z [deg], in (0, 90).
+        Angular half-span of the pad rows about the face direction [deg], in (0, 90).
+    face_angle_deg : float
+        Direction about x of the skin patch that touches the object [deg], in [-90, 90].
 
     Returns
     -------
@@ -108,11 +130,13 @@ def default_pad_layout(
     require("n_across", n_across, n_across >= 1, ">= 1")
     require("skin_radius_m", skin_radius_m, skin_radius_m > 0, "> 0")
     require("half_angle_deg", half_angle_deg, 0 < half_angle_deg < 90, "(0, 90)")
+    require("face_angle_deg", face_angle_deg, -90 <= face_angle_deg <= 90, "[-90, 90]")
     x0, x1 = x_range_m
     require("x_range_m", x_range_m, x0 < x1 and x1 < skin_radius_m, "x0 < x1 < skin_radius_m")
     xs = np.linspace(x0, x1, n_along) if n_along > 1 else np.array([0.5 * (x0 + x1)])
     half = math.radians(half_angle_deg)
     angles = np.linspace(-half, half, n_across) if n_across > 1 else np.zeros(1)
+    angles = angles + math.radians(face_angle_deg)
     x, a = np.meshgrid(xs, angles, indexing="ij")
     x, a = x.ravel(), a.ravel()
     # Direction about the x axis, measured from -z toward +y.
@@ -143,8 +167,13 @@ class TactileConfig:
     shear_gain : float
         ``g_s``: counts per newton of tangential fingertip force on an electrode whose
         normal lies in the tangential plane.
-    saturation_counts : float
-        ``c_sat``: the tanh saturation level of the electrode response [counts].
+    film_counts : float
+        ``G``: the drive that closes the fluid film over an electrode [counts]; the
+        thin-film law ``delta = d / (1 - d / G)`` (see the module docstring).
+    torsion_gain : float
+        ``g_t``: counts per N m of torsion about the contact face's normal, for an
+        electrode whose normal lies along the skin's rotational drag at one skin radius
+        from the contact centre.
     baseline_counts : (float, float)
         Range of the per-electrode resting values [counts].
     sensor_id : int
@@ -160,16 +189,17 @@ class TactileConfig:
     """
 
     rate_hz: float = 100.0
-    kernel_sigma_m: float = 0.0035
+    kernel_sigma_m: float = 0.0076
     normal_power: float = 1.0
-    normal_gain: float = 60.0
-    shear_gain: float = 120.0
-    saturation_counts: float = 600.0
-    baseline_counts: tuple[float, float] = (2200.0, 3000.0)
+    normal_gain: float = 209.0
+    shear_gain: float = -300.0
+    torsion_gain: float = 22350.0
+    film_counts: float = 708.0
+    baseline_counts: tuple[float, float] = (2000.0, 2600.0)
     sensor_id: int = 0
-    lowpass_hz: float = 20.0
-    noise_std_counts: float = 1.0
-    drift_std_counts: float = 1.5
+    lowpass_hz: float = 8.2
+    noise_std_counts: float = 0.6
+    drift_std_counts: float = 0.1
     drift_time_constant_s: float = 60.0
 
     def __post_init__(self) -> None:
@@ -177,16 +207,15 @@ class TactileConfig:
         require("kernel_sigma_m", self.kernel_sigma_m, self.kernel_sigma_m > 0, "> 0")
         require("normal_power", self.normal_power, self.normal_power >= 0, ">= 0")
         require("normal_gain", self.normal_gain, self.normal_gain >= 0, ">= 0")
-        require("shear_gain", self.shear_gain, self.shear_gain >= 0, ">= 0")
-        require(
-            "saturation_counts", self.saturation_counts, self.saturation_counts > 0, "> 0"
-        )
+        require("shear_gain", self.shear_gain, math.isfinite(self.shear_gain), "finite")
+        require("torsion_gain", self.torsion_gain, math.isfinite(self.torsion_gain), "finite")
+        require("film_counts", self.film_counts, self.film_counts > 0, "> 0")
         lo, hi = self.baseline_counts
         require(
             "baseline_counts",
             self.baseline_counts,
-            0 <= lo <= hi and hi + self.saturation_counts <= MAX_COUNT,
-            "0 <= lo <= hi and hi + saturation_counts <= 4095",
+            self.film_counts <= lo <= hi <= MAX_COUNT,
+            "film_counts <= lo <= hi <= 4095",
         )
         nyquist = 0.5 * self.rate_hz
         require("lowpass_hz", self.lowpass_hz, 0 < self.lowpass_hz <= nyquist, f"(0, {nyquist}]")
@@ -205,14 +234,21 @@ class BioTacArray:
 
     Parameters
     ----------
-    pad_positions : ndarray, shape (n_pads, 3)
-        Skin points of the contact pads in the sensor frame [m] (same layout on each finger).
-    pad_normals : ndarray, shape (n_pads, 3)
+    pad_positions : ndarray, shape (n_pads, 3) or (n_fingers, n_pads, 3)
+        Skin points of the contact pads in each sensor frame [m]: one layout for every
+        finger, or one per finger (fingers that touch the object with different sides).
+    pad_normals : ndarray, same shape as ``pad_positions``
         Outward unit normals at those points.
     config : TactileConfig
         Model parameters.
     n_fingers : int
         Number of fingertips; output channels are finger-major (finger 0's 19 first).
+
+    Notes
+    -----
+    The shear term uses the tangential part of the fingertip force with respect to each
+    finger's contact face, whose normal is the mean outward normal of its pads: the
+    normal part is the grip itself, which the pressure kernel already carries.
     """
 
     def __init__(
@@ -222,31 +258,48 @@ class BioTacArray:
         config: TactileConfig | None = None,
         n_fingers: int = 2,
     ) -> None:
-        pad_positions = np.asarray(pad_positions, dtype=np.float64)
-        pad_normals = np.asarray(pad_normals, dtype=np.float64)
-        if pad_positions.ndim != 2 or pad_positions.shape[1] != 3:
-            raise ValueError(f"pad_positions has shape {pad_positions.shape}; expected (n_pads, 3)")
-        if pad_normals.shape != pad_positions.shape:
-            raise ValueError(
-                f"pad_normals has shape {pad_normals.shape}; expected {pad_positions.shape}"
-            )
         require("n_fingers", n_fingers, n_fingers >= 1, ">= 1")
+        pos = np.asarray(pad_positions, dtype=np.float64)
+        nrm = np.asarray(pad_normals, dtype=np.float64)
+        if pos.ndim == 2:
+            pos = np.broadcast_to(pos, (n_fingers, *pos.shape))
+        if nrm.ndim == 2:
+            nrm = np.broadcast_to(nrm, (n_fingers, *nrm.shape))
+        if pos.ndim != 3 or pos.shape[0] != n_fingers or pos.shape[2] != 3:
+            raise ValueError(f"pad_positions has shape {np.shape(pad_positions)}; expected "
+                             f"(n_pads, 3) or ({n_fingers}, n_pads, 3)")
+        if nrm.shape != pos.shape:
+            raise ValueError(
+                f"pad_normals has shape {np.shape(pad_normals)}; expected {pos.shape}"
+            )
         self.config = config if config is not None else TactileConfig()
         self.n_fingers = n_fingers
-        self.n_pads = pad_positions.shape[0]
+        self.n_pads = pos.shape[1]
         self.n_channels = n_fingers * N_ELECTRODES
         cfg = self.config
         e_pos, e_nrm = load_electrodes()
-        pad_normals = pad_normals / np.linalg.norm(pad_normals, axis=1, keepdims=True)
-        dist2 = ((e_pos[:, None, :] - pad_positions[None, :, :]) ** 2).sum(-1)
-        align = np.clip(e_nrm @ pad_normals.T, 0.0, None) ** cfg.normal_power
-        # Transposed so that one (n_fingers, n_pads) @ (n_pads, 19) product does the kernel.
-        self._pressure_kernel = (
-            cfg.normal_gain * np.exp(-dist2 / (2.0 * cfg.kernel_sigma_m**2)) * align
-        ).T.copy()
-        shear_map = np.zeros((3, N_ELECTRODES))
-        shear_map[0:2, :] = cfg.shear_gain * e_nrm[:, 0:2].T
-        self._shear_kernel = shear_map
+        nrm = nrm / np.linalg.norm(nrm, axis=2, keepdims=True)
+        # (n_fingers, n_pads, 19): one batched product per sample does the kernel.
+        dist2 = ((pos[:, :, None, :] - e_pos[None, None, :, :]) ** 2).sum(-1)
+        align = np.clip(nrm @ e_nrm.T, 0.0, None) ** cfg.normal_power
+        self._pressure_kernel = cfg.normal_gain * np.exp(
+            -dist2 / (2.0 * cfg.kernel_sigma_m**2)) * align
+        face = nrm.mean(axis=1)
+        face /= np.linalg.norm(face, axis=1, keepdims=True)
+        #: Outward normal of each finger's contact face, sensor frame, (n_fingers, 3).
+        self.face_normals = face
+        tangential = np.eye(3)[None] - face[:, :, None] * face[:, None, :]
+        # (n_fingers, 3, 19): shear drive = tangential force . electrode normal.
+        self._shear_kernel = cfg.shear_gain * tangential @ e_nrm.T
+        # Torsion about the face normal through the contact centre drags the skin along
+        # the rotational field n_f x (r - c); electrode k sees its component along m_k,
+        # in units of the skin radius so that the gain is per N m of torsion.
+        centre = pos.mean(axis=1)
+        #: Centre of each finger's pad patch, sensor frame [m], (n_fingers, 3).
+        self.contact_centres = centre
+        lever = e_pos[None, :, :] - centre[:, None, :]
+        field_dir = np.cross(face[:, None, :], lever) / _SKIN_RADIUS_M
+        self._torsion_kernel = cfg.torsion_gain * np.einsum("fki,ki->fk", field_dir, e_nrm)
         baseline_rng = np.random.default_rng(np.random.SeedSequence([cfg.sensor_id, 19]))
         self.baseline = baseline_rng.uniform(*cfg.baseline_counts, size=(n_fingers, N_ELECTRODES))
         dt = 1.0 / cfg.rate_hz
@@ -270,25 +323,53 @@ class BioTacArray:
         self._drift[:] = rng.normal(0.0, self.config.drift_std_counts, self._drift.shape)
         self._primed = False
 
-    def response(self, pad_normal_forces: np.ndarray, shear_forces: np.ndarray) -> np.ndarray:
+    def torsion(self, shear_forces: np.ndarray, contact_torques: np.ndarray) -> np.ndarray:
+        """Torque about each face normal through its contact centre [N m], (..., n_fingers).
+
+        Parameters
+        ----------
+        shear_forces : ndarray, shape (..., n_fingers, 3)
+            Total contact force on each fingertip, sensor frame [N].
+        contact_torques : ndarray, shape (..., n_fingers, 3)
+            Contact torque on each fingertip about its sensor origin, sensor frame [N m].
+        """
+        f = np.asarray(shear_forces, dtype=np.float64)
+        tau = np.asarray(contact_torques, dtype=np.float64)
+        about_centre = tau - np.cross(self.contact_centres, f)
+        return np.einsum("...fi,fi->...f", about_centre, self.face_normals)
+
+    def response(self, pad_normal_forces: np.ndarray, shear_forces: np.ndarray,
+                 contact_torques: np.ndarray | None = None) -> np.ndarray:
         """Noise-free saturated electrode response ``delta`` [counts], before electronics.
 
         Parameters
         ----------
-        pad_normal_forces : ndarray, shape (n_fingers, n_pads)
-            Normal force on each pad [N] (>= 0).
-        shear_forces : ndarray, shape (n_fingers, 3)
+        pad_normal_forces : ndarray, shape (..., n_fingers, n_pads)
+            Normal force on each pad [N] (>= 0); leading axes are a batch (e.g. time).
+        shear_forces : ndarray, shape (..., n_fingers, 3)
             Total contact force on each fingertip in its sensor frame [N].
+        contact_torques : ndarray, shape (..., n_fingers, 3), optional
+            Contact torque on each fingertip about its sensor origin [N m]; None means no
+            torsion.
 
         Returns
         -------
-        ndarray, shape (n_fingers, 19)
+        ndarray, shape (..., n_fingers, 19)
         """
-        drive = pad_normal_forces @ self._pressure_kernel + shear_forces @ self._shear_kernel
-        c = self.config.saturation_counts
-        return c * np.tanh(drive / c)
+        f = np.asarray(pad_normal_forces, dtype=np.float64)
+        t = np.asarray(shear_forces, dtype=np.float64)
+        drive = (np.einsum("...fp,fpk->...fk", f, self._pressure_kernel)
+                 + np.einsum("...fi,fik->...fk", t, self._shear_kernel))
+        if contact_torques is not None:
+            drive = drive + self.torsion(t, contact_torques)[..., None] * self._torsion_kernel
+        g = self.config.film_counts
+        # Thin-film law: the impedance through a fluid film of thickness h grows as 1/h,
+        # and the drive d closes the film linearly, h / h0 = 1 - d / G. A closed film
+        # (d >= G) reads far above the ADC's range; the floor keeps it finite.
+        return drive / np.maximum(1.0 - drive / g, _FILM_FLOOR)
 
-    def sample(self, pad_normal_forces: np.ndarray, shear_forces: np.ndarray) -> np.ndarray:
+    def sample(self, pad_normal_forces: np.ndarray, shear_forces: np.ndarray,
+               contact_torques: np.ndarray | None = None) -> np.ndarray:
         """One 100 Hz sample of all channels as 12-bit integer counts.
 
         Parameters
@@ -309,7 +390,8 @@ class BioTacArray:
         cfg = self.config
         self._drift *= self._drift_decay
         self._drift += self._drift_step * rng.standard_normal(self._drift.shape)
-        raw = self.baseline + self.response(pad_normal_forces, shear_forces) + self._drift
+        raw = (self.baseline + self.response(pad_normal_forces, shear_forces, contact_torques)
+               + self._drift)
         if self._primed:
             self._filtered += self._alpha * (raw - self._filtered)
         else:
