@@ -10,8 +10,24 @@ import sys
 from pathlib import Path
 
 import pytest
+from script_loader import load_script
 
 ROOT = Path(__file__).resolve().parents[1]
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+GIF_MAGICS = (b"GIF87a", b"GIF89a")
+
+
+def assert_image(path: Path, min_bytes: int = 10_000) -> None:
+    """``path`` is a PNG or GIF (by its magic bytes, matching its suffix) of real content."""
+    assert path.is_file(), f"{path} is missing"
+    data = path.read_bytes()
+    if path.suffix == ".png":
+        assert data[:8] == PNG_MAGIC, f"{path} is not a PNG"
+    elif path.suffix == ".gif":
+        assert data[:6] in GIF_MAGICS, f"{path} is not a GIF"
+    else:
+        raise AssertionError(f"{path}: unexpected figure type")
+    assert len(data) > min_bytes, f"{path} has only {len(data)} bytes"
 
 
 @pytest.mark.slow
@@ -35,3 +51,41 @@ def test_quick_pipeline_runs_end_to_end(tmp_path):
     assert loop["nominal"]["10"]["misalignment_p3_mean_deg"] > 8.0
     assert loop["oracle"]["10"]["misalignment_p3_mean_deg"] < 1.0
     assert (out / "policy_pmnn_100" / "policy.json").exists()
+
+    # Figures: the NMSE figure, the 10 deg traces and the calibration figure (if its script
+    # is there); the GIF is skipped in --quick. Every listed path is printed and valid.
+    figures = [Path(f) for f in doc["figures"]]
+    expected = [out / "benchmark" / "nmse_and_dominant_features.png",
+                out / "traces_10deg.png"]
+    if (ROOT / "scripts" / "calibrate_tactile.py").exists():
+        expected.append(out / "calibration" / "calibration.png")
+    else:
+        assert "calibration figure skipped" in res.stdout
+    assert sorted(figures) == sorted(expected)
+    for f in figures:
+        assert_image(f)
+        assert str(f) in res.stdout
+    assert "side_by_side_gif" in doc["figures_skipped"]
+    assert not (out / "side_by_side_10deg.gif").exists()
+
+
+def test_default_env_kwargs_is_undone_even_on_error():
+    import gymnasium as gym
+
+    import asm_envs  # noqa: F401  (registers the ids)
+
+    mod = load_script("run_pipeline")
+    before = dict(gym.spec(mod.ENV_ID).kwargs)
+    with mod.default_env_kwargs(mod.ENV_ID, skill="some/skill.npz"):
+        assert gym.spec(mod.ENV_ID).kwargs["skill"] == "some/skill.npz"
+    assert gym.spec(mod.ENV_ID).kwargs == before
+    with pytest.raises(RuntimeError), mod.default_env_kwargs(mod.ENV_ID, skill="x.npz"):
+        raise RuntimeError
+    assert gym.spec(mod.ENV_ID).kwargs == before
+
+
+def test_missing_script_is_none_and_figures_can_be_turned_off():
+    mod = load_script("run_pipeline")
+    assert mod.load_script("no_such_script_here") is None
+    args = mod.parse_args(["--quick", "--no-figures"])
+    assert args.quick and args.no_figures
