@@ -1,8 +1,9 @@
 """Learned feedback models as env policies: observation -> coupling-term action.
 
 :class:`CouplingPolicy` holds one model per coupled primitive (the paper learns primitives
-2 and 3 separately) and maps a flat ``TiltBoardScraping`` observation to an action in the
-env's normalised units, step by step, with ``predict_one`` (no torch call per step).
+2 and 3 separately) and maps a ``TiltBoardScraping`` observation (flat or dict, decoded by
+the env's ``decode_observation``) to an action in the env's normalised units, step by step,
+with ``predict_one`` (no torch call per step).
 Its bundle file is a directory with one model file per primitive and a small JSON index.
 """
 
@@ -21,7 +22,6 @@ from .base import FeedbackModel
 
 BUNDLE_VERSION = 1
 _INDEX = "policy.json"
-N_ELECTRODES = 38
 ROLL_AXIS = 1  # world y, the stroke axis: the roll column of the 3-D orientation coupling
 
 
@@ -34,8 +34,9 @@ class CouplingPolicy:
         One fitted model per coupled primitive (e.g. ``{2: pmnn2, 3: pmnn3}``), each with
         a 1-D output (the roll coupling term, rad) or a 3-D one (orientation, rad).
     env : gymnasium.Env
-        The env (or a wrapper of it) whose action scaling and ``dS`` observation scale
-        the policy uses; it must use flat observations.
+        The ``TiltBoardScraping`` env (or a wrapper of it) whose action scaling and
+        observation layout (``decode_observation``: ``dS`` in counts, ``p``, ``u``, the
+        primitive) the policy uses; flat or dict observations.
 
     Notes
     -----
@@ -44,14 +45,14 @@ class CouplingPolicy:
 
     def __init__(self, models: Mapping[int, FeedbackModel], env) -> None:
         base = env.unwrapped
-        if getattr(base, "obs_mode", "flat") != "flat":
-            raise ValueError("CouplingPolicy needs obs_mode='flat'")
+        if not callable(getattr(base, "decode_observation", None)):
+            raise ValueError(f"env={base!r} has no decode_observation; CouplingPolicy needs a "
+                             "TiltBoardScraping env")
         bad = [k for k in models if k not in (1, 2, 3)]
         if bad:
             raise ValueError(f"models has primitives {bad}; allowed: 1, 2, 3")
         self.models = dict(models)
         self.env = base
-        self.tactile_scale = float(base.tactile_scale)
         self._zero = np.zeros(base.action_space.shape, dtype=np.float32)
         for prim, model in self.models.items():
             if model.n_outputs not in (1, 3):
@@ -60,24 +61,22 @@ class CouplingPolicy:
                     "(roll) or 3 (orientation)"
                 )
 
-    def coupling(self, obs: np.ndarray) -> tuple[int, np.ndarray]:
+    def coupling(self, obs: np.ndarray | dict) -> tuple[int, np.ndarray]:
         """The primitive and the 6-D coupling ``[pos (m), rot (rad)]`` for one observation."""
-        obs = np.asarray(obs, dtype=np.float64)
-        prim = int(np.argmax(obs[N_ELECTRODES + 2: N_ELECTRODES + 5])) + 1
+        dS, p, u, prim = self.env.decode_observation(obs)
         c = np.zeros(6)
         model = self.models.get(prim)
         if model is None:
             return prim, c
-        dS = obs[:N_ELECTRODES] * self.tactile_scale
-        out = model.predict_one(dS, float(obs[N_ELECTRODES]), float(obs[N_ELECTRODES + 1]))
+        out = model.predict_one(dS, p, u)
         if out.shape[0] == 1:
             c[3 + ROLL_AXIS] = out[0]
         else:
             c[3:] = out
         return prim, c
 
-    def __call__(self, obs: np.ndarray, info: dict | None = None) -> np.ndarray:
-        """Action for one flat observation, clipped to the action space."""
+    def __call__(self, obs: np.ndarray | dict, info: dict | None = None) -> np.ndarray:
+        """Action for one observation, clipped to the action space (``info`` is unused)."""
         prim, c = self.coupling(obs)
         if prim not in self.models:
             return self._zero.copy()

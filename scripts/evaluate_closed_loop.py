@@ -7,7 +7,8 @@ written by scripts/run_pipeline.py), and compares with the nominal plan (no coup
 the privileged oracle. Writes OUT/results.json, OUT/table.md, one PNG per trained setting
 in the layout of the paper's robot figure (coupling term on top, one electrode's deviation
 below: demos, demo mean +- 1 std, nominal and adapted unrolls), the inference latency, and,
-with rendering available, OUT/side_by_side_10deg.gif.
+with rendering available, OUT/side_by_side_10deg.gif. The episodes run through
+asm_envs.evaluation (feedback_models.closed_loop.bundle_factory loads the bundles).
 
 Examples
 --------
@@ -66,10 +67,10 @@ def policy_latency(model_dir: Path, repeats: int = 5000) -> dict[str, float]:
     import gymnasium as gym
 
     import asm_envs  # noqa: F401
-    from feedback_models.policy import CouplingPolicy
+    from feedback_models.closed_loop import bundle_factory
 
     env = gym.make("asm_envs/TiltBoardScraping-v0")
-    policy = CouplingPolicy.load(model_dir, env)
+    policy = bundle_factory(model_dir)(env)
     obs, _ = env.reset(seed=0, options={"roll_deg": 10.0})
     for _ in range(300):  # into primitive 2, where the model runs
         obs, *_ = env.step(policy(obs))
@@ -90,7 +91,7 @@ def plot_traces(results, dataset_path: Path | None, tilts, out: Path) -> list[Pa
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from feedback_models.closed_loop import TRACE_ELECTRODE
+    from asm_envs.evaluation import TRACE_ELECTRODE
 
     demos = []
     if dataset_path is not None:
@@ -140,29 +141,35 @@ def plot_traces(results, dataset_path: Path | None, tilts, out: Path) -> list[Pa
     return paths
 
 
-def side_by_side_video(model_dir: Path, out: Path, tilt: float = 10.0, every: int = 4) -> Path:
-    """GIF of the nominal (left) and adapted (right) runs at ``tilt``, every ``every`` steps."""
+def side_by_side_video(model_dir: Path, out: Path, tilt: float = 10.0, every: int = 4,
+                       env_kwargs: dict | None = None) -> Path:
+    """GIF of the nominal (left) and adapted (right) runs at ``tilt``, every ``every`` steps.
+
+    ``env_kwargs`` go to ``gym.make`` (e.g. ``{"skill": path}``, the skill the policy was
+    trained on); they may override the frame size (320 x 240 px by default).
+    """
     import gymnasium as gym
     import imageio.v2 as imageio
 
     import asm_envs  # noqa: F401
-    from feedback_models.closed_loop import make_policy
+    from asm_envs.evaluation import builtin, rollout_policy
+    from feedback_models.closed_loop import bundle_factory
 
+    factories = {"nominal": builtin("nominal"), "pmnn": bundle_factory(model_dir)}
+    kwargs = {"render_mode": "rgb_array", "width": 320, "height": 240, **(env_kwargs or {})}
     frames = {}
-    for name in ("nominal", "pmnn"):
-        env = gym.make("asm_envs/TiltBoardScraping-v0", render_mode="rgb_array", width=320,
-                       height=240)
-        policy = make_policy(name, env, {"pmnn": model_dir})
-        obs, info = env.reset(seed=0, options={"roll_deg": tilt})
-        frames[name] = [env.render()]
-        done, k = False, 0
-        while not done:
-            obs, _, term, trunc, info = env.step(policy(obs, info))
-            done = term or trunc
-            k += 1
+    for name, factory in factories.items():
+        env = gym.make("asm_envs/TiltBoardScraping-v0", **kwargs)
+        shots = frames[name] = []
+
+        def grab(k: int, done: bool, env=env, shots=shots) -> None:
             if k % every == 0 or done:
-                frames[name].append(env.render())
-        env.close()
+                shots.append(env.render())
+
+        try:
+            rollout_policy(env, factory(env), tilt_deg=tilt, seed=0, name=name, on_step=grab)
+        finally:
+            env.close()
     n = min(len(frames["nominal"]), len(frames["pmnn"]))
     joined = [np.hstack([frames["nominal"][i], frames["pmnn"][i]]) for i in range(n)]
     path = out / f"side_by_side_{tilt:g}deg.gif"
@@ -175,19 +182,19 @@ def main(argv: list[str] | None = None) -> int:
     # Headless rendering for the video; must be chosen before mujoco makes a GL context.
     os.environ.setdefault("MUJOCO_GL", "egl")
     from asm_envs.atomic import atomic_write_json, atomic_write_text
-    from feedback_models.closed_loop import evaluate, format_summary, summarize
+    from asm_envs.evaluation import builtin, evaluate, format_summary, summarize
+    from feedback_models.closed_loop import bundle_factory
 
     args.out.mkdir(parents=True, exist_ok=True)
-    models = {"pmnn": args.model}
-    policies = ["nominal", "pmnn"]
+    factories = {"nominal": builtin("nominal"), "pmnn": bundle_factory(args.model)}
     if args.ffnn is not None:
-        models["ffnn"] = args.ffnn
-        policies.append("ffnn")
-    policies.append("oracle")
+        factories["ffnn"] = bundle_factory(args.ffnn)
+    factories["oracle"] = builtin("oracle")
+    policies = list(factories)
     tilts = [*args.trained_tilts, *args.unseen_tilts]
     t0 = time.perf_counter()
-    results = evaluate(policies, tilts, list(range(args.seeds)), models=models,
-                       workers=args.workers, progress=not args.no_progress)
+    results = evaluate(factories, tilts, list(range(args.seeds)), workers=args.workers,
+                       progress=not args.no_progress, keep_traces=True)
     wall = time.perf_counter() - t0
     summary = summarize(results)
     table = format_summary(summary)

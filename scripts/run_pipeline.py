@@ -37,12 +37,10 @@ Examples
 from __future__ import annotations
 
 import argparse
-import contextlib
 import importlib.util
 import os
 import sys
 import time
-from collections.abc import Iterator
 from pathlib import Path
 from types import ModuleType
 
@@ -92,28 +90,6 @@ def load_script(name: str) -> ModuleType | None:
         del sys.modules[name]
         raise
     return mod
-
-
-@contextlib.contextmanager
-def default_env_kwargs(env_id: str, **kwargs) -> Iterator[None]:
-    """Make ``gym.make(env_id)`` default to ``kwargs`` (e.g. this run's skill) for a while.
-
-    ``evaluate_closed_loop.side_by_side_video`` makes its envs without a ``skill``
-    argument (the shipped default skill); the pipeline's policy was trained on the skill
-    of this run, so the registered spec's kwargs carry it while the video is made.
-    """
-    import gymnasium as gym
-
-    import asm_envs  # noqa: F401  (registers the ids)
-
-    spec_kwargs = gym.spec(env_id).kwargs
-    saved = dict(spec_kwargs)
-    spec_kwargs.update(kwargs)
-    try:
-        yield
-    finally:
-        spec_kwargs.clear()
-        spec_kwargs.update(saved)
 
 
 def note(msg: str) -> None:
@@ -229,12 +205,15 @@ def main(argv: list[str] | None = None) -> int:
 
     t0 = time.perf_counter()
     stage("closed loop: nominal vs PMNN-adapted vs oracle")
-    from feedback_models.closed_loop import evaluate, format_summary, summarize
+    from asm_envs.evaluation import builtin, evaluate, format_summary, summarize
+    from feedback_models.closed_loop import bundle_factory
 
     tilts = (2.5, 10.0, 6.25) if quick else (2.5, 5.0, 7.5, 10.0, 1.25, 6.25, 8.75, 12.0, -5.0)
-    results = evaluate(["nominal", "pmnn", "oracle"], tilts, list(range(2 if quick else 5)),
-                       models={"pmnn": policy_dir}, env_kwargs={"skill": str(skill_path)},
-                       workers=args.workers, progress=progress)
+    factories = {"nominal": builtin("nominal"), "pmnn": bundle_factory(policy_dir),
+                 "oracle": builtin("oracle")}
+    results = evaluate(factories, tilts, list(range(2 if quick else 5)),
+                       env_kwargs={"skill": str(skill_path)}, workers=args.workers,
+                       progress=progress, keep_traces=True)
     summary = summarize(results)
     timings["closed_loop_s"] = time.perf_counter() - t0
 
@@ -250,9 +229,8 @@ def main(argv: list[str] | None = None) -> int:
             note("side-by-side GIF skipped in --quick (it renders two full episodes)")
         else:
             try:
-                with default_env_kwargs(ENV_ID, skill=str(skill_path)):
-                    figures.append(evaluate_script.side_by_side_video(policy_dir, out,
-                                                                      tilt=FIGURE_TILT))
+                figures.append(evaluate_script.side_by_side_video(
+                    policy_dir, out, tilt=FIGURE_TILT, env_kwargs={"skill": str(skill_path)}))
             except Exception as exc:  # rendering is optional: say why it was skipped
                 skipped["side_by_side_gif"] = f"{type(exc).__name__}: {exc}"
                 note(f"side-by-side GIF skipped: {type(exc).__name__}: {exc}")

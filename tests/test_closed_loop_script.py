@@ -10,6 +10,7 @@ from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
+import pytest
 
 import asm_envs  # noqa: F401
 from feedback_models.policy import CouplingPolicy
@@ -42,6 +43,28 @@ def test_evaluate_closed_loop_writes_tables_figures_and_latency(tmp_path):
     assert np.isfinite(doc["latency"]["median_us"]) and doc["latency"]["median_us"] > 0
     assert (out / "traces_10deg.png").stat().st_size > 10_000
     assert "| pmnn | 10 |" in (out / "table.md").read_text()
+
+
+def test_side_by_side_video_takes_env_kwargs(tmp_path):
+    import imageio.v2 as imageio
+    from script_loader import load_script
+    from test_feedback_policy import fitted_model
+
+    env = gym.make("asm_envs/TiltBoardScraping-v0")
+    try:
+        env.reset(seed=0)
+        env.unwrapped.sim.render(width=64, height=48)
+    except Exception as exc:  # no GL context on this machine
+        pytest.skip(f"offscreen rendering unavailable: {exc}")
+    model = fitted_model()
+    bundle = CouplingPolicy({2: model, 3: model}, env).save(tmp_path / "bundle")
+    env.close()
+    script = load_script("evaluate_closed_loop")
+    path = script.side_by_side_video(bundle, tmp_path, tilt=5.0, every=200,
+                                     env_kwargs={"width": 64, "height": 48})
+    assert path == tmp_path / "side_by_side_5deg.gif"
+    frames = imageio.mimread(path)
+    assert len(frames) >= 5 and frames[0].shape[:2] == (48, 128)  # two 64 x 48 views
 
 
 def test_bad_arguments_are_rejected(tmp_path):

@@ -75,3 +75,40 @@ def test_bundle_round_trip_and_bad_bundles(env, tmp_path):
         CouplingPolicy.load(tmp_path, env)
     with pytest.raises(ValueError, match="primitives"):
         CouplingPolicy({4: model}, env)
+
+
+def test_dict_observations_decode_like_flat_ones(env):
+    model = fitted_model(4)
+    policy = CouplingPolicy({2: model, 3: model}, env)
+    denv = gym.make("asm_envs/TiltBoardScraping-v0", obs_mode="dict")
+    try:
+        dpolicy = CouplingPolicy({2: model, 3: model}, denv)
+        obs = np.zeros(43, dtype=np.float32)
+        obs[:38] = np.linspace(-0.2, 0.3, 38)
+        obs[38:40] = (0.5, -1.0)
+        obs[41] = 1.0
+        dobs = {"dS": obs[:38], "phase": obs[38:40], "primitive": obs[40:]}
+        assert np.any(policy(obs) != 0)
+        np.testing.assert_array_equal(policy(obs), dpolicy(dobs))
+    finally:
+        denv.close()
+
+
+def test_bundle_factory_evaluates_like_the_policy_itself(env, tmp_path):
+    from asm_envs.evaluation import TIMING_FIELDS, evaluate, rollout_policy
+    from feedback_models.closed_loop import bundle_factory
+
+    model = fitted_model(5)
+    CouplingPolicy({2: model, 3: model}, env).save(tmp_path / "b")
+    factory = bundle_factory(tmp_path / "b")
+    (rec,) = evaluate({"pmnn": factory}, [7.5], [2], progress=False, keep_traces=True)
+    direct = rollout_policy(env, CouplingPolicy.load(tmp_path / "b", env), tilt_deg=7.5,
+                            seed=2, name="pmnn", keep_traces=True)
+    def numbers(r):
+        return {k: v for k, v in r.scalars().items() if k not in TIMING_FIELDS}
+
+    assert numbers(rec) == numbers(direct)
+    np.testing.assert_array_equal(rec.trace_coupling, direct.trace_coupling)
+    assert np.any(rec.trace_coupling != 0)
+    with pytest.raises(ValueError, match="not a coupling-policy bundle"):
+        bundle_factory(tmp_path)

@@ -69,21 +69,6 @@ def test_quick_pipeline_runs_end_to_end(tmp_path):
     assert not (out / "side_by_side_10deg.gif").exists()
 
 
-def test_default_env_kwargs_is_undone_even_on_error():
-    import gymnasium as gym
-
-    import asm_envs  # noqa: F401  (registers the ids)
-
-    mod = load_script("run_pipeline")
-    before = dict(gym.spec(mod.ENV_ID).kwargs)
-    with mod.default_env_kwargs(mod.ENV_ID, skill="some/skill.npz"):
-        assert gym.spec(mod.ENV_ID).kwargs["skill"] == "some/skill.npz"
-    assert gym.spec(mod.ENV_ID).kwargs == before
-    with pytest.raises(RuntimeError), mod.default_env_kwargs(mod.ENV_ID, skill="x.npz"):
-        raise RuntimeError
-    assert gym.spec(mod.ENV_ID).kwargs == before
-
-
 def test_missing_script_is_none_and_figures_can_be_turned_off():
     mod = load_script("run_pipeline")
     assert mod.load_script("no_such_script_here") is None
