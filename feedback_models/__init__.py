@@ -11,6 +11,11 @@ via Phase-Modulated Neural Networks". Families, all with the same interface
 * :class:`PCARBF` -- PCA features + phase-modulated linear layer (closed form);
 * :class:`AutoencoderRBF` -- autoencoder features + the same layer.
 
+The torch-trained networks (PMNN, FFNN and the autoencoder) share one
+:class:`TrainingConfig`. :mod:`feedback_models.registry` lists the configured
+families (``pmnn_100``, ``ffnn``, ...; :func:`make_model`), and
+:mod:`feedback_models.bench` runs the paper's leave-one-demo-out benchmark over them.
+
 :class:`CouplingPolicy` turns fitted models (one per coupled primitive) into a policy of
 ``asm_envs/TiltBoardScraping-v0``.
 
@@ -19,23 +24,21 @@ This package imports torch; ``asm_envs`` does not.
 
 from __future__ import annotations
 
-from .base import (
-    EvalRecord,
-    FeedbackModel,
-    Monitor,
-    Normalizer,
-    SupervisedSet,
-    TrainingHistory,
-)
+from .data import EvalRecord, Normalizer, SupervisedSet, TrainingHistory
 from .ffnn import FFNN
 from .io import FORMAT_VERSION, load_model, save_model
 from .metrics import mean_nmse, nmse
+from .model import FeedbackModel, Monitor, TorchFeedbackModel
 from .phase import PhaseKernelLayer, default_kernels, phase_kernels, phase_kernels_np
 from .pmnn import PMNN
 from .policy import CouplingPolicy
 from .rbf import PCARBF, AutoencoderRBF, fit_pca
+from .registry import FAMILIES, FAMILY_IDS, Family, make_model
+from .training import TrainingConfig
 
 __all__ = [
+    "FAMILIES",
+    "FAMILY_IDS",
     "FFNN",
     "FORMAT_VERSION",
     "PCARBF",
@@ -43,15 +46,19 @@ __all__ = [
     "AutoencoderRBF",
     "CouplingPolicy",
     "EvalRecord",
+    "Family",
     "FeedbackModel",
     "Monitor",
     "Normalizer",
     "PhaseKernelLayer",
     "SupervisedSet",
+    "TorchFeedbackModel",
+    "TrainingConfig",
     "TrainingHistory",
     "default_kernels",
     "fit_pca",
     "load_model",
+    "make_model",
     "mean_nmse",
     "nmse",
     "phase_kernels",

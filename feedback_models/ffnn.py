@@ -18,7 +18,9 @@ from typing import Any
 import numpy as np
 import torch
 
-from .base import TorchFeedbackModel, check_layers
+from ._checks import check_layers
+from .model import TorchFeedbackModel
+from .training import TrainingConfig
 
 __all__ = ["FFNN"]
 
@@ -32,14 +34,14 @@ class FFNN(TorchFeedbackModel):
         Hidden widths; the paper's comparison network is ``(100, 25)``.
     phase_inputs : bool
         If True the inputs are ``[dS, p, u]`` instead of ``dS``.
-    dropout : float
-        Dropout rate during training on every hidden layer except the last,
-        mirroring PMNN, whose dropout is on the regular layers but not on the
-        25-node phase layer that FFNN's last hidden layer stands in for; so the
-        two differ only in the phase modulation.
-    lr, batch_size, max_steps, eval_every, patience, min_delta, rms_alpha, rms_eps, seed, \
-num_threads
-        Training knobs, see :class:`~feedback_models.base.TorchFeedbackModel`.
+    training : TrainingConfig, optional
+        RMSProp training knobs (default ``TrainingConfig()``, as for PMNN).
+        Dropout acts on every hidden layer except the last, mirroring PMNN,
+        whose dropout is on the regular layers but not on the 25-node phase
+        layer that FFNN's last hidden layer stands in for; so the two differ
+        only in the phase modulation.
+    seed, num_threads
+        See :class:`~feedback_models.model.FeedbackModel`.
 
     Notes
     -----
@@ -55,16 +57,8 @@ num_threads
         self,
         hidden: tuple[int, ...] = (100, 25),
         phase_inputs: bool = False,
-        dropout: float = 0.5,
         *,
-        lr: float = 1e-3,
-        batch_size: int = 128,
-        max_steps: int = 5000,
-        eval_every: int = 100,
-        patience: int = 10,
-        min_delta: float = 0.0,
-        rms_alpha: float = 0.9,
-        rms_eps: float = 1e-8,
+        training: TrainingConfig | None = None,
         seed: int = 0,
         num_threads: int | None = None,
     ) -> None:
@@ -74,9 +68,7 @@ num_threads
         self.phase_inputs = bool(phase_inputs)
         super().__init__(
             dict(hidden=self.hidden, phase_inputs=self.phase_inputs),
-            dropout=dropout, lr=lr, batch_size=batch_size, max_steps=max_steps,
-            eval_every=eval_every, patience=patience, min_delta=min_delta,
-            rms_alpha=rms_alpha, rms_eps=rms_eps, seed=seed, num_threads=num_threads,
+            training=training, seed=seed, num_threads=num_threads,
         )
 
     def _inputs(self, dS: np.ndarray, p: np.ndarray, u: np.ndarray) -> np.ndarray:

@@ -12,10 +12,11 @@ from typing import Any
 
 import numpy as np
 
-from .base import FeedbackModel, SupervisedSet
-from .benchmark import DEFAULT_BUDGET, Budget, make_model
+from asm_envs.constants import ROLL_AXIS
 
-ROLL_AXIS = 1
+from .bench.protocol import DEFAULT_BUDGET, Budget, make_model
+from .data import SupervisedSet
+from .model import FeedbackModel
 
 
 def fit_final_models(
@@ -32,9 +33,9 @@ def fit_final_models(
     Parameters
     ----------
     dataset : FeedbackDataset
-        A corrected dataset (:func:`asm_envs.demos.dataset.load_dataset`).
+        A corrected dataset (:func:`asm_envs.datasets.load_dataset`).
     family : str
-        Benchmark family id (:func:`feedback_models.benchmark.make_model`).
+        Family id (:data:`feedback_models.registry.FAMILY_IDS`).
     prims : sequence of int
         Primitives to fit (the coupled ones).
     seed : int

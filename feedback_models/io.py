@@ -6,7 +6,8 @@ File format (``FORMAT_VERSION = 1``): one ``torch.save`` of a plain dict::
       "format": "asm_envs.feedback_models",
       "format_version": 1,
       "family": "pmnn" | "ffnn" | "pca_rbf" | "ae_rbf",
-      "config": {constructor kwargs; arrays stored as float64 tensors},
+      "config": {FeedbackModel.config: constructor kwargs with the training
+                 knobs flattened in; arrays stored as float64 tensors},
       "dims": {"n_inputs": D, "n_outputs": M},
       "normalizer": {name: float64 tensor},
       "state": {name: tensor},            # learned weights of the family
@@ -32,7 +33,8 @@ import torch
 
 from asm_envs.atomic import atomic_path
 
-from .base import FeedbackModel, Normalizer, TrainingHistory
+from .data import Normalizer, TrainingHistory
+from .model import FeedbackModel
 
 __all__ = ["FORMAT_NAME", "FORMAT_VERSION", "SUPPORTED_VERSIONS", "load_model", "save_model"]
 
@@ -117,8 +119,8 @@ def load_model(path: str | os.PathLike[str],
     FileNotFoundError
         If ``path`` does not exist.
     """
-    # Make sure every family has registered itself.
-    from . import ffnn, pmnn, rbf  # noqa: F401
+    # The registry imports every family module, which import this module's caller.
+    from .registry import model_classes
 
     path = Path(path)
     if not path.exists():
@@ -137,15 +139,15 @@ def load_model(path: str | os.PathLike[str],
         raise ValueError(f"{path}: unsupported format_version {version!r}; this code reads "
                          f"{list(SUPPORTED_VERSIONS)}")
     family = payload.get("family")
-    registry = FeedbackModel._registry
-    if family not in registry:
-        raise ValueError(f"{path}: unknown model family {family!r}; known: {sorted(registry)}")
-    cls = registry[family]
+    classes = model_classes()
+    if family not in classes:
+        raise ValueError(f"{path}: unknown model family {family!r}; known: {sorted(classes)}")
+    cls = classes[family]
     if expected is not None and cls is not expected and not issubclass(cls, expected):
         raise ValueError(f"{path}: holds family {family!r} ({cls.__name__}), expected "
                          f"{expected.family!r} ({expected.__name__})")
     try:
-        model = cls(**_config_from_file(payload["config"]))
+        model = cls.from_config(_config_from_file(payload["config"]))
         dims = payload["dims"]
         model._n_inputs = int(dims["n_inputs"])
         model._n_outputs = int(dims["n_outputs"])

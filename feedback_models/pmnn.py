@@ -9,7 +9,7 @@ For each output dimension (one network per dimension, as in the paper):
 
 Because ``G`` is proportional to ``u``, ``C == 0`` exactly whenever ``u == 0``
 (start and end of a primitive); the output is de-normalised by a pure scaling
-(see :mod:`feedback_models.base`) so the property survives de-normalisation.
+(see :mod:`feedback_models.data`) so the property survives de-normalisation.
 
 The M networks are one set of grouped tensors with a leading M axis and are
 evaluated together with batched matmuls; there is no Python loop over M.
@@ -23,8 +23,10 @@ from typing import Any
 import numpy as np
 import torch
 
-from .base import TorchFeedbackModel, check_int, check_layers
+from ._checks import check_int, check_layers
+from .model import TorchFeedbackModel
 from .phase import check_kernels, default_kernels, phase_kernels
+from .training import TrainingConfig
 
 __all__ = ["PMNN"]
 
@@ -45,14 +47,14 @@ class PMNN(TorchFeedbackModel):
         Kernel centres ``c_i`` and widths ``h_i``. Default: the DMP's own,
         ``asm_envs.dmp.CanonicalSystem(n_basis=n_phase).centers / .widths``,
         so that the phase nodes line up with the forcing-term kernels.
-    dropout : float
-        Dropout rate on the regular hidden layers while training (paper: 0.5).
-        Not applied to the inputs or to the phase-modulated layer ``m``: at a
-        given phase only a few ``G_i`` are non-negligible, and dropping them
-        would zero the output rather than regularise features.
-    lr, batch_size, max_steps, eval_every, patience, min_delta, rms_alpha, rms_eps, seed, \
-num_threads
-        Training knobs, see :class:`~feedback_models.base.TorchFeedbackModel`.
+    training : TrainingConfig, optional
+        RMSProp training knobs (default ``TrainingConfig()``: dropout 0.5 as in
+        the paper, learning rate 1e-3, at most 5000 steps). Dropout acts on the
+        regular hidden layers only, not on the inputs or on the phase-modulated
+        layer ``m``: at a given phase only a few ``G_i`` are non-negligible, and
+        dropping them would zero the output rather than regularise features.
+    seed, num_threads
+        See :class:`~feedback_models.model.FeedbackModel`.
 
     Notes
     -----
@@ -68,18 +70,10 @@ num_threads
         self,
         hidden: tuple[int, ...] = (100,),
         n_phase: int = 25,
-        dropout: float = 0.5,
         *,
         centers: np.ndarray | None = None,
         widths: np.ndarray | None = None,
-        lr: float = 1e-3,
-        batch_size: int = 128,
-        max_steps: int = 5000,
-        eval_every: int = 100,
-        patience: int = 10,
-        min_delta: float = 0.0,
-        rms_alpha: float = 0.9,
-        rms_eps: float = 1e-8,
+        training: TrainingConfig | None = None,
         seed: int = 0,
         num_threads: int | None = None,
     ) -> None:
@@ -96,9 +90,7 @@ num_threads
         self._h_t = torch.from_numpy(h)
         super().__init__(
             dict(hidden=self.hidden, n_phase=self.n_phase, centers=c, widths=h),
-            dropout=dropout, lr=lr, batch_size=batch_size, max_steps=max_steps,
-            eval_every=eval_every, patience=patience, min_delta=min_delta,
-            rms_alpha=rms_alpha, rms_eps=rms_eps, seed=seed, num_threads=num_threads,
+            training=training, seed=seed, num_threads=num_threads,
         )
 
     # ----------------------------------------------------------------- network

@@ -17,12 +17,12 @@ from pathlib import Path
 import numpy as np
 
 from asm_envs.atomic import atomic_write_json
+from asm_envs.constants import ROLL_AXIS
 
-from .base import FeedbackModel
+from .model import FeedbackModel
 
 BUNDLE_VERSION = 1
 _INDEX = "policy.json"
-ROLL_AXIS = 1  # world y, the stroke axis: the roll column of the 3-D orientation coupling
 
 
 class CouplingPolicy:

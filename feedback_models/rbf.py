@@ -37,19 +37,12 @@ from typing import Any
 import numpy as np
 import torch
 
-from .base import (
-    EvalRecord,
-    FeedbackModel,
-    Monitor,
-    SupervisedSet,
-    TrainingHistory,
-    check_float,
-    check_int,
-    check_layers,
-    set_training_knobs,
-)
+from ._checks import check_float, check_int, check_layers
+from .data import EvalRecord, SupervisedSet, TrainingHistory
 from .metrics import nmse
+from .model import FeedbackModel, Monitor
 from .phase import check_kernels, default_kernels, phase_kernels_np
+from .training import TrainingConfig, dropout, resolve_training, train_rmsprop, uniform_init
 
 __all__ = [
     "DEFAULT_RIDGE",
@@ -297,6 +290,23 @@ class _PhaseLinearModel(FeedbackModel):
         e = np.exp(logits - logits.max())
         return a @ (e * (u / e.sum()))
 
+    def design_matrix(self, dS: np.ndarray, p: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """The design matrix ``F`` of the fitted head: ``C_n = F beta`` (normalised output).
+
+        Parameters
+        ----------
+        dS : ndarray, shape (n, D)
+        p, u : ndarray, shape (n,)
+
+        Returns
+        -------
+        ndarray, shape (n, N * (k + 1))
+            :func:`phase_linear_features` of the phase kernels and the
+            standardised latent code.
+        """
+        self._require_fitted()
+        return phase_linear_features(self._G(p, u), self._latent(dS))
+
     def phase_linear_weights(self) -> tuple[np.ndarray, np.ndarray]:
         """``W`` (M, N, k) and ``b`` (M, N) of the phase-modulated linear layer
         (acting on the standardised latent code)."""
@@ -354,7 +364,7 @@ class PCARBF(_PhaseLinearModel):
     centers, widths : array_like, optional
         Phase kernels; default the DMP's own (as in PMNN).
     seed, num_threads
-        See :class:`~feedback_models.base.FeedbackModel` (the fit is
+        See :class:`~feedback_models.model.FeedbackModel` (the fit is
         deterministic; ``seed`` is unused but kept for a uniform interface).
 
     Attributes
@@ -445,17 +455,17 @@ class AutoencoderRBF(_PhaseLinearModel):
         Encoder hidden widths between input and code (mirrored in the decoder).
     variance, ridge, n_phase, centers, widths
         As in :class:`PCARBF`.
-    dropout : float
-        Dropout on the encoder/decoder hidden layers while training (default
-        0: the autoencoder is not the paper's regularised regressor).
-    lr, batch_size, max_steps, eval_every, patience, min_delta, rms_alpha, rms_eps
-        Autoencoder training knobs, as in
-        :class:`~feedback_models.base.TorchFeedbackModel` but on reconstruction MSE.
+    training : TrainingConfig, optional
+        Training knobs of the autoencoder, as for PMNN but on the
+        reconstruction MSE; default :attr:`default_training` (dropout 0 on the
+        encoder/decoder hidden layers, since the autoencoder is not the paper's
+        regularised regressor; at most 3000 steps).
     seed, num_threads
-        See :class:`~feedback_models.base.FeedbackModel`.
+        See :class:`~feedback_models.model.FeedbackModel`.
     """
 
     family = "ae_rbf"
+    default_training = TrainingConfig(dropout=0.0, max_steps=3000)
     _meta_attrs = ("pca_dimension",)
 
     def __init__(
@@ -468,26 +478,15 @@ class AutoencoderRBF(_PhaseLinearModel):
         *,
         centers: np.ndarray | None = None,
         widths: np.ndarray | None = None,
-        dropout: float = 0.0,
-        lr: float = 1e-3,
-        batch_size: int = 128,
-        max_steps: int = 3000,
-        eval_every: int = 100,
-        patience: int = 10,
-        min_delta: float = 0.0,
-        rms_alpha: float = 0.9,
-        rms_eps: float = 1e-8,
+        training: TrainingConfig | None = None,
         seed: int = 0,
         num_threads: int | None = None,
     ) -> None:
         self.latent = None if latent is None else check_int("latent", latent, 1)
         self.hidden = check_layers("hidden", hidden)
-        knobs = set_training_knobs(self, dropout=dropout, lr=lr, batch_size=batch_size,
-                                   max_steps=max_steps, eval_every=eval_every,
-                                   patience=patience, min_delta=min_delta,
-                                   rms_alpha=rms_alpha, rms_eps=rms_eps)
+        self.training = resolve_training(training, self.default_training)
         super().__init__(
-            dict(latent=self.latent, hidden=self.hidden, **knobs),
+            dict(latent=self.latent, hidden=self.hidden, **self.training.as_dict()),
             variance=variance, ridge=ridge, n_phase=n_phase, centers=centers, widths=widths,
             seed=seed, num_threads=num_threads,
         )
@@ -504,19 +503,15 @@ class AutoencoderRBF(_PhaseLinearModel):
         P: dict[str, torch.Tensor] = {}
         for tag, sizes in (("e", enc), ("d", dec)):
             for i, (a, b) in enumerate(zip(sizes[:-1], sizes[1:], strict=True)):
-                bound = 1.0 / math.sqrt(a)
-                P[f"{tag}W{i}"] = (torch.rand((b, a), generator=gen) * 2 - 1) * bound
-                P[f"{tag}b{i}"] = (torch.rand((b,), generator=gen) * 2 - 1) * bound
+                P[f"{tag}W{i}"] = uniform_init((b, a), a, gen)
+                P[f"{tag}b{i}"] = uniform_init((b,), a, gen)
         return P
 
     def _n_layers(self) -> int:
         return len(self.hidden) + 1
 
     def _drop(self, h: torch.Tensor, gen: torch.Generator | None) -> torch.Tensor:
-        if gen is None or self.dropout == 0.0:
-            return h
-        keep = 1.0 - self.dropout
-        return h * (torch.rand(h.shape, generator=gen, dtype=h.dtype) < keep).to(h.dtype) / keep
+        return dropout(h, self.training.dropout, gen)
 
     def _enc_t(self, P: Mapping[str, torch.Tensor], x: torch.Tensor,
                gen: torch.Generator | None = None) -> torch.Tensor:
@@ -547,8 +542,6 @@ class AutoencoderRBF(_PhaseLinearModel):
         self.n_components = k
         gen = torch.Generator().manual_seed(self.seed)
         P = {n: v.requires_grad_(True) for n, v in self._init_ae(D, k, gen).items()}
-        opt = torch.optim.RMSprop(list(P.values()), lr=self.lr, alpha=self.rms_alpha,
-                                  eps=self.rms_eps)
         xt = torch.from_numpy(x_tr.astype(np.float32))
         xv = torch.from_numpy(x_va.astype(np.float32))
 
@@ -556,35 +549,32 @@ class AutoencoderRBF(_PhaseLinearModel):
             with torch.no_grad():
                 return float(((self._dec_t(P, self._enc_t(P, x)) - x) ** 2).mean())
 
-        best = {n: v.detach().clone() for n, v in P.items()}
-        best_val, best_step, stale = recon(xv), 0, 0
-        steps, tr_hist, va_hist = [0], [recon(xt)], [best_val]
-        n = xt.shape[0]
-        bs = min(self.batch_size, n)
-        perm, pos = torch.empty(0, dtype=torch.long), n
-        reason = "max_steps"
-        for step in range(1, self.max_steps + 1):
-            if pos + bs > n:
-                perm, pos = torch.randperm(n, generator=gen), 0
-            xb = xt[perm[pos:pos + bs]]
-            pos += bs
-            loss = ((self._dec_t(P, self._enc_t(P, xb, gen), gen) - xb) ** 2).mean()
-            opt.zero_grad(set_to_none=True)
-            loss.backward()
-            opt.step()
-            if step % self.eval_every == 0 or step == self.max_steps:
-                va = recon(xv)
-                steps.append(step)
-                tr_hist.append(recon(xt))
-                va_hist.append(va)
-                if va < best_val - self.min_delta:
-                    best = {n_: v.detach().clone() for n_, v in P.items()}
-                    best_val, best_step, stale = va, step, 0
-                else:
-                    stale += 1
-                    if stale >= self.patience:
-                        reason = "patience"
-                        break
+        best: dict[str, torch.Tensor] = {}
+        best_val, best_step = math.inf, 0
+        steps: list[int] = []
+        tr_hist: list[float] = []
+        va_hist: list[float] = []
+        min_delta = self.training.min_delta
+
+        def evaluate(step: int) -> tuple[bool, bool]:
+            nonlocal best, best_val, best_step
+            va = recon(xv)
+            steps.append(step)
+            tr_hist.append(recon(xt))
+            va_hist.append(va)
+            # Step 0 sets the reference; later steps must beat it by more than min_delta.
+            if step == 0 or va < best_val - min_delta:
+                best = {n_: v.detach().clone() for n_, v in P.items()}
+                best_val, best_step = va, step
+                return True, False
+            return False, False
+
+        def batch_loss(rows: torch.Tensor) -> torch.Tensor:
+            xb = xt[rows]
+            return ((self._dec_t(P, self._enc_t(P, xb, gen), gen) - xb) ** 2).mean()
+
+        reason = train_rmsprop(P, self.training, n=xt.shape[0], gen=gen,
+                               batch_loss=batch_loss, evaluate=evaluate)
         self._ae = best
         return {"pca_dimension": self.pca_dimension,
                 "autoencoder": {"steps": steps, "train_mse": tr_hist, "val_mse": va_hist,

@@ -23,6 +23,8 @@ from typing import Any
 
 import numpy as np
 
+from asm_envs.constants import ROLL_AXIS
+
 from .metrics import nmse
 
 
@@ -39,7 +41,7 @@ def tilt_phase_oracle_fold(dataset: Any, prim: int, fold: int, *,
     Parameters
     ----------
     dataset : FeedbackDataset
-        From :func:`asm_envs.demos.dataset.load_dataset`.
+        From :func:`asm_envs.datasets.hdf5.load_dataset`.
     prim : int
         Primitive (2 or 3 in the benchmark).
     fold : int
@@ -47,7 +49,7 @@ def tilt_phase_oracle_fold(dataset: Any, prim: int, fold: int, *,
         (:meth:`FeedbackDataset.leave_one_demo_out`).
     roll_axis : int, optional
         Column of ``C_target`` to score; default
-        :data:`asm_envs.demos.dataset.ROLL_AXIS`.
+        :data:`asm_envs.constants.ROLL_AXIS`.
 
     Returns
     -------
@@ -60,8 +62,6 @@ def tilt_phase_oracle_fold(dataset: Any, prim: int, fold: int, *,
         If a held-out demo's setting has no training demo.
     """
     if roll_axis is None:
-        from asm_envs.demos.dataset import ROLL_AXIS
-
         roll_axis = ROLL_AXIS
     stacked = dataset.primitive(prim)
     train, held = (np.asarray(a, dtype=np.int64) for a in dataset.leave_one_demo_out(fold))

@@ -56,11 +56,11 @@ import shlex
 import sys
 from pathlib import Path
 
-FAMILY_IDS = ("pmnn_100", "pmnn_6", "pmnn_0", "ffnn", "ffnn_phase", "pca_rbf", "ae_rbf")
-
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     """Parse the command line (see the module docstring)."""
+    from feedback_models.registry import FAMILY_IDS
+
     p = argparse.ArgumentParser(
         description=__doc__.split("\n\n")[0],
         epilog=__doc__.split("\n\n", 1)[1],
@@ -127,7 +127,8 @@ def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     from dataclasses import replace
 
-    from feedback_models.benchmark import (
+    from asm_envs.datasets import load_dataset
+    from feedback_models.bench import (
         DEFAULT_BUDGET,
         QUICK_BUDGET,
         ensure_dataset,
@@ -152,8 +153,6 @@ def main(argv: list[str] | None = None) -> int:
         except FileNotFoundError as exc:
             print(f"error: {exc}", file=sys.stderr)
             return 2
-    from asm_envs.demos.dataset import load_dataset
-
     K = load_dataset(dataset).n_folds
     if n_folds is not None and n_folds > K:
         n_folds = K

@@ -21,7 +21,7 @@ from pathlib import Path
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
-    from feedback_models.benchmark import FAMILY_IDS
+    from feedback_models.registry import FAMILY_IDS
 
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
                                 epilog=__doc__.split("\n\n", 1)[1],
@@ -49,7 +49,7 @@ def main(argv: list[str] | None = None) -> int:
     import gymnasium as gym
 
     import asm_envs  # noqa: F401
-    from asm_envs.demos.dataset import load_dataset
+    from asm_envs.datasets.hdf5 import load_dataset
     from feedback_models.final import fit_final_models
     from feedback_models.policy import CouplingPolicy
 

@@ -1,4 +1,4 @@
-"""Tests of the leave-one-demo-out benchmark (feedback_models.benchmark and its script).
+"""Tests of the leave-one-demo-out benchmark (feedback_models.bench and its script).
 
 Properties: the fold construction never leaks a held-out demo and splits 85/7.5/7.5;
 a --quick run on a small synthetic dataset file writes the full results schema with
@@ -19,19 +19,24 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from script_loader import load_script
 
-from asm_envs.demos.dataset import load_dataset
-from feedback_models.benchmark import (
-    FAMILY_IDS,
+from asm_envs.datasets import load_dataset
+from feedback_models.bench import (
     PAPER_TABLE_I,
+    QUICK_BUDGET,
     SPLIT_FRACTIONS,
     SPLITS,
+    Budget,
+    build_jobs,
     dominant_feature_mask,
     fold_rows,
     job_seed,
+    make_model,
+    optimistic_ridge_path,
     paired_comparison,
     split_sizes,
     write_synthetic_dataset,
 )
+from feedback_models.registry import FAMILIES, FAMILY_IDS, get_family, model_classes
 
 
 def _load_script():
@@ -89,6 +94,38 @@ def test_folds_never_leak_and_partition_the_rows(tiny_dataset):
             np.testing.assert_array_equal(again.train, rows.train)
             other = fold_rows(st_.demo, held, job_seed(1, prim, k))
             assert not np.array_equal(other.train, rows.train)
+
+
+# -------------------------------------------------------------------- registry
+
+
+def test_one_registry_builds_every_family_and_resolves_every_file_family():
+    """The family ids and the classes that model files name come from one table."""
+    assert FAMILY_IDS == ("pmnn_100", "pmnn_6", "pmnn_0", "ffnn", "ffnn_phase", "pca_rbf",
+                          "ae_rbf")
+    assert set(model_classes()) == {"pmnn", "ffnn", "pca_rbf", "ae_rbf"}
+    for fid, fam in FAMILIES.items():
+        model = make_model(fid, QUICK_BUDGET, seed=5)
+        assert type(model) is fam.model_class and model.seed == 5
+        assert model.num_threads == 1
+        assert model_classes()[model.family] is fam.model_class
+        for k, v in fam.kwargs.items():
+            assert model.config[k] == v
+        training = QUICK_BUDGET.training_for(fam)
+        if fam.trains is None:
+            assert training is None and "max_steps" not in model.config
+        elif fam.trains == "encoder":
+            # The autoencoder keeps its own learning rate and dropout.
+            assert model.training == training
+            assert training.max_steps == QUICK_BUDGET.ae_max_steps
+            assert training.lr == fam.model_class.default_training.lr
+            assert training.dropout == 0.0
+        else:
+            assert model.training == training
+            assert (training.max_steps, training.lr, training.dropout) == (
+                QUICK_BUDGET.max_steps, QUICK_BUDGET.lr, 0.5)
+    with pytest.raises(ValueError, match="family='svm'"):
+        get_family("svm")
 
 
 # ---------------------------------------------------------------- paired stats
@@ -248,14 +285,13 @@ def test_optimistic_ridge_path_matches_the_model_for_a_single_ridge(tiny_dataset
     # The eigh-based ridge path of the paper protocol, given a one-value grid, must
     # reproduce the model's own SVD-based closed-form fit on every split.
     from feedback_models import PCARBF
-    from feedback_models.benchmark import Budget, _ridge_path_optimistic, build_jobs
 
     ds = load_dataset(tiny_dataset)
     sets = build_jobs(ds, ["pca_rbf"], [2], [1], 0, Budget())[0].sets
     for ridge in (1e-6, 1e-2):
         m = PCARBF(ridge=ridge)
         m.fit(sets["train"], sets["val"])
-        vals, r = _ridge_path_optimistic(m, sets)
+        vals, r = optimistic_ridge_path(m, sets)
         assert r == ridge
         for s in SPLITS:
             assert vals[s] == pytest.approx(float(m.score(sets[s])[0]), rel=1e-6, abs=1e-9)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -16,11 +17,14 @@ from feedback_models import (
     PMNN,
     AutoencoderRBF,
     FeedbackModel,
+    TrainingConfig,
     load_model,
 )
 
 C25, H25 = make_kernels(25)
-FAST = dict(max_steps=40, eval_every=20, num_threads=1)
+FAST = dict(training=TrainingConfig(max_steps=40, eval_every=20), num_threads=1)
+AE_FAST = dict(training=replace(AutoencoderRBF.default_training, max_steps=40, eval_every=20),
+               num_threads=1)
 
 FAMILIES = {
     "pmnn": lambda: PMNN(hidden=(12,), centers=C25, widths=H25, **FAST),
@@ -28,7 +32,7 @@ FAMILIES = {
     "ffnn": lambda: FFNN(hidden=(12, 6), **FAST),
     "ffnn_phase": lambda: FFNN(hidden=(12, 6), phase_inputs=True, **FAST),
     "pca_rbf": lambda: PCARBF(centers=C25, widths=H25),
-    "ae_rbf": lambda: AutoencoderRBF(hidden=(8,), centers=C25, widths=H25, **FAST),
+    "ae_rbf": lambda: AutoencoderRBF(hidden=(8,), centers=C25, widths=H25, **AE_FAST),
 }
 
 

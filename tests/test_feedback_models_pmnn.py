@@ -14,10 +14,11 @@ from test_feedback_models_common import (
     split,
 )
 
-from feedback_models import FFNN, PMNN, SupervisedSet, nmse
+from feedback_models import FFNN, PMNN, SupervisedSet, TrainingConfig, nmse
 
 C25, H25 = make_kernels(25)
-FAST = dict(max_steps=60, eval_every=20, num_threads=1)  # "fit" only to set shapes/normaliser
+# "fit" only to set shapes/normaliser
+FAST = dict(training=TrainingConfig(max_steps=60, eval_every=20), num_threads=1)
 
 
 def _pmnn(**kw) -> PMNN:
@@ -171,11 +172,12 @@ def ambiguous():
 @pytest.fixture(scope="module")
 def trained_pair(ambiguous):
     train, val, test = ambiguous
-    kw = dict(lr=3e-3, batch_size=128, max_steps=1500, eval_every=50, patience=10,
+    kw = dict(training=TrainingConfig(dropout=0.5, lr=3e-3, batch_size=128, max_steps=1500,
+                                      eval_every=50, patience=10),
               num_threads=1, seed=0)
-    pmnn = _pmnn(hidden=(32,), dropout=0.5, **kw)
+    pmnn = _pmnn(hidden=(32,), **kw)
     h_p = pmnn.fit(train, val)
-    ffnn = FFNN(hidden=(32, 25), dropout=0.5, **kw)
+    ffnn = FFNN(hidden=(32, 25), **kw)
     h_f = ffnn.fit(train, val)
     return pmnn, h_p, ffnn, h_f
 
@@ -205,8 +207,8 @@ def test_pmnn_beats_ffnn_when_the_same_ds_means_different_c_at_different_phases(
 def test_ffnn_with_phase_inputs_training_reduces_nmse(ambiguous):
     """The variant the paper discusses: p and u as inputs make the task learnable."""
     train, val, test = ambiguous
-    ffnn = FFNN(hidden=(32, 25), phase_inputs=True, dropout=0.5, lr=3e-3, max_steps=1500,
-                eval_every=50, num_threads=1)
+    ffnn = FFNN(hidden=(32, 25), phase_inputs=True, num_threads=1,
+                training=TrainingConfig(dropout=0.5, lr=3e-3, max_steps=1500, eval_every=50))
     h = ffnn.fit(train, val)
     assert h.best_val_nmse[0] < 0.5 * h.val_nmse[0][0]
     assert nmse(ffnn.predict(test.dS, test.p, test.u), test.C)[0] < 0.5
@@ -217,8 +219,9 @@ def test_early_stopping_restores_best_weights_per_output():
     # Pure noise targets: validation NMSE can only get worse by over-fitting 60 samples.
     train = random_set(60, rng, D=6, M=2)
     val = random_set(400, rng, D=6, M=2)
-    model = _pmnn(hidden=(64,), dropout=0.0, lr=1e-2, max_steps=3000, eval_every=10,
-                  patience=5, num_threads=1)
+    model = _pmnn(hidden=(64,), num_threads=1,
+                  training=TrainingConfig(dropout=0.0, lr=1e-2, max_steps=3000, eval_every=10,
+                                          patience=5))
     h = model.fit(train, val)
     assert h.stop_reason == "patience"
     assert h.steps[-1] < 3000
@@ -240,7 +243,8 @@ def test_monitor_sees_current_model_and_can_stop():
                      model.predict_one(gen.dS[0], gen.p[0], gen.u[0])))
         return rec.step >= 100
 
-    model = _pmnn(hidden=(8,), max_steps=1000, eval_every=25, num_threads=1)
+    model = _pmnn(hidden=(8,), training=TrainingConfig(max_steps=1000, eval_every=25),
+                  num_threads=1)
     h = model.fit(train, val, monitor=monitor)
     assert h.stop_reason == "monitor"
     assert [s for s, _, _ in seen] == h.steps == [0, 25, 50, 75, 100]
@@ -254,7 +258,8 @@ def test_seeded_training_is_bit_reproducible_and_leaves_global_state():
     rng_state = torch.get_rng_state()
 
     def run(seed, cls=PMNN):
-        kw = dict(max_steps=200, eval_every=50, num_threads=1, seed=seed)
+        kw = dict(training=TrainingConfig(max_steps=200, eval_every=50), num_threads=1,
+                  seed=seed)
         m = _pmnn(hidden=(16,), **kw) if cls is PMNN else FFNN(hidden=(16, 8), **kw)
         h = m.fit(train, val)
         return m.get_weights(), h
@@ -325,10 +330,7 @@ def test_predict_input_errors_name_the_argument():
     [
         ({"hidden": (0,)}, "hidden"),
         ({"n_phase": 0}, "n_phase"),
-        ({"dropout": 1.0}, "dropout"),
-        ({"lr": 0.0}, "lr"),
-        ({"batch_size": 0}, "batch_size"),
-        ({"patience": 0}, "patience"),
+        ({"training": {"lr": 1e-2}}, "training"),
         ({"seed": -1}, "seed"),
         ({"num_threads": 0}, "num_threads"),
     ],
@@ -340,3 +342,37 @@ def test_bad_kwargs_name_the_parameter(kw, name):
         kw["centers"], kw["widths"] = np.zeros(1), np.ones(1)
     with pytest.raises(ValueError, match=rf"^{name}:"):
         PMNN(**kw)
+
+
+@pytest.mark.parametrize(
+    ("kw", "name"),
+    [
+        ({"dropout": 1.0}, "dropout"),
+        ({"lr": 0.0}, "lr"),
+        ({"batch_size": 0}, "batch_size"),
+        ({"max_steps": -1}, "max_steps"),
+        ({"eval_every": 0}, "eval_every"),
+        ({"patience": 0}, "patience"),
+        ({"min_delta": -1.0}, "min_delta"),
+        ({"rms_alpha": 1.0}, "rms_alpha"),
+        ({"rms_eps": 0.0}, "rms_eps"),
+        ({"lr": True}, "lr"),
+    ],
+)
+def test_bad_training_knobs_name_the_parameter(kw, name):
+    with pytest.raises(ValueError, match=rf"^{name}:"):
+        TrainingConfig(**kw)
+
+
+def test_training_config_is_shared_and_flattened_into_the_config():
+    """One frozen TrainingConfig for every torch family; model files keep the flat layout."""
+    cfg = TrainingConfig(lr=np.float64(2e-3), max_steps=np.int64(7))
+    assert type(cfg.lr) is float and type(cfg.max_steps) is int
+    with pytest.raises(AttributeError):
+        cfg.lr = 1.0  # type: ignore[misc]
+    for model in (_pmnn(hidden=(4,), training=cfg), FFNN(hidden=(4,), training=cfg)):
+        assert model.training is cfg
+        assert {k: model.config[k] for k in cfg.as_dict()} == cfg.as_dict()
+        rebuilt = type(model).from_config(model.config)
+        assert rebuilt.training == cfg and rebuilt.config.keys() == model.config.keys()
+    assert PMNN.default_training == TrainingConfig()

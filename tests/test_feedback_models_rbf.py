@@ -4,6 +4,8 @@ Feature Representation and Phase-Dependent Learning")."""
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from test_feedback_models_common import make_kernels, phase_samples, random_set, split
@@ -12,7 +14,8 @@ from feedback_models import PCARBF, AutoencoderRBF, SupervisedSet, fit_pca, nmse
 from feedback_models.rbf import fit_phase_linear_ridge, phase_linear_features
 
 C25, H25 = make_kernels(25)
-AE_FAST = dict(max_steps=300, eval_every=50, num_threads=1)
+AE_TRAINING = AutoencoderRBF.default_training
+AE_FAST = dict(training=replace(AE_TRAINING, max_steps=300, eval_every=50), num_threads=1)
 
 
 def _g(p, u):
@@ -116,8 +119,8 @@ def test_autoencoder_rbf_latent_defaults_to_pca_dimension_and_fits():
     train, val, test = split(low_rank_phase_linear_task(3000, rng, k=4, noise=0.01))
     pca = PCARBF(centers=C25, widths=H25)
     pca.fit(train, val)
-    ae = AutoencoderRBF(centers=C25, widths=H25, hidden=(16,), max_steps=1500, eval_every=50,
-                        lr=3e-3, num_threads=1)
+    ae = AutoencoderRBF(centers=C25, widths=H25, hidden=(16,), num_threads=1,
+                        training=replace(AE_TRAINING, max_steps=1500, eval_every=50, lr=3e-3))
     h = ae.fit(train, val)
     assert ae.n_components == ae.pca_dimension == pca.n_components == 4
     rec = h.extra["autoencoder"]
@@ -132,6 +135,15 @@ def test_autoencoder_rbf_latent_defaults_to_pca_dimension_and_fits():
     r = ae.reconstruct(test.dS)
     assert r.shape == test.dS.shape
     assert np.mean((r - test.dS) ** 2) < np.var(test.dS)
+
+
+def test_autoencoder_keeps_its_own_training_defaults():
+    # The autoencoder shares TrainingConfig with PMNN/FFNN but not its defaults.
+    assert AE_TRAINING.dropout == 0.0 and AE_TRAINING.max_steps == 3000
+    ae = AutoencoderRBF()
+    assert ae.training is AE_TRAINING
+    assert AutoencoderRBF.from_config(ae.config).training == AE_TRAINING
+    assert PCARBF.default_training is None and "lr" not in PCARBF().config
 
 
 def test_autoencoder_rbf_seeded_reproducible_and_explicit_latent():
@@ -156,6 +168,7 @@ def test_autoencoder_rbf_seeded_reproducible_and_explicit_latent():
         (PCARBF, {"components": 0}, "components"),
         (AutoencoderRBF, {"latent": 0}, "latent"),
         (AutoencoderRBF, {"hidden": (3, -1)}, "hidden"),
+        (AutoencoderRBF, {"training": {"max_steps": 10}}, "training"),
     ],
 )
 def test_bad_kwargs_name_the_parameter(cls, kw, name):

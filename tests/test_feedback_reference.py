@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from asm_envs.demos.dataset import ROLL_AXIS, DemoRecord, FeedbackDataset, PrimitivePairs
+from asm_envs.datasets import ROLL_AXIS, DemoRecord, FeedbackDataset, PrimitivePairs
 from feedback_models.reference import tilt_phase_oracle, tilt_phase_oracle_fold
 
 

@@ -1,0 +1,360 @@
+"""The protocol of the leave-one-demonstration-out benchmark: budget, folds and selection.
+
+Protocol
+--------
+* **Folds.** Leave one demonstration out, ``K = dataset.n_folds`` (15 in the
+  paper). In fold ``k`` the ``k``-th demo of *every* setting is the
+  generalization set (:meth:`FeedbackDataset.leave_one_demo_out`). The remaining
+  demos' supervised pairs are pooled, shuffled (seeded) and split 85 / 7.5 / 7.5
+  into train / validation / test (:func:`fold_rows`, :func:`split_sizes`).
+* **Task.** Per primitive (2 and 3; primitive 1 has no correction), the roll
+  coupling term ``C[:, ROLL_AXIS]`` as a 1-D output, from ``dS`` (38
+  electrodes) and the phase ``(p, u)``.
+* **Seeds.** Fold ``k`` of primitive ``i`` under master seed ``s`` draws its
+  shuffle and its model seed from ``numpy.random.SeedSequence([s, i, k])``
+  (:func:`job_seed`). Every family sees the *same* split in a fold (the paired
+  comparison needs that) and results do not depend on the number of workers or
+  on which families are run.
+* **Error metric.** NMSE, :func:`feedback_models.metrics.nmse`. Across folds we
+  report the mean and the population standard deviation (``ddof=0``).
+* **Training.** RMSProp, tanh, dropout 0.5 as in the paper, mini-batches of
+  128, learning rate 1e-2 for all PMNN / FFNN families (:class:`Budget`): at
+  the library default of 1e-3 the PMNNs are far from converged within the step
+  budget (PMNN-6 and PMNN-0 stayed near NMSE 1 on the default dataset), while
+  FFNN reaches the same NMSE at both rates.
+
+Selection protocols
+-------------------
+Both are computed in every job, from the same training run
+(:func:`feedback_models.bench.jobs.run_job`).
+
+``honest`` (default)
+    The model is selected by validation NMSE: the early stopping in ``fit``
+    restores the weights of the best validation evaluation; the RBF families
+    pick their ridge by validation NMSE. The generalization set is never looked
+    at before scoring.
+``paper_optimistic`` (``--paper-protocol``)
+    As the paper did: "We record the training-validation-testing-generalization
+    NMSE pairs corresponding to the lowest generalization NMSE across learning
+    steps." For the gradient-trained families a ``monitor``
+    (:class:`GeneralizationTracker`) scores all four splits at every evaluation
+    of the same training run (which still stops by validation patience) and
+    keeps the evaluation with the lowest generalization NMSE. The closed-form
+    families (PCA+RBF, AE+RBF) have no learning steps; their only selection is
+    the ridge of the phase-modulated linear layer, so this protocol picks the
+    ridge from the same grid by generalization NMSE
+    (:func:`optimistic_ridge_path`; the PCA, and the autoencoder, which is
+    early-stopped on validation reconstruction error, are unchanged). In both
+    cases the honest choice is one of the candidates, so optimistic <= honest
+    for the generalization NMSE by construction. This protocol selects on the
+    test data and is labelled *optimistic* wherever it is printed or saved.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from ..data import EvalRecord, SupervisedSet
+from ..metrics import nmse
+from ..model import FeedbackModel
+from ..rbf import PCARBF, AutoencoderRBF
+from ..registry import Family, get_family
+from ..training import TrainingConfig
+
+__all__ = [
+    "BENCH_PRIMITIVES",
+    "DEFAULT_BUDGET",
+    "PROTOCOLS",
+    "QUICK_BUDGET",
+    "REFERENCE_FAMILY",
+    "SPLITS",
+    "SPLIT_FRACTIONS",
+    "Budget",
+    "FoldRows",
+    "GeneralizationTracker",
+    "fold_rows",
+    "job_seed",
+    "make_model",
+    "optimistic_ridge_path",
+    "split_sizes",
+]
+
+SPLITS: tuple[str, ...] = ("train", "val", "test", "gen")
+SPLIT_FRACTIONS: tuple[float, float, float] = (0.85, 0.075, 0.075)
+BENCH_PRIMITIVES: tuple[int, ...] = (2, 3)
+PROTOCOLS: tuple[str, ...] = ("honest", "paper_optimistic")
+REFERENCE_FAMILY = "pmnn_100"
+"""The family every other one is compared with, fold by fold."""
+
+
+# ---------------------------------------------------------------------- budget
+
+
+@dataclass(frozen=True)
+class Budget:
+    """Training budget of the gradient-trained models (and of the autoencoder).
+
+    Attributes
+    ----------
+    max_steps : int
+        Maximum RMSProp steps of PMNN / FFNN.
+    eval_every : int
+        Steps between evaluations (early-stopping checks and ``monitor`` calls).
+    patience : int
+        Evaluations without a new best validation NMSE before stopping.
+    batch_size : int
+        Mini-batch size.
+    ae_max_steps : int
+        Maximum steps of the autoencoder of AE+RBF (its own early stopping).
+    lr : float
+        RMSProp learning rate of PMNN / FFNN (the autoencoder keeps its default).
+    """
+
+    max_steps: int = 4000
+    eval_every: int = 100
+    patience: int = 10
+    batch_size: int = 128
+    ae_max_steps: int = 2000
+    lr: float = 1e-2
+
+    def __post_init__(self) -> None:
+        for name in ("max_steps", "eval_every", "patience", "batch_size", "ae_max_steps"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int | np.integer) or v < 1:
+                raise ValueError(f"{name}={v!r} is out of range; allowed: integer >= 1")
+        if not (isinstance(self.lr, int | float) and math.isfinite(self.lr) and self.lr > 0):
+            raise ValueError(f"lr={self.lr!r} is out of range; allowed: float > 0")
+
+    def training_for(self, family: Family) -> TrainingConfig | None:
+        """The :class:`~feedback_models.training.TrainingConfig` of ``family`` under this budget.
+
+        The family's class defaults, with ``max_steps``, ``eval_every``,
+        ``patience``, ``batch_size`` and ``lr`` of this budget for a trained
+        coupling-term network (PMNN, FFNN), and ``ae_max_steps``,
+        ``eval_every``, ``patience`` and ``batch_size`` for a trained encoder
+        (the autoencoder keeps its own learning rate).
+
+        Parameters
+        ----------
+        family : Family
+            A :data:`feedback_models.registry.FAMILIES` entry.
+
+        Returns
+        -------
+        TrainingConfig or None
+            None for a family that trains nothing (PCA+RBF).
+        """
+        base = family.model_class.default_training
+        if family.trains is None or base is None:
+            return None
+        common = {"eval_every": self.eval_every, "patience": self.patience,
+                  "batch_size": self.batch_size}
+        if family.trains == "encoder":
+            return replace(base, max_steps=self.ae_max_steps, **common)
+        return replace(base, max_steps=self.max_steps, lr=self.lr, **common)
+
+
+DEFAULT_BUDGET = Budget()
+QUICK_BUDGET = Budget(max_steps=600, eval_every=50, patience=12, batch_size=128,
+                      ae_max_steps=300, lr=1e-2)
+
+
+def make_model(family: str, budget: Budget, seed: int) -> FeedbackModel:
+    """An unfitted model of benchmark family ``family`` under ``budget``, one torch thread.
+
+    Parameters
+    ----------
+    family : str
+        One of :data:`feedback_models.registry.FAMILY_IDS`.
+    budget : Budget
+        Training budget (:meth:`Budget.training_for`).
+    seed : int
+        Model seed (initialisation, mini-batches, dropout).
+
+    Returns
+    -------
+    FeedbackModel
+    """
+    fam = get_family(family)
+    return fam.make(training=budget.training_for(fam), seed=seed, num_threads=1)
+
+
+# ----------------------------------------------------------------------- folds
+
+
+def split_sizes(n: int, fractions: Sequence[float] = SPLIT_FRACTIONS) -> tuple[int, int, int]:
+    """Sizes of the train / validation / test split of ``n`` pooled rows.
+
+    Validation and test get ``round(n * fraction)`` rows each, training the
+    rest, so every row is used and each size is within one row of its share.
+
+    Parameters
+    ----------
+    n : int
+        Number of rows (>= 3).
+    fractions : sequence of 3 floats
+        Train, validation and test fractions, summing to 1.
+
+    Returns
+    -------
+    n_train, n_val, n_test : int
+    """
+    if len(fractions) != 3 or not math.isclose(sum(fractions), 1.0, abs_tol=1e-9) or \
+            min(fractions) <= 0:
+        raise ValueError(f"fractions={tuple(fractions)!r}: need 3 positive values summing to 1")
+    if n < 3:
+        raise ValueError(f"n={n!r} is out of range; allowed: >= 3 rows to split")
+    n_val = max(1, int(round(n * fractions[1])))
+    n_test = max(1, int(round(n * fractions[2])))
+    return n - n_val - n_test, n_val, n_test
+
+
+def job_seed(seed: int, prim: int, fold: int) -> int:
+    """The seed of fold ``fold`` of primitive ``prim``: shuffle and model initialisation.
+
+    ``SeedSequence([seed, prim, fold])``, so it is independent of which
+    families or how many workers run.
+    """
+    return int(np.random.SeedSequence([int(seed), int(prim), int(fold)]).generate_state(1)[0])
+
+
+@dataclass(frozen=True)
+class FoldRows:
+    """Row indices (into :class:`~asm_envs.datasets.hdf5.StackedPairs`) of one fold.
+
+    Attributes
+    ----------
+    train, val, test : ndarray of int
+        The shuffled pooled rows of the non-held-out demos, split 85/7.5/7.5.
+    gen : ndarray of int
+        Every row of the held-out demos, in stored (time) order.
+    """
+
+    train: np.ndarray
+    val: np.ndarray
+    test: np.ndarray
+    gen: np.ndarray
+
+    def as_dict(self) -> dict[str, np.ndarray]:
+        """The four row sets by split name."""
+        return {"train": self.train, "val": self.val, "test": self.test, "gen": self.gen}
+
+
+def fold_rows(demo_of_row: np.ndarray, held_out_demos: np.ndarray, seed: int,
+              fractions: Sequence[float] = SPLIT_FRACTIONS) -> FoldRows:
+    """Split the rows of one primitive for one leave-one-demo-out fold.
+
+    Parameters
+    ----------
+    demo_of_row : ndarray of int, shape (n,)
+        Demo index of every row (``StackedPairs.demo``).
+    held_out_demos : ndarray of int
+        Demo indices of the generalization set (``leave_one_demo_out(k)[1]``).
+    seed : int
+        Seed of the shuffle (see :func:`job_seed`).
+    fractions : sequence of 3 floats
+        Train / validation / test fractions of the remaining rows.
+
+    Returns
+    -------
+    FoldRows
+    """
+    demo_of_row = np.asarray(demo_of_row)
+    held = np.isin(demo_of_row, np.asarray(held_out_demos))
+    gen = np.flatnonzero(held)
+    rest = np.flatnonzero(~held)
+    if gen.size == 0:
+        raise ValueError("held_out_demos: no row belongs to the held-out demos")
+    n_tr, n_va, _ = split_sizes(rest.size, fractions)
+    perm = np.random.default_rng(seed).permutation(rest)
+    return FoldRows(perm[:n_tr], perm[n_tr:n_tr + n_va], perm[n_tr + n_va:], gen)
+
+
+# ------------------------------------------------------------------- selection
+
+
+class GeneralizationTracker:
+    """``monitor`` that scores every split at each evaluation and keeps the lowest-gen one.
+
+    Parameters
+    ----------
+    sets : mapping of str to SupervisedSet
+        The four splits of :data:`SPLITS`.
+
+    Attributes
+    ----------
+    best : dict of str to float or None
+        NMSE per split at the evaluation of lowest generalization NMSE so far.
+    best_step : int
+        Its step (-1 before the first evaluation).
+    n_evals : int
+        Evaluations seen.
+    """
+
+    def __init__(self, sets: Mapping[str, SupervisedSet]) -> None:
+        self.sets = sets
+        self.best: dict[str, float] | None = None
+        self.best_step = -1
+        self.n_evals = 0
+
+    def __call__(self, model: FeedbackModel, record: EvalRecord) -> None:
+        """Score ``model`` on every split; never asks to stop."""
+        vals = {s: float(model.score(self.sets[s])[0]) for s in SPLITS}
+        self.n_evals += 1
+        if self.best is None or vals["gen"] < self.best["gen"]:
+            self.best, self.best_step = vals, record.step
+        return None
+
+
+def optimistic_ridge_path(model: PCARBF | AutoencoderRBF,
+                          sets: Mapping[str, SupervisedSet]) -> tuple[dict[str, float], float]:
+    """Refit the phase-modulated linear head with the ridge picked by generalization NMSE.
+
+    The encoder (PCA, or the trained autoencoder) of the fitted ``model`` is
+    kept, and so is the model's ridge grid and its scaling (relative to the
+    mean squared singular value of the training design matrix, see
+    :func:`feedback_models.rbf.fit_phase_linear_ridge`). The ridge path is
+    solved through one eigendecomposition of the Gram matrix ``F^T F``, about
+    ten times cheaper than the SVD for the ~20 000 x 900 design matrices of
+    the default dataset. NMSE is computed in the normalised output space,
+    which equals the de-normalised NMSE because the output normalisation is a
+    pure scaling.
+
+    Parameters
+    ----------
+    model : PCARBF or AutoencoderRBF
+        A fitted model.
+    sets : mapping of str to SupervisedSet
+        The four splits of :data:`SPLITS`.
+
+    Returns
+    -------
+    nmse : dict of str to float
+        Per split, at the selected ridge.
+    ridge : float
+        The selected relative ridge.
+    """
+    nz = model.normalizer
+    F = {s: model.design_matrix(d.dS, d.p, d.u) for s, d in sets.items()}
+    y = {s: nz.norm_c(d.C) for s, d in sets.items()}
+    Ftr = F["train"]
+    ev, V = np.linalg.eigh(Ftr.T @ Ftr)
+    ev = np.clip(ev, 0.0, None)  # s^2 of the SVD, up to rounding
+    energy = float(ev.sum()) / min(Ftr.shape)  # mean of s^2 over the singular values
+    scale = energy if energy > 0 else 1.0
+    proj = V.T @ (Ftr.T @ y["train"])  # (P, M)
+    best: tuple[float, float, np.ndarray] | None = None
+    for r in model.ridge:  # a handful of grid values, not a loop over samples
+        denom = ev + r * scale
+        inv = np.divide(1.0, denom, out=np.zeros_like(denom), where=denom > 0)
+        beta = V @ (proj * inv[:, None])
+        g = float(nmse(F["gen"] @ beta, y["gen"])[0])
+        if best is None or g < best[0]:
+            best = (g, float(r), beta)
+    assert best is not None
+    _, ridge, beta = best
+    return {s: float(nmse(F[s] @ beta, y[s])[0]) for s in SPLITS}, ridge
