@@ -63,7 +63,7 @@ from gymnasium import spaces
 
 from asm_envs import ENV_IDS
 from asm_envs._checks import check_choice, check_finite
-from asm_envs.envs.config import TILT_LIMIT_DEG
+from asm_envs.constants import TILT_LIMIT_DEG
 
 __all__ = ["ScrapingEnvironment", "load", "spec_from_space"]
 

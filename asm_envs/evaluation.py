@@ -44,6 +44,8 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from asm_envs.constants import PAPER_PLOTTED_ELECTRODE
+
 __all__ = [
     "BUILTIN_POLICIES",
     "DEFAULT_ENV_ID",
@@ -66,9 +68,8 @@ DEFAULT_ENV_ID = "asm_envs/TiltBoardScraping-v0"
 #: Names :func:`builtin` accepts (the reference policies of :mod:`asm_envs.envs.policies`).
 BUILTIN_POLICIES = ("nominal", "oracle")
 #: Electrode whose ``dS`` the traces keep: #6 of the second finger (the paper's plotted
-#: electrode), the same as ``asm_envs.demos.datacard.DEFAULT_ELECTRODE`` (not imported
-#: here: that pulls in h5py and the simulator).
-TRACE_ELECTRODE = 19 + 5
+#: electrode, :data:`asm_envs.constants.PAPER_PLOTTED_ELECTRODE`, as in the data card).
+TRACE_ELECTRODE = PAPER_PLOTTED_ELECTRODE
 #: Rotation about world y (the stroke axis) in the env's 6-D coupling ``[pos, rot]``.
 _ROLL_COUPLING = 4
 

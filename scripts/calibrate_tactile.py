@@ -130,7 +130,7 @@ def main(argv: list[str] | None = None) -> int:
         recordings_from_demo_records,
         simulated_statistics,
     )
-    from asm_envs.demos.dataset import DatasetError, load_dataset
+    from asm_envs.datasets.hdf5 import DatasetError, load_dataset
 
     try:
         ds = load_dataset(args.dataset)

@@ -6,7 +6,7 @@ At each tilted setting the robot executes the skill's nominal plan with z force 
 every demo yields the sensor-trace deviation dS and the target coupling term C_target per
 primitive, sampled at 100 Hz. Each finished demo is written atomically to OUT/parts/, so
 an interrupted run resumes where it stopped when rerun with the same arguments; the merged
-file is OUT/dataset.h5 (load it with ``asm_envs.demos.load_dataset``).
+file is OUT/dataset.h5 (load it with ``asm_envs.datasets.load_dataset``).
 
 Examples
 --------
@@ -65,7 +65,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     from asm_envs.atomic import atomic_write_json
-    from asm_envs.demos.pipeline import collect_dataset
+    from asm_envs.datasets.collection import collect_dataset
 
     skill = None
     if not args.nominal:
@@ -89,7 +89,7 @@ def main(argv: list[str] | None = None) -> int:
                                   "settings_deg": args.settings_deg, "seed": args.seed}
     if args.report:
         from asm_envs.calibration.dataset_stats import format_comparison
-        from asm_envs.demos.datacard import (
+        from asm_envs.datasets.datacard import (
             calibration_table,
             electrode_span,
             format_pca_spectrum,
@@ -100,7 +100,7 @@ def main(argv: list[str] | None = None) -> int:
             plot_datacard,
             setting_statistics,
         )
-        from asm_envs.demos.dataset import load_dataset
+        from asm_envs.datasets.hdf5 import load_dataset
 
         ds = load_dataset(path)
         rows = setting_statistics(ds)
@@ -117,7 +117,8 @@ def main(argv: list[str] | None = None) -> int:
         summary["electrode_span"] = span
         print(f"\noffset-removed electrode values over primitives 2-3: {span['low']:.0f} .. "
               f"{span['high']:.0f} counts (0.5-99.5 %, median over demos; extremes "
-              f"{span['min']:.0f} .. {span['max']:.0f}); DESIGN.md's target: about -40 .. +110")
+              f"{span['min']:.0f} .. {span['max']:.0f}); target (docs/architecture.md): "
+              "about -40 .. +110")
         try:
             calibration = calibration_table(ds)
         except ValueError as exc:
@@ -132,7 +133,7 @@ def main(argv: list[str] | None = None) -> int:
         summary["figures"] = [str(p) for p in pngs]
         print("figures:", *pngs, sep="\n  ")
     if args.minari:
-        from asm_envs.demos.minari_export import export_minari
+        from asm_envs.datasets.minari_export import export_minari
 
         name = export_minari(path, args.minari, skill=skill)
         summary["minari_dataset"] = name

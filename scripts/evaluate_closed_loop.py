@@ -95,7 +95,7 @@ def plot_traces(results, dataset_path: Path | None, tilts, out: Path) -> list[Pa
 
     demos = []
     if dataset_path is not None:
-        from asm_envs.demos.dataset import ROLL_AXIS, load_dataset
+        from asm_envs.datasets.hdf5 import ROLL_AXIS, load_dataset
 
         for d in load_dataset(dataset_path).demos:
             p2, p3 = d.primitives[2], d.primitives[3]

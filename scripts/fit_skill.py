@@ -21,7 +21,8 @@ from pathlib import Path
 import numpy as np
 
 from asm_envs.atomic import atomic_write_json
-from asm_envs.skills import build_skill, default_skill_path
+from asm_envs.demos import build_skill
+from asm_envs.skills import default_skill_path
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -2,7 +2,7 @@
 """The paper's whole pipeline, end to end, in simulation (what `make demo` runs).
 
 1. nominal demos at 0 deg and the skill: per-primitive position/quaternion DMPs and the
-   expected sensor traces from 15 unrolls of the nominal plan (asm_envs.skills.build_skill);
+   expected sensor traces from 15 unrolls of the nominal plan (asm_envs.demos.build_skill);
 2. the corrected dataset at 2.5, 5, 7.5 and 10 deg (dS, p, u, C_target);
 3. the real-against-simulated tactile calibration figure (scripts/calibrate_tactile.py,
    skipped with a note if that script is not there);
@@ -145,7 +145,8 @@ def main(argv: list[str] | None = None) -> int:
 
     t0 = time.perf_counter()
     from asm_envs.atomic import atomic_write_json
-    from asm_envs.skills import SkillMemory, build_skill
+    from asm_envs.demos import build_skill
+    from asm_envs.skills import SkillMemory
 
     skill_path = out / "skill.npz"
     stage("nominal demos and the skill")
@@ -158,8 +159,8 @@ def main(argv: list[str] | None = None) -> int:
 
     t0 = time.perf_counter()
     stage("corrected demonstrations at 2.5, 5, 7.5, 10 deg")
-    from asm_envs.demos.dataset import load_dataset
-    from asm_envs.demos.pipeline import collect_dataset
+    from asm_envs.datasets.collection import collect_dataset
+    from asm_envs.datasets.hdf5 import load_dataset
 
     dataset_path = collect_dataset(out / "dataset", demos_per_setting=4 if quick else 15,
                                    seed=args.seed, skill=skill, progress=progress)
@@ -178,7 +179,7 @@ def main(argv: list[str] | None = None) -> int:
 
     t0 = time.perf_counter()
     stage("leave-one-demo-out NMSE of PMNN-100")
-    from feedback_models.benchmark import DEFAULT_BUDGET, QUICK_BUDGET, run_benchmark
+    from feedback_models.bench import DEFAULT_BUDGET, QUICK_BUDGET, run_benchmark
 
     budget = QUICK_BUDGET if quick else DEFAULT_BUDGET
     bench = run_benchmark(dataset_path, out / "benchmark", families=("pmnn_100",),
@@ -236,7 +237,7 @@ def main(argv: list[str] | None = None) -> int:
                 note(f"side-by-side GIF skipped: {type(exc).__name__}: {exc}")
         timings["figures_s"] = time.perf_counter() - t0
 
-    from feedback_models.benchmark import format_tables
+    from feedback_models.bench import format_tables
 
     print("\n== Leave-one-demo-out NMSE (roll coupling term, honest protocol) ==")
     print(format_tables(bench))

@@ -167,10 +167,12 @@ def test_demo_records_map_to_recordings_row_for_row():
 
 
 def test_roll_column_is_the_dataset_roll_axis():
+    from asm_envs import constants
     from asm_envs.calibration import dataset_stats
-    from asm_envs.demos.dataset import ROLL_AXIS
+    from asm_envs.datasets import hdf5
 
-    assert dataset_stats._ROLL_COLUMN == ROLL_AXIS
+    assert dataset_stats.ROLL_AXIS is constants.ROLL_AXIS
+    assert hdf5.ROLL_AXIS == constants.ROLL_AXIS
 
 
 def test_bad_records_are_clear_errors():
@@ -239,8 +241,8 @@ def test_calibrate_script_end_to_end(tiny_dataset, tmp_path, capsys):
     assert rc == (0 if doc["all_inside"] else 1)
 
     # The data card computes the same table from the dataset.
-    from asm_envs.demos.datacard import calibration_table
-    from asm_envs.demos.dataset import load_dataset
+    from asm_envs.datasets.datacard import calibration_table
+    from asm_envs.datasets.hdf5 import load_dataset
 
     rows = json.loads(json.dumps(calibration_table(load_dataset(tiny_dataset))))
     assert rows == doc["rows"]
@@ -258,32 +260,37 @@ def test_missing_dataset_is_a_clear_error(tmp_path, capsys, monkeypatch):
     assert not (tmp_path / "out" / "results.json").exists()
 
 
-def test_dataset_stats_does_not_import_the_demos_package():
+def test_dataset_stats_does_not_import_the_demos_or_datasets_package():
     import subprocess
     import sys
 
     code = ("import sys, asm_envs.calibration.dataset_stats; "
-            "print(any(m.startswith('asm_envs.demos') for m in sys.modules))")
+            "print(any(m.startswith(('asm_envs.demos', 'asm_envs.datasets')) "
+            "for m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True).stdout.strip()
     assert out == "False"
 
 
-def test_fit_distance_is_zero_at_the_real_table_and_grows_away_from_it():
+def test_fit_distance_is_smallest_at_the_real_table_and_grows_away_from_it():
     fit = load_script("fit_tactile")
     real = fit.real_statistics()
-    assert fit.distance(real, real) == pytest.approx(0.0, abs=1e-12)
+    # at the real table only the band terms remain (the real trial's one-demo PCA needs 10
+    # dimensions, above the primitive-2 band of the pooled simulated data)
+    base = fit.distance(real, real)
+    outside = [r for r in fit.band_report(real) if not r["inside"]]
+    assert (base == pytest.approx(0.0, abs=1e-12)) == (not outside)
     import copy
 
     off = copy.deepcopy(real)
     off["primitives"][2]["rms"] *= 2.0
     worse = copy.deepcopy(off)
     worse["primitives"][2]["rms"] *= 2.0
-    assert 0.0 < fit.distance(off, real) < fit.distance(worse, real)
+    assert base < fit.distance(off, real) < fit.distance(worse, real)
     # too many pooled PCA dimensions are penalised beyond the band
     wide = copy.deepcopy(real)
     wide["primitives"][3]["dims_pooled"] = 30
-    assert fit.distance(wide, real) > 1.0
+    assert fit.distance(wide, real) > base + 1.0
 
 
 def test_fit_script_rejects_bad_arguments(capsys):

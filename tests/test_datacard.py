@@ -1,4 +1,4 @@
-"""Data-card statistics (asm_envs.demos.datacard) on a small synthetic dataset file.
+"""Data-card statistics (asm_envs.datasets.datacard) on a small synthetic dataset file.
 
 Properties: the phase bands partition the pairs and the coupling term's energy; a band's
 numbers equal a direct computation; bad band edges are a clear error.
@@ -9,13 +9,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from asm_envs.demos.datacard import (
+from asm_envs.datasets.datacard import (
     format_phase_statistics,
     phase_statistics,
     setting_statistics,
 )
-from asm_envs.demos.dataset import ROLL_AXIS, load_dataset
-from feedback_models.benchmark import write_synthetic_dataset
+from asm_envs.datasets.hdf5 import ROLL_AXIS, load_dataset
+from feedback_models.bench import write_synthetic_dataset
 
 
 @pytest.fixture(scope="module")
@@ -62,8 +62,8 @@ def test_setting_statistics_count_every_pair(ds):
 def test_electrode_span_of_a_known_ramp():
     from pathlib import Path
 
-    from asm_envs.demos.datacard import electrode_span
-    from asm_envs.demos.dataset import DemoRecord, FeedbackDataset
+    from asm_envs.datasets.datacard import electrode_span
+    from asm_envs.datasets.hdf5 import DemoRecord, FeedbackDataset
 
     n_tac, k0 = 50, 20  # primitive 2 starts at tactile sample 20 (pose sample 60)
     raw = {"t_pose": np.arange(3 * n_tac) / 300.0,
@@ -82,7 +82,7 @@ def test_electrode_span_of_a_known_ramp():
 def _pairs_dataset(make_dS):
     from pathlib import Path
 
-    from asm_envs.demos.dataset import DemoRecord, FeedbackDataset, PrimitivePairs
+    from asm_envs.datasets.hdf5 import DemoRecord, FeedbackDataset, PrimitivePairs
 
     rng = np.random.default_rng(0)
     demos = []
@@ -98,7 +98,7 @@ def _pairs_dataset(make_dS):
 
 
 def test_pca_spectrum_of_a_rank_two_signal_and_of_white_noise():
-    from asm_envs.demos.datacard import format_pca_spectrum, pca_spectrum
+    from asm_envs.datasets.datacard import format_pca_spectrum, pca_spectrum
 
     basis = np.linalg.qr(np.random.default_rng(1).normal(size=(38, 2)))[0].T  # (2, 38)
     low = pca_spectrum(_pairs_dataset(

@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from asm_envs.datasets.collection import collect_dataset
+from asm_envs.datasets.hdf5 import ROLL_AXIS, load_dataset
+from asm_envs.datasets.pairs import extract_pairs, primitive_bounds, smooth_pose
 from asm_envs.demos.collect import collect_demo
-from asm_envs.demos.dataset import ROLL_AXIS, load_dataset
-from asm_envs.demos.pipeline import collect_dataset
-from asm_envs.demos.supervised import extract_pairs, primitive_bounds, smooth_pose
 from asm_envs.dmp import quat_angle, quat_euler_derivatives
 from asm_envs.skills import load_default_skill
 

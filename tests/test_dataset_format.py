@@ -6,7 +6,7 @@ import h5py
 import numpy as np
 import pytest
 
-from asm_envs.demos.dataset import (
+from asm_envs.datasets.hdf5 import (
     FORMAT_VERSION,
     DatasetError,
     DemoRecord,

@@ -12,8 +12,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from asm_envs.demos.dataset import load_dataset, read_demos
-from asm_envs.demos.pipeline import collect_dataset
+from asm_envs.datasets.collection import collect_dataset
+from asm_envs.datasets.hdf5 import load_dataset, read_demos
 
 ROOT = Path(__file__).resolve().parents[1]
 SCRIPT = ROOT / "scripts" / "collect_demos.py"

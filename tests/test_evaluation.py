@@ -222,7 +222,7 @@ def test_summarize_and_format_summary():
 
 
 def test_trace_electrode_is_the_data_cards():
-    from asm_envs.demos.datacard import DEFAULT_ELECTRODE
+    from asm_envs.datasets.datacard import DEFAULT_ELECTRODE
 
     assert TRACE_ELECTRODE == DEFAULT_ELECTRODE
 

@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 import asm_envs  # noqa: F401
-from asm_envs.demos.dataset import ROLL_AXIS, load_dataset
-from asm_envs.demos.minari_export import demo_episode, export_minari
-from asm_envs.demos.pipeline import collect_dataset
+from asm_envs.datasets.collection import collect_dataset
+from asm_envs.datasets.hdf5 import ROLL_AXIS, load_dataset
+from asm_envs.datasets.minari_export import demo_episode, export_minari
 from asm_envs.skills import load_default_skill
 
 minari = pytest.importorskip("minari")

@@ -17,10 +17,9 @@ import math
 import numpy as np
 import pytest
 
-from asm_envs.demos import collect_demos, nominal_trajectory
+from asm_envs.demos import build_skill, collect_demos, nominal_trajectory
 from asm_envs.sim import ScrapingSim
 from asm_envs.sim.simulator import quat_to_zxy
-from asm_envs.skills import build_skill
 
 SEED = 0
 N_DEMOS = 15

@@ -18,7 +18,7 @@ def test_default_skill_is_complete():
     skill = load_default_skill()
     assert skill.has_expected_traces
     assert skill.metadata["seed"] == 0 and skill.metadata["n_demos"] == 15
-    # calibration of DESIGN.md: about 2.6, 3.7 and 3.6 s
+    # docs/architecture.md, section "The paper's skill": about 2.6, 3.7 and 3.6 s
     for prim, ref in zip(skill.primitives, (2.6, 3.7, 3.6), strict=True):
         assert abs(prim.tau - ref) < 0.4
 

@@ -8,10 +8,10 @@ import zipfile
 import numpy as np
 import pytest
 
-from asm_envs.demos import collect_demos
+from asm_envs.demos import collect_demos, unroll_plan
 from asm_envs.dmp import quat_angle
 from asm_envs.sim import ScrapingSim
-from asm_envs.skills import SkillMemory, load_default_skill, unroll_plan
+from asm_envs.skills import SkillMemory, load_default_skill
 
 N_FIT = 3  # small but real: 3 nominal demos + 3 unrolls (~5 s)
 

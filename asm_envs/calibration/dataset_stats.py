@@ -9,7 +9,8 @@ bands (:data:`~asm_envs.calibration.tactile_stats.BANDS`), which apply to the si
 values. :func:`format_comparison` prints the rows as a Markdown table.
 
 This module works on plain arrays and duck-typed records: it does not import
-:mod:`asm_envs.demos` (the calibration package sits below it).
+:mod:`asm_envs.demos` or :mod:`asm_envs.datasets` (the calibration package sits below
+both; see ``docs/architecture.md``, section "Floors").
 
 Nothing here fits or tunes anything; it only measures.
 """
@@ -23,12 +24,12 @@ import numpy as np
 
 from asm_envs.calibration.real_trial import (
     CHANNEL_NAMES,
-    N_ELECTRODES,
     RealTrial,
     expected_traces,
     load_real_trial,
 )
 from asm_envs.calibration.tactile_stats import BANDS, TactileRecording, tactile_statistics
+from asm_envs.constants import ELECTRODES_PER_FINGER, ROLL_AXIS
 
 __all__ = [
     "PUBLISHED_C_ROLL_STD",
@@ -49,7 +50,7 @@ __all__ = [
 #: torsion signature at a positive tilt says so). The real trial's order is
 #: :data:`~asm_envs.calibration.real_trial.CHANNEL_NAMES` (LF first).
 SIM_CHANNEL_NAMES: tuple[str, ...] = tuple(
-    f"{finger}{k}" for finger in ("RF", "LF") for k in range(1, N_ELECTRODES + 1))
+    f"{finger}{k}" for finger in ("RF", "LF") for k in range(1, ELECTRODES_PER_FINGER + 1))
 
 #: Board roll of the real trial (setting 2), deg: the simulated demos compared with it.
 REAL_ROLL_DEG: float = 2.5
@@ -59,8 +60,6 @@ REAL_ROLL_DEG: float = 2.5
 #: here (the one shipped trial does not carry the coupling term).
 PUBLISHED_C_ROLL_STD: Mapping[int, float] = {2: 11.6, 3: 7.2}
 
-#: Column of ``C_target`` holding the roll component (``asm_envs.demos.dataset.ROLL_AXIS``).
-_ROLL_COLUMN: int = 1
 _PRIMITIVES: tuple[int, ...] = (1, 2, 3)
 _TOL: float = 1e-6
 
@@ -100,7 +99,7 @@ def _raw_rows(raw: Mapping[str, Any], label: str) -> list[np.ndarray]:
 
     Tactile sample ``j`` belongs to the pose sample ``k_j = rint(t_tactile[j] / dt_pose)``
     taken at the same instant, and to primitive ``i`` when ``segments[i-1] <= k_j <
-    segments[i]``: the rule of ``asm_envs.demos.supervised.extract_pairs``.
+    segments[i]``: the rule of ``asm_envs.datasets.pairs.extract_pairs``.
     """
     t_pose = np.asarray(raw["t_pose"], dtype=np.float64)
     t_tac = np.asarray(raw["t_tactile"], dtype=np.float64)
@@ -121,7 +120,7 @@ def recordings_from_demo_records(records: Iterable[Any]) -> list[TactileRecordin
     Parameters
     ----------
     records : iterable
-        Demo records, e.g. ``FeedbackDataset.demos`` (``asm_envs.demos.DemoRecord``), or any
+        Demo records, e.g. ``FeedbackDataset.demos`` (``asm_envs.datasets.DemoRecord``), or any
         objects with (duck typing):
 
         * ``.primitives``: mapping of primitive 1, 2, 3 to an object with ``.dS`` (k_i, 38)
@@ -160,7 +159,7 @@ def recordings_from_demo_records(records: Iterable[Any]) -> list[TactileRecordin
                 raise ValueError(f"{label}: primitive {i} has {len(d)} pairs but {len(sel)} "
                                  "raw tactile samples")
             dS[i], raw[i] = d, tactile[sel]
-            c_roll[i] = np.asarray(prims[i].C_target, dtype=np.float64)[:, _ROLL_COLUMN]
+            c_roll[i] = np.asarray(prims[i].C_target, dtype=np.float64)[:, ROLL_AXIS]
         out.append(TactileRecording(dS=dS, raw=raw, c_roll=c_roll, label=label))
     return out
 

@@ -94,6 +94,7 @@ from types import MappingProxyType
 import numpy as np
 
 from asm_envs._checks import check_finite, require
+from asm_envs.constants import ELECTRODES_PER_FINGER
 from asm_envs.dmp import DMP, CanonicalSystem
 
 __all__ = [
@@ -125,11 +126,9 @@ __all__ = [
 DT: float = 1.0 / 300.0
 #: Rows per electrode update (the BioTac updates at 100 Hz).
 ROWS_PER_UPDATE: int = 3
-#: Electrodes per finger.
-N_ELECTRODES: int = 19
 #: Tactile channel names in the order used everywhere here: LF1..LF19, RF1..RF19.
 CHANNEL_NAMES: tuple[str, ...] = tuple(
-    f"{finger}{k}" for finger in ("LF", "RF") for k in range(1, N_ELECTRODES + 1))
+    f"{finger}{k}" for finger in ("LF", "RF") for k in range(1, ELECTRODES_PER_FINGER + 1))
 #: Primitive numbers of the trial (1-based, as in the file).
 PRIMITIVES: tuple[int, ...] = (1, 2, 3)
 #: Rows of primitive 1 averaged into the authors' offset.
@@ -156,8 +155,8 @@ DEFAULT_TRIAL_PATH: Path = (Path(__file__).resolve().parent.parent / "data" / "r
 
 # Expected shape of every field (None: the primitive's row count n).
 _PRIM_FIELDS: tuple[tuple[str, tuple[int | None, ...]], ...] = (
-    ("sense_LF", (None, N_ELECTRODES)),
-    ("sense_RF", (None, N_ELECTRODES)),
+    ("sense_LF", (None, ELECTRODES_PER_FINGER)),
+    ("sense_RF", (None, ELECTRODES_PER_FINGER)),
     ("orientation", (None, 10)),
     ("position", (None, 9)),
     ("sense_proprio", (None, 7)),
@@ -165,10 +164,10 @@ _PRIM_FIELDS: tuple[tuple[str, tuple[int | None, ...]], ...] = (
 _COMMON_DMP_FIELDS: tuple[tuple[str, tuple[int, ...]], ...] = (
     ("tau", (1, 1)), ("canonical_sys_order", (1, 1)))
 _DMP_FIELDS: tuple[tuple[str, tuple[tuple[str, tuple[int, ...]], ...]], ...] = (
-    ("sense_R_LF", (("w", (N_ELECTRODES, N_BASIS)), ("start", (N_ELECTRODES, 1)),
-                    ("goal", (N_ELECTRODES, 1)), ("A_learn", (N_ELECTRODES, 1)))),
-    ("sense_R_RF", (("w", (N_ELECTRODES, N_BASIS)), ("start", (N_ELECTRODES, 1)),
-                    ("goal", (N_ELECTRODES, 1)), ("A_learn", (N_ELECTRODES, 1)))),
+    ("sense_R_LF", (("w", (ELECTRODES_PER_FINGER, N_BASIS)), ("start", (ELECTRODES_PER_FINGER, 1)),
+                    ("goal", (ELECTRODES_PER_FINGER, 1)), ("A_learn", (ELECTRODES_PER_FINGER, 1)))),
+    ("sense_R_RF", (("w", (ELECTRODES_PER_FINGER, N_BASIS)), ("start", (ELECTRODES_PER_FINGER, 1)),
+                    ("goal", (ELECTRODES_PER_FINGER, 1)), ("A_learn", (ELECTRODES_PER_FINGER, 1)))),
     ("orientation", (("w", (3, N_BASIS)), ("start", (4, 1)), ("goal", (4, 1)),
                      ("A_learn", (3, 1)))),
     ("position", (("w", (3, N_BASIS)), ("start_local", (3, 1)), ("goal_local", (3, 1)),

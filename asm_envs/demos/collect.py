@@ -8,16 +8,13 @@ from collections.abc import Sequence
 import numpy as np
 from tqdm.auto import tqdm
 
-from asm_envs.demos.demonstrator import (
-    DemonstratorConfig,
-    Plan,
-    PlanLike,
-    RollTeacher,
-    nominal_trajectory,
-)
+from asm_envs._checks import check_choice, check_finite, require
+from asm_envs.constants import TILT_LIMIT_DEG
+from asm_envs.demos.demonstrator import DemonstratorConfig, RollTeacher, nominal_trajectory
 from asm_envs.demos.records import METRIC_NAMES, Demo
 from asm_envs.dmp import segment_zero_velocity
 from asm_envs.sim.simulator import ScrapingSim
+from asm_envs.skills.plan import Plan, PlanLike
 
 _MODES = ("nominal", "corrected")
 
@@ -209,7 +206,7 @@ def collect_demos(
     plan : Plan-like, optional
         Used in corrected mode (ignored in nominal mode, where each trial is the teacher's
         own): an object with ``n_steps``, ``boundaries`` and ``__call__(step) -> (7,)``,
-        e.g. :class:`~asm_envs.demos.demonstrator.Plan`. None: the teacher's mean nominal
+        e.g. :class:`~asm_envs.skills.Plan`. None: the teacher's mean nominal
         trajectory.
     progress : bool
         Show a tqdm progress bar.
@@ -223,14 +220,10 @@ def collect_demos(
     list of Demo
         Setting-major order.
     """
-    if mode not in _MODES:
-        raise ValueError(f"mode={mode!r} is out of range; allowed: {_MODES}")
-    if int(n_demos) != n_demos or n_demos < 1:
-        raise ValueError(f"n_demos={n_demos!r} is out of range; allowed: integer >= 1")
-    settings = [float(s) for s in settings_deg]
-    for s in settings:
-        if not (math.isfinite(s) and -20.0 <= s <= 20.0):
-            raise ValueError(f"settings_deg contains {s!r}; allowed: [-20, 20] deg")
+    check_choice("mode", mode, _MODES)
+    require("n_demos", n_demos, int(n_demos) == n_demos and n_demos >= 1, "integer >= 1")
+    settings = [check_finite(f"settings_deg[{k}]", s, low=-TILT_LIMIT_DEG, high=TILT_LIMIT_DEG)
+                for k, s in enumerate(settings_deg)]
     cfg = config if config is not None else DemonstratorConfig()
     sim = sim if sim is not None else ScrapingSim()
     base_plan = None

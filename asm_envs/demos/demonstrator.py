@@ -36,72 +36,27 @@ minimum-jerk profile early in primitive 2, then holds it through primitive 3.
 
 Plans
 -----
-A plan yields the desired TCP pose at each 300 Hz step. Anything with ``n_steps``,
-``boundaries`` (first step of primitives 2 and 3, for the force/torque schedule) and
-``__call__(step_index) -> (7,)`` works; :class:`Plan` wraps a ``(T, 7)`` array.
+The teacher's trajectory is a :class:`~asm_envs.skills.plan.Plan` (defined on the skills
+floor, where the skill's own plan needs it; re-exported here).
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Protocol
 
 import numpy as np
 
 from asm_envs.sim.simulator import Geometry, quat_to_zxy
-
-
-class PlanLike(Protocol):
-    """What :func:`run_episode` needs from a plan."""
-
-    n_steps: int
-    boundaries: tuple[int, int]
-
-    def __call__(self, step_index: int) -> np.ndarray: ...
-
-
-@dataclass(frozen=True)
-class Plan:
-    """A desired-pose trajectory at the control rate.
-
-    Attributes
-    ----------
-    poses : ndarray, shape (T, 7)
-        Desired TCP pose per control step ``[x, y, z, qw, qx, qy, qz]``.
-    boundaries : (int, int)
-        First step of primitive 2 and of primitive 3 (force control runs from ``b1``).
-    """
-
-    poses: np.ndarray
-    boundaries: tuple[int, int]
-
-    def __post_init__(self) -> None:
-        p = np.asarray(self.poses, dtype=np.float64)
-        if p.ndim != 2 or p.shape[1] != 7 or p.shape[0] < 2:
-            raise ValueError(f"poses has shape {p.shape}; expected (T >= 2, 7)")
-        b1, b2 = self.boundaries
-        if not 0 <= b1 <= b2 <= p.shape[0]:
-            raise ValueError(
-                f"boundaries={self.boundaries!r} is out of range; allowed: 0 <= b1 <= b2 <= "
-                f"{p.shape[0]}"
-            )
-        object.__setattr__(self, "poses", p)
-
-    @property
-    def n_steps(self) -> int:
-        """Number of control steps."""
-        return self.poses.shape[0]
-
-    def __call__(self, step_index: int) -> np.ndarray:
-        return self.poses[step_index]
+from asm_envs.skills.plan import Plan, PlanLike
 
 
 @dataclass(frozen=True)
 class DemonstratorConfig:
     """Calibration of the scripted teacher (SI units; angles in rad unless ``_deg``).
 
-    Stage timing/motion defaults follow the paper's learned primitives (see DESIGN.md).
+    Stage timing/motion defaults follow the paper's learned primitives (see
+    ``docs/architecture.md``, section "The paper's skill").
     """
 
     durations: tuple[float, float, float] = (2.6, 3.7, 3.6)  # [s]

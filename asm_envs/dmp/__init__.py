@@ -1,7 +1,7 @@
 """DMP core: canonical system, phase basis, position/sensor and quaternion DMPs, SO(3) ops.
 
-Implements the formulation of Sutanto et al., ICRA 2018 (see DESIGN.md,
-"Formulation: the paper's, exactly"). Quaternions are w-first (w, x, y, z).
+Implements the formulation of Sutanto et al., ICRA 2018 (see ``docs/architecture.md``,
+section "Formulation"). Quaternions are w-first (w, x, y, z).
 No torch import anywhere in here.
 
 Public API

@@ -15,6 +15,8 @@ import os
 
 import numpy as np
 
+from asm_envs.constants import NUMBA_SWITCH_ENV
+
 try:  # pragma: no cover - depends on the environment
     import numba
 
@@ -29,7 +31,7 @@ __all__ = ["enabled", "forcing_rows", "pos_rollout_batch", "quat_rollout", "quat
 
 def enabled() -> bool:
     """True when numba is importable and not disabled by ``ASM_ENVS_DMP_NUMBA=0``."""
-    return _HAVE_NUMBA and os.environ.get("ASM_ENVS_DMP_NUMBA", "1") != "0"
+    return _HAVE_NUMBA and os.environ.get(NUMBA_SWITCH_ENV, "1") != "0"
 
 
 def _jit(fn):

@@ -11,12 +11,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from asm_envs._checks import check_choice, check_finite
+from asm_envs.constants import TILT_LIMIT_DEG
 
 __all__ = ["COUPLING_DIMS", "OBS_MODES", "TILT_LIMIT_DEG", "TiltDistribution",
            "check_choice", "check_finite", "check_primitives"]
 
-#: Board tilt range of the tilt stage [deg] (the paper's +-20 deg).
-TILT_LIMIT_DEG = 20.0
 #: Coupling mode -> (indices into the 6-D coupling [pos x y z, rot x y z], kind per index).
 COUPLING_DIMS: dict[str, tuple[int, ...]] = {
     "roll": (4,),  # rotation about world y, the stroke axis: the paper's roll

@@ -8,6 +8,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from asm_envs._checks import check_all_finite
 from asm_envs.envs.scraping import TiltBoardScrapingEnv
 
 __all__ = ["TiltBoardScrapingEpisodicEnv"]
@@ -104,10 +105,9 @@ class TiltBoardScrapingEpisodicEnv(gym.Env):
     def step(self, action):
         a = np.asarray(action, dtype=np.float64)
         if a.size != self.action_space.shape[0]:
-            raise ValueError(f"action has shape {np.shape(action)}; allowed: "
+            raise ValueError(f"action.shape={np.shape(action)!r} is out of range; allowed: "
                              f"{self.action_space.shape}")
-        if not np.all(np.isfinite(a)):
-            raise ValueError("action contains NaN or inf; allowed: finite values in [-1, 1]")
+        check_all_finite("action", a)
         clipped = np.clip(a.reshape(-1), -1.0, 1.0)
         n_clipped = int(np.count_nonzero(clipped != a.reshape(-1)))
         acts = self.coupling_actions(clipped)

@@ -12,6 +12,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from asm_envs.constants import ADC_MAX_COUNTS, N_TACTILE_CHANNELS, TILT_LIMIT_DEG
 from asm_envs.envs.config import (
     COUPLING_DIMS,
     OBS_MODES,
@@ -20,12 +21,12 @@ from asm_envs.envs.config import (
     check_finite,
     check_primitives,
 )
-from asm_envs.skills import N_ELECTRODES, SkillMemory, SkillStepper, load_default_skill
+from asm_envs.skills import SkillMemory, SkillStepper, load_default_skill
 
 __all__ = ["TACTILE_MAX_COUNTS", "TiltBoardScrapingEnv", "u_min"]
 
-#: Largest 12-bit tactile reading [counts].
-TACTILE_MAX_COUNTS = 4095.0
+#: Largest 12-bit tactile reading [counts] (:data:`asm_envs.constants.ADC_MAX_COUNTS`).
+TACTILE_MAX_COUNTS = float(ADC_MAX_COUNTS)
 def u_min(skill: SkillMemory) -> float:
     """Smallest phase velocity ``-(a_u / 2) / e`` of the skill's canonical system."""
     return -0.5 * skill.primitives[0].canonical.alpha_u / math.e
@@ -262,7 +263,7 @@ class TiltBoardScrapingEnv(gym.Env):
                              "file path or None")
         if not skill.has_expected_traces:
             raise ValueError("skill has no expected tactile traces; allowed: a skill after "
-                             "fit_expected_traces (see asm_envs.skills.build_skill)")
+                             "fit_expected_traces (see asm_envs.demos.build_skill)")
         self.skill = skill
         self.stepper = SkillStepper(skill)
         from asm_envs.sim import ScrapingSim  # heavy (MuJoCo model build); only here
@@ -301,19 +302,19 @@ class TiltBoardScrapingEnv(gym.Env):
         self._inv_scale = 1.0 / self.tactile_scale
         self._expected_scaled = [e * self._inv_scale for e in self._expected]
         self.u_min = u_min(skill)
-        low = np.r_[np.full(N_ELECTRODES, -ds_lim), 0.0, self.u_min - 1e-3, np.zeros(3)]
-        high = np.r_[np.full(N_ELECTRODES, ds_lim), 1.0, 0.0, np.ones(3)]
+        low = np.r_[np.full(N_TACTILE_CHANNELS, -ds_lim), 0.0, self.u_min - 1e-3, np.zeros(3)]
+        high = np.r_[np.full(N_TACTILE_CHANNELS, ds_lim), 1.0, 0.0, np.ones(3)]
         flat = spaces.Box(low.astype(np.float32), high.astype(np.float32), dtype=np.float32)
         if obs_mode == "flat":
             self.observation_space = flat
         else:
             f32 = np.float32
             self.observation_space = spaces.Dict({
-                "dS": spaces.Box(-ds_lim, ds_lim, (N_ELECTRODES,), dtype=f32),
+                "dS": spaces.Box(-ds_lim, ds_lim, (N_TACTILE_CHANNELS,), dtype=f32),
                 "phase": spaces.Box(np.array([0.0, self.u_min - 1e-3], f32),
                                     np.array([1.0, 0.0], f32), dtype=f32),
                 "primitive": spaces.Box(0.0, 1.0, (3,), dtype=f32),
-                "tactile": spaces.Box(0.0, TACTILE_MAX_COUNTS, (N_ELECTRODES,), dtype=f32),
+                "tactile": spaces.Box(0.0, TACTILE_MAX_COUNTS, (N_TACTILE_CHANNELS,), dtype=f32),
                 "pose": spaces.Box(np.array([-2, -2, -2, -1, -1, -1, -1], f32),
                                    np.array([2, 2, 2, 1, 1, 1, 1], f32), dtype=f32),
                 "wrench": spaces.Box(-1e4, 1e4, (6,), dtype=f32),
@@ -345,10 +346,11 @@ class TiltBoardScrapingEnv(gym.Env):
                              "'roll_deg', 'pitch_deg'")
         roll, pitch = self.tilt.sample(self.np_random)
         if "roll_deg" in options:
-            roll = check_finite("options['roll_deg']", options["roll_deg"], low=-20.0, high=20.0)
+            roll = check_finite("options['roll_deg']", options["roll_deg"], low=-TILT_LIMIT_DEG,
+                                high=TILT_LIMIT_DEG)
         if "pitch_deg" in options:
-            pitch = check_finite("options['pitch_deg']", options["pitch_deg"], low=-20.0,
-                                 high=20.0)
+            pitch = check_finite("options['pitch_deg']", options["pitch_deg"],
+                                 low=-TILT_LIMIT_DEG, high=TILT_LIMIT_DEG)
         self._tilt_deg = (roll, pitch)
         self.episode_id += 1
         sim_seed = int(self.np_random.integers(2**32))
@@ -406,13 +408,13 @@ class TiltBoardScrapingEnv(gym.Env):
             raise ValueError(f"action={action!r} is not numeric; allowed: finite values in "
                              "[-1, 1]") from None
         if len(vals) != self._n_act:
-            raise ValueError(f"action has shape {np.shape(action)}; allowed: "
+            raise ValueError(f"action.shape={np.shape(action)!r} is out of range; allowed: "
                              f"{self.action_space.shape}")
         clipped, n_clipped = [], 0
         for v in vals:
             if not math.isfinite(v):
-                raise ValueError(f"action={np.asarray(action)!r} contains NaN or inf; allowed: "
-                                 "finite values in [-1, 1]")
+                raise ValueError(f"action={np.asarray(action)!r} is out of range; allowed: "
+                                 "finite values (no NaN or inf), clipped to [-1, 1]")
             c = -1.0 if v < -1.0 else (1.0 if v > 1.0 else v)
             n_clipped += c != v
             clipped.append(c)
@@ -486,11 +488,11 @@ class TiltBoardScrapingEnv(gym.Env):
     def _flat_observation(self, tac: np.ndarray, prim: int, j: int) -> np.ndarray:
         # tactile in [0, 4095] and S_expected within the checked table range keep dS
         # inside the space bounds, so no per-step clip is needed
-        obs = np.empty(N_ELECTRODES + 5, dtype=np.float32)
-        obs[:N_ELECTRODES] = tac * self._inv_scale - self._expected_scaled[prim - 1][j]
-        obs[N_ELECTRODES] = self._phase[prim - 1][0][j]
-        obs[N_ELECTRODES + 1] = self._phase[prim - 1][1][j]
-        obs[N_ELECTRODES + 2:] = self._onehot[prim - 1]
+        obs = np.empty(N_TACTILE_CHANNELS + 5, dtype=np.float32)
+        obs[:N_TACTILE_CHANNELS] = tac * self._inv_scale - self._expected_scaled[prim - 1][j]
+        obs[N_TACTILE_CHANNELS] = self._phase[prim - 1][0][j]
+        obs[N_TACTILE_CHANNELS + 1] = self._phase[prim - 1][1][j]
+        obs[N_TACTILE_CHANNELS + 2:] = self._onehot[prim - 1]
         return obs
 
     def _observation(self):
@@ -503,8 +505,8 @@ class TiltBoardScrapingEnv(gym.Env):
         pose[:3] = np.clip(pose[:3], -2.0, 2.0)
         wrench = np.clip(np.nan_to_num(self.sim.wrench), -1e4, 1e4)
         return {
-            "dS": flat[:N_ELECTRODES].copy(),
-            "phase": flat[N_ELECTRODES:N_ELECTRODES + 2].copy(),
+            "dS": flat[:N_TACTILE_CHANNELS].copy(),
+            "phase": flat[N_TACTILE_CHANNELS:N_TACTILE_CHANNELS + 2].copy(),
             "primitive": self._onehot[prim - 1].copy(),
             "tactile": tac.astype(np.float32),
             "pose": pose.astype(np.float32),
@@ -604,8 +606,8 @@ class TiltBoardScrapingEnv(gym.Env):
             ds, (p, u), onehot = obs["dS"], obs["phase"], obs["primitive"]
         else:
             obs = np.asarray(obs)
-            ds, p, u, onehot = (obs[:N_ELECTRODES], obs[N_ELECTRODES], obs[N_ELECTRODES + 1],
-                                obs[N_ELECTRODES + 2:])
+            n = N_TACTILE_CHANNELS
+            ds, p, u, onehot = obs[:n], obs[n], obs[n + 1], obs[n + 2:]
         return (np.asarray(ds, dtype=np.float64) * self.tactile_scale, float(p), float(u),
                 int(np.argmax(onehot)) + 1)
 

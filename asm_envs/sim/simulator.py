@@ -32,6 +32,7 @@ import mujoco
 import numpy as np
 
 from asm_envs._checks import require
+from asm_envs.constants import TILT_LIMIT_DEG
 from asm_envs.sim.controllers import (
     ForceControlConfig,
     PIForceController,
@@ -50,7 +51,6 @@ from asm_envs.sim.scene import (
 from asm_envs.sim.tactile import BioTacArray, TactileConfig
 
 _GRAVITY = 9.81
-_TILT_LIMIT_DEG = 20.0
 _WARN_BAD = np.array([
     int(mujoco.mjtWarning.mjWARN_BADQACC),
     int(mujoco.mjtWarning.mjWARN_BADQPOS),
@@ -355,8 +355,8 @@ class ScrapingSim:
         """
         for name, value in (("roll_deg", roll_deg), ("pitch_deg", pitch_deg)):
             require(name, value,
-                    math.isfinite(value) and -_TILT_LIMIT_DEG <= value <= _TILT_LIMIT_DEG,
-                    f"[-{_TILT_LIMIT_DEG}, {_TILT_LIMIT_DEG}] deg")
+                    math.isfinite(value) and -TILT_LIMIT_DEG <= value <= TILT_LIMIT_DEG,
+                    f"[-{TILT_LIMIT_DEG}, {TILT_LIMIT_DEG}] deg")
         if self._settled is None:
             self._settled = self._settle()
         m, d = self.model, self.data

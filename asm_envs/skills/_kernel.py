@@ -14,24 +14,11 @@ the desired pose. Table row ``tab[k]`` (13,): evolving goal ``g (3)``, position 
 
 from __future__ import annotations
 
-import os
-
-from asm_envs.dmp._accel import quat_step
-
-try:  # pragma: no cover - depends on the environment
-    import numba
-
-    _HAVE_NUMBA = True
-except ImportError:  # pragma: no cover
-    numba = None
-    _HAVE_NUMBA = False
+from asm_envs.dmp._accel import _HAVE_NUMBA, enabled, numba, quat_step
 
 __all__ = ["advance", "enabled"]
-
-
-def enabled() -> bool:
-    """True when numba is importable and not disabled by ``ASM_ENVS_DMP_NUMBA=0``."""
-    return _HAVE_NUMBA and os.environ.get("ASM_ENVS_DMP_NUMBA", "1") != "0"
+# ``enabled`` is the DMP core's own switch (one definition, one environment variable:
+# :data:`asm_envs.constants.NUMBA_SWITCH_ENV`).
 
 
 def _advance(s, acc, tab, k, gains, c0, c1, c2, c3, c4, c5, dt):  # pragma: no cover

@@ -18,8 +18,9 @@ from pathlib import Path
 import numpy as np
 
 from asm_envs.atomic import atomic_path
+from asm_envs.constants import N_TACTILE_CHANNELS
 from asm_envs.dmp import DMP, CanonicalSystem, QuaternionDMP
-from asm_envs.skills.memory import N_ELECTRODES, N_PRIMITIVES, PrimitiveSkill, SkillMemory
+from asm_envs.skills.memory import N_PRIMITIVES, PrimitiveSkill, SkillMemory
 
 __all__ = ["FORMAT", "FORMAT_VERSION", "content_digest", "load_skill", "save_skill",
            "skill_to_arrays"]
@@ -132,11 +133,11 @@ def load_skill(path: str | os.PathLike) -> SkillMemory:
             quat.tau, quat.dt, quat.fitted = tau, dt, True
             sensor = sensor_g0 = None
             if f"p{i}_sensor_weights" in arrays:
-                sensor = DMP(N_ELECTRODES, alpha=alpha, canonical=cs)
+                sensor = DMP(N_TACTILE_CHANNELS, alpha=alpha, canonical=cs)
                 _set(sensor, arrays[f"p{i}_sensor_weights"], arrays[f"p{i}_sensor_y0"],
-                     arrays[f"p{i}_sensor_goal"], tau, tactile_dt, (cs.n_basis, N_ELECTRODES),
-                     N_ELECTRODES)
-                sensor_g0 = _shaped(arrays[f"p{i}_sensor_g0"], (N_ELECTRODES,))
+                     arrays[f"p{i}_sensor_goal"], tau, tactile_dt, (cs.n_basis, N_TACTILE_CHANNELS),
+                     N_TACTILE_CHANNELS)
+                sensor_g0 = _shaped(arrays[f"p{i}_sensor_g0"], (N_TACTILE_CHANNELS,))
             prims.append(PrimitiveSkill(pos=pos, quat=quat, sensor=sensor, n_steps=n,
                                         sensor_g0=sensor_g0))
         return SkillMemory(prims, dt, tactile_dt, metadata)

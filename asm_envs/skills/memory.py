@@ -1,7 +1,7 @@
 """Associative skill memory: per-primitive DMPs plus the expected sensor traces.
 
-Pipeline steps 3 and 4 of DESIGN.md (Sutanto et al., ICRA 2018, Sec. "Learning
-Pipeline Details"):
+Pipeline steps 3 and 4 (``docs/architecture.md``, section "Data flow"; Sutanto et al.,
+ICRA 2018, Sec. "Learning Pipeline Details"):
 
 * **Nominal DMPs.** Each nominal demo is split into its three primitives by its
   ZVC ``segments``; per primitive, one 3-D position :class:`~asm_envs.dmp.DMP`
@@ -56,14 +56,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from asm_envs.demos.demonstrator import Plan
+from asm_envs.constants import N_TACTILE_CHANNELS
 from asm_envs.dmp import DMP, CanonicalSystem, QuaternionDMP
 from asm_envs.dmp.dmp import ridge_solve
+from asm_envs.skills.plan import Plan
 
-__all__ = ["N_ELECTRODES", "N_PRIMITIVES", "PrimitiveSkill", "SkillMemory"]
+__all__ = ["N_PRIMITIVES", "PrimitiveSkill", "SkillMemory"]
 
 N_PRIMITIVES = 3
-N_ELECTRODES = 38
 _DIMS = ("orientation", "position")
 
 
@@ -108,7 +108,7 @@ class PrimitiveSkill:
 class SkillMemory:
     """The learned scraping skill: three primitives with their expected tactile traces.
 
-    Build it with :meth:`fit` (or :func:`asm_envs.skills.build_skill`), store it
+    Build it with :meth:`fit` (or :func:`asm_envs.demos.build_skill`), store it
     with :meth:`save` / :meth:`load`.
 
     Parameters
@@ -164,7 +164,7 @@ class SkillMemory:
         expected_unrolls : sequence of Demo, optional
             Unrolls of this skill's nominal plan; if given, :meth:`fit_expected_traces`
             is called with them. (They can only exist after the plan does, so usually
-            this is a second call; see :func:`asm_envs.skills.build_skill`.)
+            this is a second call; see :func:`asm_envs.demos.build_skill`.)
         n_basis : int, default 25
             Basis functions per DMP (and phase kernels of the PMNNs).
         alpha, alpha_u, width_scale : float
@@ -242,7 +242,7 @@ class SkillMemory:
                 tr = np.asarray(d.tactile, dtype=np.float64)[j0:j0 + m]
                 t = np.asarray(d.t_tactile)[j0:j0 + m]
                 t_ref = (starts[i] + np.arange(m) * self.tactile_every) * self.dt
-                if tr.shape != (m, N_ELECTRODES) or not np.allclose(t, t_ref, atol=1e-6):
+                if tr.shape != (m, N_TACTILE_CHANNELS) or not np.allclose(t, t_ref, atol=1e-6):
                     raise ValueError(f"unrolls[{k}] lacks the tactile samples of primitive "
                                      f"{i + 1} (need {m} samples from t={t_ref[0]:.4f} s at "
                                      f"{self.tactile_dt} s); was it cut short?")
@@ -453,8 +453,8 @@ def _fit_sensor_dmp(traces: list[np.ndarray], cs: CanonicalSystem, dt: float, ta
     m = traces[0].shape[0]
     mean = np.mean(traces, axis=0)
     y0, goal = mean[0], mean[-1]
-    base = DMP(N_ELECTRODES, alpha=alpha, canonical=cs).rollout(
-        m, dt, y0=y0, goal=goal, tau=tau, g0=np.zeros(N_ELECTRODES)).y
+    base = DMP(N_TACTILE_CHANNELS, alpha=alpha, canonical=cs).rollout(
+        m, dt, y0=y0, goal=goal, tau=tau, g0=np.zeros(N_TACTILE_CHANNELS)).y
     resp = DMP(1 + n_basis, alpha=alpha, canonical=cs)
     resp.weights = np.concatenate([np.zeros((n_basis, 1)), np.eye(n_basis)], axis=1)
     g0_unit = np.zeros(1 + n_basis)
@@ -465,7 +465,7 @@ def _fit_sensor_dmp(traces: list[np.ndarray], cs: CanonicalSystem, dt: float, ta
     norms = np.linalg.norm(R, axis=0)
     norms[norms == 0.0] = 1.0
     sol = ridge_solve(R / norms, mean - base, ridge) / norms[:, None]
-    dmp = DMP(N_ELECTRODES, alpha=alpha, canonical=cs)
+    dmp = DMP(N_TACTILE_CHANNELS, alpha=alpha, canonical=cs)
     dmp.weights = sol[1:]
     dmp.y0 = y0.copy()
     dmp.goal = goal.copy()

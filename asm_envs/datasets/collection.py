@@ -12,18 +12,18 @@ from __future__ import annotations
 
 import hashlib
 import json
-import math
 from collections.abc import Sequence
 from dataclasses import asdict, is_dataclass
 from importlib import metadata as importlib_metadata
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 from tqdm.auto import tqdm
 
-from asm_envs.demos.collect import collect_demo
-from asm_envs.demos.dataset import (
+from asm_envs._checks import check_finite, require
+from asm_envs.constants import TILT_LIMIT_DEG
+from asm_envs.datasets.hdf5 import (
     FORMAT_VERSION,
     DatasetError,
     assemble_dataset,
@@ -31,11 +31,10 @@ from asm_envs.demos.dataset import (
     read_metadata,
     write_demo_file,
 )
-from asm_envs.demos.supervised import demo_record
-
-if TYPE_CHECKING:
-    from asm_envs.sim.simulator import ScrapingSim
-    from asm_envs.skills import SkillMemory
+from asm_envs.datasets.pairs import demo_record
+from asm_envs.demos.collect import collect_demo
+from asm_envs.sim.simulator import ScrapingSim
+from asm_envs.skills import SkillMemory
 
 DATASET_FILE = "dataset.h5"
 PARTS_DIR = "parts"
@@ -121,20 +120,15 @@ def collect_dataset(
     if mode not in ("corrected", "nominal"):
         raise ValueError(f"mode={mode!r} is out of range; allowed: 'corrected', 'nominal'")
     if mode == "corrected" and skill is None:
-        raise ValueError("skill=None is not allowed in corrected mode; pass a SkillMemory")
-    if int(demos_per_setting) != demos_per_setting or demos_per_setting < 1:
-        raise ValueError(
-            f"demos_per_setting={demos_per_setting!r} is out of range; allowed: integer >= 1"
-        )
-    settings = [float(s) for s in settings_deg]
-    if not settings:
-        raise ValueError("settings_deg is empty; give at least one setting")
-    for s in settings:
-        if not (math.isfinite(s) and -20.0 <= s <= 20.0):
-            raise ValueError(f"settings_deg contains {s!r}; allowed: [-20, 20] deg")
+        raise ValueError("skill=None is out of range in corrected mode; allowed: a SkillMemory")
+    require("demos_per_setting", demos_per_setting,
+            int(demos_per_setting) == demos_per_setting and demos_per_setting >= 1,
+            "integer >= 1")
+    settings_in = tuple(settings_deg)
+    require("settings_deg", settings_in, len(settings_in) > 0, "at least one setting")
+    settings = [check_finite(f"settings_deg[{k}]", s, low=-TILT_LIMIT_DEG, high=TILT_LIMIT_DEG)
+                for k, s in enumerate(settings_in)]
     if sim is None:
-        from asm_envs.sim.simulator import ScrapingSim
-
         sim = ScrapingSim()
     out = Path(out_dir)
     parts = out / PARTS_DIR

@@ -24,16 +24,13 @@ segmentation is only needed for the nominal (teacher-driven) demos.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 import numpy as np
 from scipy.signal import butter, sosfiltfilt
 
-from asm_envs.demos.dataset import DemoRecord, PrimitivePairs, demo_id_for
+from asm_envs.datasets.hdf5 import DemoRecord, PrimitivePairs, demo_id_for
 from asm_envs.demos.records import Demo
-
-if TYPE_CHECKING:
-    from asm_envs.skills import SkillMemory
+from asm_envs.dmp import quat_fix_sign_flips
+from asm_envs.skills import SkillMemory
 
 PRIMITIVES = (1, 2, 3)
 
@@ -70,8 +67,6 @@ def smooth_pose(pose: np.ndarray, dt: float, cutoff_hz: float | None) -> np.ndar
     nyquist = 0.5 / dt
     if not 0 < cutoff_hz < nyquist:
         raise ValueError(f"cutoff_hz={cutoff_hz!r} is out of range; allowed: (0, {nyquist})")
-    from asm_envs.dmp import quat_fix_sign_flips
-
     out = np.array(pose, dtype=np.float64)
     out[:, 3:] = quat_fix_sign_flips(out[:, 3:])
     sos = butter(2, cutoff_hz, fs=1.0 / dt, output="sos")

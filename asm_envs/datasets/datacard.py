@@ -13,10 +13,12 @@ from typing import Any
 import numpy as np
 
 from asm_envs._checks import require
-from asm_envs.demos.dataset import ROLL_AXIS, FeedbackDataset
+from asm_envs.calibration.dataset_stats import compare, real_statistics, simulated_statistics
+from asm_envs.constants import N_TACTILE_CHANNELS, PAPER_PLOTTED_ELECTRODE, ROLL_AXIS
+from asm_envs.datasets.hdf5 import FeedbackDataset
 
 #: Channel of the paper's plotted electrode: electrode #6 of the second (right) finger.
-DEFAULT_ELECTRODE = 19 + 5
+DEFAULT_ELECTRODE = PAPER_PLOTTED_ELECTRODE
 
 
 def _resample(demos_t: list[np.ndarray], demos_y: list[np.ndarray], n: int = 200
@@ -81,8 +83,9 @@ def electrode_span(ds: FeedbackDataset, *, n_offset: int = 5, percentile: float 
                    ) -> dict[str, float]:
     """Range of the offset-removed electrode values over primitives 2 and 3 [counts].
 
-    DESIGN.md's calibration target, from the paper's robot: offset-removed electrode
-    values span about -40 to +110 counts over primitives 2 and 3. The offset of each demo
+    The calibration target (``docs/architecture.md``, section "Calibration target"), from
+    the paper's robot: offset-removed electrode values span about -40 to +110 counts over
+    primitives 2 and 3. The offset of each demo
     is its first ``n_offset`` tactile samples (grasp closed, tool in the air), as a BioTac
     user would zero the sensor before the task.
 
@@ -261,8 +264,6 @@ def calibration_table(ds: FeedbackDataset) -> list[dict[str, Any]]:
     ValueError
         If the dataset has no demo at 2.5 deg, or holds nominal demos without pairs.
     """
-    from asm_envs.calibration.dataset_stats import compare, real_statistics, simulated_statistics
-
     return compare(real_statistics(), simulated_statistics(ds.demos))
 
 
@@ -294,8 +295,8 @@ def plot_datacard(ds: FeedbackDataset, out_dir: str | Path, *,
         +- 1 std), ``ds_electrode.png`` (the electrode's dS vs time per setting) and
         ``coupling_vs_traces_prim2.png`` / ``_prim3.png`` (the paper's figure layout).
     """
-    if not 0 <= electrode < 38:
-        raise ValueError(f"electrode={electrode!r} is out of range; allowed: 0..37")
+    require("electrode", electrode, 0 <= electrode < N_TACTILE_CHANNELS,
+            f"0..{N_TACTILE_CHANNELS - 1}")
     import matplotlib
 
     matplotlib.use("Agg")

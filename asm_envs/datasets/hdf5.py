@@ -41,12 +41,13 @@ from typing import Any
 import h5py
 import numpy as np
 
+from asm_envs._checks import check_all_finite, check_shape
 from asm_envs.atomic import atomic_path
+from asm_envs.constants import N_TACTILE_CHANNELS, ROLL_AXIS
 
 FORMAT_VERSION = 1
 KIND = "asm_envs.feedback_dataset"
 PRIMITIVES = (1, 2, 3)
-ROLL_AXIS = 1  # column of C_target about world y, the stroke axis (board roll)
 _PRIM_FIELDS = ("t", "p", "u", "dS", "C_target")
 _RAW_FIELDS = ("t_pose", "pose", "t_tactile", "tactile", "segments", "metrics")
 
@@ -79,13 +80,12 @@ class PrimitivePairs:
 
     def __post_init__(self) -> None:
         k = np.asarray(self.t).shape[0]
-        shapes = {"t": (k,), "p": (k,), "u": (k,), "dS": (k, 38), "C_target": (k, 3)}
+        shapes = {"t": (k,), "p": (k,), "u": (k,), "dS": (k, N_TACTILE_CHANNELS),
+                  "C_target": (k, 3)}
         for name, shape in shapes.items():
             arr = np.asarray(getattr(self, name), dtype=np.float64)
-            if arr.shape != shape:
-                raise ValueError(f"{name} has shape {arr.shape}; expected {shape}")
-            if not np.all(np.isfinite(arr)):
-                raise ValueError(f"{name} contains NaN or inf")
+            check_shape(name, arr, shape)
+            check_all_finite(name, arr)
             object.__setattr__(self, name, arr)
 
 

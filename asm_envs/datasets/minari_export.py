@@ -18,15 +18,13 @@ Minari stores datasets under ``$MINARI_DATASETS_PATH`` (default ``~/.minari/data
 from __future__ import annotations
 
 from pathlib import Path
-from typing import TYPE_CHECKING
 
+import gymnasium as gym
 import numpy as np
 
-from asm_envs.demos.dataset import DemoRecord, load_dataset
+from asm_envs.datasets.hdf5 import DemoRecord, load_dataset
 from asm_envs.demos.records import METRIC_NAMES
-
-if TYPE_CHECKING:
-    from asm_envs.skills import SkillMemory
+from asm_envs.skills import SkillMemory
 
 ENV_ID = "asm_envs/TiltBoardScraping-v0"
 
@@ -110,11 +108,8 @@ def export_minari(dataset_path: str | Path, name: str, *, skill: SkillMemory | N
     str
         The dataset id, loadable with ``minari.load_dataset(name)``.
     """
-    import gymnasium as gym
-    import minari
+    import minari  # optional dependency (the ``data`` extra): imported only when exporting
     from minari.data_collector import EpisodeBuffer
-
-    import asm_envs  # noqa: F401  (registers the env ids)
 
     ds = load_dataset(dataset_path)
     env = gym.make(ENV_ID, skill=skill)

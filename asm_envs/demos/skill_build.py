@@ -1,26 +1,31 @@
-"""Build the default skill (pipeline steps 1-4) and load the shipped one."""
+"""Build the skill from the teacher's demos (pipeline steps 1-4) and unroll its plan.
+
+This sits on the demos floor, above :mod:`asm_envs.skills`: it runs the simulator and the
+scripted teacher (:func:`~asm_envs.demos.collect_demos`, :func:`~asm_envs.demos.run_episode`)
+and fits a :class:`~asm_envs.skills.SkillMemory` to what they record. Loading the shipped
+skill (:func:`asm_envs.skills.load_default_skill`) needs none of this and stays in skills.
+"""
 
 from __future__ import annotations
-
-from importlib import resources
-from pathlib import Path
 
 import numpy as np
 from tqdm.auto import tqdm
 
+from asm_envs._checks import require
+from asm_envs.demos.collect import collect_demos, run_episode
+from asm_envs.demos.records import Demo
+from asm_envs.sim import ScrapingSim
 from asm_envs.skills.memory import SkillMemory
 
-__all__ = ["DEFAULT_SKILL_FILE", "build_skill", "default_skill_path", "load_default_skill",
-           "unroll_plan"]
+__all__ = ["build_skill", "unroll_plan"]
 
-DEFAULT_SKILL_FILE = "default_skill.npz"
 #: SeedSequence tag of the expected-trace unrolls (the nominal demos use tag 0 =
 #: the first setting of collect_demos), so the two streams never share seeds.
 _UNROLL_STREAM = 1_000
 
 
-def unroll_plan(skill: SkillMemory, n_unrolls: int, seed: int, *, sim=None,
-                roll_deg: float = 0.0, progress: bool = False) -> list:
+def unroll_plan(skill: SkillMemory, n_unrolls: int, seed: int, *, sim: ScrapingSim | None = None,
+                roll_deg: float = 0.0, progress: bool = False) -> list[Demo]:
     """Execute the skill's nominal plan ``n_unrolls`` times with the z force control on.
 
     Parameters
@@ -43,11 +48,9 @@ def unroll_plan(skill: SkillMemory, n_unrolls: int, seed: int, *, sim=None,
         Recorded as ``mode="nominal"``: force control from primitive 2, no roll
         compliance, no teacher.
     """
-    from asm_envs.demos import run_episode
-    from asm_envs.sim import ScrapingSim
-
-    if isinstance(n_unrolls, bool) or int(n_unrolls) != n_unrolls or n_unrolls < 1:
-        raise ValueError(f"n_unrolls={n_unrolls!r} is out of range; allowed: integer >= 1")
+    require("n_unrolls", n_unrolls,
+            not isinstance(n_unrolls, bool) and int(n_unrolls) == n_unrolls and n_unrolls >= 1,
+            "integer >= 1")
     sim = sim if sim is not None else ScrapingSim()
     plan = skill.plan()
     out = []
@@ -62,7 +65,8 @@ def unroll_plan(skill: SkillMemory, n_unrolls: int, seed: int, *, sim=None,
     return out
 
 
-def build_skill(seed: int = 0, n_demos: int = 15, progress: bool = True, sim=None,
+def build_skill(seed: int = 0, n_demos: int = 15, progress: bool = True,
+                sim: ScrapingSim | None = None,
                 *, n_unrolls: int | None = None, n_basis: int = 25) -> SkillMemory:
     """Run pipeline steps 1-4 and return the fitted skill.
 
@@ -87,9 +91,6 @@ def build_skill(seed: int = 0, n_demos: int = 15, progress: bool = True, sim=Non
     n_basis : int
         Basis functions per DMP.
     """
-    from asm_envs.demos import collect_demos
-    from asm_envs.sim import ScrapingSim
-
     sim = sim if sim is not None else ScrapingSim()
     demos = collect_demos((0.0,), n_demos=n_demos, seed=seed, mode="nominal",
                           progress=progress, sim=sim)
@@ -102,17 +103,3 @@ def build_skill(seed: int = 0, n_demos: int = 15, progress: bool = True, sim=Non
     unrolls = unroll_plan(skill, n_unrolls, seed, sim=sim, progress=progress)
     skill.fit_expected_traces(unrolls)
     return skill
-
-
-def default_skill_path() -> Path:
-    """Path of the shipped default skill file (package data)."""
-    return Path(str(resources.files("asm_envs") / "data" / DEFAULT_SKILL_FILE))
-
-
-def load_default_skill() -> SkillMemory:
-    """Load the shipped default skill (regenerate it with ``scripts/fit_skill.py``)."""
-    path = default_skill_path()
-    if not path.exists():
-        raise FileNotFoundError(f"default skill file {str(path)!r} is missing; regenerate it "
-                                "with: python scripts/fit_skill.py --out " + str(path))
-    return SkillMemory.load(path)
