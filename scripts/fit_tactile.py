@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import hashlib
 import json
 import math
 import sys
@@ -36,24 +37,30 @@ from tqdm.auto import tqdm
 
 from asm_envs.atomic import atomic_write_json
 from asm_envs.calibration.dataset_stats import SIM_CHANNEL_NAMES
-from asm_envs.calibration.tactile_stats import BANDS, TactileRecording, tactile_statistics
-from asm_envs.demos import collect_demos
+from asm_envs.calibration.tactile_stats import (
+    BANDS,
+    TactileRecording,
+    band_report,
+    tactile_statistics,
+)
+from asm_envs.demos import build_skill, collect_demos, unroll_plan
 from asm_envs.sim import ScrapingSim
-from asm_envs.sim.tactile import BioTacArray, TactileConfig
-from asm_envs.skills import build_skill
-from asm_envs.skills.build import unroll_plan
+from asm_envs.sim.tactile import MAX_COUNT, BioTacArray, TactileConfig
 
 #: Knobs of TactileConfig that the fit moves, with their search bounds (physical ranges).
 KNOBS: dict[str, tuple[float, float]] = {
     "normal_gain": (10.0, 1000.0),
     "shear_gain": (-1000.0, 1000.0),  # signed: which way a drag moves the film is fitted
     "torsion_gain": (1e3, 3e5),
-    "film_counts": (200.0, 2000.0),
+    "film_counts": (100.0, 1500.0),
+    "divider_ratio": (0.3, 10.0),
     "kernel_sigma_m": (0.0015, 0.008),
     "lowpass_hz": (2.0, 50.0),
     "noise_std_counts": (0.05, 2.0),
     "drift_std_counts": (0.0, 2.0),
 }
+#: Spread of the resting counts over the electrodes of a sensor, at most [counts].
+BASELINE_SPREAD = 200.0
 
 
 def record(sim: ScrapingSim, *, settings: tuple[float, ...], n_demos: int, n_unrolls: int,
@@ -96,7 +103,9 @@ def simulated_statistics(config: TactileConfig, rec: dict, pad_pos: np.ndarray,
                          pad_nrm: np.ndarray, *, roll: float = 2.5) -> dict:
     """The calibration statistics of ``config`` on the recorded loads."""
     arr = BioTacArray(pad_pos, pad_nrm, config, n_fingers=2)
-    expected = simulate_counts(arr, rec["nominal"], 7).mean(axis=0)
+    unrolls = simulate_counts(arr, rec["nominal"], 7)
+    expected = unrolls.mean(axis=0)
+    clipped = [np.mean((unrolls <= 0) | (unrolls >= MAX_COUNT))]
     b1, b2 = rec["boundaries"]
     cuts = {1: slice(0, b1), 2: slice(b1, b2), 3: slice(b2, None)}
     by_roll = {}
@@ -104,10 +113,14 @@ def simulated_statistics(config: TactileConfig, rec: dict, pad_pos: np.ndarray,
         if not isinstance(key, float):
             continue
         c = simulate_counts(arr, loads, 11)
+        clipped.append(np.mean((c <= 0) | (c >= MAX_COUNT)))
         by_roll[key] = [TactileRecording(dS={p: (x - expected)[s] for p, s in cuts.items()},
                                          raw={p: x[s] for p, s in cuts.items()}) for x in c]
     pooled = [r for rs in by_roll.values() for r in rs]
-    return tactile_statistics(by_roll[roll], pooled=pooled, channel_names=SIM_CHANNEL_NAMES)
+    stats = tactile_statistics(by_roll[roll], pooled=pooled, channel_names=SIM_CHANNEL_NAMES)
+    # an electrode at the ADC's limit carries no signal and no noise: the real trial has none
+    stats["clipped_fraction"] = float(max(clipped))
+    return stats
 
 
 def distance(sim_stats: dict, real_stats: dict) -> float:
@@ -124,6 +137,14 @@ def distance(sim_stats: dict, real_stats: dict) -> float:
     sl, rl = sim_stats["loading"], real_stats["loading"]
     d += math.log(max(sl["max_excursion"], 1e-3) / rl["max_excursion"]) ** 2
     d += math.log(max(1.0 - sl["rising_share"], 0.05) / max(1.0 - rl["rising_share"], 0.05)) ** 2
+    # the calibration bands come from the real measurement too: leaving one costs extra
+    for row in band_report(sim_stats):
+        if not row["inside"]:
+            edge = row["low"] if row["value"] < row["low"] else row["high"]
+            d += 4.0 * math.log(max(row["value"], 1e-3) / max(edge, 1e-3)) ** 2 + 0.5
+    clipped = sim_stats.get("clipped_fraction", 0.0) - real_stats.get("clipped_fraction", 0.0)
+    if clipped > 0:
+        d += 2.0 + 100.0 * clipped
     return d
 
 
@@ -134,15 +155,31 @@ def real_statistics() -> dict:
     return real()
 
 
-def _to_config(x: np.ndarray, base: TactileConfig) -> TactileConfig:
+def _from_unit(u: np.ndarray) -> dict[str, float]:
+    """Knob values from coordinates in [0, 1] (log-spaced for positive ranges)."""
     values = {}
-    for v, (name, (lo, hi)) in zip(x, KNOBS.items(), strict=True):
-        # optimise in a log space for positive ranges, clipped to the bounds
-        values[name] = float(np.clip(math.exp(v), lo, hi)) if lo > 0 else float(
-            np.clip(v, lo, hi))
-    film = values["film_counts"]
-    values["baseline_counts"] = (max(film, base.baseline_counts[0]),
-                                 max(film, base.baseline_counts[1]))
+    for v, (name, (lo, hi)) in zip(np.clip(u, 0.0, 1.0), KNOBS.items(), strict=True):
+        values[name] = float(lo * (hi / lo) ** v) if lo > 0 else float(lo + v * (hi - lo))
+    return values
+
+
+def _to_unit(config: TactileConfig) -> np.ndarray:
+    """Coordinates in [0, 1] of ``config``'s knobs, clipped into the search box."""
+    u = []
+    for name, (lo, hi) in KNOBS.items():
+        v = min(max(float(getattr(config, name)), lo), hi)
+        u.append(math.log(v / lo) / math.log(hi / lo) if lo > 0 else (v - lo) / (hi - lo))
+    return np.array(u)
+
+
+def _to_config(u: np.ndarray, base: TactileConfig) -> TactileConfig:
+    values = _from_unit(u)
+    # rest the electrodes where their whole range fits the ADC (TactileConfig checks it);
+    # a range wider than the ADC is infeasible and raises ValueError
+    g, k = values["film_counts"], values["divider_ratio"]
+    top, bottom = g * (1.0 + k), g * (1.0 + k) / k
+    hi = min(bottom + BASELINE_SPREAD, MAX_COUNT - top)
+    values["baseline_counts"] = (bottom, max(bottom, hi))
     return dataclasses.replace(base, **values)
 
 
@@ -159,16 +196,23 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--iterations", type=int, default=200,
                     help="Nelder-Mead iterations (default: 200)")
     ap.add_argument("--seed", type=int, default=0, help="master seed (default: 0)")
+    ap.add_argument("--method", choices=("cma", "nelder-mead"), default="cma",
+                    help="optimiser: CMA-ES (global, the cma package) or Nelder-Mead from the "
+                         "current defaults (local); default: cma")
+    ap.add_argument("--popsize", type=int, default=10, help="CMA-ES population (default: 10)")
     args = ap.parse_args(argv)
-    for name in ("demos", "unrolls", "iterations"):
+    for name in ("demos", "unrolls", "iterations", "popsize"):
         if getattr(args, name) < 1:
             ap.error(f"--{name} must be >= 1, got {getattr(args, name)}")
     args.out.mkdir(parents=True, exist_ok=True)
     real = real_statistics()
     sim = ScrapingSim()
     cache = args.out / "recording.npz"
-    key = np.array([args.demos, args.unrolls, args.seed])
-    if cache.exists() and np.array_equal(np.load(cache)["key"], key):
+    # the loads depend on the physics and the recording, not on the electrode model
+    physics = hashlib.sha256(repr((sim.config.scene, sim.config.force, sim.config.roll,
+                                   sim.config.control_hz)).encode()).hexdigest()
+    key = np.array([args.demos, args.unrolls, args.seed, int(physics[:12], 16)])
+    if cache.exists() and np.array_equal(np.load(cache)["key"], key.astype(np.int64)):
         # the physics does not depend on the electrode model: reuse its loads
         with np.load(cache) as z:
             rec = {"boundaries": tuple(int(b) for b in z["boundaries"])}
@@ -177,27 +221,40 @@ def main(argv: list[str] | None = None) -> int:
     else:
         rec = record(sim, settings=(2.5, 5.0, 7.5, 10.0), n_demos=args.demos,
                      n_unrolls=args.unrolls, seed=args.seed)
-        np.savez(cache, key=key, boundaries=np.array(rec["boundaries"]),
+        np.savez(cache, key=key.astype(np.int64), boundaries=np.array(rec["boundaries"]),
                  **{f"{name}_{i}": rec[name][i] for name in ("nominal", 2.5, 5.0, 7.5, 10.0)
                     for i in range(3)})
     pad_pos, pad_nrm = sim.pad_positions, sim.pad_normals
     base = TactileConfig()
-    # start from the current defaults, clipped into the search box
-    x0 = np.array([math.log(min(max(getattr(base, k), lo), hi)) if lo > 0
-                   else min(max(getattr(base, k), lo), hi) for k, (lo, hi) in KNOBS.items()])
-    bar = tqdm(total=args.iterations, desc="fit", unit="it")
+    x0 = _to_unit(base)
+    bar = tqdm(total=args.iterations, desc=f"fit ({args.method})", unit="it")
     best = {"d": math.inf, "x": x0}
 
     def objective(x: np.ndarray) -> float:
-        d = distance(simulated_statistics(_to_config(x, base), rec, pad_pos, pad_nrm), real)
+        try:
+            cfg = _to_config(x, base)
+        except ValueError:  # the electrode's range does not fit the 12-bit ADC
+            return 100.0
+        d = distance(simulated_statistics(cfg, rec, pad_pos, pad_nrm), real)
         if d < best["d"]:
-            best.update(d=d, x=x.copy())
+            best.update(d=d, x=np.array(x, dtype=float))
             bar.set_postfix(distance=f"{d:.3f}")
         return d
 
     start = objective(x0)
-    minimize(objective, x0, method="Nelder-Mead", callback=lambda _x: bar.update(1),
-             options={"maxiter": args.iterations, "xatol": 1e-3, "fatol": 1e-4})
+    if args.method == "cma":
+        import cma
+
+        es = cma.CMAEvolutionStrategy(x0, 0.2, {"bounds": [0.0, 1.0], "popsize": args.popsize,
+                                               "seed": args.seed + 1, "verbose": -9,
+                                               "maxiter": args.iterations})
+        while not es.stop():
+            xs = es.ask()
+            es.tell(xs, [objective(x) for x in xs])
+            bar.update(1)
+    else:
+        minimize(objective, x0, method="Nelder-Mead", callback=lambda _x: bar.update(1),
+                 options={"maxiter": args.iterations, "xatol": 1e-3, "fatol": 1e-4})
     bar.close()
     cfg = _to_config(best["x"], base)
     stats = simulated_statistics(cfg, rec, pad_pos, pad_nrm)

@@ -56,29 +56,53 @@ def test_pad_layout_lies_on_the_skin_surface():
     assert np.all(pos[:, 2] < 0)
 
 
-def test_response_is_zero_without_load_and_follows_the_thin_film_law():
+def linear(**kw) -> TactileConfig:
+    """A quiet model with a wide film, so small loads stay in its linear range."""
+    base = dict(film_counts=1000.0, divider_ratio=1.0, baseline_counts=(2000.0, 2050.0))
+    return quiet(**(base | kw))
+
+
+def test_response_is_zero_without_load_and_follows_the_film_law():
     pos, nrm = default_pad_layout()
-    arr = BioTacArray(pos, nrm, quiet())
+    cfg = linear(divider_ratio=2.0, film_counts=600.0, baseline_counts=(1000.0, 1100.0))
+    arr = BioTacArray(pos, nrm, cfg)
     zero = arr.response(np.zeros((2, len(pos))), np.zeros((2, 3)))
     np.testing.assert_array_equal(zero, 0.0)
-    g = arr.config.film_counts
-    # One pad pressed: the drive is linear in the force, the response is D / (1 - D / G).
+    g, k = cfg.film_counts, cfg.divider_ratio
     f = np.zeros((1, len(pos)))
     f[0, 0] = 1.0
-    one = BioTacArray(pos, nrm, quiet(), n_fingers=1)
-    drive = one.response(f * 1e-9, np.zeros((1, 3)))[0] * 1e9  # small signal: gain 1
-    for scale in (0.5, 2.0):
+    one = BioTacArray(pos, nrm, cfg, n_fingers=1)
+    # the drive of step 1, written out independently: g_n exp(-d^2 / 2 sigma^2) (m . n)^gamma
+    e_pos, e_nrm = load_electrodes()
+    d2 = ((e_pos - pos[0]) ** 2).sum(axis=1)
+    align = np.clip(e_nrm @ nrm[0], 0.0, None) ** cfg.normal_power
+    drive = cfg.normal_gain * np.exp(-d2 / (2 * cfg.kernel_sigma_m**2)) * align
+    small = one.response(f * 1e-6, np.zeros((1, 3)))[0]
+    np.testing.assert_allclose(small, drive * 1e-6, rtol=1e-5, atol=1e-12)  # gain 1
+    for scale in (0.2, 1.0, 5.0):
         got = one.response(f * scale, np.zeros((1, 3)))[0]
-        d = drive * scale
-        np.testing.assert_allclose(got, d / np.maximum(1 - d / g, 1e-3), rtol=1e-6, atol=1e-9)
+        x = np.maximum(1.0 - drive * scale / g, 0.0)
+        want = g * (1 + k) ** 2 / k * (1.0 / (1.0 + k * x) - 1.0 / (1.0 + k))
+        np.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-9)
     # Convex: compressing by +D raises an electrode more than relieving by -D lowers it.
-    k = int(np.argmax(drive))
-    up = one.response(f * 2.0, np.zeros((1, 3)))[0, k]
-    down = -one.response(-f * 2.0, np.zeros((1, 3)))[0, k]
+    kk = int(np.argmax(drive))
+    scale = 0.5 * g / drive[kk]
+    up = one.response(f * scale, np.zeros((1, 3)))[0, kk]
+    down = -one.response(-f * scale, np.zeros((1, 3)))[0, kk]
     assert up > down > 0
-    # A film that the skin closes reads beyond the ADC's range (clipped in sample()).
+    # A closed film saturates at G (1 + kappa); fully opened, it tends to -G (1 + kappa) / k.
     huge = arr.response(np.full((2, len(pos)), 1e6), np.zeros((2, 3)))
-    assert huge.max() > MAX_COUNT
+    np.testing.assert_allclose(huge.max(), cfg.response_range[0])
+    assert huge.max() + cfg.baseline_counts[1] <= MAX_COUNT
+    opened = one.response(-f * 1e6, np.zeros((1, 3)))[0, kk]
+    assert -cfg.response_range[1] <= opened < -0.99 * cfg.response_range[1]
+
+
+def test_default_electrode_range_fits_the_adc():
+    cfg = TactileConfig()
+    top, bottom = cfg.response_range
+    lo, hi = cfg.baseline_counts
+    assert lo - bottom >= 0 and hi + top <= MAX_COUNT
 
 
 def test_torsion_loads_diagonal_lateral_electrodes():
@@ -120,11 +144,11 @@ def test_per_finger_layouts_match_single_finger_models():
 def test_pressure_under_an_electrode_raises_it_most():
     pos, nrm = load_electrodes()
     # Pads exactly at the electrodes: pressing pad k must excite electrode k the most.
-    arr = BioTacArray(pos, nrm, quiet())
+    arr = BioTacArray(pos, nrm, linear())
     for k in range(N_ELECTRODES):
         f = np.zeros((1, N_ELECTRODES))
-        f[0, k] = 0.5
-        resp = BioTacArray(pos, nrm, quiet(), n_fingers=1).response(f, np.zeros((1, 3)))[0]
+        f[0, k] = 0.01
+        resp = BioTacArray(pos, nrm, linear(), n_fingers=1).response(f, np.zeros((1, 3)))[0]
         assert int(np.argmax(resp)) == k
     assert arr.n_channels == 38
 
@@ -143,10 +167,13 @@ def test_mirrored_pressure_gives_mirrored_signals():
 
 def test_shear_moves_side_electrodes_in_opposite_directions():
     pos, nrm = default_pad_layout()
-    arr = BioTacArray(pos, nrm, quiet(), n_fingers=1)
+    arr = BioTacArray(pos, nrm, linear(shear_gain=120.0), n_fingers=1)
     e_pos, e_nrm = load_electrodes()
-    # a small shear, where the thin-film law is linear
+    # a small shear, where the film law is linear
     resp = arr.response(np.zeros((1, len(pos))), np.array([[0.0, 1e-6, 0.0]]))[0]
+    flipped = BioTacArray(pos, nrm, linear(shear_gain=-120.0), n_fingers=1).response(
+        np.zeros((1, len(pos))), np.array([[0.0, 1e-6, 0.0]]))[0]
+    np.testing.assert_allclose(flipped, -resp, rtol=1e-6, atol=1e-15)  # the gain is signed
     plus_y = e_nrm[:, 1] > 0.5
     minus_y = e_nrm[:, 1] < -0.5
     assert np.all(resp[plus_y] > 0) and np.all(resp[minus_y] < 0)
@@ -224,7 +251,9 @@ def test_sample_before_reset_is_an_error():
         ({"kernel_sigma_m": -1.0}, "kernel_sigma_m"),
         ({"lowpass_hz": 80.0}, "lowpass_hz"),
         ({"noise_std_counts": -0.1}, "noise_std_counts"),
-        ({"baseline_counts": (500.0, 900.0)}, "baseline_counts"),
+        ({"baseline_counts": (100.0, 300.0)}, "baseline_counts"),
+        ({"baseline_counts": (3900.0, 4000.0)}, "baseline_counts"),
+        ({"divider_ratio": 0.0}, "divider_ratio"),
         ({"film_counts": 0.0}, "film_counts"),
         ({"torsion_gain": float("nan")}, "torsion_gain"),
     ],

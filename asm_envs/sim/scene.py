@@ -82,9 +82,12 @@ class SceneConfig:
       ``pad_half_angle_deg``, via :func:`~asm_envs.sim.tactile.default_pad_layout`); the
       +-36 deg rows of the 6 x 4 default sit 1.2 mm behind the face and never touch the
       flat adapter. Friction 1.2 (silicone on plastic). The contact is stiff-ish
-      (``pad_solref``/``pad_solimp``) and ``impratio`` is 30 with elliptic cones: MuJoCo's
-      soft friction otherwise *creeps* (a 6 N grip let the tool slide ~2 cm during a
-      stroke at impratio 10 with soft pads; now <= ~1.2 mm, mostly elastic). For a rigid
+      (``pad_solref`` 5 ms/``pad_solimp``) and ``impratio`` is 100 with elliptic cones:
+      MuJoCo's soft friction otherwise *creeps* (a 6 N grip let the tool slide ~2 cm
+      during a stroke at impratio 10 with soft pads). With the pinch along the roll axis
+      the grasp resists roll by friction alone: at impratio 30 with 10 ms pads the 4 mm
+      in-contact shift of primitive 2 turned the tool 1.0 deg in the grasp on a flat
+      board; now 0.2 deg, and the slip of an episode is about 0.6 mm. For a rigid
       tool on linear pad springs the pressure *distribution* follows from equilibrium, so
       stiffer pads do not weaken the tactile signal. This is the main physics cost.
     * **Grasp compliance.** Finger slides with ``finger_kp`` 400 N/m squeezing to
@@ -132,7 +135,7 @@ class SceneConfig:
     pad_x_range: tuple[float, float] = (-0.0145, -0.0001)  # sensor-frame x span [m]
     pad_half_angle_deg: float = 12.0
     pad_radius: float = 0.0015
-    pad_solref: tuple[float, float] = (0.01, 1.0)
+    pad_solref: tuple[float, float] = (0.005, 1.0)
     pad_solimp: tuple[float, float, float, float, float] = (0.95, 0.99, 0.001, 0.5, 2.0)
     pad_friction: float = 1.2
     finger_mass: float = 0.02
@@ -141,7 +144,7 @@ class SceneConfig:
     grip_force: float = 6.0
     pinch_axis: str = "y"
     # Solver
-    impratio: float = 30.0
+    impratio: float = 100.0
     iterations: int = 50
     touch_sensors: bool = False
     pad_layout: tuple[np.ndarray, np.ndarray] | None = field(default=None, compare=False)

@@ -22,12 +22,16 @@ Signal chain, per finger ``f`` and electrode ``k`` (all steps are array operatio
    (e_k - c)) / R`` with ``R`` the 7 mm skin radius. It loads the lateral electrodes at
    diagonal corners (e.g. 11 and 6 against 1 and 16), which is the pattern of the real
    robot's trial when a board's roll twists the tool in the pinch.
-4. **Thin fluid film.** An electrode reads the impedance of the conductive fluid film
-   between it and the skin, which grows as ``1 / h`` with the film thickness ``h``. The
-   drive closes the film linearly, ``h / h0 = 1 - D / G`` with ``D = d_k + s_k + q_k``, so
-   ``delta_k = D / (1 - D / G)`` [counts]: the small-signal gain is one, a compressed
-   electrode responds more than a relieved one (the real trial's loading excursions are
-   mostly rises), and an electrode whose film the skin closes leaves the ADC's range.
+4. **Thin fluid film, read through a divider.** An electrode reads the impedance of the
+   conductive fluid film between it and the skin, which grows as ``1 / h`` with the film
+   thickness ``h``, through a voltage divider, so the reading is ``1 / (1 + kappa h /
+   h0)`` of its span. The drive closes the film linearly, ``x = h / h0 = max(0, 1 - D /
+   G)`` with ``D = d_k + s_k + q_k``, and the response relative to the open film is
+   ``delta_k = C [1 / (1 + kappa x) - 1 / (1 + kappa)]`` [counts], with ``C = G (1 +
+   kappa)^2 / kappa`` so that the small-signal gain is one. The law is convex: a
+   compressed electrode responds more than a relieved one (the real trial's loading
+   excursions are mostly rises); and it saturates at ``G (1 + kappa)`` once the skin
+   closes the film, as face electrodes under a firm grip do.
 5. **Sensor electronics.** ``raw = baseline_k + delta_k + drift_k(t)``, low-pass filtered
    (first order, ``lowpass_hz``: the skin and fluid do not pass the fast contact jitter),
    plus white Gaussian noise, rounded and clipped to 12-bit integer counts in
@@ -57,11 +61,10 @@ from importlib import resources
 import numpy as np
 
 from asm_envs._checks import require
+from asm_envs.constants import ADC_MAX_COUNTS as MAX_COUNT
+from asm_envs.constants import ELECTRODES_PER_FINGER as N_ELECTRODES
 
-N_ELECTRODES = 19
-MAX_COUNT = 4095  # 12-bit ADC
 _SKIN_RADIUS_M = 0.007  # BioTac skin radius, the length unit of the torsion field
-_FILM_FLOOR = 1e-3  # smallest film thickness ratio h / h0: beyond the ADC's range anyway
 
 
 def load_electrodes() -> tuple[np.ndarray, np.ndarray]:
@@ -151,55 +154,82 @@ def default_pad_layout(
 
 @dataclass(frozen=True)
 class TactileConfig:
-    """Parameters of the electrode model (defaults calibrated to the paper's count ranges).
+    """Parameters of the electrode model, fitted to the authors' real trial.
+
+    The defaults of the gains, film, divider, kernel width, filter, noise and drift are
+    the result of ``python scripts/fit_tactile.py --out runs/fit_tactile --iterations 20
+    --popsize 10 --demos 4 --unrolls 5``, started from the defaults of two earlier fits
+    (CMA-ES on the distance between the real and the simulated statistics tables of
+    :mod:`asm_envs.calibration`), rounded to 3 digits. Each knob is physical, and each
+    reason below says what in the real trial pins it.
 
     Attributes
     ----------
     rate_hz : float
         Sample rate [Hz]; the BioTac electrodes are read at 100 Hz.
     kernel_sigma_m : float
-        Width of the spatial pressure kernel [m]; about an electrode's spacing, so each
-        electrode integrates the pressure over its neighbourhood of skin.
+        Width of the spatial pressure kernel [m]. 3.6 mm, about the electrode
+        spacing: a pad loads the electrodes next to it, not the whole face, so the real
+        trial's few strong electrodes (94-96 % of the power in 6) are reproducible.
     normal_power : float
         Exponent ``gamma`` on the electrode/pad normal alignment.
     normal_gain : float
-        ``g_n``: counts per newton of kernel-weighted pad force.
+        ``g_n``: counts per newton of kernel-weighted pad force. 382: under the 6 N grip
+        the face electrodes' films close (step 4 of the module docstring), so they carry
+        little of the deviation, as the real face electrodes 17-19 do.
     shear_gain : float
         ``g_s``: counts per newton of tangential fingertip force on an electrode whose
-        normal lies in the tangential plane.
+        normal lies in the tangential plane. Signed: which way a drag moves the fluid film
+        over an electrode is not known a priori; -391 (the film over an electrode thins
+        when the skin is dragged away from it) makes the contact at the end of primitive 1
+        raise the strongest electrodes, as the real loading excursions do (0.83 rise).
     film_counts : float
-        ``G``: the drive that closes the fluid film over an electrode [counts]; the
-        thin-film law ``delta = d / (1 - d / G)`` (see the module docstring).
+        ``G``: the drive that closes the fluid film over an electrode [counts] (see the
+        module docstring, step 4). 168: sets, with ``divider_ratio``, the largest rise
+        (600 counts) of an electrode above rest.
+    divider_ratio : float
+        ``kappa``: the divider's reference against the open film's impedance; it sets
+        how convex the response is (the largest rise is ``kappa`` times the deepest
+        fall). 2.57: rises dominate falls, as in the real trial's loading.
     torsion_gain : float
         ``g_t``: counts per N m of torsion about the contact face's normal, for an
         electrode whose normal lies along the skin's rotational drag at one skin radius
-        from the contact centre.
+        from the contact centre. 19990: a 2.5 deg board twists the tool by about 1 mN m,
+        which gives the real trial's deviation of some 20 counts RMS.
     baseline_counts : (float, float)
-        Range of the per-electrode resting values [counts].
+        Range of the per-electrode resting values [counts]; the electrode's whole range
+        (``-G (1 + kappa) / kappa`` to ``+G (1 + kappa)`` about rest) must fit the ADC.
     sensor_id : int
         Identity of the physical sensor pair; fixes the baselines (not the episode seed).
     lowpass_hz : float
-        Cut-off of the first-order anti-aliasing filter [Hz].
+        Cut-off of the first-order filter [Hz]. 3.6 Hz: the skin and the fluid pass the
+        slow load changes but not the contact jitter of the pads, as the real electrodes'
+        first differences (0.62-0.70 counts) show.
     noise_std_counts : float
-        Standard deviation of the white electronic noise [counts].
+        Standard deviation of the white electronic noise [counts]. 0.36: the rest of the
+        real trial's first-difference noise comes from the contact and the 1-count ADC
+        rounding.
     drift_std_counts : float
-        Stationary standard deviation of the slow baseline drift [counts].
+        Stationary standard deviation of the slow baseline drift [counts]. 0.49: a
+        per-demo offset this small keeps the pooled PCA at the real trial's few
+        dimensions.
     drift_time_constant_s : float
         Correlation time of the drift (Ornstein-Uhlenbeck) [s].
     """
 
     rate_hz: float = 100.0
-    kernel_sigma_m: float = 0.0076
+    kernel_sigma_m: float = 0.00363
     normal_power: float = 1.0
-    normal_gain: float = 209.0
-    shear_gain: float = -300.0
-    torsion_gain: float = 22350.0
-    film_counts: float = 708.0
-    baseline_counts: tuple[float, float] = (2000.0, 2600.0)
+    normal_gain: float = 382.0
+    shear_gain: float = -391.0
+    torsion_gain: float = 19990.0
+    film_counts: float = 168.0
+    divider_ratio: float = 2.57
+    baseline_counts: tuple[float, float] = (240.0, 440.0)
     sensor_id: int = 0
-    lowpass_hz: float = 8.2
-    noise_std_counts: float = 0.6
-    drift_std_counts: float = 0.1
+    lowpass_hz: float = 3.64
+    noise_std_counts: float = 0.362
+    drift_std_counts: float = 0.487
     drift_time_constant_s: float = 60.0
 
     def __post_init__(self) -> None:
@@ -210,12 +240,16 @@ class TactileConfig:
         require("shear_gain", self.shear_gain, math.isfinite(self.shear_gain), "finite")
         require("torsion_gain", self.torsion_gain, math.isfinite(self.torsion_gain), "finite")
         require("film_counts", self.film_counts, self.film_counts > 0, "> 0")
+        require("divider_ratio", self.divider_ratio, self.divider_ratio > 0, "> 0")
         lo, hi = self.baseline_counts
+        top, bottom = self.response_range
+        # The electronics map the electrode's whole range into the ADC: nothing clips.
         require(
             "baseline_counts",
             self.baseline_counts,
-            self.film_counts <= lo <= hi <= MAX_COUNT,
-            "film_counts <= lo <= hi <= 4095",
+            bottom <= lo <= hi <= MAX_COUNT - top,
+            f"{bottom:.0f} <= lo <= hi <= {MAX_COUNT - top:.0f} (film_counts and "
+            "divider_ratio set the electrode's range)",
         )
         nyquist = 0.5 * self.rate_hz
         require("lowpass_hz", self.lowpass_hz, 0 < self.lowpass_hz <= nyquist, f"(0, {nyquist}]")
@@ -227,6 +261,13 @@ class TactileConfig:
             self.drift_time_constant_s > 0,
             "> 0",
         )
+
+
+    @property
+    def response_range(self) -> tuple[float, float]:
+        """Largest rise and deepest fall of the film response [counts], both >= 0."""
+        g, k = self.film_counts, self.divider_ratio
+        return g * (1.0 + k), g * (1.0 + k) / k
 
 
 class BioTacArray:
@@ -362,11 +403,14 @@ class BioTacArray:
                  + np.einsum("...fi,fik->...fk", t, self._shear_kernel))
         if contact_torques is not None:
             drive = drive + self.torsion(t, contact_torques)[..., None] * self._torsion_kernel
-        g = self.config.film_counts
-        # Thin-film law: the impedance through a fluid film of thickness h grows as 1/h,
-        # and the drive d closes the film linearly, h / h0 = 1 - d / G. A closed film
-        # (d >= G) reads far above the ADC's range; the floor keeps it finite.
-        return drive / np.maximum(1.0 - drive / g, _FILM_FLOOR)
+        return self._film(drive)
+
+    def _film(self, drive: np.ndarray) -> np.ndarray:
+        """The film-and-divider law of step 4 [counts]."""
+        g, k = self.config.film_counts, self.config.divider_ratio
+        x = np.maximum(1.0 - drive / g, 0.0)  # film thickness ratio h / h0
+        span = g * (1.0 + k) ** 2 / k
+        return span * (1.0 / (1.0 + k * x) - 1.0 / (1.0 + k))
 
     def sample(self, pad_normal_forces: np.ndarray, shear_forces: np.ndarray,
                contact_torques: np.ndarray | None = None) -> np.ndarray:
