@@ -18,8 +18,7 @@ from feedback_models.policy import CouplingPolicy
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def test_evaluate_closed_loop_writes_tables_figures_and_latency(tmp_path):
-    from test_feedback_policy import fitted_model
+def test_evaluate_closed_loop_writes_tables_figures_and_latency(tmp_path, fitted_model):
 
     env = gym.make("asm_envs/TiltBoardScraping-v0")
     model = fitted_model()
@@ -45,10 +44,9 @@ def test_evaluate_closed_loop_writes_tables_figures_and_latency(tmp_path):
     assert "| pmnn | 10 |" in (out / "table.md").read_text()
 
 
-def test_side_by_side_video_takes_env_kwargs(tmp_path):
+def test_side_by_side_video_takes_env_kwargs(tmp_path, fitted_model):
     import imageio.v2 as imageio
     from script_loader import load_script
-    from test_feedback_policy import fitted_model
 
     env = gym.make("asm_envs/TiltBoardScraping-v0")
     try:

@@ -6,7 +6,6 @@ are skipped); with it both paths are exercised here.
 
 import numpy as np
 import pytest
-from test_dmp_batch import fitted  # the same fitted position + quaternion DMPs
 
 from asm_envs.dmp import _accel, batch_forcing, quat_from_rotvec, quat_mul, rollout_batch
 
@@ -26,8 +25,8 @@ def run_all(dmp, qd, dt):
 
 
 @pytest.mark.skipif(not _accel._HAVE_NUMBA, reason="numba not installed")
-def test_numba_matches_fallback(monkeypatch):
-    dmp, qd, dt = fitted()
+def test_numba_matches_fallback(monkeypatch, fitted_dmps):
+    dmp, qd, dt = fitted_dmps
     monkeypatch.setenv("ASM_ENVS_DMP_NUMBA", "1")
     assert _accel.enabled()
     fast = run_all(dmp, qd, dt)
@@ -47,10 +46,10 @@ def test_numba_matches_fallback(monkeypatch):
     np.testing.assert_allclose(f, f2, atol=1e-12)
 
 
-def test_fallback_path_batch_equals_loop(monkeypatch):
+def test_fallback_path_batch_equals_loop(monkeypatch, fitted_dmps):
     """The pure numpy path (what runs without numba) also matches single rollouts."""
     monkeypatch.setenv("ASM_ENVS_DMP_NUMBA", "0")
-    dmp, qd, dt = fitted()
+    dmp, qd, dt = fitted_dmps
     sq, sp, bp, bq, _ = run_all(dmp, qd, dt)
     np.testing.assert_allclose(bp.y[0], sp.y, atol=1e-12)
     np.testing.assert_allclose(np.linalg.norm(bq.Q, axis=-1), 1.0, atol=1e-14)

@@ -3,8 +3,6 @@
 import numpy as np
 
 from asm_envs.dmp import (
-    DMP,
-    QuaternionDMP,
     batch_forcing,
     quat_from_rotvec,
     quat_mul,
@@ -12,17 +10,8 @@ from asm_envs.dmp import (
 )
 
 
-def fitted():
-    T, dt = 601, 1 / 300
-    s = np.linspace(0, 1, T)
-    mj = 10 * s**3 - 15 * s**4 + 6 * s**5
-    y = np.stack([0.05 * mj, (s * (1 - s)) ** 3 * 2, -0.087 * mj], axis=1)
-    Q = quat_from_rotvec(np.radians([4.0, -2.0, 3.0]) * mj[:, None])
-    return DMP(3).fit(y, dt), QuaternionDMP().fit(Q, dt), dt
-
-
-def test_position_batch_equals_loop():
-    dmp, _, dt = fitted()
+def test_position_batch_equals_loop(fitted_dmps):
+    dmp, _, dt = fitted_dmps
     rng = np.random.default_rng(0)
     B, n = 6, 700
     starts = rng.normal(size=(B, 3)) * 0.01
@@ -39,8 +28,8 @@ def test_position_batch_equals_loop():
         np.testing.assert_allclose(rb.f[i], r.f, atol=1e-12)
 
 
-def test_quaternion_batch_equals_loop():
-    _, qd, dt = fitted()
+def test_quaternion_batch_equals_loop(fitted_dmps):
+    _, qd, dt = fitted_dmps
     rng = np.random.default_rng(1)
     B, n = 5, 700
     starts = quat_mul(quat_from_rotvec(rng.normal(size=(B, 3)) * 0.1), qd.Q0)
@@ -57,8 +46,8 @@ def test_quaternion_batch_equals_loop():
         np.testing.assert_allclose(rb.Qg[i], r.Qg, atol=1e-12)
 
 
-def test_batch_callable_coupling():
-    dmp, qd, dt = fitted()
+def test_batch_callable_coupling(fitted_dmps):
+    dmp, qd, dt = fitted_dmps
     B, n = 4, 300
     taus = np.full(B, 2.0)
     for model in (dmp, qd):
@@ -75,8 +64,8 @@ def test_batch_callable_coupling():
     np.testing.assert_allclose(rb.y[0], r.y, atol=1e-12)
 
 
-def test_shared_basis_forcing_and_phase_forcing_argument():
-    dmp, qd, dt = fitted()
+def test_shared_basis_forcing_and_phase_forcing_argument(fitted_dmps):
+    dmp, qd, dt = fitted_dmps
     taus = np.array([1.5, 2.0, 2.0, 2.5])
     n = 500
     p, u, f = batch_forcing([dmp, qd], taus, n, dt)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import copy
+import inspect
 import pickle
 import subprocess
 import sys
@@ -105,24 +107,6 @@ def test_reset_observation_and_info(env):
     np.testing.assert_allclose(u.action_from_coupling([0, 0, 0, 0, 30.0, 0]), [0.5])
 
 
-def test_render_rgb_array():
-    e = gym.make(MAIN, render_mode="rgb_array", width=64, height=48)
-    e.reset(seed=0)
-    frame = e.render()
-    assert frame.shape == (48, 64, 3) and frame.dtype == np.uint8 and frame.any()
-    e.close()
-
-
-def test_human_render_without_display_fails_clearly(monkeypatch):
-    monkeypatch.delenv("DISPLAY", raising=False)
-    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
-    e = TiltBoardScrapingEnv(render_mode="human")
-    if sys.platform.startswith("linux"):
-        with pytest.raises(RuntimeError, match="rgb_array"):
-            e.reset(seed=0)
-    e.close()
-
-
 def test_bad_kwargs_are_rejected_with_clear_messages():
     cases = [
         (dict(roll_range_deg=(0.0, 25.0)), r"roll_range_deg.*\[-20.0, 20.0\]"),
@@ -179,7 +163,7 @@ def test_seeded_determinism():
 
 def test_pickle_round_trip(env):
     clone = pickle.loads(pickle.dumps(env))
-    assert clone.spec.id == MAIN
+    assert clone.spec.id == MAIN and clone.unwrapped.spec.id == MAIN
     o1, _ = env.reset(seed=5)
     o2, _ = clone.reset(seed=5)
     np.testing.assert_array_equal(o1, o2)
@@ -187,6 +171,50 @@ def test_pickle_round_trip(env):
         r1, r2 = env.step(np.array([0.3], np.float32)), clone.step(np.array([0.3], np.float32))
         np.testing.assert_array_equal(r1[0], r2[0])
         assert r1[1] == r2[1]
+
+
+@pytest.mark.parametrize(("env_id", "kwargs"), [
+    (MAIN, dict(coupling="orientation", roll_range_deg=(2.0, 6.0), obs_mode="dict",
+                tactile_scale=50.0, render_mode="rgb_array", width=32, height=24)),
+    ("asm_envs/TiltBoardScrapingEpisodic-v0",
+     dict(phase_velocity_modulated=True, episode_primitives=(3,), coupled_primitives=(3,))),
+])
+def test_pickle_and_deepcopy_rebuild_from_the_kwargs(env_id, kwargs):
+    """EzPickle: a copy is rebuilt with the same kwargs and spec, and behaves the same."""
+    e = gym.make(env_id, **kwargs)
+    u = e.unwrapped
+    assert u._ezpickle_args == () and {k: u._ezpickle_kwargs[k] for k in kwargs} == kwargs
+    o_ref, i_ref = e.reset(seed=9)
+    e.step(e.action_space.sample())  # the copies do not carry the episode state
+    for clone in (pickle.loads(pickle.dumps(e)), pickle.loads(pickle.dumps(u)),
+                  copy.deepcopy(e), copy.deepcopy(u)):
+        c = clone.unwrapped
+        assert type(c) is type(u) and c is not u
+        assert getattr(c, "inner", c).sim is not getattr(u, "inner", u).sim
+        assert c._ezpickle_kwargs == u._ezpickle_kwargs
+        assert c.spec == u.spec and c.spec.kwargs == u.spec.kwargs
+        assert c.render_mode == u.render_mode
+        obs, info = clone.reset(seed=9)
+        if isinstance(obs, dict):
+            assert obs.keys() == o_ref.keys()
+            for key in obs:
+                np.testing.assert_array_equal(obs[key], o_ref[key])
+        else:
+            np.testing.assert_array_equal(obs, o_ref)
+        assert info == i_ref
+        clone.close()
+    e.close()
+
+
+def test_ezpickle_records_every_constructor_keyword():
+    """The kwargs EzPickle stores are the whole signature (nothing lost on unpickling)."""
+    e = TiltBoardScrapingEnv()
+    params = set(inspect.signature(TiltBoardScrapingEnv.__init__).parameters) - {"self"}
+    assert set(e._ezpickle_kwargs) == params
+    assert e._ezpickle_kwargs == {
+        name: p.default for name, p in inspect.signature(TiltBoardScrapingEnv.__init__)
+        .parameters.items() if name != "self"}
+    e.close()
 
 
 def test_async_vector_env():

@@ -9,22 +9,7 @@ import numpy as np
 import pytest
 
 import asm_envs  # noqa: F401
-from feedback_models import PCARBF, SupervisedSet
 from feedback_models.policy import CouplingPolicy
-
-
-def fitted_model(seed: int = 0) -> PCARBF:
-    rng = np.random.default_rng(seed)
-    n = 1500
-    t = rng.uniform(0, 1, n)
-    p = (1 + 12.5 * t) * np.exp(-12.5 * t)
-    u = -156.25 * t * np.exp(-12.5 * t)
-    dS = rng.normal(0, 5, (n, 38))
-    C = (dS[:, :1] * 0.8 + 3.0) * u[:, None]
-    data = SupervisedSet(dS, p, u, C)
-    model = PCARBF()
-    model.fit(data, data)
-    return model
 
 
 @pytest.fixture(scope="module")
@@ -34,7 +19,7 @@ def env():
     e.close()
 
 
-def test_action_is_the_model_output_in_env_units(env):
+def test_action_is_the_model_output_in_env_units(env, fitted_model):
     model = fitted_model()
     policy = CouplingPolicy({2: model, 3: model}, env)
     base = env.unwrapped
@@ -55,7 +40,7 @@ def test_action_is_the_model_output_in_env_units(env):
     np.testing.assert_allclose(policy(obs), 0.0, atol=1e-12)
 
 
-def test_bundle_round_trip_and_bad_bundles(env, tmp_path):
+def test_bundle_round_trip_and_bad_bundles(env, tmp_path, fitted_model):
     model = fitted_model(2)
     policy = CouplingPolicy({2: model}, env)
     policy.save(tmp_path / "b")
@@ -77,7 +62,7 @@ def test_bundle_round_trip_and_bad_bundles(env, tmp_path):
         CouplingPolicy({4: model}, env)
 
 
-def test_dict_observations_decode_like_flat_ones(env):
+def test_dict_observations_decode_like_flat_ones(env, fitted_model):
     model = fitted_model(4)
     policy = CouplingPolicy({2: model, 3: model}, env)
     denv = gym.make("asm_envs/TiltBoardScraping-v0", obs_mode="dict")
@@ -94,7 +79,7 @@ def test_dict_observations_decode_like_flat_ones(env):
         denv.close()
 
 
-def test_bundle_factory_evaluates_like_the_policy_itself(env, tmp_path):
+def test_bundle_factory_evaluates_like_the_policy_itself(env, tmp_path, fitted_model):
     from asm_envs.evaluation import TIMING_FIELDS, evaluate, rollout_policy
     from feedback_models.closed_loop import bundle_factory
 

@@ -1,26 +1,23 @@
-"""Offscreen rendering: frames show the board, the blade and the (removed) paint."""
+"""Offscreen rendering: frames show the board, the blade and the (removed) paint.
+
+Skipped only where no OpenGL context can be made (the ``gl_context`` fixture of
+``conftest.py``); any error after that fails.
+"""
 
 from __future__ import annotations
 
-import os
+from collections.abc import Iterator
 
 import numpy as np
 import pytest
 
-os.environ.setdefault("MUJOCO_GL", "egl")
-
-from asm_envs.demos import nominal_trajectory  # noqa: E402
-from asm_envs.sim import ScrapingSim  # noqa: E402
+from asm_envs.demos import nominal_trajectory
+from asm_envs.sim import ScrapingSim
 
 
 @pytest.fixture(scope="module")
-def sim():
+def sim(gl_context: None) -> Iterator[ScrapingSim]:
     s = ScrapingSim()
-    try:
-        s.reset(seed=0)
-        s.render(width=64, height=48)
-    except Exception as exc:  # no GL context on this machine
-        pytest.skip(f"offscreen rendering unavailable: {exc}")
     yield s
     s.close()
 
@@ -44,3 +41,15 @@ def test_render_shape_and_removed_paint_is_visible(sim: ScrapingSim) -> None:
     assert sim.paint_fraction > 0.9
     assert _blue(before) > 200
     assert _blue(after) < 0.2 * _blue(before)
+
+
+def test_render_sizes_cameras_and_close(sim: ScrapingSim) -> None:
+    sim.reset(roll_deg=5.0, seed=1)
+    side = sim.render(camera="side", width=64, height=48)
+    front = sim.render(camera="front", width=80, height=60)  # a new size rebuilds the renderer
+    assert side.shape == (48, 64, 3) and front.shape == (60, 80, 3)
+    assert side.std() > 10 and front.std() > 10
+    np.testing.assert_array_equal(sim.render(camera="side", width=64, height=48), side)
+    sim.close()
+    sim.close()  # idempotent
+    np.testing.assert_array_equal(sim.render(camera="side", width=64, height=48), side)

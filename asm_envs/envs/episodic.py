@@ -3,18 +3,26 @@
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
+import numpy.typing as npt
 from gymnasium import spaces
 
 from asm_envs._checks import check_all_finite
-from asm_envs.envs.scraping import TiltBoardScrapingEnv
+from asm_envs.envs.scraping import (
+    Action,
+    EzPickleWithSpec,
+    Observation,
+    RenderFrame,
+    TiltBoardScrapingEnv,
+)
 
 __all__ = ["TiltBoardScrapingEpisodicEnv"]
 
 
-class TiltBoardScrapingEpisodicEnv(gym.Env):
+class TiltBoardScrapingEpisodicEnv(gym.Env[Observation, Action], EzPickleWithSpec):
     """The whole scraping episode as one step; the action parametrises the coupling term.
 
     The action holds, for every coupled primitive that the episode runs and every
@@ -55,6 +63,9 @@ class TiltBoardScrapingEpisodicEnv(gym.Env):
         Every keyword of :class:`TiltBoardScrapingEnv` (tilt distribution, coupling,
         scales, reward weights, render mode, ...).
 
+    Pickling and :func:`copy.deepcopy` rebuild the env from these arguments (see
+    :class:`~asm_envs.envs.scraping.EzPickleWithSpec`).
+
     Version history
     ---------------
     * v0: initial release (asm-envs 0.1).
@@ -62,7 +73,9 @@ class TiltBoardScrapingEpisodicEnv(gym.Env):
 
     metadata = TiltBoardScrapingEnv.metadata
 
-    def __init__(self, *, phase_velocity_modulated: bool = False, **kwargs) -> None:
+    def __init__(self, *, phase_velocity_modulated: bool = False, **kwargs: Any) -> None:
+        EzPickleWithSpec.__init__(self, phase_velocity_modulated=phase_velocity_modulated,
+                                  **kwargs)
         if not isinstance(phase_velocity_modulated, bool):
             raise ValueError(f"phase_velocity_modulated={phase_velocity_modulated!r} is not "
                              "supported; allowed: True, False")
@@ -77,8 +90,10 @@ class TiltBoardScrapingEpisodicEnv(gym.Env):
                              f"episode_primitives={inner.episode_primitives!r}; the action "
                              "would have no effect")
         self.n_basis = inner.skill.primitives[0].canonical.n_basis
-        self.n_dims = inner.action_space.shape[0]
-        n = len(self.prims) * self.n_basis * self.n_dims
+        inner_shape = inner.action_space.shape
+        assert inner_shape is not None  # a Box
+        self.n_dims = inner_shape[0]
+        n = self._n_weights = len(self.prims) * self.n_basis * self.n_dims
         self.action_space = spaces.Box(-1.0, 1.0, (n,), dtype=np.float32)
         self.observation_space = inner.observation_space
         # Kernels on each primitive's 100 Hz grid (m_i, N), normalised (and u-modulated).
@@ -92,7 +107,24 @@ class TiltBoardScrapingEpisodicEnv(gym.Env):
                 k = k * (u / abs(inner.u_min))[:, None]
             self._kernels[p] = k
 
-    def reset(self, *, seed: int | None = None, options: dict | None = None):
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
+              ) -> tuple[Observation, dict[str, Any]]:
+        """Reset the inner env (see :meth:`TiltBoardScrapingEnv.reset`).
+
+        Parameters
+        ----------
+        seed : int, optional
+            Seeds the inner env's random generator.
+        options : dict, optional
+            ``roll_deg``, ``pitch_deg``: the board tilt [deg] instead of drawing it.
+
+        Returns
+        -------
+        observation : ndarray of float32, shape (43,), or dict of ndarray
+            The inner env's first observation (before contact).
+        info : dict
+            The inner env's reset info.
+        """
         super().reset(seed=seed)
         return self.inner.reset(seed=seed, options=options)
 
@@ -102,9 +134,36 @@ class TiltBoardScrapingEpisodicEnv(gym.Env):
                                                          self.n_dims)
         return {p: self._kernels[p] @ w[i] for i, p in enumerate(self.prims)}
 
-    def step(self, action):
+    def step(self, action: npt.ArrayLike
+             ) -> tuple[Observation, float, bool, bool, dict[str, Any]]:
+        """Run the whole inner episode with the coupling the weights parametrise.
+
+        Parameters
+        ----------
+        action : array_like of float, shape (n_prim * n_basis * n_dims,)
+            Kernel weights, ordered (primitive, kernel, dim); clipped to [-1, 1].
+
+        Returns
+        -------
+        observation : ndarray of float32, shape (43,), or dict of ndarray
+            The inner env's final observation.
+        reward : float
+            The inner episode's return (0 if it is not finite).
+        terminated : bool
+            True unless the physics diverged.
+        truncated : bool
+            The physics diverged (or the return is not finite).
+        info : dict
+            The inner env's final info, the per-term returns, ``episode_return``,
+            ``episode_length`` and ``action_clipped``.
+
+        Raises
+        ------
+        ValueError
+            If ``action`` has the wrong size or holds NaN or inf.
+        """
         a = np.asarray(action, dtype=np.float64)
-        if a.size != self.action_space.shape[0]:
+        if a.size != self._n_weights:
             raise ValueError(f"action.shape={np.shape(action)!r} is out of range; allowed: "
                              f"{self.action_space.shape}")
         check_all_finite("action", a)
@@ -135,8 +194,15 @@ class TiltBoardScrapingEpisodicEnv(gym.Env):
             total, truncated = 0.0, True
         return obs, float(total), not truncated, bool(truncated), info
 
-    def render(self):
+    def render(self) -> RenderFrame | None:
+        """The inner env's :meth:`~TiltBoardScrapingEnv.render` (the current frame or None).
+
+        Returns
+        -------
+        ndarray of uint8, shape (height, width, 3), or None
+        """
         return self.inner.render()
 
     def close(self) -> None:
+        """Close the inner env."""
         self.inner.close()

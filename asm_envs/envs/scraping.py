@@ -6,11 +6,14 @@ import math
 import os
 import sys
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any, TypeAlias
 
 import gymnasium as gym
 import numpy as np
+import numpy.typing as npt
 from gymnasium import spaces
+from gymnasium.envs.registration import EnvSpec
+from gymnasium.utils import EzPickle
 
 from asm_envs.constants import ADC_MAX_COUNTS, N_TACTILE_CHANNELS, TILT_LIMIT_DEG
 from asm_envs.envs.config import (
@@ -23,13 +26,78 @@ from asm_envs.envs.config import (
 )
 from asm_envs.skills import SkillMemory, SkillStepper, load_default_skill
 
-__all__ = ["TACTILE_MAX_COUNTS", "TiltBoardScrapingEnv", "u_min"]
+if TYPE_CHECKING:
+    from gymnasium.envs.mujoco.mujoco_rendering import MujocoRenderer
+
+__all__ = [
+    "TACTILE_MAX_COUNTS",
+    "Action",
+    "DictObservation",
+    "EzPickleWithSpec",
+    "FlatObservation",
+    "Observation",
+    "RenderFrame",
+    "TiltBoardScrapingEnv",
+    "u_min",
+]
 
 #: Largest 12-bit tactile reading [counts] (:data:`asm_envs.constants.ADC_MAX_COUNTS`).
 TACTILE_MAX_COUNTS = float(ADC_MAX_COUNTS)
+
+#: ``obs_mode="flat"`` observation: ``(43,)`` float32.
+FlatObservation: TypeAlias = npt.NDArray[np.float32]
+#: ``obs_mode="dict"`` observation: key -> float32 array (see the env's docstring).
+DictObservation: TypeAlias = dict[str, npt.NDArray[np.float32]]
+#: Observation of either mode (the env's ``ObsType``).
+Observation: TypeAlias = FlatObservation | DictObservation
+#: Action of the action space (the env's ``ActType``); ``step`` accepts any array-like.
+Action: TypeAlias = npt.NDArray[np.float32]
+#: ``rgb_array`` frame: ``(height, width, 3)`` uint8.
+RenderFrame: TypeAlias = npt.NDArray[np.uint8]
+
+
 def u_min(skill: SkillMemory) -> float:
     """Smallest phase velocity ``-(a_u / 2) / e`` of the skill's canonical system."""
     return -0.5 * skill.primitives[0].canonical.alpha_u / math.e
+
+
+class EzPickleWithSpec(EzPickle):
+    """:class:`gymnasium.utils.EzPickle` that also keeps the env's registration ``spec``.
+
+    Unpickling (and :func:`copy.deepcopy`) rebuilds the env from its constructor
+    arguments, so the MuJoCo state is not copied: reset the copy before stepping it.
+    ``gym.make`` sets ``spec`` after construction, which plain ``EzPickle`` would drop.
+    """
+
+    spec: EnvSpec | None
+
+    def __getstate__(self) -> dict[str, Any]:
+        """Constructor arguments and ``spec``."""
+        return {**super().__getstate__(), "spec": getattr(self, "spec", None)}
+
+    def __setstate__(self, d: dict[str, Any]) -> None:
+        """Rebuild from the constructor arguments, then restore ``spec``."""
+        super().__setstate__(d)
+        self.spec = d.get("spec")
+
+
+def _release_egl_context() -> None:
+    """Release the thread's current EGL context, if any.
+
+    MuJoCo's offscreen renderer (``MUJOCO_GL=egl``) leaves its context current, and
+    libglvnd refuses to make the window's GLX context current on top of it (and the
+    other way round); so the window releases the EGL context before each frame and
+    its own after it.
+    """
+    if "mujoco.egl" not in sys.modules:  # no EGL context was ever made
+        return
+    from OpenGL import EGL
+
+    if EGL.eglGetCurrentContext():
+        EGL.eglMakeCurrent(EGL.eglGetCurrentDisplay(), EGL.EGL_NO_SURFACE, EGL.EGL_NO_SURFACE,
+                           EGL.EGL_NO_CONTEXT)
+
+
 _LEAD_INS = ("nominal", "oracle")
 _INFO_KEYS = (
     "roll_misalignment_deg", "paint_removed", "flat_contact", "tilt_deg", "pitch_deg",
@@ -38,7 +106,7 @@ _INFO_KEYS = (
 )
 
 
-class TiltBoardScrapingEnv(gym.Env):
+class TiltBoardScrapingEnv(gym.Env[Observation, Action], EzPickleWithSpec):
     """Scrape paint off a tilted board by coupling the nominal skill's DMPs.
 
     An episode executes the skill of :mod:`asm_envs.skills` (the nominal position
@@ -160,9 +228,23 @@ class TiltBoardScrapingEnv(gym.Env):
         Simulator configuration (scene, tactile noise, controllers).
     render_mode : {"rgb_array", "human"}, optional
     width, height : int, default 640, 480
-        Size of ``rgb_array`` frames [px].
-    camera : str, default "side"
-        Camera of ``rgb_array`` frames.
+        Size of ``rgb_array`` frames and of the ``human`` window [px].
+    camera : {"side", "front", "closeup"}, default "side"
+        Camera of ``rgb_array`` frames; the ``human`` window starts at it.
+
+    Rendering
+    ---------
+    ``rgb_array``: :meth:`asm_envs.sim.ScrapingSim.render` (offscreen, the remaining
+    paint drawn). ``human``: Gymnasium's
+    :class:`~gymnasium.envs.mujoco.mujoco_rendering.MujocoRenderer` window (GLFW;
+    needs a display, e.g. Xvfb), refreshed on every ``reset`` and ``step``, with the
+    remaining paint added as markers; Tab cycles the cameras, Space pauses.
+
+    Pickling
+    --------
+    Pickling and :func:`copy.deepcopy` go through :class:`EzPickleWithSpec`: the
+    copy is rebuilt from the constructor arguments (and keeps ``spec``), not from the
+    MuJoCo state; reset it before stepping.
 
     Reset options
     -------------
@@ -211,7 +293,19 @@ class TiltBoardScrapingEnv(gym.Env):
         height: int = 480,
         camera: str = "side",
     ) -> None:
-        self._init_kwargs = {k: v for k, v in locals().items() if k not in ("self", "__class__")}
+        EzPickleWithSpec.__init__(
+            self, skill=skill, episode_primitives=episode_primitives,
+            coupled_primitives=coupled_primitives, coupling=coupling, lead_in=lead_in,
+            tilt_distribution=tilt_distribution, roll_range_deg=roll_range_deg,
+            settings_deg=settings_deg, pitch_range_deg=pitch_range_deg, obs_mode=obs_mode,
+            tactile_scale=tactile_scale, orientation_scale=orientation_scale,
+            position_scale=position_scale, paint_reward_weight=paint_reward_weight,
+            flat_contact_reward_weight=flat_contact_reward_weight,
+            misalignment_cost_weight=misalignment_cost_weight,
+            action_cost_weight=action_cost_weight, success_paint_fraction=success_paint_fraction,
+            success_misalignment_deg=success_misalignment_deg, sim_config=sim_config,
+            render_mode=render_mode, width=width, height=height, camera=camera,
+        )
         # ---- validation (before building anything)
         check_choice("coupling", coupling, tuple(COUPLING_DIMS))
         check_choice("obs_mode", obs_mode, OBS_MODES)
@@ -309,7 +403,7 @@ class TiltBoardScrapingEnv(gym.Env):
             self.observation_space = flat
         else:
             f32 = np.float32
-            self.observation_space = spaces.Dict({
+            dict_space: spaces.Space[Any] = spaces.Dict({
                 "dS": spaces.Box(-ds_lim, ds_lim, (N_TACTILE_CHANNELS,), dtype=f32),
                 "phase": spaces.Box(np.array([0.0, self.u_min - 1e-3], f32),
                                     np.array([1.0, 0.0], f32), dtype=f32),
@@ -320,24 +414,34 @@ class TiltBoardScrapingEnv(gym.Env):
                 "wrench": spaces.Box(-1e4, 1e4, (6,), dtype=f32),
                 "time": spaces.Box(0.0, 1e3, (1,), dtype=f32),
             })
-        self._viewer = None
+            self.observation_space = dict_space
+        self._window: MujocoRenderer | None = None  # the human window, opened lazily
         self._oracle = None
         self._tilt_deg = (0.0, 0.0)
         self._ended = True
         #: Counts resets, so stateful policies notice a new episode.
         self.episode_id = 0
 
-    # ------------------------------------------------------------------ pickling
-    def __getstate__(self) -> dict:
-        """Configuration only (the MuJoCo state is rebuilt); reset after unpickling."""
-        return {"kwargs": self._init_kwargs, "spec": getattr(self, "spec", None)}
-
-    def __setstate__(self, state: dict) -> None:
-        self.__init__(**state["kwargs"])
-        self.spec = state["spec"]
-
     # ------------------------------------------------------------------ reset
-    def reset(self, *, seed: int | None = None, options: dict | None = None):
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
+              ) -> tuple[Observation, dict[str, Any]]:
+        """Start an episode: draw (or set) the tilt, reset the sim and run the lead-in.
+
+        Parameters
+        ----------
+        seed : int, optional
+            Seeds the env's random generator (the tilt draw and the simulator's noise).
+        options : dict, optional
+            ``roll_deg``, ``pitch_deg``: the board tilt [deg], each within [-20, 20],
+            instead of drawing it.
+
+        Returns
+        -------
+        observation : ndarray of float32, shape (43,), or dict of ndarray
+            The first observation (see the class docstring).
+        info : dict
+            The step info keys with zero reward terms.
+        """
         super().reset(seed=seed)
         options = dict(options or {})
         unknown = set(options) - {"roll_deg", "pitch_deg"}
@@ -398,7 +502,35 @@ class TiltBoardScrapingEnv(gym.Env):
                 break
         return prim
 
-    def step(self, action):
+    def step(self, action: npt.ArrayLike
+             ) -> tuple[Observation, float, bool, bool, dict[str, Any]]:
+        """Run one 100 Hz step with the coupling term ``C = action * scale``.
+
+        Parameters
+        ----------
+        action : array_like of float, shape (n,)
+            Normalised coupling term; clipped to [-1, 1] (counted in ``info``).
+
+        Returns
+        -------
+        observation : ndarray of float32, shape (43,), or dict of ndarray
+            The observation after the step.
+        reward : float
+            The dense reward (see the class docstring).
+        terminated : bool
+            The last primitive of ``episode_primitives`` has completed.
+        truncated : bool
+            The physics diverged (``info["sim_unstable"]``).
+        info : dict
+            Metrics, reward terms, ``is_success`` and the clipping counts.
+
+        Raises
+        ------
+        ValueError
+            If ``action`` has the wrong shape or holds NaN or inf.
+        RuntimeError
+            If the episode has ended (call :meth:`reset`).
+        """
         if self._ended:
             raise RuntimeError("the episode has ended; call reset()")
         # Python floats: for <= 6 entries this is several times cheaper than numpy calls.
@@ -495,7 +627,7 @@ class TiltBoardScrapingEnv(gym.Env):
         obs[N_TACTILE_CHANNELS + 2:] = self._onehot[prim - 1]
         return obs
 
-    def _observation(self):
+    def _observation(self) -> Observation:
         prim, j = self._obs_index()
         tac = self.sim.tactile
         flat = self._flat_observation(tac, prim, j)
@@ -567,7 +699,7 @@ class TiltBoardScrapingEnv(gym.Env):
         }
 
     # ------------------------------------------------------------------ privileged
-    def privileged_state(self) -> dict[str, float]:
+    def privileged_state(self) -> dict[str, Any]:
         """Ground truth for reference controllers (the oracle); not part of the observation.
 
         Returns
@@ -623,28 +755,87 @@ class TiltBoardScrapingEnv(gym.Env):
         return (c[self._dims] / self._scales).astype(np.float32)
 
     # ------------------------------------------------------------------ render
-    def render(self):
+    def render(self) -> RenderFrame | None:
+        """Return the current frame (``rgb_array``) or refresh the window (``human``).
+
+        ``human`` mode renders on every ``reset`` and ``step`` by itself.
+
+        Returns
+        -------
+        ndarray of uint8, shape (height, width, 3), or None
+            The frame in ``rgb_array`` mode; None in ``human`` mode, and (with a
+            warning) without a render mode.
+
+        Raises
+        ------
+        RuntimeError
+            In ``human`` mode on Linux without a display (``DISPLAY`` and
+            ``WAYLAND_DISPLAY`` unset).
+        ValueError
+            In ``human`` mode, if ``camera`` is not a camera of the scene.
+        """
         if self.render_mode is None:
             gym.logger.warn("render() called without a render_mode; pass render_mode="
                             "'rgb_array' or 'human' to the constructor")
             return None
         if self.render_mode == "rgb_array":
             return self.sim.render(camera=self.camera, width=self.width, height=self.height)
-        if self._viewer is None:
-            if sys.platform.startswith("linux") and not (os.environ.get("DISPLAY")
-                                                         or os.environ.get("WAYLAND_DISPLAY")):
-                raise RuntimeError("render_mode='human' needs a display (DISPLAY or "
-                                   "WAYLAND_DISPLAY is unset); use render_mode='rgb_array' "
-                                   "headless")
-            import mujoco.viewer  # the interactive viewer (paint is drawn in rgb_array only)
-
-            self._viewer = mujoco.viewer.launch_passive(self.sim.model, self.sim.data)
-        self._viewer.sync()
+        self._render_window()
         return None
 
+    def _open_window(self) -> MujocoRenderer:
+        """Gymnasium's renderer for the ``human`` window, starting at ``camera``."""
+        if sys.platform.startswith("linux") and not (os.environ.get("DISPLAY")
+                                                     or os.environ.get("WAYLAND_DISPLAY")):
+            raise RuntimeError("render_mode='human' needs a display (DISPLAY or "
+                               "WAYLAND_DISPLAY is unset); use render_mode='rgb_array' "
+                               "headless")
+        import mujoco
+        from gymnasium.envs.mujoco.mujoco_rendering import MujocoRenderer
+
+        model = self.sim.model
+        cam = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, self.camera)
+        if cam < 0:
+            names = [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_CAMERA, i)
+                     for i in range(model.ncam)]
+            raise ValueError(f"camera={self.camera!r} is not supported; allowed: {names}")
+        self._board_body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "board")
+        n_paint = self.sim.paint.mask.size  # bound on the paint boxes (one per run of cells)
+        self._paint_scene = mujoco.MjvScene(model, maxgeom=n_paint)
+        return MujocoRenderer(
+            model, self.sim.data,
+            default_cam_config={"type": mujoco.mjtCamera.mjCAMERA_FIXED, "fixedcamid": cam},
+            width=self.width, height=self.height, max_geom=model.ngeom + n_paint + 1000,
+        )
+
+    def _render_window(self) -> None:
+        """Draw the current state, with the remaining paint, into the ``human`` window."""
+        import glfw
+
+        if self._window is None:
+            self._window = self._open_window()
+        _release_egl_context()
+        # The public render() creates the viewer too, but markers must be added before it.
+        viewer = self._window._get_viewer("human")
+        viewer.make_context_current()
+        # The paint is not part of the MuJoCo model: draw it into a scratch scene with the
+        # simulator's own routine and hand its boxes to the viewer as markers.
+        scene, data = self._paint_scene, self.sim.data
+        scene.ngeom = 0
+        self.sim.paint.add_to_scene(scene, data.xpos[self._board_body],
+                                    data.xmat[self._board_body])
+        for k in range(scene.ngeom):
+            g = scene.geoms[k]
+            viewer.add_marker(type=g.type, size=g.size, pos=g.pos, mat=g.mat.ravel(),
+                              rgba=g.rgba)
+        self._window.render("human")
+        # Free the thread for an offscreen (EGL) context; None detaches (GLFW's NULL).
+        glfw.make_context_current(None)  # type: ignore[arg-type]
+
     def close(self) -> None:
-        if self._viewer is not None:
-            self._viewer.close()
-            self._viewer = None
+        """Close the ``human`` window (if open) and release the simulator's renderer."""
+        if self._window is not None:
+            self._window.close()
+            self._window = None
         if getattr(self, "sim", None) is not None:
             self.sim.close()
