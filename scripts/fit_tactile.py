@@ -36,7 +36,7 @@ from scipy.optimize import minimize
 from tqdm.auto import tqdm
 
 from asm_envs.atomic import atomic_write_json
-from asm_envs.calibration.dataset_stats import SIM_CHANNEL_NAMES
+from asm_envs.calibration.dataset_stats import SIM_CHANNEL_NAMES, real_statistics
 from asm_envs.calibration.tactile_stats import (
     BANDS,
     TactileRecording,
@@ -45,7 +45,7 @@ from asm_envs.calibration.tactile_stats import (
 )
 from asm_envs.demos import build_skill, collect_demos, unroll_plan
 from asm_envs.sim import ScrapingSim
-from asm_envs.sim.tactile import MAX_COUNT, BioTacArray, TactileConfig
+from asm_envs.sim.tactile import MAX_COUNT, BioTacArray, TactileConfig, film_response_range
 
 #: Knobs of TactileConfig that the fit moves, with their search bounds (physical ranges).
 KNOBS: dict[str, tuple[float, float]] = {
@@ -94,8 +94,7 @@ def simulate_counts(arr: BioTacArray, loads: tuple, seed: int) -> np.ndarray:
     out = np.empty((pads.shape[0], pads.shape[1], arr.n_channels))
     for i in range(pads.shape[0]):
         arr.reset(np.random.default_rng([seed, i]))
-        for t in range(pads.shape[1]):
-            out[i, t] = arr.sample(pads[i, t], forces[i, t], torques[i, t])
+        out[i] = arr.sample_sequence(pads[i], forces[i], torques[i])
     return out
 
 
@@ -148,13 +147,6 @@ def distance(sim_stats: dict, real_stats: dict) -> float:
     return d
 
 
-def real_statistics() -> dict:
-    """The calibration statistics of the authors' real trial."""
-    from asm_envs.calibration.dataset_stats import real_statistics as real
-
-    return real()
-
-
 def _from_unit(u: np.ndarray) -> dict[str, float]:
     """Knob values from coordinates in [0, 1] (log-spaced for positive ranges)."""
     values = {}
@@ -176,8 +168,7 @@ def _to_config(u: np.ndarray, base: TactileConfig) -> TactileConfig:
     values = _from_unit(u)
     # rest the electrodes where their whole range fits the ADC (TactileConfig checks it);
     # a range wider than the ADC is infeasible and raises ValueError
-    g, k = values["film_counts"], values["divider_ratio"]
-    top, bottom = g * (1.0 + k), g * (1.0 + k) / k
+    top, bottom = film_response_range(values["film_counts"], values["divider_ratio"])
     hi = min(bottom + BASELINE_SPREAD, MAX_COUNT - top)
     values["baseline_counts"] = (bottom, max(bottom, hi))
     return dataclasses.replace(base, **values)

@@ -238,6 +238,22 @@ def test_same_seed_same_counts_and_baselines_fixed_by_sensor_id():
     assert not np.allclose(other.baseline, BioTacArray(pos, nrm).baseline)
 
 
+def test_sample_sequence_equals_repeated_samples():
+    pos, nrm = default_pad_layout(5, 2, half_angle_deg=12.0)
+    rng = np.random.default_rng(11)
+    T = 40
+    f = rng.uniform(0, 0.8, (T, 2, len(pos)))
+    t = rng.normal(0, 0.5, (T, 2, 3))
+    q = rng.normal(0, 2e-3, (T, 2, 3))
+    one, many = BioTacArray(pos, nrm), BioTacArray(pos, nrm)
+    one.reset(np.random.default_rng(5))
+    many.reset(np.random.default_rng(5))
+    loop = np.stack([one.sample(f[i], t[i], q[i]) for i in range(T)])
+    np.testing.assert_array_equal(many.sample_sequence(f[:25], t[:25], q[:25]), loop[:25])
+    # the state carries on across calls, as across samples
+    np.testing.assert_array_equal(many.sample_sequence(f[25:], t[25:], q[25:]), loop[25:])
+
+
 def test_sample_before_reset_is_an_error():
     pos, nrm = default_pad_layout()
     with pytest.raises(RuntimeError, match="reset"):

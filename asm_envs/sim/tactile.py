@@ -266,8 +266,21 @@ class TactileConfig:
     @property
     def response_range(self) -> tuple[float, float]:
         """Largest rise and deepest fall of the film response [counts], both >= 0."""
-        g, k = self.film_counts, self.divider_ratio
-        return g * (1.0 + k), g * (1.0 + k) / k
+        return film_response_range(self.film_counts, self.divider_ratio)
+
+
+def film_response_range(film_counts: float, divider_ratio: float) -> tuple[float, float]:
+    """Largest rise ``G (1 + kappa)`` and deepest fall ``G (1 + kappa) / kappa`` [counts].
+
+    Parameters
+    ----------
+    film_counts : float
+        ``G``, the drive that closes the film [counts].
+    divider_ratio : float
+        ``kappa``, the divider's reference against the open film's impedance.
+    """
+    top = film_counts * (1.0 + divider_ratio)
+    return top, top / divider_ratio
 
 
 class BioTacArray:
@@ -422,25 +435,60 @@ class BioTacArray:
             Normal force on each pad [N].
         shear_forces : ndarray, shape (n_fingers, 3)
             Total contact force on each fingertip in its sensor frame [N].
+        contact_torques : ndarray, shape (n_fingers, 3), optional
+            Contact torque on each fingertip about its sensor origin [N m].
 
         Returns
         -------
         ndarray of int32, shape (n_fingers * 19,)
             Counts in [0, 4095], finger 0 first.
         """
+        return self.sample_sequence(np.asarray(pad_normal_forces)[None],
+                                    np.asarray(shear_forces)[None],
+                                    None if contact_torques is None
+                                    else np.asarray(contact_torques)[None])[0]
+
+    def sample_sequence(self, pad_normal_forces: np.ndarray, shear_forces: np.ndarray,
+                        contact_torques: np.ndarray | None = None) -> np.ndarray:
+        """``T`` successive 100 Hz samples, as ``T`` calls of :meth:`sample` would give.
+
+        The electrode response of all samples is one batched array operation; only the
+        recursive electronics (drift, low-pass) step through the samples. Each sample
+        draws its drift innovation, then its noise, from the episode's generator, in the
+        order :meth:`sample` draws them.
+
+        Parameters
+        ----------
+        pad_normal_forces : ndarray, shape (T, n_fingers, n_pads)
+            Normal force on each pad per sample [N].
+        shear_forces : ndarray, shape (T, n_fingers, 3)
+            Total contact force on each fingertip per sample, sensor frame [N].
+        contact_torques : ndarray, shape (T, n_fingers, 3), optional
+            Contact torque on each fingertip about its sensor origin [N m].
+
+        Returns
+        -------
+        ndarray of int32, shape (T, n_fingers * 19)
+            Counts in [0, 4095], finger 0 first.
+        """
         if self._rng is None:
             raise RuntimeError("BioTacArray.sample called before reset(rng)")
-        rng = self._rng
-        cfg = self.config
-        self._drift *= self._drift_decay
-        self._drift += self._drift_step * rng.standard_normal(self._drift.shape)
-        raw = (self.baseline + self.response(pad_normal_forces, shear_forces, contact_torques)
-               + self._drift)
-        if self._primed:
-            self._filtered += self._alpha * (raw - self._filtered)
-        else:
-            # Start the filter at its input, as a sensor that has been powered for a while.
-            self._filtered[:] = raw
-            self._primed = True
-        noisy = self._filtered + cfg.noise_std_counts * rng.standard_normal(raw.shape)
-        return np.clip(np.rint(noisy), 0, MAX_COUNT).astype(np.int32).ravel()
+        delta = self.response(pad_normal_forces, shear_forces, contact_torques)
+        n = delta.shape[0]
+        z = self._rng.standard_normal((n, 2, *self._drift.shape))
+        noise = self.config.noise_std_counts
+        out = np.empty((n, self.n_channels), dtype=np.int32)
+        for i in range(n):
+            self._drift *= self._drift_decay
+            self._drift += self._drift_step * z[i, 0]
+            raw = self.baseline + delta[i] + self._drift
+            if self._primed:
+                self._filtered += self._alpha * (raw - self._filtered)
+            else:
+                # Start the filter at its input, as a sensor that has been powered for a while.
+                self._filtered[:] = raw
+                self._primed = True
+            noisy = self._filtered + noise * z[i, 1]
+            out[i] = np.clip(np.rint(noisy), 0, MAX_COUNT).ravel()
+        return out
+
