@@ -28,7 +28,12 @@ from asm_envs.calibration.real_trial import (
     expected_traces,
     load_real_trial,
 )
-from asm_envs.calibration.tactile_stats import BANDS, TactileRecording, tactile_statistics
+from asm_envs.calibration.tactile_stats import (
+    BANDS,
+    TactileRecording,
+    principal_variances,
+    tactile_statistics,
+)
 from asm_envs.constants import ELECTRODES_PER_FINGER, ROLL_AXIS
 
 __all__ = [
@@ -209,9 +214,7 @@ def simulated_statistics(records: Sequence[Any], *, roll_deg: float = REAL_ROLL_
 
 def cumulative_variance(x: np.ndarray) -> np.ndarray:
     """Cumulative variance share of the principal components of ``x`` (centred), (n_ch,)."""
-    x = np.asarray(x, dtype=np.float64)
-    x = x - x.mean(axis=0)
-    ev = np.clip(np.linalg.eigvalsh(x.T @ x / len(x))[::-1], 0.0, None)
+    ev = principal_variances(x)
     total = float(ev.sum())
     return np.cumsum(ev) / total if total > 0 else np.zeros_like(ev)
 

@@ -39,7 +39,8 @@ import numpy as np
 
 from asm_envs._checks import require
 
-__all__ = ["BANDS", "TactileRecording", "band_report", "tactile_statistics"]
+__all__ = ["BANDS", "TactileRecording", "band_report", "components_for", "principal_variances",
+           "tactile_statistics"]
 
 
 @dataclass(frozen=True)
@@ -76,15 +77,29 @@ class TactileRecording:
                                      "NaN or inf")
 
 
+def principal_variances(x: np.ndarray) -> np.ndarray:
+    """Variances of the principal components of the samples ``x`` (n, d), largest first.
+
+    The eigenvalues of the covariance of ``x`` centred over its samples, clipped at 0
+    against round-off [units of ``x`` squared].
+    """
+    x = np.asarray(x, dtype=np.float64)
+    x = x - x.mean(axis=0)
+    return np.clip(np.linalg.eigvalsh(x.T @ x / len(x))[::-1], 0.0, None)
+
+
+def components_for(share: np.ndarray, variance: float) -> int:
+    """Components a cumulative variance ``share`` needs to reach ``variance``."""
+    return int(np.searchsorted(share, variance - 1e-12) + 1)
+
+
 def _dims_for(x: np.ndarray, variance: float) -> tuple[int, float]:
     """Components of the centred ``x`` needed for ``variance``, and the first one's share."""
-    x = x - x.mean(axis=0)
-    ev = np.clip(np.linalg.eigvalsh(x.T @ x / len(x))[::-1], 0.0, None)
+    ev = principal_variances(x)
     total = float(ev.sum())
     if total <= 0.0:
         return 0, 0.0
-    share = np.cumsum(ev) / total
-    return int(np.searchsorted(share, variance - 1e-12) + 1), float(ev[0] / total)
+    return components_for(np.cumsum(ev) / total, variance), float(ev[0] / total)
 
 
 def _loading(raw1: np.ndarray, n_offset: int, n_top: int) -> tuple[float, float]:

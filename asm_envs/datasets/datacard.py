@@ -14,6 +14,7 @@ import numpy as np
 
 from asm_envs._checks import require
 from asm_envs.calibration.dataset_stats import compare, real_statistics, simulated_statistics
+from asm_envs.calibration.tactile_stats import components_for, principal_variances
 from asm_envs.constants import N_TACTILE_CHANNELS, PAPER_PLOTTED_ELECTRODE, ROLL_AXIS
 from asm_envs.datasets.hdf5 import FeedbackDataset
 
@@ -151,13 +152,11 @@ def pca_spectrum(ds: FeedbackDataset, *, floor_count: int = 10) -> list[dict[str
     require("floor_count", floor_count, floor_count >= 1, ">= 1")
     rows = []
     for prim in (2, 3):
-        x = ds.primitive(prim).dS
-        x = x - x.mean(axis=0)
-        ev = np.clip(np.linalg.eigvalsh(x.T @ x / len(x))[::-1], 0.0, None)
+        ev = principal_variances(ds.primitive(prim).dS)
         total = float(ev.sum())
         share = np.cumsum(ev) / total
         floor = float(np.median(ev[-min(floor_count, ev.size):]))
-        dims = {q: int(np.searchsorted(share, q / 100.0 - 1e-12) + 1) for q in (90, 95, 99)}
+        dims = {q: components_for(share, q / 100.0) for q in (90, 95, 99)}
         rows.append({"primitive": prim, "dims_90": dims[90], "dims_95": dims[95],
                      "dims_99": dims[99], "top7_share": float(share[min(6, ev.size - 1)]),
                      "floor_eigenvalue": floor, "floor_share": ev.size * floor / total,
