@@ -37,8 +37,9 @@ test: install  ## the whole test suite (slow tests included)
 test-fast: install  ## the test suite without tests marked slow
 	$(VPY) -m pytest -m "not slow"
 
-lint: install  ## ruff
+lint: install  ## ruff on everything, mypy on asm_envs and feedback_models
 	$(VPY) -m ruff check .
+	$(VPY) -m mypy
 
 bench: install  ## the speed benchmarks; results under runs/bench
 	$(VPY) scripts/bench_dmp.py --out runs/bench/dmp

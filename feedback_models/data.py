@@ -34,6 +34,8 @@ from typing import Any
 import numpy as np
 import torch
 
+from asm_envs._checks import check_all_finite, check_shape, fail, require
+
 __all__ = [
     "EvalRecord",
     "Normalizer",
@@ -45,13 +47,11 @@ __all__ = [
 def _as_finite(name: str, value: Any, ndim: int) -> np.ndarray:
     try:
         arr = np.array(value, dtype=np.float64)  # a copy: the set must not alias caller memory
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"{name}: not convertible to a float array ({exc})") from None
+    except (TypeError, ValueError):
+        raise fail(name, value, "a float array", problem="is not numeric") from None
     if arr.ndim != ndim:
-        raise ValueError(f"{name}: expected a {ndim}-D array, got shape {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        bad = int(np.size(arr) - np.count_nonzero(np.isfinite(arr)))
-        raise ValueError(f"{name}: contains {bad} non-finite value(s) (NaN or inf)")
+        raise fail(f"{name}.shape", arr.shape, f"a {ndim}-D array")
+    check_all_finite(name, arr)
     arr.setflags(write=False)
     return arr
 
@@ -91,18 +91,15 @@ class SupervisedSet:
     def __post_init__(self) -> None:
         dS = _as_finite("dS", self.dS, 2)
         n = dS.shape[0]
-        if n == 0:
-            raise ValueError("dS: the set needs at least one sample, got n=0")
-        if dS.shape[1] == 0:
-            raise ValueError("dS: needs at least one input column, got shape (n, 0)")
+        require("dS.shape", dS.shape, n > 0 and dS.shape[1] > 0,
+                "(n >= 1, D >= 1): at least one sample and one input column")
         p = _as_finite("p", self.p, 1)
         u = _as_finite("u", self.u, 1)
         C = _as_finite("C", self.C, 2)
-        for name, arr in (("p", p), ("u", u), ("C", C)):
-            if arr.shape[0] != n:
-                raise ValueError(f"{name}: expected {n} rows like dS, got {arr.shape[0]}")
-        if C.shape[1] == 0:
-            raise ValueError("C: needs at least one output column, got shape (n, 0)")
+        check_shape("p", p, (n,), allowed=f"({n},) like dS")
+        check_shape("u", u, (n,), allowed=f"({n},) like dS")
+        require("C.shape", C.shape, C.shape[0] == n and C.shape[1] > 0,
+                f"({n}, M >= 1): one row per dS row, at least one output column")
         object.__setattr__(self, "dS", dS)
         object.__setattr__(self, "p", p)
         object.__setattr__(self, "u", u)

@@ -18,7 +18,8 @@ from typing import Any
 import numpy as np
 import torch
 
-from ._checks import check_layers
+from asm_envs._checks import check_layers
+
 from .model import TorchFeedbackModel
 from .training import TrainingConfig
 
@@ -77,7 +78,7 @@ class FFNN(TorchFeedbackModel):
         return np.concatenate([dS, p[:, None], u[:, None]], axis=1)
 
     def _net_inputs(self) -> int:
-        return int(self._n_inputs) + (2 if self.phase_inputs else 0)
+        return self._dims()[0] + (2 if self.phase_inputs else 0)
 
     def _init_params(self, n_in: int, n_out: int,
                      gen: torch.Generator) -> dict[str, torch.Tensor]:
@@ -108,7 +109,8 @@ class FFNN(TorchFeedbackModel):
 
     def _build_fast(self) -> dict[str, Any]:
         nz = self._require_fitted()
-        P = {k: v.detach().double().numpy().copy() for k, v in self._params.items()}
+        P = {k: v.detach().double().numpy().copy()
+             for k, v in self._fitted(self._params).items()}
         layers = [[P[f"W{i}"], P[f"b{i}"]] for i in range(len(self.hidden))]
         W = layers[0][0] / nz.x_std  # fold the input normalisation into layer 0
         layers[0] = [W, layers[0][1] - W @ nz.x_mean]

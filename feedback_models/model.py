@@ -24,16 +24,16 @@ from __future__ import annotations
 
 import abc
 import contextlib
-import math
 import os
 from collections.abc import Callable, Iterator, Mapping
 from dataclasses import replace
-from typing import Any, ClassVar
+from typing import Any, ClassVar, TypeVar
 
 import numpy as np
 import torch
 
-from ._checks import check_int
+from asm_envs._checks import check_all_finite, check_finite, check_int, check_shape
+
 from .data import EvalRecord, Normalizer, SupervisedSet, TrainingHistory
 from .metrics import nmse
 from .training import (
@@ -52,6 +52,7 @@ __all__ = [
     "thread_scope",
 ]
 
+_T = TypeVar("_T")
 
 Monitor = Callable[["FeedbackModel", EvalRecord], "bool | None"]
 """``monitor(model, record) -> stop?``. Called after every evaluation, with the
@@ -113,6 +114,8 @@ class FeedbackModel(abc.ABC):
     _meta_attrs: ClassVar[tuple[str, ...]] = ()  # plain attributes saved alongside the state
     default_training: ClassVar[TrainingConfig | None] = None
     """The family's training knobs when none are given; None if it trains no network."""
+    supports_warm_start: ClassVar[bool] = False
+    """Whether ``fit(..., warm_start=True)`` can continue from the current weights."""
 
     def __init__(self, config: dict[str, Any], *, seed: int = 0,
                  num_threads: int | None = None) -> None:
@@ -187,7 +190,7 @@ class FeedbackModel(abc.ABC):
         return dS
 
     def fit(self, train: SupervisedSet, val: SupervisedSet, *,
-            monitor: Monitor | None = None) -> TrainingHistory:
+            monitor: Monitor | None = None, warm_start: bool = False) -> TrainingHistory:
         """Fit on ``train``, selecting by validation NMSE on ``val``.
 
         Parameters
@@ -196,21 +199,40 @@ class FeedbackModel(abc.ABC):
             Training and validation data with the same D and M.
         monitor : callable, optional
             ``monitor(model, EvalRecord) -> bool | None``, see :data:`Monitor`.
+        warm_start : bool
+            Continue from the model's current weights and keep its normaliser
+            (fitted on the data of the earlier ``fit``, or taken over by
+            :meth:`TorchFeedbackModel.init_from`), instead of a fresh
+            initialisation and a normaliser fitted on ``train``. The model
+            then computes the same function at step 0, so early stopping can
+            only keep or improve its validation error. Needs a fitted model of
+            a family with :attr:`supports_warm_start` and data of the fitted
+            D and M. If training raises, the earlier weights are restored.
 
         Returns
         -------
         TrainingHistory
             Also kept as ``self.history``.
+
+        Raises
+        ------
+        ValueError
+            If ``warm_start`` is set on an unfitted model, a family without
+            warm starts, or data of another D or M.
         """
         for name, s in (("train", train), ("val", val)):
             if not isinstance(s, SupervisedSet):
                 raise ValueError(f"{name}: expected a SupervisedSet, got {type(s).__name__}")
-        if val.n_inputs != train.n_inputs:
-            raise ValueError(f"val.dS: expected {train.n_inputs} columns like train.dS, "
-                             f"got {val.n_inputs}")
-        if val.n_outputs != train.n_outputs:
-            raise ValueError(f"val.C: expected {train.n_outputs} columns like train.C, "
-                             f"got {val.n_outputs}")
+        check_shape("val.dS", val.dS, (None, train.n_inputs),
+                    allowed=f"(n, {train.n_inputs}) like train.dS")
+        check_shape("val.C", val.C, (None, train.n_outputs),
+                    allowed=f"(n, {train.n_outputs}) like train.C")
+        if warm_start:
+            self._check_warm_start(train)
+            with thread_scope(self.num_threads):
+                hist = self._fit_warm(train, val, monitor)
+            self.history = hist
+            return hist
         with thread_scope(self.num_threads):
             self._fast = None
             self._n_inputs, self._n_outputs = train.n_inputs, train.n_outputs
@@ -223,6 +245,25 @@ class FeedbackModel(abc.ABC):
         self.history = hist
         return hist
 
+    def _check_warm_start(self, train: SupervisedSet) -> None:
+        """Raise the ``ValueError`` of :meth:`fit` if a warm start is not possible."""
+        if not self.supports_warm_start:
+            raise ValueError(f"{type(self).__name__}: warm_start=True is not supported by "
+                             f"family {self.family!r}; allowed for the torch-trained "
+                             "families (pmnn, ffnn)")
+        if not self.is_fitted:
+            raise ValueError(f"{type(self).__name__}: warm_start=True needs a fitted model "
+                             "(fit(), load() or init_from() first)")
+        if (train.n_inputs, train.n_outputs) != (self._n_inputs, self._n_outputs):
+            raise ValueError(f"warm_start=True: train has D={train.n_inputs}, "
+                             f"M={train.n_outputs}; allowed: the fitted D={self._n_inputs}, "
+                             f"M={self._n_outputs}")
+
+    def _fit_warm(self, train: SupervisedSet, val: SupervisedSet,
+                  monitor: Monitor | None) -> TrainingHistory:
+        """Family-specific warm-start fitting (families with :attr:`supports_warm_start`)."""
+        raise NotImplementedError(f"{type(self).__name__} has no warm start")
+
     @abc.abstractmethod
     def _fit(self, train: SupervisedSet, val: SupervisedSet,
              monitor: Monitor | None) -> TrainingHistory:
@@ -230,24 +271,29 @@ class FeedbackModel(abc.ABC):
 
     # --------------------------------------------------------------- prediction
     def _require_fitted(self) -> Normalizer:
-        if self._normalizer is None:
+        return self._fitted(self._normalizer)
+
+    def _fitted(self, value: _T | None) -> _T:
+        """``value``, a piece of fitted state, or a clear error if the model has none yet."""
+        if value is None:
             raise RuntimeError(f"{type(self).__name__}: call fit() or load() before predicting")
-        return self._normalizer
+        return value
+
+    def _dims(self) -> tuple[int, int]:
+        """``(D, M)``: the fitted input width and number of outputs."""
+        return self._fitted(self._n_inputs), self._fitted(self._n_outputs)
 
     def _check_inputs(self, dS: Any, p: Any, u: Any) -> tuple[np.ndarray, ...]:
         D = self._n_inputs
         dS = np.asarray(dS, dtype=np.float64)
-        if dS.ndim != 2 or dS.shape[1] != D:
-            raise ValueError(f"dS: expected shape (n, {D}), got {dS.shape}")
+        check_shape("dS", dS, (None, D))
         n = dS.shape[0]
         p = np.asarray(p, dtype=np.float64)
         u = np.asarray(u, dtype=np.float64)
-        for name, a in (("p", p), ("u", u)):
-            if a.shape != (n,):
-                raise ValueError(f"{name}: expected shape ({n},) matching dS, got {a.shape}")
+        check_shape("p", p, (n,), allowed=f"({n},) like dS")
+        check_shape("u", u, (n,), allowed=f"({n},) like dS")
         for name, a in (("dS", dS), ("p", p), ("u", u)):
-            if not np.all(np.isfinite(a)):
-                raise ValueError(f"{name}: contains non-finite values (NaN or inf)")
+            check_all_finite(name, a)
         return dS, p, u
 
     def predict(self, dS: np.ndarray, p: np.ndarray, u: np.ndarray) -> np.ndarray:
@@ -293,13 +339,10 @@ class FeedbackModel(abc.ABC):
             self._require_fitted()
             fast = self._build_fast()
         x = np.asarray(dS, dtype=np.float64)
-        if x.shape != (self._n_inputs,):
-            raise ValueError(f"dS: expected shape ({self._n_inputs},), got {x.shape}")
-        p = float(p)
-        u = float(u)
-        if not (math.isfinite(p) and math.isfinite(u) and np.isfinite(x).all()):
-            raise ValueError(f"dS, p, u: must be finite, got p={p!r}, u={u!r}, "
-                             f"finite dS={bool(np.isfinite(x).all())}")
+        check_shape("dS", x, (self._n_inputs,))
+        p = check_finite("p", p)
+        u = check_finite("u", u)
+        check_all_finite("dS", x)
         return self._predict_one_fast(fast, x, p, u)
 
     @abc.abstractmethod
@@ -381,6 +424,7 @@ class TorchFeedbackModel(FeedbackModel):
     """
 
     default_training: ClassVar[TrainingConfig | None] = TrainingConfig()
+    supports_warm_start: ClassVar[bool] = True
 
     def __init__(self, config: dict[str, Any], *, training: TrainingConfig | None,
                  seed: int, num_threads: int | None) -> None:
@@ -412,7 +456,7 @@ class TorchFeedbackModel(FeedbackModel):
 
     def _net_inputs(self) -> int:
         """Width of the network input (``D``, or more when extra columns are appended)."""
-        return int(self._n_inputs)
+        return self._dims()[0]
 
     def _dropout(self, h: torch.Tensor, gen: torch.Generator | None) -> torch.Tensor:
         """Inverted dropout at the training rate (:func:`feedback_models.training.dropout`)."""
@@ -435,14 +479,36 @@ class TorchFeedbackModel(FeedbackModel):
 
     def _fit(self, train: SupervisedSet, val: SupervisedSet,
              monitor: Monitor | None) -> TrainingHistory:
+        return self._train(train, val, monitor, init=None)
+
+    def _fit_warm(self, train: SupervisedSet, val: SupervisedSet,
+                  monitor: Monitor | None) -> TrainingHistory:
+        prev_params, prev_fast = self._get_state(), self._fast
+        self._fast = None
+        try:
+            hist = self._train(train, val, monitor, init=prev_params)
+        except BaseException:
+            self._params, self._fast = prev_params, prev_fast
+            raise
+        self._fast = self._build_fast()
+        return hist
+
+    def _train(self, train: SupervisedSet, val: SupervisedSet, monitor: Monitor | None, *,
+               init: Mapping[str, torch.Tensor] | None) -> TrainingHistory:
+        """The RMSProp fit from ``init`` (a warm start) or from :meth:`_init_params`.
+
+        The generator is seeded with ``self.seed`` either way; a warm start draws
+        no initialisation from it.
+        """
         gen = torch.Generator().manual_seed(self.seed)
         xt, gt, yt = self._tensors(train)
         xv, gv, yv = self._tensors(val)
         var_t = yt.double().var(dim=0, unbiased=False).numpy()
         var_v = yv.double().var(dim=0, unbiased=False).numpy()
         M = train.n_outputs
-        params = {k: v.detach().clone().requires_grad_(True)
-                  for k, v in self._init_params(xt.shape[1], M, gen).items()}
+        start = init if init is not None else self._init_params(xt.shape[1], M, gen)
+        params = {k: v.detach().to(torch.float32).clone().requires_grad_(True)
+                  for k, v in start.items()}
         for k, v in params.items():
             if v.shape[0] != M:
                 raise RuntimeError(f"parameter {k}: leading axis must be M={M}, got {v.shape}")
@@ -504,7 +570,7 @@ class TorchFeedbackModel(FeedbackModel):
         with torch.no_grad():
             for s in range(0, max(x.shape[0], 1), chunk):
                 out.append(self._forward(params, x[s:s + chunk], g[s:s + chunk], None))
-        y = torch.cat(out).numpy() if out else np.zeros((0, self._n_outputs))
+        y = torch.cat(out).numpy() if out else np.zeros((0, self._dims()[1]))
         return nz.denorm_c(y)
 
     # ------------------------------------------------------------- weights API
@@ -527,13 +593,57 @@ class TorchFeedbackModel(FeedbackModel):
         self._set_state({k: torch.as_tensor(np.asarray(v)) for k, v in weights.items()})
         self._fast = self._build_fast()
 
+    def init_from(self, other: TorchFeedbackModel) -> TorchFeedbackModel:
+        """Take over the weights, normaliser and dimensions of a fitted model.
+
+        For a warm start with other training knobs or another seed:
+        ``PMNN(hidden=..., training=cfg, seed=s).init_from(base)`` followed by
+        ``fit(train, val, warm_start=True)``. ``other`` is left unchanged.
+
+        Parameters
+        ----------
+        other : TorchFeedbackModel
+            A fitted model of the same class and architecture (every
+            :attr:`config` entry except the training knobs, ``seed`` and
+            ``num_threads`` equal).
+
+        Returns
+        -------
+        TorchFeedbackModel
+            ``self``, now fitted (it predicts exactly what ``other`` predicts).
+
+        Raises
+        ------
+        ValueError
+            If ``other`` is of another class or architecture, or unfitted.
+        """
+        if type(other) is not type(self):
+            raise ValueError(f"init_from: got {type(other).__name__}; allowed: "
+                             f"{type(self).__name__}")
+        if not other.is_fitted or other._params is None:
+            raise ValueError("init_from: the source model is not fitted")
+        free = {*TRAINING_FIELDS, "seed", "num_threads"}
+        mine = {k: v for k, v in self._config.items() if k not in free}
+        theirs = {k: v for k, v in other._config.items() if k not in free}
+        differ = sorted(k for k in mine.keys() | theirs.keys()
+                        if k not in mine or k not in theirs
+                        or not np.array_equal(np.asarray(mine[k]), np.asarray(theirs[k])))
+        if differ:
+            raise ValueError(f"init_from: the architectures differ in {differ}")
+        self._n_inputs, self._n_outputs = other._n_inputs, other._n_outputs
+        self._normalizer = other._normalizer
+        self._set_state(other._get_state())
+        self._fast = self._build_fast()
+        self.history = None
+        return self
+
     # ----------------------------------------------------------------- state
     def _get_state(self) -> dict[str, torch.Tensor]:
         assert self._params is not None
         return {k: v.detach().clone().contiguous() for k, v in self._params.items()}
 
     def _set_state(self, state: Mapping[str, torch.Tensor]) -> None:
-        ref = self._init_params(self._net_inputs(), self._n_outputs,
+        ref = self._init_params(self._net_inputs(), self._dims()[1],
                                 torch.Generator().manual_seed(0))
         params = {}
         for k, v in ref.items():

@@ -160,6 +160,9 @@ class PhaseKernelLayer(torch.nn.Module):
         N, used only when the kernels are defaulted or to check them.
     """
 
+    centers: torch.Tensor  # registered buffers, (N,)
+    widths: torch.Tensor
+
     def __init__(
         self,
         centers: np.ndarray | None = None,

@@ -23,7 +23,8 @@ from typing import Any
 import numpy as np
 import torch
 
-from ._checks import check_int, check_layers
+from asm_envs._checks import check_int, check_layers
+
 from .model import TorchFeedbackModel
 from .phase import check_kernels, default_kernels, phase_kernels
 from .training import TrainingConfig
@@ -131,7 +132,8 @@ class PMNN(TorchFeedbackModel):
     # -------------------------------------------------------------- inference
     def _build_fast(self) -> dict[str, Any]:
         nz = self._require_fitted()
-        P = {k: v.detach().double().numpy().copy() for k, v in self._params.items()}
+        P = {k: v.detach().double().numpy().copy()
+             for k, v in self._fitted(self._params).items()}
         layers = []
         for i in range(len(self.hidden)):
             layers.append([P[f"W{i}"], P[f"b{i}"]])

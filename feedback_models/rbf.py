@@ -37,7 +37,8 @@ from typing import Any
 import numpy as np
 import torch
 
-from ._checks import check_float, check_int, check_layers
+from asm_envs._checks import check_finite, check_int, check_layers, fail
+
 from .data import EvalRecord, SupervisedSet, TrainingHistory
 from .metrics import nmse
 from .model import FeedbackModel, Monitor
@@ -159,10 +160,14 @@ def fit_phase_linear_ridge(
 
 
 def _check_ridge(ridge: Any) -> tuple[float, ...]:
-    vals = (ridge,) if isinstance(ridge, int | float | np.floating) else tuple(ridge)
+    allowed = "a float >= 0 or a non-empty sequence of them"
+    try:
+        vals = (ridge,) if isinstance(ridge, int | float | np.floating) else tuple(ridge)
+    except TypeError:
+        raise fail("ridge", ridge, allowed) from None
     if len(vals) == 0:
-        raise ValueError("ridge: expected a float or a non-empty sequence of floats >= 0")
-    return tuple(check_float("ridge", v, 0.0) for v in vals)
+        raise fail("ridge", ridge, allowed)
+    return tuple(check_finite("ridge", v, low=0.0) for v in vals)
 
 
 # ------------------------------------------------------------------ base class
@@ -180,7 +185,7 @@ class _PhaseLinearModel(FeedbackModel):
     def __init__(self, config: dict[str, Any], *, variance: float, ridge: Any, n_phase: int,
                  centers: np.ndarray | None, widths: np.ndarray | None, seed: int,
                  num_threads: int | None) -> None:
-        self.variance = check_float("variance", variance, 0.0, 1.0, lo_open=True)
+        self.variance = check_finite("variance", variance, low=0.0, high=1.0, low_open=True)
         self.ridge = _check_ridge(ridge)
         self.n_phase = check_int("n_phase", n_phase, 1)
         if centers is None and widths is None:
@@ -225,17 +230,17 @@ class _PhaseLinearModel(FeedbackModel):
 
     # --------------------------------------------------------------- helpers
     def _G(self, p: np.ndarray, u: np.ndarray) -> np.ndarray:
-        nz = self._normalizer
+        nz = self._require_fitted()
         return phase_kernels_np(p, nz.norm_u(u), self.centers, self.widths)
 
     def _latent(self, dS: np.ndarray) -> np.ndarray:
-        z = self._encode(self._normalizer.norm_x(dS))
-        return (z - self._z_mean) / self._z_std
+        z = self._encode(self._require_fitted().norm_x(dS))
+        return (z - self._fitted(self._z_mean)) / self._fitted(self._z_std)
 
     # ---------------------------------------------------------------- fitting
     def _fit(self, train: SupervisedSet, val: SupervisedSet,
              monitor: Monitor | None) -> TrainingHistory:
-        nz = self._normalizer
+        nz = self._require_fitted()
         extra = self._fit_encoder(nz.norm_x(train.dS), nz.norm_x(val.dS))
         z_tr = self._encode(nz.norm_x(train.dS))
         # Standardise the code so one relative ridge grid suits every encoder.
@@ -270,14 +275,15 @@ class _PhaseLinearModel(FeedbackModel):
         nz = self._require_fitted()
         z = self._latent(dS)
         G = self._G(p, u)
-        a = np.einsum("mjk,nk->nmj", self._W, z) + self._b  # (n, M, N)
+        a = (np.einsum("mjk,nk->nmj", self._fitted(self._W), z)
+             + self._fitted(self._b))  # (n, M, N)
         return nz.denorm_c(np.einsum("nj,nmj->nm", G, a))
 
     def _build_fast(self) -> dict[str, Any]:
         nz = self._require_fitted()
         # Fold the code standardisation and the output / u scales into the head.
-        W = self._W / self._z_std
-        b = self._b - W @ self._z_mean
+        W = self._fitted(self._W) / self._fitted(self._z_std)
+        b = self._fitted(self._b) - W @ self._fitted(self._z_mean)
         k = (nz.c_scale / nz.u_scale)
         return {"enc": self._fast_encoder(), "W": np.ascontiguousarray(W * k[:, None, None]),
                 "b": b * k[:, None], "c": self.centers, "h": self.widths}
@@ -310,9 +316,7 @@ class _PhaseLinearModel(FeedbackModel):
     def phase_linear_weights(self) -> tuple[np.ndarray, np.ndarray]:
         """``W`` (M, N, k) and ``b`` (M, N) of the phase-modulated linear layer
         (acting on the standardised latent code)."""
-        if self._W is None:
-            raise RuntimeError(f"{type(self).__name__}: call fit() or load() first")
-        return self._W.copy(), self._b.copy()
+        return self._fitted(self._W).copy(), self._fitted(self._b).copy()
 
     # ----------------------------------------------------------------- state
     def _get_state(self) -> dict[str, torch.Tensor]:
@@ -402,12 +406,12 @@ class PCARBF(_PhaseLinearModel):
         return {"explained_variance_ratio": self.explained_variance_ratio}
 
     def _encode(self, x_n: np.ndarray) -> np.ndarray:
-        pca = self._pca
+        pca = self._fitted(self._pca)
         # Whitened scores: unit variance per component, so the ridge is isotropic.
         return (x_n - pca["mean"]) @ pca["components"].T / pca["scales"]
 
     def _fast_encoder(self) -> dict[str, Any]:
-        nz, pca = self._normalizer, self._pca
+        nz, pca = self._require_fitted(), self._fitted(self._pca)
         A = pca["components"] / nz.x_std / pca["scales"][:, None]  # (k, D) on raw dS
         a0 = -A @ nz.x_mean - pca["components"] @ pca["mean"] / pca["scales"]
         return {"A": np.ascontiguousarray(A), "a0": a0}
@@ -416,7 +420,8 @@ class PCARBF(_PhaseLinearModel):
         return fast["A"] @ x + fast["a0"]
 
     def _encoder_state(self) -> dict[str, torch.Tensor]:
-        return {k: torch.from_numpy(np.array(self._pca[k], dtype=np.float64))
+        pca = self._fitted(self._pca)
+        return {k: torch.from_numpy(np.array(pca[k], dtype=np.float64))
                 for k in ("mean", "components", "scales")}
 
     def _set_encoder_state(self, state: Mapping[str, torch.Tensor]) -> None:
@@ -581,25 +586,26 @@ class AutoencoderRBF(_PhaseLinearModel):
                                 "best_step": best_step, "stop_reason": reason}}
 
     def _encode(self, x_n: np.ndarray) -> np.ndarray:
-        P = {k: v.double() for k, v in self._ae.items()}
+        P = {k: v.double() for k, v in self._fitted(self._ae).items()}
         with torch.no_grad():
             return self._enc_t(P, torch.from_numpy(np.ascontiguousarray(x_n))).numpy()
 
     def reconstruct(self, dS: np.ndarray) -> np.ndarray:
         """Autoencoder reconstruction of ``dS`` (n, D), in the original units."""
         nz = self._require_fitted()
-        P = {k: v.double() for k, v in self._ae.items()}
+        P = {k: v.double() for k, v in self._fitted(self._ae).items()}
         x = torch.from_numpy(np.ascontiguousarray(nz.norm_x(np.asarray(dS, dtype=np.float64))))
         with torch.no_grad():
             y = self._dec_t(P, self._enc_t(P, x)).numpy()
         return y * nz.x_std + nz.x_mean
 
     def _fast_encoder(self) -> dict[str, Any]:
-        nz = self._normalizer
+        nz = self._require_fitted()
         layers = []
+        ae = self._fitted(self._ae)
         for i in range(self._n_layers()):
-            W = self._ae[f"eW{i}"].double().numpy().copy()
-            b = self._ae[f"eb{i}"].double().numpy().copy()
+            W = ae[f"eW{i}"].double().numpy().copy()
+            b = ae[f"eb{i}"].double().numpy().copy()
             if i == 0:
                 W = W / nz.x_std
                 b = b - W @ nz.x_mean
@@ -613,10 +619,11 @@ class AutoencoderRBF(_PhaseLinearModel):
         return h
 
     def _encoder_state(self) -> dict[str, torch.Tensor]:
-        return {k: v.detach().clone() for k, v in self._ae.items()}
+        return {k: v.detach().clone() for k, v in self._fitted(self._ae).items()}
 
     def _set_encoder_state(self, state: Mapping[str, torch.Tensor]) -> None:
-        ref = self._init_ae(self._n_inputs, self.n_components, torch.Generator().manual_seed(0))
+        ref = self._init_ae(self._dims()[0], self._fitted(self.n_components),
+                            torch.Generator().manual_seed(0))
         ae = {}
         for k, v in ref.items():
             if k not in state:

@@ -20,7 +20,7 @@ from typing import Any
 
 import torch
 
-from ._checks import check_float, check_int
+from asm_envs._checks import check_finite, check_int, fail
 
 __all__ = [
     "TRAINING_FIELDS",
@@ -76,15 +76,16 @@ class TrainingConfig:
 
     def __post_init__(self) -> None:
         checked = {
-            "dropout": check_float("dropout", self.dropout, 0.0, 1.0, hi_open=True),
-            "lr": check_float("lr", self.lr, 0.0, lo_open=True),
+            "dropout": check_finite("dropout", self.dropout, low=0.0, high=1.0, high_open=True),
+            "lr": check_finite("lr", self.lr, low=0.0, low_open=True),
             "batch_size": check_int("batch_size", self.batch_size, 1),
             "max_steps": check_int("max_steps", self.max_steps, 0),
             "eval_every": check_int("eval_every", self.eval_every, 1),
             "patience": check_int("patience", self.patience, 1),
-            "min_delta": check_float("min_delta", self.min_delta, 0.0),
-            "rms_alpha": check_float("rms_alpha", self.rms_alpha, 0.0, 1.0, hi_open=True),
-            "rms_eps": check_float("rms_eps", self.rms_eps, 0.0, lo_open=True),
+            "min_delta": check_finite("min_delta", self.min_delta, low=0.0),
+            "rms_alpha": check_finite("rms_alpha", self.rms_alpha, low=0.0, high=1.0,
+                                      high_open=True),
+            "rms_eps": check_finite("rms_eps", self.rms_eps, low=0.0, low_open=True),
         }
         for name, value in checked.items():
             object.__setattr__(self, name, value)  # plain int / float, not NumPy scalars
@@ -120,10 +121,10 @@ def resolve_training(training: TrainingConfig | None,
     """
     if training is None:
         if default is None:
-            raise ValueError("training: this family has no default TrainingConfig; pass one")
+            raise fail("training", None, "a TrainingConfig (this family has no default)")
         return default
     if not isinstance(training, TrainingConfig):
-        raise ValueError(f"training: expected a TrainingConfig, got {training!r}")
+        raise fail("training", training, "a TrainingConfig")
     return training
 
 

@@ -18,7 +18,9 @@ fitted_model
 
 from __future__ import annotations
 
+import copy
 import functools
+import importlib
 import os
 import select
 import shutil
@@ -27,16 +29,22 @@ import sys
 from collections.abc import Callable, Iterator
 from pathlib import Path
 from types import ModuleType
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pytest
+
+if TYPE_CHECKING:
+    from feedback_models import SupervisedSet
 
 # Must be set before mujoco creates a GL context; the Makefile sets it too.
 os.environ.setdefault("MUJOCO_GL", "egl")
 os.environ.setdefault("PYOPENGL_PLATFORM", os.environ["MUJOCO_GL"])
 
 ROOT = Path(__file__).resolve().parents[1]
+# The scripts are top-level modules, as when run as ``python scripts/NAME.py`` (Python
+# puts a script's folder first on sys.path): a test imports one by name.
+sys.path.insert(0, str(ROOT / "scripts"))
 
 # ---------------------------------------------------------------- rendering
 _GL_PROBE = """
@@ -145,9 +153,7 @@ def load_script() -> Callable[[str], ModuleType]:
     callable
         ``load_script(name) -> module`` of ``scripts/{name}.py``.
     """
-    from script_loader import load_script as loader  # the one implementation
-
-    return loader
+    return importlib.import_module
 
 
 @pytest.fixture
@@ -170,6 +176,11 @@ def fitted_dmps() -> tuple[Any, Any, float]:
 
 
 def _fitted_model(seed: int = 0) -> Any:
+    return copy.deepcopy(_fit_model(seed))  # a private copy: a test may change its weights
+
+
+@functools.cache
+def _fit_model(seed: int) -> Any:
     from feedback_models import PCARBF, SupervisedSet
 
     rng = np.random.default_rng(seed)
@@ -196,3 +207,110 @@ def fitted_model() -> Callable[..., Any]:
         electrode's ``dS`` and vanishes with the phase velocity ``u``.
     """
     return _fitted_model
+
+
+# ------------------------------------------------- synthetic feedback-model data
+# Plain functions, not fixtures: the data depend on arguments, and module-level
+# constants of the feedback-model tests (e.g. their kernels) are built from them.
+# Test files import them with ``from conftest import ...``.
+# The 2nd-order canonical system (eq. CanonicalSystem) with tau = 1: critically damped,
+# p(t) = (1 + w t) exp(-w t), w = a_u / 2 = 12.5, and u = tau * dp/dt.
+OMEGA = 12.5
+T_END = 0.6  # p(0.6) ~ 4e-3: the primitive is essentially over
+
+
+def canonical(t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(p, u) of the analytic canonical system at times t (tau = 1)."""
+    e = np.exp(-OMEGA * t)
+    return (1.0 + OMEGA * t) * e, -(OMEGA**2) * t * e
+
+
+def make_kernels(n: int = 25) -> tuple[np.ndarray, np.ndarray]:
+    """DMP-style test kernels: centres equally spaced in time, widths from neighbour spacing.
+
+    These stand in for ``asm_envs.dmp.CanonicalSystem``'s kernels, which the tests
+    compare against separately when that module exists.
+    """
+    c, _ = canonical(np.linspace(0.0, 0.5, n))
+    d = np.abs(np.diff(c))
+    h = 1.0 / np.r_[d, d[-1]] ** 2
+    return c, h
+
+
+def phase_samples(n: int, rng: np.random.Generator) -> tuple[np.ndarray, ...]:
+    """Random times along a primitive and their (t, p, u)."""
+    t = rng.uniform(0.0, T_END, n)
+    p, u = canonical(t)
+    return t, p, u
+
+
+def ambiguous_task(n: int, rng: np.random.Generator, D: int = 8) -> SupervisedSet:
+    """The paper's argument for PMNN, as data: the same dS maps to different C at
+    different phases.
+
+    ``C = u (a(t) - kappa) (v . dS)`` with ``a(t) = cos(2 pi t / T)`` and ``kappa``
+    chosen so that ``E[u (a - kappa)] = 0``. ``dS`` is independent of the phase, so
+    the best phase-blind predictor ``E[C | dS]`` is 0 and any FFNN on dS alone scores
+    NMSE ~ 1, while the target is exactly of the phase-modulated form.
+    """
+    t, p, u = phase_samples(n, rng)
+    x = rng.normal(size=(n, D))
+    v = np.linspace(1.0, -1.0, D)
+    a = np.cos(2 * np.pi * t / T_END)
+    # kappa from the exact time average (uniform t), not the sample, for a clean task.
+    tt = np.linspace(0.0, T_END, 200001)
+    _, uu = canonical(tt)
+    kappa = np.mean(uu * np.cos(2 * np.pi * tt / T_END)) / np.mean(uu)
+    C = (u * (a - kappa) * (x @ v))[:, None]
+    from feedback_models import SupervisedSet  # torch only where the data are needed
+
+    return SupervisedSet(x, p, u, C)
+
+
+def split(s: SupervisedSet, fractions: tuple[float, float] = (0.8, 0.1)):
+    """Contiguous train / val / test split of an i.i.d. set."""
+    n = s.n
+    a = int(fractions[0] * n)
+    b = a + int(fractions[1] * n)
+    return s.subset(slice(0, a)), s.subset(slice(a, b)), s.subset(slice(b, n))
+
+
+def random_set(n: int, rng: np.random.Generator, D: int = 6, M: int = 2,
+               c_offset: float = 3.0) -> SupervisedSet:
+    """Unstructured data with a non-zero target mean (so a bias-ful de-normalisation
+    would show up as C != 0 at u = 0)."""
+    from feedback_models import SupervisedSet
+
+    _, p, u = phase_samples(n, rng)
+    return SupervisedSet(rng.normal(size=(n, D)) * 5 + 1, p, u,
+                         c_offset + rng.normal(size=(n, M)))
+
+
+# ------------------------------------------------------------ synthetic dataset records
+def make_demo_record(rng: np.random.Generator, roll_deg: float, setting_index: int,
+                     trial: int) -> Any:
+    """A small, schema-valid :class:`~asm_envs.datasets.DemoRecord` of random numbers:
+    90 pose samples, 30 tactile samples, 5-11 pairs per primitive."""
+    from asm_envs.datasets.hdf5 import DemoRecord, PrimitivePairs, demo_id_for
+    from asm_envs.demos.records import METRIC_NAMES
+
+    n, m = 90, 30
+    prims = {}
+    for i in (1, 2, 3):
+        k = int(rng.integers(5, 12))
+        t = np.arange(k) * 0.01
+        prims[i] = PrimitivePairs(t=t, p=np.exp(-t), u=-t * np.exp(-t),
+                                  dS=rng.normal(size=(k, 38)),
+                                  C_target=rng.normal(size=(k, 3)))
+    pose = rng.normal(size=(n, 7))
+    pose[:, 3:] /= np.linalg.norm(pose[:, 3:], axis=1, keepdims=True)  # unit quaternions
+    raw = {
+        "t_pose": np.arange(n) / 300.0,
+        "pose": pose,
+        "t_tactile": np.arange(m) / 100.0,
+        "tactile": rng.integers(0, 4096, size=(m, 38)).astype(np.int32),
+        "segments": np.array([0, 30, 60, n]),
+        "metrics": rng.random((n, len(METRIC_NAMES))),
+    }
+    return DemoRecord(demo_id_for(setting_index, trial), roll_deg, trial, setting_index,
+                      int(rng.integers(1e9)), raw, prims)

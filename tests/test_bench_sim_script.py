@@ -10,10 +10,8 @@ from __future__ import annotations
 import json
 import math
 
-from script_loader import load_script
 
-
-def test_tiny_run_writes_consistent_results(tmp_path, capsys):
+def test_tiny_run_writes_consistent_results(tmp_path, capsys, load_script):
     rc = load_script("bench_sim").main(["--out", str(tmp_path), "--episodes", "1",
                                         "--blocks", "2", "--block-steps", "10"])
     assert rc == 0
@@ -31,7 +29,8 @@ def test_tiny_run_writes_consistent_results(tmp_path, capsys):
     assert "physics_bound_rtf" in capsys.readouterr().out
 
 
-def test_cost_study_labels_the_bound_and_leaves_the_default_scene_alone(tmp_path):
+def test_cost_study_labels_the_bound_and_leaves_the_default_scene_alone(tmp_path,
+                                                                          load_script):
     mod = load_script("study_sim_cost")
     rc = mod.main(["--out", str(tmp_path), "--episodes", "1", "--variants", "base",
                    "welded_tool", "--no-progress"])

@@ -15,7 +15,6 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
-from script_loader import load_script
 
 from asm_envs.calibration import CHANNEL_NAMES
 from asm_envs.calibration.dataset_stats import (
@@ -214,7 +213,7 @@ def test_compare_rows_cover_the_table(real):
 
 # ---------------------------------------------------------------------------- scripts
 @pytest.fixture(scope="module")
-def tiny_dataset(tmp_path_factory):
+def tiny_dataset(tmp_path_factory, load_script):
     out = tmp_path_factory.mktemp("calib_tiny")
     rc = load_script("collect_demos").main(
         ["--settings-deg", "2.5", "5", "--demos-per-setting", "2", "--out", str(out),
@@ -224,7 +223,7 @@ def tiny_dataset(tmp_path_factory):
 
 
 # About 10 s with the dataset (4 simulated demos), so not marked slow.
-def test_calibrate_script_end_to_end(tiny_dataset, tmp_path, capsys):
+def test_calibrate_script_end_to_end(tiny_dataset, tmp_path, capsys, load_script):
     mod = load_script("calibrate_tactile")
     out = tmp_path / "cal"
     assert mod.main(["--out", str(out), "--dataset", str(tiny_dataset)]) == 0
@@ -248,7 +247,7 @@ def test_calibrate_script_end_to_end(tiny_dataset, tmp_path, capsys):
     assert rows == doc["rows"]
 
 
-def test_missing_dataset_is_a_clear_error(tmp_path, capsys, monkeypatch):
+def test_missing_dataset_is_a_clear_error(tmp_path, capsys, monkeypatch, load_script):
     mod = load_script("calibrate_tactile")
     rc = mod.main(["--out", str(tmp_path / "out"), "--dataset", str(tmp_path / "nope.h5")])
     assert rc == 2
@@ -272,7 +271,7 @@ def test_dataset_stats_does_not_import_the_demos_or_datasets_package():
     assert out == "False"
 
 
-def test_fit_distance_is_smallest_at_the_real_table_and_grows_away_from_it():
+def test_fit_distance_is_smallest_at_the_real_table_and_grows_away_from_it(load_script):
     fit = load_script("fit_tactile")
     real = fit.real_statistics()
     # at the real table only the band terms remain (the real trial's one-demo PCA needs 10
@@ -293,7 +292,7 @@ def test_fit_distance_is_smallest_at_the_real_table_and_grows_away_from_it():
     assert fit.distance(wide, real) > base + 1.0
 
 
-def test_fit_script_rejects_bad_arguments(capsys):
+def test_fit_script_rejects_bad_arguments(capsys, load_script):
     fit = load_script("fit_tactile")
     with pytest.raises(SystemExit) as exc:
         fit.main(["--iterations", "0"])

@@ -44,9 +44,8 @@ def test_evaluate_closed_loop_writes_tables_figures_and_latency(tmp_path, fitted
     assert "| pmnn | 10 |" in (out / "table.md").read_text()
 
 
-def test_side_by_side_video_takes_env_kwargs(tmp_path, fitted_model):
+def test_side_by_side_video_takes_env_kwargs(tmp_path, fitted_model, load_script):
     import imageio.v2 as imageio
-    from script_loader import load_script
 
     env = gym.make("asm_envs/TiltBoardScraping-v0")
     try:

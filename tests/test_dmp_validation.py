@@ -20,7 +20,8 @@ def good_quats(T=200):
 def test_nan_in_demos():
     y = good_demo()
     y[10, 1] = np.nan
-    with pytest.raises(ValueError, match=r"demos\[0\].*finite"):
+    with pytest.raises(ValueError,
+                       match=r"^demos\[0\]\[10, 1\]=nan is out of range; allowed: finite"):
         DMP(3).fit(y, 0.01)
     q = good_quats()
     q[5, 0] = np.inf
@@ -29,7 +30,8 @@ def test_nan_in_demos():
 
 
 def test_mismatched_shapes():
-    with pytest.raises(ValueError, match=r"demos\[0\].*3 columns"):
+    with pytest.raises(ValueError,
+                       match=r"^demos\[0\]\.shape=\(100, 2\) is out of range; allowed: \(T, 3\)"):
         DMP(3).fit(np.zeros((100, 2)), 0.01)
     with pytest.raises(ValueError, match=r"demos\[1\]"):
         DMP(3).fit([good_demo(), np.zeros((100, 2))], 0.01)
@@ -53,7 +55,7 @@ def test_tau_and_dt():
             dmp.rollout(tau=bad)
     with pytest.raises(ValueError, match="dt"):
         dmp.rollout(dt=-0.1)
-    with pytest.raises(ValueError, match="dt must be <"):
+    with pytest.raises(ValueError, match=r"^dt=0\.05 is out of range; allowed: < tau"):
         dmp.rollout(tau=0.1, dt=0.05)
     with pytest.raises(ValueError, match="tau"):
         rollout_batch(dmp, 100, 0.01, tau=np.array([1.0, -1.0]))
@@ -72,7 +74,7 @@ def test_n_basis():
 def test_non_unit_quaternions():
     q = good_quats()
     q[50] *= 1.01
-    with pytest.raises(ValueError, match=r"unit quaternions.*1\.01"):
+    with pytest.raises(ValueError, match=r"^\|demos\[0\]\[50\]\|=1\.01.*allowed: unit quaternions"):
         QuaternionDMP().fit(q, 0.01)
     with pytest.raises(ValueError, match="goal"):
         QuaternionDMP().fit(good_quats(), 0.01).rollout(goal=np.array([2.0, 0, 0, 0]))
@@ -80,12 +82,13 @@ def test_non_unit_quaternions():
     q = good_quats() * (1 + 1e-5)
     QuaternionDMP().fit(q, 0.01)
     np.testing.assert_allclose(np.linalg.norm(quat_normalize(q), axis=1), 1.0)
-    with pytest.raises(ValueError, match="4 columns"):
+    with pytest.raises(ValueError, match=r"allowed: \(T, 4\)"):
         QuaternionDMP().fit(np.ones((100, 3)), 0.01)
 
 
 def test_too_short_demo():
-    with pytest.raises(ValueError, match="at least 20 samples"):
+    with pytest.raises(ValueError,
+                       match=r"^len\(demos\[0\]\)=10 is out of range; allowed: >= 20 samples"):
         DMP(3).fit(good_demo(10), 0.01)
     with pytest.raises(ValueError, match="at least"):
         DMP(3).coupling_target(good_demo(2), 0.01)

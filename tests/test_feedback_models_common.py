@@ -1,9 +1,5 @@
-"""Shared synthetic-data helpers for the feedback-model tests, plus tests of the data
-container, the NMSE metric and the normaliser.
-
-The helpers are imported by the other ``test_feedback_models_*`` modules (pytest puts
-``tests/`` on ``sys.path``); they are not fixtures because the data depend on arguments.
-"""
+"""The feedback-model data container, the NMSE metric and the normaliser, and the
+synthetic-phase helper of ``conftest`` that the other feedback-model tests rely on."""
 
 from __future__ import annotations
 
@@ -11,80 +7,12 @@ import dataclasses
 
 import numpy as np
 import pytest
+from conftest import T_END, canonical
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 from feedback_models import Normalizer, SupervisedSet, nmse
-
-# Canonical system of DESIGN.md "Formulation" with tau = 1: critically damped,
-# p(t) = (1 + w t) exp(-w t), w = a_u / 2 = 12.5, and u = tau * dp/dt.
-OMEGA = 12.5
-T_END = 0.6  # p(0.6) ~ 4e-3: the primitive is essentially over
-
-
-def canonical(t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(p, u) of the analytic canonical system at times t (tau = 1)."""
-    e = np.exp(-OMEGA * t)
-    return (1.0 + OMEGA * t) * e, -(OMEGA**2) * t * e
-
-
-def make_kernels(n: int = 25) -> tuple[np.ndarray, np.ndarray]:
-    """DMP-style test kernels: centres equally spaced in time, widths from neighbour spacing.
-
-    These stand in for ``asm_envs.dmp.CanonicalSystem``'s kernels, which the tests
-    compare against separately when that module exists.
-    """
-    c, _ = canonical(np.linspace(0.0, 0.5, n))
-    d = np.abs(np.diff(c))
-    h = 1.0 / np.r_[d, d[-1]] ** 2
-    return c, h
-
-
-def phase_samples(n: int, rng: np.random.Generator) -> tuple[np.ndarray, ...]:
-    """Random times along a primitive and their (t, p, u)."""
-    t = rng.uniform(0.0, T_END, n)
-    p, u = canonical(t)
-    return t, p, u
-
-
-def ambiguous_task(n: int, rng: np.random.Generator, D: int = 8) -> SupervisedSet:
-    """The paper's argument for PMNN, as data: the same dS maps to different C at
-    different phases.
-
-    ``C = u (a(t) - kappa) (v . dS)`` with ``a(t) = cos(2 pi t / T)`` and ``kappa``
-    chosen so that ``E[u (a - kappa)] = 0``. ``dS`` is independent of the phase, so
-    the best phase-blind predictor ``E[C | dS]`` is 0 and any FFNN on dS alone scores
-    NMSE ~ 1, while the target is exactly of the phase-modulated form.
-    """
-    t, p, u = phase_samples(n, rng)
-    x = rng.normal(size=(n, D))
-    v = np.linspace(1.0, -1.0, D)
-    a = np.cos(2 * np.pi * t / T_END)
-    # kappa from the exact time average (uniform t), not the sample, for a clean task.
-    tt = np.linspace(0.0, T_END, 200001)
-    _, uu = canonical(tt)
-    kappa = np.mean(uu * np.cos(2 * np.pi * tt / T_END)) / np.mean(uu)
-    C = (u * (a - kappa) * (x @ v))[:, None]
-    return SupervisedSet(x, p, u, C)
-
-
-def split(s: SupervisedSet, fractions: tuple[float, float] = (0.8, 0.1)):
-    """Contiguous train / val / test split of an i.i.d. set."""
-    n = s.n
-    a = int(fractions[0] * n)
-    b = a + int(fractions[1] * n)
-    return s.subset(slice(0, a)), s.subset(slice(a, b)), s.subset(slice(b, n))
-
-
-def random_set(n: int, rng: np.random.Generator, D: int = 6, M: int = 2,
-               c_offset: float = 3.0) -> SupervisedSet:
-    """Unstructured data with a non-zero target mean (so a bias-ful de-normalisation
-    would show up as C != 0 at u = 0)."""
-    _, p, u = phase_samples(n, rng)
-    return SupervisedSet(rng.normal(size=(n, D)) * 5 + 1, p, u,
-                         c_offset + rng.normal(size=(n, M)))
-
 
 # ----------------------------------------------------------------- SupervisedSet
 
@@ -113,7 +41,7 @@ def _good(n: int = 5, D: int = 4, M: int = 2) -> dict[str, np.ndarray]:
 def test_supervised_set_errors_name_the_field(field, value):
     kw = _good()
     kw[field] = value
-    with pytest.raises(ValueError, match=rf"^{field}:"):
+    with pytest.raises(ValueError, match=rf"^{field}\b.*; allowed: "):
         SupervisedSet(**kw)
 
 
@@ -189,7 +117,8 @@ def test_normalizer_scale_only_vs_centred():
 
 
 def test_canonical_helper_solves_the_ode():
-    """The helper the other tests rely on is the canonical system of DESIGN.md."""
+    """The helper the other tests rely on solves the 2nd-order canonical system
+    (eq. CanonicalSystem of the paper, alpha_u = 25, beta_u = alpha_u / 4)."""
     t = np.linspace(0.01, T_END, 7)
     p, u = canonical(t)
     h = 1e-6

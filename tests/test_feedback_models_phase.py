@@ -6,9 +6,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
+from conftest import make_kernels
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from test_feedback_models_common import make_kernels
 
 from feedback_models import PhaseKernelLayer, phase_kernels, phase_kernels_np
 from feedback_models.phase import check_kernels

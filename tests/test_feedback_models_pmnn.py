@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
-from test_feedback_models_common import (
+from conftest import (
     ambiguous_task,
     make_kernels,
     phase_samples,
@@ -310,18 +310,18 @@ def test_predict_input_errors_name_the_argument():
     with pytest.raises(RuntimeError, match="fit"):
         model.predict(data.dS, data.p, data.u)
     model.fit(data, data)
-    with pytest.raises(ValueError, match=r"^dS:"):
+    with pytest.raises(ValueError, match=r"^dS\.shape=.*allowed"):
         model.predict(data.dS[:, :3], data.p, data.u)
-    with pytest.raises(ValueError, match=r"^u:"):
+    with pytest.raises(ValueError, match=r"^u\.shape=.*allowed"):
         model.predict(data.dS, data.p, data.u[:-1])
-    with pytest.raises(ValueError, match=r"^p:"):
+    with pytest.raises(ValueError, match=r"^p=.*allowed: finite"):
         model.predict(data.dS, np.full(100, np.nan), data.u)
-    with pytest.raises(ValueError, match=r"^dS:"):
+    with pytest.raises(ValueError, match=r"^dS\.shape=.*allowed"):
         model.predict_one(data.dS[0, :3], 0.5, -1.0)
     with pytest.raises(ValueError, match="finite"):
         model.predict_one(data.dS[0], np.nan, -1.0)
     other = SupervisedSet(data.dS[:, :3], data.p, data.u, data.C)
-    with pytest.raises(ValueError, match=r"^val.dS:"):
+    with pytest.raises(ValueError, match=r"^val\.dS\.shape=.*like train\.dS"):
         model.fit(data, other)
 
 
@@ -340,7 +340,7 @@ def test_bad_kwargs_name_the_parameter(kw, name):
     if "n_phase" in kw:
         kw.update(centers=None, widths=None)
         kw["centers"], kw["widths"] = np.zeros(1), np.ones(1)
-    with pytest.raises(ValueError, match=rf"^{name}:"):
+    with pytest.raises(ValueError, match=rf"^{name}="):
         PMNN(**kw)
 
 
@@ -360,7 +360,7 @@ def test_bad_kwargs_name_the_parameter(kw, name):
     ],
 )
 def test_bad_training_knobs_name_the_parameter(kw, name):
-    with pytest.raises(ValueError, match=rf"^{name}:"):
+    with pytest.raises(ValueError, match=rf"^{name}="):
         TrainingConfig(**kw)
 
 
@@ -376,3 +376,103 @@ def test_training_config_is_shared_and_flattened_into_the_config():
         rebuilt = type(model).from_config(model.config)
         assert rebuilt.training == cfg and rebuilt.config.keys() == model.config.keys()
     assert PMNN.default_training == TrainingConfig()
+
+
+# ------------------------------------------------------------------ warm start
+
+
+def _scaled(s: SupervisedSet, k: float) -> SupervisedSet:
+    """``s`` with dS and C scaled by ``k`` (a fresh fit would get another normaliser)."""
+    return SupervisedSet(s.dS * k, s.p, s.u, s.C * k)
+
+
+@pytest.mark.parametrize("family", ["pmnn", "ffnn"])
+def test_warm_start_continues_from_the_weights_and_keeps_the_normaliser(family):
+    rng = np.random.default_rng(11)
+    train, val, _ = split(ambiguous_task(1500, rng))
+    make = (lambda **kw: _pmnn(hidden=(16,), **kw)) if family == "pmnn" else \
+        (lambda **kw: FFNN(hidden=(16,), phase_inputs=True, **kw))
+    cfg = TrainingConfig(lr=3e-3, max_steps=200, eval_every=20, patience=50)
+    model = make(training=cfg, num_threads=1, seed=0)
+    model.fit(train, val)
+    nz, before = model.normalizer, model.get_weights()
+    # New data on another scale: a fresh fit would refit the normaliser to it.
+    train2, val2 = _scaled(train, 3.0), _scaled(val, 3.0)
+    fresh = make(training=cfg, num_threads=1, seed=1)
+    fresh.fit(train2, val2)
+    assert not np.allclose(fresh.normalizer.x_std, nz.x_std)
+    score0 = model.score(val2)
+    h = model.fit(train2, val2, warm_start=True)
+    assert model.normalizer is nz
+    # step 0 scores the kept weights: the same function as before the call
+    np.testing.assert_allclose(h.val_nmse[0], score0, rtol=1e-5)
+    assert np.all(h.best_val_nmse <= h.val_nmse[0])
+    np.testing.assert_allclose(model.score(val2), h.best_val_nmse, rtol=1e-4)
+    after = model.get_weights()
+    assert any(not np.array_equal(before[k], after[k]) for k in before)  # it trained
+    assert model.history is h
+
+
+def test_warm_start_is_seeded_and_equals_a_continued_copy():
+    rng = np.random.default_rng(12)
+    train, val, _ = split(ambiguous_task(1200, rng))
+    cfg = TrainingConfig(lr=3e-3, max_steps=100, eval_every=20)
+    base = _pmnn(hidden=(8,), training=cfg, num_threads=1, seed=0)
+    base.fit(train, val)
+    ref = base.predict(val.dS, val.p, val.u)
+    cfg2 = TrainingConfig(lr=1e-3, max_steps=80, eval_every=10, dropout=0.0)
+    copies = []
+    for _ in range(2):
+        c = _pmnn(hidden=(8,), training=cfg2, num_threads=1, seed=5).init_from(base)
+        assert c.is_fitted and c.normalizer is base.normalizer
+        np.testing.assert_array_equal(c.predict(val.dS, val.p, val.u), ref)
+        c.fit(train, val, warm_start=True)
+        copies.append(c.get_weights())
+    for k in copies[0]:
+        np.testing.assert_array_equal(copies[0][k], copies[1][k])
+    # the source is left unchanged
+    np.testing.assert_array_equal(base.predict(val.dS, val.p, val.u), ref)
+    assert any(not np.array_equal(copies[0][k], base.get_weights()[k]) for k in copies[0])
+
+
+def test_warm_start_restores_the_weights_when_training_raises():
+    rng = np.random.default_rng(13)
+    train, val, _ = split(ambiguous_task(800, rng))
+    model = _pmnn(hidden=(8,), training=TrainingConfig(max_steps=100, eval_every=10),
+                  num_threads=1)
+    model.fit(train, val)
+    ref = model.predict(val.dS, val.p, val.u)
+    ref_one = model.predict_one(val.dS[0], val.p[0], val.u[0])
+
+    def boom(m, rec):
+        if rec.step >= 30:
+            raise KeyboardInterrupt
+        return None
+
+    with pytest.raises(KeyboardInterrupt):
+        model.fit(train, val, monitor=boom, warm_start=True)
+    assert model.is_fitted
+    np.testing.assert_array_equal(model.predict(val.dS, val.p, val.u), ref)
+    np.testing.assert_array_equal(model.predict_one(val.dS[0], val.p[0], val.u[0]), ref_one)
+
+
+def test_warm_start_and_init_from_errors_name_the_problem():
+    from feedback_models import PCARBF
+
+    rng = np.random.default_rng(14)
+    train, val, _ = split(ambiguous_task(600, rng))
+    with pytest.raises(ValueError, match="needs a fitted model"):
+        _pmnn(hidden=(4,), **FAST).fit(train, val, warm_start=True)
+    fitted = _pmnn(hidden=(4,), **FAST)
+    fitted.fit(train, val)
+    wide = SupervisedSet(np.concatenate([train.dS, train.dS], 1), train.p, train.u, train.C)
+    with pytest.raises(ValueError, match="D=16"):
+        fitted.fit(wide, wide, warm_start=True)
+    with pytest.raises(ValueError, match="not supported"):
+        PCARBF().fit(train, val, warm_start=True)
+    with pytest.raises(ValueError, match="hidden"):
+        _pmnn(hidden=(5,), **FAST).init_from(fitted)
+    with pytest.raises(ValueError, match="allowed: PMNN"):
+        _pmnn(hidden=(4,), **FAST).init_from(FFNN(hidden=(4,), **FAST))
+    with pytest.raises(ValueError, match="not fitted"):
+        _pmnn(hidden=(4,), **FAST).init_from(_pmnn(hidden=(4,), **FAST))

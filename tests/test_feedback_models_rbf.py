@@ -8,7 +8,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from test_feedback_models_common import make_kernels, phase_samples, random_set, split
+from conftest import make_kernels, phase_samples, random_set, split
 
 from feedback_models import PCARBF, AutoencoderRBF, SupervisedSet, fit_pca, nmse
 from feedback_models.rbf import fit_phase_linear_ridge, phase_linear_features
@@ -172,5 +172,5 @@ def test_autoencoder_rbf_seeded_reproducible_and_explicit_latent():
     ],
 )
 def test_bad_kwargs_name_the_parameter(cls, kw, name):
-    with pytest.raises(ValueError, match=rf"^{name}:"):
+    with pytest.raises(ValueError, match=rf"^{name}="):
         cls(centers=C25, widths=H25, **kw)

@@ -10,7 +10,6 @@ import sys
 from pathlib import Path
 
 import pytest
-from script_loader import load_script
 
 ROOT = Path(__file__).resolve().parents[1]
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
@@ -69,7 +68,7 @@ def test_quick_pipeline_runs_end_to_end(tmp_path):
     assert not (out / "side_by_side_10deg.gif").exists()
 
 
-def test_missing_script_is_none_and_figures_can_be_turned_off():
+def test_missing_script_is_none_and_figures_can_be_turned_off(load_script):
     mod = load_script("run_pipeline")
     assert mod.load_script("no_such_script_here") is None
     args = mod.parse_args(["--quick", "--no-figures"])

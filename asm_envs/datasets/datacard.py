@@ -307,7 +307,8 @@ def plot_datacard(ds: FeedbackDataset, out_dir: str | Path, *,
     colors = plt.cm.viridis(np.linspace(0.1, 0.9, len(settings)))
     paths = []
 
-    def per_setting(prim: int, roll: float, what: str) -> tuple[list, list]:
+    def per_setting(prim: int, roll: float, what: str
+                    ) -> tuple[list[np.ndarray], list[np.ndarray]]:
         members = [d.primitives[prim] for d in ds.demos if d.roll_deg == roll]
         ts = [p.t for p in members]
         if what == "c":
@@ -341,10 +342,10 @@ def plot_datacard(ds: FeedbackDataset, out_dir: str | Path, *,
         for col, roll in enumerate(settings):
             for row, what in enumerate(("c", "s")):
                 ax = axes[row, col]
-                ts, ys = per_setting(prim, roll, what)
-                for t, y in zip(ts, ys, strict=True):
+                demo_ts, demo_ys = per_setting(prim, roll, what)
+                for t, y in zip(demo_ts, demo_ys, strict=True):
                     ax.plot(t, y, color="tab:blue", lw=0.5, alpha=0.6)
-                _band(ax, *_resample(ts, ys), "tab:blue")
+                _band(ax, *_resample(demo_ts, demo_ys), "tab:blue")
                 if row == 0:
                     ax.set_title(f"({chr(97 + col)}) {roll:g} deg roll")
                 else:

@@ -18,18 +18,21 @@ Minari stores datasets under ``$MINARI_DATASETS_PATH`` (default ``~/.minari/data
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
 
 from asm_envs.datasets.hdf5 import DemoRecord, load_dataset
 from asm_envs.demos.records import METRIC_NAMES
+from asm_envs.envs.scraping import TiltBoardScrapingEnv
 from asm_envs.skills import SkillMemory
 
 ENV_ID = "asm_envs/TiltBoardScraping-v0"
 
 
-def demo_episode(env, demo: DemoRecord, tactile_every: int = 3) -> dict[str, np.ndarray]:
+def demo_episode(env: TiltBoardScrapingEnv, demo: DemoRecord, tactile_every: int = 3
+                 ) -> dict[str, Any]:
     """Observations (T+1), actions (T), rewards (T) of one demo in the env's units.
 
     Parameters
@@ -58,7 +61,7 @@ def demo_episode(env, demo: DemoRecord, tactile_every: int = 3) -> dict[str, np.
     obs = np.stack([
         env.observation_from_tactile(tactile[j], int(prim[j]), int(sample[j])) for j in range(m)
     ])
-    n_act = env.action_space.shape[0]
+    n_act = int(np.prod(env.action_space.shape or ()))  # a Box: its shape is never None
     actions = np.zeros((m - 1, n_act), dtype=np.float32)
     for i in (2, 3):
         if i not in env.coupled_primitives:
@@ -114,6 +117,8 @@ def export_minari(dataset_path: str | Path, name: str, *, skill: SkillMemory | N
     ds = load_dataset(dataset_path)
     env = gym.make(ENV_ID, skill=skill)
     base = env.unwrapped
+    if not isinstance(base, TiltBoardScrapingEnv):
+        raise TypeError(f"{ENV_ID} did not make a TiltBoardScrapingEnv: {type(base).__name__}")
     digest = ds.metadata.get("skill_digest")
     if digest is not None and digest != base.skill.digest():
         raise ValueError(

@@ -22,7 +22,7 @@ try:  # pragma: no cover - depends on the environment
 
     _HAVE_NUMBA = True
 except ImportError:  # pragma: no cover
-    numba = None
+    numba = None  # type: ignore[assignment]
     _HAVE_NUMBA = False
 
 __all__ = ["enabled", "forcing_rows", "pos_rollout_batch", "quat_rollout", "quat_step",

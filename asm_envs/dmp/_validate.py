@@ -1,59 +1,35 @@
 """Input checks shared by the DMP core.
 
-Every check raises :class:`ValueError` naming the parameter, the offending
-value and the allowed range, as required by the project conventions.
+Every check raises :class:`ValueError` in the one format of :mod:`asm_envs._checks`:
+``"{name}={value!r} is out of range; allowed: {allowed}"``.
 """
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import numpy as np
+
+from asm_envs._checks import check_finite, check_int, check_shape, fail
 
 #: Fewest samples a demonstration may have. Forward differences need three
 #: samples for one acceleration; twenty keeps the phase sampling meaningful.
 MIN_DEMO_SAMPLES = 20
 
 
-def _short(value: Any) -> str:
-    """Compact repr of a value for error messages (arrays get summarised)."""
-    if isinstance(value, np.ndarray):
-        if value.size <= 6:
-            return np.array2string(value, precision=6)
-        return f"array(shape={value.shape}, dtype={value.dtype})"
-    return repr(value)
-
-
 def positive_float(name: str, value: Any) -> float:
     """Return ``value`` as a finite float > 0."""
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a finite number > 0, got {_short(value)}") from None
-    if not math.isfinite(v) or v <= 0.0:
-        raise ValueError(f"{name} must be a finite number > 0, got {v!r}")
-    return v
+    return check_finite(name, value, low=0.0, low_open=True)
 
 
 def nonneg_float(name: str, value: Any) -> float:
     """Return ``value`` as a finite float >= 0."""
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a finite number >= 0, got {_short(value)}") from None
-    if not math.isfinite(v) or v < 0.0:
-        raise ValueError(f"{name} must be a finite number >= 0, got {v!r}")
-    return v
+    return check_finite(name, value, low=0.0)
 
 
 def int_at_least(name: str, value: Any, minimum: int) -> int:
     """Return ``value`` as an int >= ``minimum``."""
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
-        raise ValueError(f"{name} must be an integer >= {minimum}, got {_short(value)}")
-    if int(value) < minimum:
-        raise ValueError(f"{name} must be an integer >= {minimum}, got {int(value)}")
-    return int(value)
+    return check_int(name, value, minimum)
 
 
 def finite_array(name: str, value: Any, *, ndim: int | None = None,
@@ -65,20 +41,15 @@ def finite_array(name: str, value: Any, *, ndim: int | None = None,
     try:
         arr = np.asarray(value, dtype=np.float64)
     except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a numeric array, got {_short(value)}") from None
+        raise fail(name, value, "a numeric array", problem="is not numeric") from None
     if ndim is not None and arr.ndim != ndim:
-        raise ValueError(f"{name} must have {ndim} dimension(s), got shape {arr.shape}")
+        raise fail(f"{name}.ndim", arr.ndim, str(ndim))
     if shape is not None:
-        ok = arr.ndim == len(shape) and all(
-            s is None or s == a for s, a in zip(shape, arr.shape, strict=True))
-        if not ok:
-            want = "(" + ", ".join("any" if s is None else str(s) for s in shape) + ")"
-            raise ValueError(f"{name} must have shape {want}, got {arr.shape}")
+        check_shape(name, arr, shape)
     if not np.all(np.isfinite(arr)):
-        bad = np.argwhere(~np.isfinite(arr))[0]
-        raise ValueError(
-            f"{name} must be finite (no NaN/inf); found {arr[tuple(bad)]!r} at index "
-            f"{tuple(int(i) for i in bad)}")
+        bad = tuple(int(i) for i in np.argwhere(~np.isfinite(arr))[0])
+        raise fail(f"{name}[{', '.join(map(str, bad))}]", float(arr[bad]),
+                   "finite values (no NaN or inf)")
     return arr
 
 
@@ -91,14 +62,14 @@ def unit_quaternions(name: str, value: Any, *, tol: float = 1e-3) -> np.ndarray:
     """
     arr = finite_array(name, value)
     if arr.ndim < 1 or arr.shape[-1] != 4:
-        raise ValueError(f"{name} must have shape (..., 4) (w, x, y, z), got {arr.shape}")
+        raise fail(f"{name}.shape", arr.shape, "(..., 4) quaternions (w, x, y, z)")
     norm = np.linalg.norm(arr, axis=-1, keepdims=True)
     dev = np.abs(norm - 1.0)
     if np.any(dev > tol):
         i = np.unravel_index(int(np.argmax(dev)), dev.shape)[:-1]
-        raise ValueError(
-            f"{name} must contain unit quaternions (|norm - 1| <= {tol}); found norm "
-            f"{float(norm[i][0]):.6g} at index {tuple(int(k) for k in i)}")
+        where = ", ".join(str(int(k)) for k in i)
+        raise fail(f"|{name}[{where}]|", float(norm[i][0]),
+                   f"unit quaternions (|norm - 1| <= {tol})")
     return arr / norm
 
 
@@ -116,27 +87,25 @@ def demo_list(name: str, demos: Any, *, width: int | None) -> list[np.ndarray]:
         try:
             items = list(demos)
         except TypeError:
-            raise ValueError(f"{name} must be an array (T, D) or a sequence of them, "
-                             f"got {_short(demos)}") from None
+            raise fail(name, demos, "an array (T, D) or a sequence of them") from None
         if items and np.ndim(items[0]) == 0:
             items = [np.asarray(demos)[:, None]]
     if not items:
-        raise ValueError(f"{name} must contain at least one demonstration, got 0")
+        raise fail(f"len({name})", 0, "at least one demonstration")
     out: list[np.ndarray] = []
     for i, d in enumerate(items):
         arr = finite_array(f"{name}[{i}]", d)
         if arr.ndim == 1:
             arr = arr[:, None]
         if arr.ndim != 2:
-            raise ValueError(f"{name}[{i}] must have shape (T, D), got {arr.shape}")
+            raise fail(f"{name}[{i}].shape", arr.shape, "(T, D)")
         if width is not None and arr.shape[1] != width:
-            raise ValueError(f"{name}[{i}] must have {width} columns, got shape {arr.shape}")
+            raise fail(f"{name}[{i}].shape", arr.shape, f"(T, {width})")
         if arr.shape[0] < MIN_DEMO_SAMPLES:
-            raise ValueError(f"{name}[{i}] must have at least {MIN_DEMO_SAMPLES} samples, "
-                             f"got {arr.shape[0]}")
+            raise fail(f"len({name}[{i}])", arr.shape[0], f">= {MIN_DEMO_SAMPLES} samples")
         if out and arr.shape[1] != out[0].shape[1]:
-            raise ValueError(f"{name}[{i}] has {arr.shape[1]} columns but {name}[0] has "
-                             f"{out[0].shape[1]}; all demos must share the dimension")
+            raise fail(f"{name}[{i}].shape", arr.shape,
+                       f"(T, {out[0].shape[1]}) like {name}[0]: all demos share D")
         out.append(arr)
     return out
 
@@ -147,8 +116,7 @@ def per_demo_dt(name: str, dt: Any, n_demos: int) -> list[float]:
         return [positive_float(name, dt)] * n_demos
     vals = list(np.asarray(dt, dtype=object).ravel())
     if len(vals) != n_demos:
-        raise ValueError(f"{name} must be a scalar or have one entry per demo ({n_demos}), "
-                         f"got {len(vals)} entries")
+        raise fail(f"len({name})", len(vals), f"a scalar or one entry per demo ({n_demos})")
     return [positive_float(f"{name}[{i}]", v) for i, v in enumerate(vals)]
 
 
@@ -161,5 +129,5 @@ def check_step(dt: float, tau: float, alpha: float, alpha_g: float) -> None:
     """
     limit = tau / max(alpha / 2.0, alpha_g)
     if dt >= limit:
-        raise ValueError(f"dt must be < tau / max(alpha/2, alpha_g) = {limit:.6g} s for a "
-                         f"stable explicit-Euler rollout, got dt={dt!r} (tau={tau!r})")
+        raise fail("dt", dt, f"< tau / max(alpha/2, alpha_g) = {limit:.6g} s for a stable "
+                   f"explicit-Euler rollout (tau={tau!r})")

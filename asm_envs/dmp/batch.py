@@ -48,35 +48,37 @@ def batch_forcing(dmp: DMP | QuaternionDMP | Sequence[DMP | QuaternionDMP],
     -------
     p, u : (B, T); f : (B, T, sum of D)
     """
-    dmps = list(dmp) if isinstance(dmp, (list, tuple)) else [dmp]
+    dmps: list[DMP | QuaternionDMP] = (list(dmp) if isinstance(dmp, (list, tuple))
+                                       else [dmp])  # type: ignore[list-item]
+    cs = dmps[0].cs
     for other in dmps[1:]:
-        if not np.array_equal(other.cs.centers, dmps[0].cs.centers) or not np.array_equal(
-                other.cs.widths, dmps[0].cs.widths) or other.cs.alpha_u != dmps[0].cs.alpha_u:
+        if not np.array_equal(other.cs.centers, cs.centers) or not np.array_equal(
+                other.cs.widths, cs.widths) or other.cs.alpha_u != cs.alpha_u:
             raise ValueError("dmp: all DMPs passed together must share the canonical system "
                              "(same n_basis, alpha_u, width_scale)")
-    dmp = dmps[0]
     weights = np.concatenate([d.weights for d in dmps], axis=1)
     taus = np.asarray(taus, dtype=np.float64)
-    uniq, inv = np.unique(taus, return_inverse=True)
+    uniq, inv_unique = np.unique(taus, return_inverse=True)
+    inv: np.ndarray | None = inv_unique
     if uniq.size > taus.size // 2:
         # mostly distinct: evaluate every row directly, no gather copy
         uniq, inv = taus, None
     t = np.arange(n_steps) * dt
-    w = 0.5 * dmp.cs.alpha_u / uniq[:, None]
+    w = 0.5 * cs.alpha_u / uniq[:, None]
     wt = w * t
     e = np.exp(-wt)
     p_u = (1.0 + wt) * e
     u_u = -uniq[:, None] * w * wt * e
     pf = p_u.ravel()
     uf = u_u.ravel()
-    fu = np.empty((pf.size, weights.shape[1]))
+    fu: np.ndarray = np.empty((pf.size, weights.shape[1]))
     # Normalisation is applied after the weight product by appending a column
     # of ones: one matmul gives both numerator and denominator.
     W1 = np.concatenate([weights, np.ones((weights.shape[0], 1))], axis=1)
-    c = dmp.cs.centers
-    negh = -dmp.cs.widths
+    c = cs.centers
+    negh = -cs.widths
     if _accel.enabled():
-        fu = _accel.forcing_rows(pf, uf, dmp.cs.centers, dmp.cs.widths, weights)
+        fu = _accel.forcing_rows(pf, uf, cs.centers, cs.widths, weights)
     for i in range(0, pf.size if not _accel.enabled() else 0, _CHUNK):
         x = pf[i:i + _CHUNK, None] - c
         np.multiply(x, x, out=x)
@@ -171,13 +173,13 @@ def rollout_batch(dmp: DMP | QuaternionDMP, n_steps: int | None = None,
          else int_at_least("n_steps", n_steps, 2))
     for tb in np.unique(taus):
         check_step(dt, float(tb), dmp.alpha, dmp.alpha_g)
-    base_s = dmp.Q0 if quat else dmp.y0
+    base_s = dmp.Q0 if isinstance(dmp, QuaternionDMP) else dmp.y0
     base_g = dmp.goal
     S = np.broadcast_to(base_s, (B, D)) if starts is None else finite_array(
         "starts", starts, shape=(B, D))
     G = np.broadcast_to(base_g, (B, D)) if goals is None else finite_array(
         "goals", goals, shape=(B, D))
-    if quat:
+    if isinstance(dmp, QuaternionDMP):
         S = dmp._quats("starts", S, seq=False) if S.ndim == 1 else _unit_rows("starts", S, dmp)
         G = _unit_rows("goals", G, dmp)
     if phase_forcing is None:
@@ -191,7 +193,7 @@ def rollout_batch(dmp: DMP | QuaternionDMP, n_steps: int | None = None,
                              f"{np.shape(f)}")
     t = np.arange(n) * dt
     C = None if callable(coupling) else _coupling_arr(coupling, B, n, 3 if quat else D)
-    if quat:
+    if isinstance(dmp, QuaternionDMP):
         return _quat_batch(dmp, S, G, taus, t, p, u, f, C, coupling, dt)
     return _pos_batch(dmp, S, G, taus, t, p, u, f, C, coupling, dt)
 

@@ -79,7 +79,7 @@ class CanonicalSystem:
         ws = 0.5 * self.alpha_u * np.asarray(s, dtype=np.float64)
         return (1.0 + ws) * np.exp(-ws)
 
-    def phase(self, t: np.ndarray, tau: float) -> tuple[np.ndarray, np.ndarray]:
+    def phase(self, t: np.ndarray | float, tau: float) -> tuple[np.ndarray, np.ndarray]:
         """Exact phase and phase velocity at times ``t``.
 
         Parameters

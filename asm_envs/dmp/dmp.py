@@ -123,14 +123,14 @@ def euler_derivatives(y: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]
     return v, a
 
 
-def goal_trajectory(g0: np.ndarray, goal: np.ndarray, n_steps: int, dt: float, tau: float,
-                    alpha_g: float) -> np.ndarray:
+def goal_trajectory(g0: np.ndarray, goal: np.ndarray, n_steps: int, dt: float,
+                    tau: float | np.ndarray, alpha_g: float) -> np.ndarray:
     """Discrete goal evolution ``g_k = G + (g_0 - G) rho^k``, rho = 1 - a_g dt / tau.
 
     Shapes: g0, goal (..., D) -> (..., n_steps, D); tau may be (...,).
     """
-    tau = np.asarray(tau, dtype=np.float64)
-    rho = 1.0 - alpha_g * dt / tau
+    tau_arr = np.asarray(tau, dtype=np.float64)
+    rho = 1.0 - alpha_g * dt / tau_arr
     decay = np.exp(np.log(rho)[..., None] * np.arange(n_steps))  # (..., T)
     return goal[..., None, :] + (g0 - goal)[..., None, :] * decay[..., None]
 

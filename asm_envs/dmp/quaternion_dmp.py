@@ -190,12 +190,12 @@ class QuaternionDMP:
                   domega: np.ndarray | None) -> np.ndarray:
         """``tau^2 domega - a (b 2 log(Qg o Q^*) - tau omega)``: f + C."""
         check_step(dt, tau, self.alpha, self.alpha_g)
-        w, a = (None, None)
         if omega is None or domega is None:
             w, a = quat_euler_derivatives(Q, dt)
-        omega = w if omega is None else finite_array("omega", omega, shape=(Q.shape[0], 3))
-        domega = a if domega is None else finite_array("domega", domega,
-                                                        shape=(Q.shape[0], 3))
+            omega = w if omega is None else omega
+            domega = a if domega is None else domega
+        omega = finite_array("omega", omega, shape=(Q.shape[0], 3))
+        domega = finite_array("domega", domega, shape=(Q.shape[0], 3))
         goal = Q[-1] if goal is None else self._quats("goal", goal, seq=False)
         Qg0 = (self.initial_goal(Q[0], tau, omega[0], domega[0]) if Qg0 is None
                else self._quats("Qg0", Qg0, seq=False))
@@ -335,6 +335,7 @@ def _integrate_scalar(Q0: np.ndarray, w0: np.ndarray, Qg: np.ndarray, f: np.ndar
     """
     if callable(coupling):
         return _integrate_scalar_cb(Q0, w0, Qg, f, coupling, p, u, dt, tau, alpha, beta)
+    assert C is not None  # a non-callable coupling was materialised by the caller
     atan2, sin, cos, hypot = math.atan2, math.sin, math.cos, math.hypot
     it2 = 1.0 / (tau * tau)
     F = f + C

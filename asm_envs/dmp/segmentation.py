@@ -100,8 +100,8 @@ def segment_zero_velocity(velocity: np.ndarray, dt: float, *, cutoff_hz: float =
     speed = np.abs(sosfiltfilt(sos, v)) if n > 15 else np.abs(v)
     moving = speed > speed_threshold
     edges = np.diff(moving.astype(np.int8))
-    starts = list(np.flatnonzero(edges == 1) + 1)
-    stops = list(np.flatnonzero(edges == -1) + 1)
+    starts = [int(i) for i in np.flatnonzero(edges == 1) + 1]
+    stops = [int(i) for i in np.flatnonzero(edges == -1) + 1]
     if moving[0]:
         starts.insert(0, 0)
     if moving[-1]:

@@ -322,12 +322,13 @@ class SkillMemory:
             raise ValueError("this skill has no expected traces yet; call "
                              "fit_expected_traces(unrolls) first")
         i = int(primitive) - 1
-        if self._expected[i] is None:
+        out = self._expected[i]
+        if out is None:
             m = prim.n_steps // self.tactile_every + 1
             out = prim.sensor.rollout(m, self.tactile_dt, g0=prim.sensor_g0).y
             out.setflags(write=False)
             self._expected[i] = out
-        return self._expected[i]
+        return out
 
     def phase(self, primitive: int, t: np.ndarray | float) -> tuple[np.ndarray, np.ndarray]:
         """Phase ``p`` and phase velocity ``u`` at times ``t`` [s] since the primitive's start."""
@@ -382,10 +383,16 @@ class SkillMemory:
         return load_skill(path)
 
     def digest(self) -> str:
-        """sha256 (hex) of the saved content: the arrays, names and dtypes, not zip bytes."""
+        """sha256 (hex) of the skill's content: the arrays, names and dtypes.
+
+        Neither zip bytes nor the container's ``format``/``version`` enter it, so the digest
+        names the skill, whatever file format version it was saved in.
+        """
         from asm_envs.skills.io import content_digest, skill_to_arrays
 
-        return content_digest(skill_to_arrays(self))
+        arrays = skill_to_arrays(self)
+        return content_digest({k: v for k, v in arrays.items()
+                               if k not in ("format", "version")})
 
     def __repr__(self) -> str:
         taus = ", ".join(f"{p.tau:.2f}" for p in self.primitives)

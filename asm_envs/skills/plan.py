@@ -23,8 +23,11 @@ __all__ = ["Plan", "PlanLike"]
 class PlanLike(Protocol):
     """What :func:`asm_envs.demos.run_episode` needs from a plan."""
 
-    n_steps: int
-    boundaries: tuple[int, int]
+    @property
+    def n_steps(self) -> int: ...
+
+    @property
+    def boundaries(self) -> tuple[int, int]: ...
 
     def __call__(self, step_index: int) -> np.ndarray: ...
 

@@ -156,17 +156,18 @@ class SkillStepper:
     @property
     def acc_pos(self) -> tuple[float, float, float]:
         a = self._acc.tolist() if self.compiled else self._acc_l
-        return tuple(a[:3])
+        return (a[0], a[1], a[2])
 
     @property
     def acc_rot(self) -> tuple[float, float, float]:
         a = self._acc.tolist() if self.compiled else self._acc_l
-        return tuple(a[3:])
+        return (a[3], a[4], a[5])
 
     def pose(self) -> tuple[float, float, float, float, float, float, float]:
         """Desired pose at the current step ``(x, y, z, qw, qx, qy, qz)`` [m]."""
         if self.compiled:
-            return tuple(self._s[:7].tolist())
+            s = self._s[:7].tolist()
+            return (s[0], s[1], s[2], s[3], s[4], s[5], s[6])
         y, q = self._y, self._q
         return (y[0], y[1], y[2], q[0], q[1], q[2], q[3])
 
@@ -202,6 +203,7 @@ class SkillStepper:
         k = self.k
         dt = self.dt
         if self.compiled:
+            assert _kernel.advance is not None  # compiled implies numba is present
             _kernel.advance(self._s, self._acc, self._tab, k, self._gains, c0, c1, c2, c3, c4,
                             c5, dt)
         else:
@@ -249,9 +251,9 @@ class SkillStepper:
         g, f = self._g[k], self._fp[k]
         kab, kat, it2 = self._pos_gains
         ap = [kab * (g[i] - y[i]) - kat * v[i] + (f[i] + c[i]) * it2 for i in range(3)]
-        q = np.array(q)
+        qa = np.array(q)
         qg = np.array(self._qg[k])
-        e = 2.0 * quat_log(quat_mul(qg, quat_conj(q)))
+        e = 2.0 * quat_log(quat_mul(qg, quat_conj(qa)))
         prim = self.skill.primitives[self.primitive - 1]
         aq, bq, tau = prim.quat.alpha, prim.quat.beta, prim.tau
         f = self._fq[k]
