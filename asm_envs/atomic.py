@@ -2,6 +2,10 @@
 
 A reader (or a resumed run) therefore sees either the old file or the complete new one,
 never a half-written file, even when the writer is killed.
+
+A killed writer leaves its temp file behind. Temp names carry the writer's pid
+(``.NAME.<pid>.<random>SUFFIX``), and the next write to the same target removes the
+temps of writers that are no longer running (:func:`remove_stale_temps`).
 """
 
 from __future__ import annotations
@@ -28,7 +32,9 @@ def atomic_path(path: str | os.PathLike, *, suffix: str = ".tmp") -> Iterator[Pa
     """
     target = Path(path)
     target.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=suffix)
+    remove_stale_temps(target, suffix=suffix)
+    fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.{os.getpid()}.",
+                               suffix=suffix)
     os.close(fd)
     try:
         yield Path(tmp)
@@ -40,6 +46,42 @@ def atomic_path(path: str | os.PathLike, *, suffix: str = ".tmp") -> Iterator[Pa
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # someone else's process: alive
+        return True
+    return True
+
+
+def remove_stale_temps(target: str | os.PathLike, *, suffix: str = ".tmp") -> list[Path]:
+    """Delete the temp files of killed writers of ``target``; return what was removed.
+
+    Only files named ``.NAME.<pid>.*SUFFIX`` beside ``target`` whose pid is not a running
+    process are removed, so a concurrent live writer's temp file is never touched.
+    """
+    target = Path(target)
+    removed: list[Path] = []
+    prefix = f".{target.name}."
+    if not target.parent.is_dir():
+        return removed
+    for entry in target.parent.iterdir():
+        name = entry.name
+        if not (name.startswith(prefix) and name.endswith(suffix)):
+            continue
+        pid_text = name[len(prefix):].split(".", 1)[0]
+        if not pid_text.isdigit() or _alive(int(pid_text)):
+            continue
+        try:
+            entry.unlink()
+            removed.append(entry)
+        except FileNotFoundError:  # another writer cleaned it first
+            pass
+    return removed
 
 
 def atomic_write_text(path: str | os.PathLike, text: str) -> None:
@@ -58,4 +100,4 @@ def atomic_write_json(path: str | os.PathLike, obj: Any, *, indent: int = 2,
     atomic_write_text(path, json.dumps(obj, indent=indent, allow_nan=allow_nan) + "\n")
 
 
-__all__ = ["atomic_path", "atomic_write_json", "atomic_write_text"]
+__all__ = ["atomic_path", "atomic_write_json", "atomic_write_text", "remove_stale_temps"]

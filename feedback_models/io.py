@@ -1,10 +1,10 @@
 """Versioned, atomic save/load of feedback models.
 
-File format (``FORMAT_VERSION = 1``): one ``torch.save`` of a plain dict::
+File format (``FORMAT_VERSION = 2``): one ``torch.save`` of a plain dict::
 
     {
       "format": "asm_envs.feedback_models",
-      "format_version": 1,
+      "format_version": 2,
       "family": "pmnn" | "ffnn" | "pca_rbf" | "ae_rbf",
       "config": {FeedbackModel.config: constructor kwargs with the training
                  knobs flattened in; arrays stored as float64 tensors},
@@ -13,7 +13,13 @@ File format (``FORMAT_VERSION = 1``): one ``torch.save`` of a plain dict::
       "state": {name: tensor},            # learned weights of the family
       "meta": {plain values},             # e.g. the PCA dimension of AE+RBF
       "history": TrainingHistory.as_dict() or None,
+      "checksums": {"state/W1": sha256, ...},   # every tensor, by its path in the dict
+      "header_sha256": sha256,                   # everything else (dims, config, ...)
     }
+
+On load the checksums are verified (version 2; version 1 files load with a warning), the
+dims, the normaliser (positive finite scales) and every tensor (finite) are validated, and
+the file must be a regular file whose zip entries fit its size.
 
 Only tensors, dicts, lists, tuples, str, int, float, bool and None, so the
 file loads with ``torch.load(weights_only=True)``: loading never unpickles
@@ -24,7 +30,10 @@ a half-written model under the final name.
 
 from __future__ import annotations
 
+import hashlib
+import json
 import os
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -32,6 +41,8 @@ import numpy as np
 import torch
 
 from asm_envs.atomic import atomic_path
+from asm_envs.errors import DataError
+from asm_envs.safe_io import array_sha256, check_zip_sizes
 
 from .data import Normalizer, TrainingHistory
 from .model import FeedbackModel
@@ -39,8 +50,33 @@ from .model import FeedbackModel
 __all__ = ["FORMAT_NAME", "FORMAT_VERSION", "SUPPORTED_VERSIONS", "load_model", "save_model"]
 
 FORMAT_NAME = "asm_envs.feedback_models"
-FORMAT_VERSION = 1
-SUPPORTED_VERSIONS = (1,)
+FORMAT_VERSION = 2
+SUPPORTED_VERSIONS = (1, 2)
+#: Largest input width / output count a model file may declare.
+MAX_INPUTS = 4096
+MAX_OUTPUTS = 64
+_SIGNED = ("checksums", "header_sha256")
+
+
+def _skeleton(obj: Any, prefix: str, tensors: dict[str, torch.Tensor]) -> Any:
+    """``obj`` with every tensor replaced by its path (collected into ``tensors``)."""
+    if isinstance(obj, torch.Tensor):
+        tensors[prefix] = obj
+        return f"<tensor {prefix}>"
+    if isinstance(obj, dict):
+        return {str(k): _skeleton(v, f"{prefix}/{k}", tensors) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_skeleton(v, f"{prefix}/{i}", tensors) for i, v in enumerate(obj)]
+    return obj
+
+
+def _signature(payload: dict[str, Any]) -> tuple[dict[str, str], str]:
+    """Per-tensor SHA-256 and the SHA-256 of the rest of ``payload``."""
+    tensors: dict[str, torch.Tensor] = {}
+    skeleton = _skeleton({k: v for k, v in payload.items() if k not in _SIGNED}, "", tensors)
+    sums = {k: array_sha256(t.detach().cpu().contiguous().numpy()) for k, t in tensors.items()}
+    text = json.dumps(skeleton, sort_keys=True, default=repr, allow_nan=True)
+    return sums, hashlib.sha256(text.encode()).hexdigest()
 
 
 def _plain_config(config: dict[str, Any]) -> dict[str, Any]:
@@ -83,12 +119,13 @@ def save_model(model: FeedbackModel, path: str | os.PathLike[str]) -> None:
         "format_version": FORMAT_VERSION,
         "family": model.family,
         "config": _plain_config(model.config),
-        "dims": {"n_inputs": int(model.n_inputs), "n_outputs": int(model.n_outputs)},
-        "normalizer": model.normalizer.to_state(),
+        "dims": dict(zip(("n_inputs", "n_outputs"), model._dims(), strict=True)),
+        "normalizer": model._require_fitted().to_state(),
         "state": model._get_state(),
         "meta": {a: getattr(model, a) for a in model._meta_attrs},
         "history": None if model.history is None else model.history.as_dict(),
     }
+    payload["checksums"], payload["header_sha256"] = _signature(payload)
     with atomic_path(path) as tmp, open(tmp, "wb") as f:
         torch.save(payload, f)
         f.flush()
@@ -112,46 +149,88 @@ def load_model(path: str | os.PathLike[str],
 
     Raises
     ------
-    ValueError
-        Naming the file: unreadable / truncated / not a model file, unknown
-        format version, unknown or unexpected family, or missing/ill-shaped
-        tensors.
+    DataError
+        Naming the file (a ``ValueError``): not a regular file, unreadable / truncated /
+        not a model file, damaged (checksum), unknown format version, unknown or
+        unexpected family, or missing, ill-shaped or non-finite tensors.
     FileNotFoundError
         If ``path`` does not exist.
+
+    Warns
+    -----
+    UserWarning
+        For a version-1 file, which has no checksums.
     """
     # The registry imports every family module, which import this module's caller.
     from .registry import model_classes
 
     path = Path(path)
-    if not path.exists():
+    if not os.path.lexists(path):  # a dangling or looping symlink is a DataError below
         raise FileNotFoundError(f"{path}: no such feedback-model file")
+    check_zip_sizes(path)
     try:
         payload = torch.load(path, map_location="cpu", weights_only=True)
     except Exception as exc:  # truncated zip, garbage bytes, or a pickle with foreign objects
-        raise ValueError(f"{path}: not a readable feedback-model file (truncated, corrupt, or "
-                         f"containing objects other than plain tensors/containers): "
-                         f"{type(exc).__name__}: {exc}") from exc
+        raise DataError(path, f"not a readable feedback-model file (truncated, corrupt, or "
+                              f"containing objects other than plain tensors/containers): "
+                              f"{type(exc).__name__}: {exc}") from None
     if not isinstance(payload, dict) or payload.get("format") != FORMAT_NAME:
-        raise ValueError(f"{path}: not a feedback-model file (missing format marker "
-                         f"{FORMAT_NAME!r})")
+        raise DataError(path, f"not a feedback-model file (missing format marker "
+                              f"{FORMAT_NAME!r})", field="format")
     version = payload.get("format_version")
-    if version not in SUPPORTED_VERSIONS:
-        raise ValueError(f"{path}: unsupported format_version {version!r}; this code reads "
-                         f"{list(SUPPORTED_VERSIONS)}")
+    if isinstance(version, bool) or version not in SUPPORTED_VERSIONS:
+        raise DataError(path, f"is not supported; this code reads {list(SUPPORTED_VERSIONS)}",
+                        field="format_version", value=version)
+    if version >= 2:
+        sums, header = _signature(payload)
+        stored = payload.get("checksums")
+        if not isinstance(stored, dict):
+            raise DataError(path, "is missing", field="checksums")
+        for key in sorted(set(sums) | set(stored)):
+            if stored.get(key) != sums.get(key):
+                raise DataError(path, "checksum mismatch: the file is damaged",
+                                field=key.lstrip("/"))
+        if payload.get("header_sha256") != header:
+            raise DataError(path, "does not match the file's config, dims and metadata: the "
+                                  "file is damaged", field="header_sha256")
+    else:
+        warnings.warn(f"{path}: model file version 1 carries no checksums, so damage cannot "
+                      "be detected; re-save it to upgrade", UserWarning, stacklevel=2)
     family = payload.get("family")
     classes = model_classes()
     if family not in classes:
-        raise ValueError(f"{path}: unknown model family {family!r}; known: {sorted(classes)}")
+        raise DataError(path, f"unknown model family; known: {sorted(classes)}",
+                        field="family", value=family)
     cls = classes[family]
     if expected is not None and cls is not expected and not issubclass(cls, expected):
-        raise ValueError(f"{path}: holds family {family!r} ({cls.__name__}), expected "
-                         f"{expected.family!r} ({expected.__name__})")
+        raise DataError(path, f"holds family {family!r} ({cls.__name__}), expected "
+                              f"{expected.family!r} ({expected.__name__})", field="family")
+    tensors: dict[str, torch.Tensor] = {}
+    _skeleton(payload, "", tensors)
+    for key, t in tensors.items():
+        if t.is_floating_point() and not bool(torch.isfinite(t).all()):
+            raise DataError(path, "holds NaN or inf; expected finite values",
+                            field=key.lstrip("/"))
     try:
-        model = cls.from_config(_config_from_file(payload["config"]))
         dims = payload["dims"]
-        model._n_inputs = int(dims["n_inputs"])
-        model._n_outputs = int(dims["n_outputs"])
-        model._normalizer = Normalizer.from_state(payload["normalizer"])
+        n_in, n_out = dims["n_inputs"], dims["n_outputs"]
+        for name, v, hi in (("n_inputs", n_in, MAX_INPUTS), ("n_outputs", n_out, MAX_OUTPUTS)):
+            if isinstance(v, bool) or not isinstance(v, int) or not 1 <= v <= hi:
+                raise DataError(path, f"is out of range; allowed integers in [1, {hi}]",
+                                field=f"dims/{name}", value=v)
+        nz = Normalizer.from_state(payload["normalizer"])
+        for name in ("x_std", "c_scale"):
+            a = np.asarray(getattr(nz, name))
+            if not np.all(a > 0):
+                raise DataError(path, "must be > 0 everywhere (a scale)",
+                                field=f"normalizer/{name}", value=float(a.min()))
+        if not nz.u_scale > 0:
+            raise DataError(path, "must be > 0 (a scale)", field="normalizer/u_scale",
+                            value=nz.u_scale)
+        model = cls.from_config(_config_from_file(payload["config"]))
+        model._n_inputs = n_in
+        model._n_outputs = n_out
+        model._normalizer = nz
         model._set_state(payload["state"])
         for k, v in payload.get("meta", {}).items():
             if k in cls._meta_attrs:
@@ -159,6 +238,9 @@ def load_model(path: str | os.PathLike[str],
         hist = payload.get("history")
         model.history = None if hist is None else TrainingHistory.from_dict(hist)
         model._fast = model._build_fast()
-    except (KeyError, TypeError, ValueError, RuntimeError) as exc:
-        raise ValueError(f"{path}: malformed {family!r} model file: {exc}") from exc
+    except DataError:
+        raise
+    except (KeyError, TypeError, ValueError, RuntimeError, AttributeError) as exc:
+        raise DataError(path, f"malformed {family!r} model file: {type(exc).__name__}: "
+                              f"{exc}") from None
     return model

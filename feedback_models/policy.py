@@ -4,25 +4,45 @@
 2 and 3 separately) and maps a ``TiltBoardScraping`` observation (flat or dict, decoded by
 the env's ``decode_observation``) to an action in the env's normalised units, step by step,
 with ``predict_one`` (no torch call per step).
-Its bundle file is a directory with one model file per primitive and a small JSON index.
+Its bundle is a directory with one model file per primitive and a small JSON index,
+``policy.json``, which is the commit point of a save (bundle version 2):
+
+- the model files are content-addressed (``prim2-<sha256[:16]>.pt``) and written first;
+- the index, naming each file with its full SHA-256, replaces the old one atomically;
+- only then are files that the new index does not name removed.
+
+A reader therefore sees the old bundle or the new one, never a mix, even if a save is
+killed; the next save removes what a killed one left. Index entries must be plain file
+names inside the bundle (no ``/``, ``..`` or symlinks out of it), and every file's SHA-256
+is checked before it is loaded. Version-1 bundles (fixed names, no checksums) load with a
+warning.
 """
 
 from __future__ import annotations
 
-import json
 import os
+import re
+import warnings
 from collections.abc import Mapping
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
-from asm_envs.atomic import atomic_write_json
+from asm_envs.atomic import atomic_write_json, remove_stale_temps
 from asm_envs.constants import ROLL_AXIS
+from asm_envs.errors import DataError
+from asm_envs.output_lock import output_lock
+from asm_envs.safe_io import file_sha256, read_json_file
 
 from .model import FeedbackModel
 
-BUNDLE_VERSION = 1
+BUNDLE_VERSION = 2
+READABLE_BUNDLE_VERSIONS = (1, 2)
 _INDEX = "policy.json"
+_FORMAT = "asm_envs.coupling_policy"
+# Model files a save may leave behind: content-addressed, fixed (version 1) and staging.
+_MODEL_FILE = re.compile(r"^(\.?prim[123](-[0-9a-f]{16})?(\.staging)?\.pt)$")
 
 
 class CouplingPolicy:
@@ -84,43 +104,102 @@ class CouplingPolicy:
 
     # ------------------------------------------------------------------ files
     def save(self, directory: str | os.PathLike) -> Path:
-        """Write the models and a JSON index into ``directory`` (created if missing)."""
+        """Write the models and the JSON index into ``directory`` (created if missing).
+
+        Atomic as a whole (see the module docstring) and locked against a concurrent writer
+        (:func:`asm_envs.output_lock.output_lock`).
+        """
         out = Path(directory)
-        out.mkdir(parents=True, exist_ok=True)
-        files = {}
-        for prim, model in sorted(self.models.items()):
-            name = f"prim{prim}.pt"
-            model.save(out / name)
-            files[str(prim)] = name
-        index = {"format": "asm_envs.coupling_policy", "version": BUNDLE_VERSION,
-                 "models": files}
-        atomic_write_json(out / _INDEX, index)
+        with output_lock(out):
+            models: dict[str, dict[str, str]] = {}
+            for prim, model in sorted(self.models.items()):
+                staging = out / f".prim{prim}.staging.pt"
+                model.save(staging)
+                digest = file_sha256(staging)
+                name = f"prim{prim}-{digest[:16]}.pt"
+                os.replace(staging, out / name)
+                models[str(prim)] = {"file": name, "sha256": digest}
+            atomic_write_json(out / _INDEX, {"format": _FORMAT, "version": BUNDLE_VERSION,
+                                             "models": models})
+            keep = {m["file"] for m in models.values()}
+            for entry in out.iterdir():
+                if _MODEL_FILE.match(entry.name) and entry.name not in keep:
+                    entry.unlink(missing_ok=True)
+            remove_stale_temps(out / _INDEX, suffix=".tmp")
         return out
 
     @staticmethod
     def load_models(directory: str | os.PathLike) -> dict[int, FeedbackModel]:
-        """Read the per-primitive models of a bundle written by :meth:`save`."""
+        """Read the per-primitive models of a bundle written by :meth:`save`, verified.
+
+        Raises
+        ------
+        DataError
+            If the index is missing or malformed, names a file outside the bundle, or a
+            file's SHA-256 differs from the index (a ``ValueError``).
+        """
         path = Path(directory)
         index_file = path / _INDEX
+        if not path.is_dir():
+            raise DataError(path, "is not a coupling-policy bundle (not a directory)")
         if not index_file.exists():
-            raise ValueError(f"{path}: not a coupling-policy bundle (no {_INDEX})")
-        try:
-            index = json.loads(index_file.read_text())
-        except json.JSONDecodeError as exc:
-            raise ValueError(f"{index_file}: unreadable index ({exc})") from None
-        if index.get("format") != "asm_envs.coupling_policy":
-            raise ValueError(f"{index_file}: format={index.get('format')!r} is not a policy")
-        if index.get("version") != BUNDLE_VERSION:
-            raise ValueError(
-                f"{index_file}: version={index.get('version')!r} is not supported; this "
-                f"feedback_models reads version {BUNDLE_VERSION}"
-            )
-        return {int(k): FeedbackModel.load(path / v) for k, v in index["models"].items()}
+            raise DataError(path, f"is not a coupling-policy bundle (no {_INDEX})")
+        index = read_json_file(index_file)
+        if index.get("format") != _FORMAT:
+            raise DataError(index_file, f"expected {_FORMAT!r}", field="format",
+                            value=index.get("format"))
+        version = index.get("version")
+        if isinstance(version, bool) or version not in READABLE_BUNDLE_VERSIONS:
+            raise DataError(index_file, f"is not supported; this feedback_models reads "
+                                        f"versions {READABLE_BUNDLE_VERSIONS}",
+                            field="version", value=version)
+        entries = index.get("models")
+        if not isinstance(entries, dict) or not entries:
+            raise DataError(index_file, "expected a non-empty object {primitive: file}",
+                            field="models", value=entries)
+        if version < 2:
+            warnings.warn(f"{path}: policy bundle version 1 carries no checksums; re-save it "
+                          "(CouplingPolicy.save) to upgrade", UserWarning, stacklevel=3)
+        root = os.path.realpath(path)
+        out = {}
+        for key, entry in entries.items():
+            if key not in ("1", "2", "3"):
+                raise DataError(index_file, "primitive keys are '1', '2' or '3'",
+                                field=f"models/{key}")
+            name, digest = _entry(index_file, key, entry, version)
+            target = path / name
+            if os.path.dirname(os.path.realpath(target)) != root:
+                raise DataError(index_file, "resolves outside the bundle", field=f"models/{key}",
+                                value=name)
+            if digest is not None and file_sha256(target) != digest:
+                raise DataError(target, "SHA-256 differs from the bundle index: the file is "
+                                        "damaged or from another save")
+            out[int(key)] = FeedbackModel.load(target)
+        return out
 
     @classmethod
     def load(cls, directory: str | os.PathLike, env) -> CouplingPolicy:
         """A policy for ``env`` from a bundle written by :meth:`save`."""
         return cls(cls.load_models(directory), env)
+
+
+def _entry(index_file: Path, key: str, entry: Any, version: int) -> tuple[str, str | None]:
+    """``(file name, sha256 or None)`` of one index entry, checked to be a plain name."""
+    if version < 2:
+        name, digest = entry, None
+    elif isinstance(entry, dict):
+        name, digest = entry.get("file"), entry.get("sha256")
+        if not (isinstance(digest, str) and re.fullmatch(r"[0-9a-f]{64}", digest)):
+            raise DataError(index_file, "expected a SHA-256 hex digest",
+                            field=f"models/{key}/sha256", value=digest)
+    else:
+        raise DataError(index_file, "expected {'file': ..., 'sha256': ...}",
+                        field=f"models/{key}", value=entry)
+    if not (isinstance(name, str) and name == os.path.basename(name)
+            and name not in ("", ".", "..") and "\\" not in name):
+        raise DataError(index_file, "must be a plain file name inside the bundle",
+                        field=f"models/{key}", value=name)
+    return name, digest
 
 
 __all__ = ["BUNDLE_VERSION", "CouplingPolicy"]

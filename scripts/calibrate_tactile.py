@@ -113,6 +113,19 @@ def plot_calibration(path: Path, real: Any, sim_one: Any, sim_all: list[Any],
 def main(argv: list[str] | None = None) -> int:
     """Run the comparison; returns the exit status."""
     args = parse_args(argv)
+    from asm_envs.errors import OutputLockedError
+    from asm_envs.output_lock import output_lock
+
+    try:
+        with output_lock(args.out):
+            return _run(args)
+    except OutputLockedError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+
+
+def _run(args: argparse.Namespace) -> int:
+    """The work of :func:`main`, with ``args.out`` locked."""
     if not args.dataset.is_file():
         print(f"error: dataset {args.dataset} is missing; make it with "
               f"`python scripts/collect_demos.py` (default output {DEFAULT_DATASET}) or pass "

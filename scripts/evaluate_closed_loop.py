@@ -179,6 +179,19 @@ def side_by_side_video(model_dir: Path, out: Path, tilt: float = 10.0, every: in
 
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
+    from asm_envs.errors import OutputLockedError
+    from asm_envs.output_lock import output_lock
+
+    try:
+        with output_lock(args.out):
+            return _run(args, argv)
+    except OutputLockedError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+
+
+def _run(args: argparse.Namespace, argv: list[str] | None) -> int:
+    """The work of :func:`main`, with ``args.out`` locked."""
     # Headless rendering for the video; must be chosen before mujoco makes a GL context.
     os.environ.setdefault("MUJOCO_GL", "egl")
     from asm_envs.atomic import atomic_write_json, atomic_write_text

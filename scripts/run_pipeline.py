@@ -37,7 +37,7 @@ Examples
 from __future__ import annotations
 
 import argparse
-import importlib.util
+import importlib
 import os
 import sys
 import time
@@ -73,23 +73,15 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
 def load_script(name: str) -> ModuleType | None:
     """The module of ``scripts/{name}.py``, or None if there is no such file.
 
-    Scripts are not a package: this loads the file as tests/script_loader.py does, and
-    registers it in ``sys.modules`` under ``name`` (so both loaders share one module).
+    Scripts are top-level modules: running ``python scripts/run_pipeline.py`` puts this
+    folder first on ``sys.path``, and the tests put it there too, so a plain import finds
+    a sibling and shares one module object with every other importer.
     """
-    if name in sys.modules:
-        return sys.modules[name]
-    path = SCRIPTS / f"{name}.py"
-    if not path.exists():
+    if not (SCRIPTS / f"{name}.py").exists():
         return None
-    spec = importlib.util.spec_from_file_location(name, path)
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules[name] = mod
-    try:
-        spec.loader.exec_module(mod)
-    except BaseException:
-        del sys.modules[name]
-        raise
-    return mod
+    if str(SCRIPTS) not in sys.path:  # imported from elsewhere, e.g. an interactive session
+        sys.path.insert(0, str(SCRIPTS))
+    return importlib.import_module(name)
 
 
 def note(msg: str) -> None:
@@ -127,6 +119,19 @@ def calibration_figure(out: Path, dataset_path: Path) -> Path | None:
 
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
+    from asm_envs.errors import OutputLockedError
+    from asm_envs.output_lock import output_lock
+
+    try:
+        with output_lock(args.out):
+            return _run(args)
+    except OutputLockedError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+
+
+def _run(args: argparse.Namespace) -> int:
+    """The work of :func:`main`, with ``args.out`` locked."""
     # Headless rendering for the GIF; must be chosen before mujoco makes a GL context.
     os.environ.setdefault("MUJOCO_GL", "egl")
     out: Path = args.out

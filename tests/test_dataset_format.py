@@ -5,6 +5,7 @@ from __future__ import annotations
 import h5py
 import numpy as np
 import pytest
+from conftest import make_demo_record
 
 from asm_envs.datasets.hdf5 import (
     FORMAT_VERSION,
@@ -23,34 +24,10 @@ SETTINGS = (2.5, 5.0, 7.5)
 K = 4
 
 
-def make_demo(rng: np.random.Generator, si: int, trial: int) -> DemoRecord:
-    n, m = 90, 30
-    prims = {}
-    for i in (1, 2, 3):
-        k = int(rng.integers(5, 12))
-        t = np.arange(k) * 0.01
-        prims[i] = PrimitivePairs(
-            t=t,
-            p=np.exp(-t),
-            u=-t * np.exp(-t),
-            dS=rng.normal(size=(k, 38)),
-            C_target=rng.normal(size=(k, 3)),
-        )
-    raw = {
-        "t_pose": np.arange(n) / 300.0,
-        "pose": rng.normal(size=(n, 7)),
-        "t_tactile": np.arange(m) / 100.0,
-        "tactile": rng.integers(0, 4096, size=(m, 38)).astype(np.int32),
-        "segments": np.array([0, 30, 60, n]),
-        "metrics": rng.random((n, 5)),
-    }
-    return DemoRecord(demo_id_for(si, trial), SETTINGS[si], trial, si, int(rng.integers(1e9)),
-                      raw, prims)
-
-
 def make_demos(seed: int = 0) -> list[DemoRecord]:
     rng = np.random.default_rng(seed)
-    return [make_demo(rng, si, k) for si in range(len(SETTINGS)) for k in range(K)]
+    return [make_demo_record(rng, SETTINGS[si], si, k)
+            for si in range(len(SETTINGS)) for k in range(K)]
 
 
 META = {"settings_deg": list(SETTINGS), "seed": 0, "skill_digest": "abc"}

@@ -116,7 +116,7 @@ def test_bad_kwargs_are_rejected_with_clear_messages():
         (dict(tilt_distribution="normal"), r"tilt_distribution='normal'"),
         (dict(episode_primitives=(1, 3)), r"episode_primitives.*contiguous"),
         (dict(coupled_primitives=(4,)), r"coupled_primitives"),
-        (dict(tactile_scale=0.0), r"tactile_scale=0.0.*\(0.0"),
+        (dict(tactile_scale=0.0), r"tactile_scale=0.0.*\[0.001"),
         (dict(misalignment_cost_weight=-1.0), r"misalignment_cost_weight=-1.0"),
         (dict(render_mode="video"), r"render_mode='video'"),
         (dict(skill=42), r"skill=42"),

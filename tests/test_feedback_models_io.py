@@ -8,9 +8,10 @@ from dataclasses import replace
 import numpy as np
 import pytest
 import torch
-from test_feedback_models_common import make_kernels, phase_samples, random_set
+from conftest import make_kernels, phase_samples, random_set
 
 import feedback_models.io as fio
+from asm_envs.errors import DataError
 from feedback_models import (
     FFNN,
     PCARBF,
@@ -99,17 +100,35 @@ def test_file_holds_only_plain_tensors_and_containers(tmp_path):
     walk(payload)
 
 
-def _rewrite(path, **changes):
+def _rewrite(path, *, sign: bool = True, **changes):
+    """Edit a model file's payload; re-signed, it is a well-formed file that is wrong."""
     payload = torch.load(path, weights_only=True)
     payload.update(changes)
+    if sign:
+        payload["checksums"], payload["header_sha256"] = fio._signature(payload)
     torch.save(payload, path)
+
+
+def test_an_edit_without_the_checksums_is_damage(tmp_path):
+    path = tmp_path / "edited.pt"
+    model = _fitted("pmnn")
+    model.save(path)
+    state = dict(torch.load(path, weights_only=True)["state"])
+    state["Wm"] = state["Wm"] + 1e-3
+    _rewrite(path, sign=False, state=state)
+    with pytest.raises(DataError, match=r"edited\.pt: state/Wm: checksum mismatch"):
+        PMNN.load(path)
+    model.save(path)
+    _rewrite(path, sign=False, dims={"n_inputs": 5, "n_outputs": 1})
+    with pytest.raises(DataError, match=r"edited\.pt: header_sha256"):
+        PMNN.load(path)
 
 
 def test_unknown_format_version_is_rejected_naming_the_file(tmp_path):
     path = tmp_path / "future.pt"
     _fitted("pmnn").save(path)
     _rewrite(path, format_version=99)
-    with pytest.raises(ValueError, match=r"future\.pt.*format_version 99"):
+    with pytest.raises(ValueError, match=r"future\.pt: format_version: is not supported.*got 99"):
         PMNN.load(path)
 
 
@@ -121,7 +140,7 @@ def test_wrong_family_is_rejected_naming_the_file(tmp_path):
     with pytest.raises(ValueError, match=r"a_pmnn\.pt.*expected 'pca_rbf'"):
         PCARBF.load(path)
     _rewrite(path, family="svm")
-    with pytest.raises(ValueError, match=r"a_pmnn\.pt.*unknown model family 'svm'"):
+    with pytest.raises(ValueError, match=r"a_pmnn\.pt: family: unknown model family.*got 'svm'"):
         FeedbackModel.load(path)
 
 

@@ -10,6 +10,7 @@ import pytest
 
 from asm_envs.demos import collect_demos, unroll_plan
 from asm_envs.dmp import quat_angle
+from asm_envs.errors import DataError
 from asm_envs.sim import ScrapingSim
 from asm_envs.skills import SkillMemory, load_default_skill
 
@@ -183,7 +184,7 @@ def test_load_rejects_unknown_version_and_foreign_files(default, tmp_path):
     arrays["version"] = np.array(99)
     bad = tmp_path / "future.npz"
     np.savez(bad, **arrays)
-    with pytest.raises(ValueError, match=r"future\.npz.*version 99"):
+    with pytest.raises(DataError, match=r"future\.npz: version: is not supported.*got 99"):
         SkillMemory.load(bad)
     other = tmp_path / "other.npz"
     np.savez(other, x=np.zeros(3))

@@ -96,6 +96,8 @@ import numpy as np
 from asm_envs._checks import check_finite, require
 from asm_envs.constants import ELECTRODES_PER_FINGER
 from asm_envs.dmp import DMP, CanonicalSystem
+from asm_envs.errors import DataError
+from asm_envs.safe_io import file_sha256, read_npz
 
 __all__ = [
     "ALPHA_G",
@@ -105,6 +107,7 @@ __all__ = [
     "BETA_Z",
     "CHANNEL_NAMES",
     "DEFAULT_TRIAL_PATH",
+    "DEFAULT_TRIAL_SHA256",
     "DT",
     "MODALITIES",
     "N_BASIS",
@@ -150,6 +153,8 @@ MODALITIES: tuple[str, ...] = ("sense_R_LF", "sense_R_RF", "orientation", "posit
 _SENSOR_MODALITIES: tuple[str, str] = ("sense_R_LF", "sense_R_RF")
 
 #: The package copy of the trial.
+#: SHA-256 of the package copy of the trial, checked when it is loaded.
+DEFAULT_TRIAL_SHA256 = "3ed3d5a50ce274611c6a6ab0c0d79e68965fa02a00a191e01e287092760267aa"
 DEFAULT_TRIAL_PATH: Path = (Path(__file__).resolve().parent.parent / "data" / "real_robot"
                             / "scraping_setting2_trial3.npz")
 
@@ -385,19 +390,19 @@ def _field(data: Mapping[str, np.ndarray], key: str, shape: tuple[int | None, ..
            source: str) -> np.ndarray:
     """Field ``key`` as float64, checked for presence, shape and finiteness."""
     if key not in data:
-        raise ValueError(f"{source}: missing field {key!r}")
+        raise DataError(source, f"missing field {key!r}")
     raw = data[key]
     if raw.dtype.kind not in "biuf":
-        raise ValueError(f"{source}: field {key!r} must be numeric, got dtype {raw.dtype}")
+        raise DataError(source, f"field {key!r} must be numeric, got dtype {raw.dtype}")
     arr = np.asarray(raw, dtype=np.float64)
     ok = arr.ndim == len(shape) and all(s is None or s == a
                                         for s, a in zip(shape, arr.shape, strict=True))
     if not ok:
         want = "(" + ", ".join("n" if s is None else str(s) for s in shape) + ")"
-        raise ValueError(f"{source}: field {key!r} must have shape {want}, got {arr.shape}")
+        raise DataError(source, f"field {key!r} must have shape {want}, got {arr.shape}")
     if not np.all(np.isfinite(arr)):
         bad = tuple(int(i) for i in np.argwhere(~np.isfinite(arr))[0])
-        raise ValueError(f"{source}: field {key!r} must be finite; found {arr[bad]!r} at "
+        raise DataError(source, f"field {key!r} must be finite; found {arr[bad]!r} at "
                          f"index {bad}")
     return arr
 
@@ -416,11 +421,11 @@ def _updates(rows: np.ndarray, key: str, source: str) -> tuple[np.ndarray, np.nd
     interior = runs[1:-1]
     long_run = int(np.max(runs)) if runs.size else 0
     if long_run > ROWS_PER_UPDATE + 1 or (interior.size and int(interior.min()) < 2):
-        raise ValueError(f"{source}: field {key!r} is not held over ~{ROWS_PER_UPDATE} rows "
+        raise DataError(source, f"field {key!r} is not held over ~{ROWS_PER_UPDATE} rows "
                          f"per electrode update (run lengths {runs.min()}..{long_run})")
     share = float(np.mean(runs == ROWS_PER_UPDATE))
     if share < 0.9:
-        raise ValueError(f"{source}: field {key!r}: only {share:.2f} of the electrode updates "
+        raise DataError(source, f"field {key!r}: only {share:.2f} of the electrode updates "
                          f"span exactly {ROWS_PER_UPDATE} rows (expected >= 0.9)")
     return starts, rows[starts]
 
@@ -431,10 +436,10 @@ def _nominal(data: Mapping[str, np.ndarray], modality: str, spec: tuple, prim: i
     got = {k: _field(data, base + k, s, source) for k, s in spec + _COMMON_DMP_FIELDS}
     tau = float(got["tau"][0, 0])
     if not tau > 0.0:
-        raise ValueError(f"{source}: field {base + 'tau'!r} must be > 0, got {tau!r}")
+        raise DataError(source, f"field {base + 'tau'!r} must be > 0, got {tau!r}")
     order = got["canonical_sys_order"][0, 0]
     if order != 2.0:
-        raise ValueError(f"{source}: field {base + 'canonical_sys_order'!r} must be 2 (the "
+        raise DataError(source, f"field {base + 'canonical_sys_order'!r} must be 2 (the "
                          f"2nd-order canonical system), got {order!r}")
     if modality == "position":
         start, goal = got["start_local"][:, 0], got["goal_local"][:, 0]
@@ -450,14 +455,20 @@ def _nominal(data: Mapping[str, np.ndarray], modality: str, spec: tuple, prim: i
                       frames=MappingProxyType(frames))
 
 
-def load_real_trial(path: str | os.PathLike[str] | None = None) -> RealTrial:
+def load_real_trial(path: str | os.PathLike[str] | None = None, *,
+                    sha256: str | None = None) -> RealTrial:
     """Load the real trial (default: the package copy) and validate every field.
 
     Parameters
     ----------
     path : str or path-like, optional
         An ``.npz`` archive in the layout of ``asm_envs/data/real_robot/README.md``;
-        default :data:`DEFAULT_TRIAL_PATH`. Read with ``allow_pickle=False``.
+        default :data:`DEFAULT_TRIAL_PATH`. Read with ``allow_pickle=False``, through
+        :func:`asm_envs.safe_io.read_npz` (regular files only, sizes bounded).
+    sha256 : str, optional
+        Expected SHA-256 of the file. Default: :data:`DEFAULT_TRIAL_SHA256` for the
+        package copy, none for another path (the published data carry no checksum of
+        their own; their fields are validated either way).
 
     Returns
     -------
@@ -467,23 +478,21 @@ def load_real_trial(path: str | os.PathLike[str] | None = None) -> RealTrial:
     ------
     FileNotFoundError
         If ``path`` does not exist.
-    ValueError
-        If the file is not an npz archive, or a field is missing, has the wrong shape, is
-        not finite, or (tactile) is not held over about 3 rows per electrode update. The
-        message names the field.
+    DataError
+        (a ``ValueError``) If the file is not a regular npz archive, differs from its
+        expected SHA-256, or a field is missing, has the wrong shape, is not finite, or
+        (tactile) is not held over about 3 rows per electrode update. The message names
+        the file and the field.
     """
     p = DEFAULT_TRIAL_PATH if path is None else Path(os.fspath(path))
     source = str(p)
-    if not p.is_file():
+    if not os.path.lexists(p):  # a dangling or looping symlink is a DataError below
         raise FileNotFoundError(f"real trial file not found: {source}")
-    try:
-        npz = np.load(p, allow_pickle=False)
-    except (OSError, ValueError) as exc:
-        raise ValueError(f"{source}: not a readable npz archive ({exc})") from None
-    if not isinstance(npz, np.lib.npyio.NpzFile):
-        raise ValueError(f"{source}: not an npz archive (a single array was found)")
-    with npz:
-        data = {k: npz[k] for k in npz.files}
+    if sha256 is None and path is None:
+        sha256 = DEFAULT_TRIAL_SHA256
+    if sha256 is not None and file_sha256(p) != sha256:
+        raise DataError(p, "SHA-256 differs from the published trial's: the file is damaged")
+    data = read_npz(p)
 
     parts: list[dict] = []
     for i in PRIMITIVES:
@@ -492,13 +501,13 @@ def load_real_trial(path: str | os.PathLike[str] | None = None) -> RealTrial:
         n = got["sense_LF"].shape[0]
         for name, _ in _PRIM_FIELDS:
             if got[name].shape[0] != n:
-                raise ValueError(f"{source}: field {key + name!r} has {got[name].shape[0]} "
+                raise DataError(source, f"field {key + name!r} has {got[name].shape[0]} "
                                  f"rows, but {key + 'sense_LF'!r} has {n}")
         if n < 3:
-            raise ValueError(f"{source}: primitive {i} has {n} rows; at least 3 are needed")
+            raise DataError(source, f"primitive {i} has {n} rows; at least 3 are needed")
         rows = np.concatenate([got["sense_LF"], got["sense_RF"]], axis=1)
         if not np.array_equal(rows, np.round(rows)):
-            raise ValueError(f"{source}: fields {key + 'sense_LF'!r}/{key + 'sense_RF'!r} "
+            raise DataError(source, f"fields {key + 'sense_LF'!r}/{key + 'sense_RF'!r} "
                              "must hold integer counts")
         update_rows, tactile = _updates(rows, key + "sense_LF/sense_RF", source)
         nominal = {m: _nominal(data, m, spec, i, source) for m, spec in _DMP_FIELDS}

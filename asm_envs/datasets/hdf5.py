@@ -5,7 +5,7 @@ pairs: the sensor-trace deviation ``dS = S_actual - S_expected`` and the target 
 term ``C_target`` (eq. OriDMPCouplingTermExtraction), with the movement phase ``(p, u)``
 and the time, plus the raw pose and tactile recordings they came from.
 
-Layout (``format_version`` 1)::
+Layout (``format_version`` 2)::
 
     /                    attrs: format_version, kind="asm_envs.feedback_dataset",
                                 metadata (JSON: settings, seeds, skill digest, simulator
@@ -14,9 +14,18 @@ Layout (``format_version`` 1)::
                          attrs: has_pairs (False for nominal demos, which have no pairs)
         raw/t_pose (n,)  raw/pose (n, 7)  raw/t_tactile (m,)  raw/tactile (m, 38) int
         raw/segments (4,) int: primitive boundaries [0, b1, b2, n] in pose samples
-        raw/metrics (n, 5): paint removed, flat-contact fraction, roll misalignment [deg],
-                    edge normal force [N], F/T z force [N] per pose sample (METRIC_NAMES)
+        raw/metrics (n, 6): paint removed, flat-contact fraction, roll misalignment [deg],
+                    edge normal force [N], F/T z force [N], tool slip so far [mm] per
+                    pose sample (METRIC_NAMES; version 1 has the first 5)
         prim<i>/t (k,)  p (k,)  u (k,)  dS (k, 38)  C_target (k, 3)     for i in 1, 2, 3
+
+Integrity (version 2): every non-empty array is stored chunked with HDF5's Fletcher-32
+filter, checked by the library on every read, and the root attribute ``attrs_sha256``
+(SHA-256 of the header and every demo's attributes) covers what Fletcher-32 does not.
+The loader validates every field against the schema before use (dtype, shape, finiteness,
+ranges such as ADC counts and the tilt limit, monotone times, ordered segments), bounds
+each array's declared size by the file's, and follows no soft or external links. Version 1
+files (no checksums) are still read, with a warning.
 
 ``C_target`` is the full 3-D orientation coupling term [rad/s^2 * s^2 = rad] expressed in
 the world frame; its roll component (about the stroke axis, world y) is column
@@ -31,9 +40,12 @@ collections resumable.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
-from collections.abc import Iterable, Mapping, Sequence
+import warnings
+from collections.abc import Iterable, Iterator, Mapping, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -43,17 +55,41 @@ import numpy as np
 
 from asm_envs._checks import check_all_finite, check_shape
 from asm_envs.atomic import atomic_path
-from asm_envs.constants import N_TACTILE_CHANNELS, ROLL_AXIS
+from asm_envs.constants import ADC_MAX_COUNTS, N_TACTILE_CHANNELS, ROLL_AXIS, TILT_LIMIT_DEG
+from asm_envs.demos.records import METRIC_NAMES
+from asm_envs.errors import DataError
+from asm_envs.safe_io import check_regular_file
 
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
+#: Versions this code reads. Version 1 (no checksums) is still read, with a warning that
+#: its data cannot be verified; every field is validated against the schema either way.
+READABLE_VERSIONS = (1, 2)
 KIND = "asm_envs.feedback_dataset"
 PRIMITIVES = (1, 2, 3)
 _PRIM_FIELDS = ("t", "p", "u", "dS", "C_target")
 _RAW_FIELDS = ("t_pose", "pose", "t_tactile", "tactile", "segments", "metrics")
+_DEMO_ATTRS = ("roll_deg", "trial", "setting_index", "seed", "has_pairs")
+#: Schema of the stored arrays: (symbolic shape, dtype kinds). Symbols are per demo: n pose
+#: samples, m tactile samples, k pairs of a primitive.
+_RAW_SCHEMA: dict[str, tuple[tuple[str | int, ...], str]] = {
+    "t_pose": (("n",), "f"), "pose": (("n", 7), "f"), "t_tactile": (("m",), "f"),
+    "tactile": (("m", N_TACTILE_CHANNELS), "iu"), "segments": ((4,), "iu"),
+    "metrics": (("n", "c"), "f"),
+}
+#: Columns of ``raw/metrics`` per format version: version 1 predates ``tool_slip_mm``.
+_METRIC_COLUMNS = {1: (5,), 2: (len(METRIC_NAMES),)}
+_PRIM_SCHEMA: dict[str, tuple[tuple[str | int, ...], str]] = {
+    "t": (("k",), "f"), "p": (("k",), "f"), "u": (("k",), "f"),
+    "dS": (("k", N_TACTILE_CHANNELS), "f"), "C_target": (("k", 3), "f"),
+}
 
 
-class DatasetError(ValueError):
-    """A dataset file is missing, truncated, of an unknown version, or inconsistent."""
+class DatasetError(DataError):
+    """A dataset file is missing, damaged, of an unknown version, or inconsistent.
+
+    A :class:`~asm_envs.errors.DataError`: the message names the file, the field (an HDF5
+    path), the value and what was expected.
+    """
 
 
 @dataclass(frozen=True)
@@ -107,7 +143,7 @@ class DemoRecord:
         Seed of the demo's episode.
     raw : dict of str to ndarray
         ``t_pose`` (n,), ``pose`` (n, 7), ``t_tactile`` (m,), ``tactile`` (m, 38),
-        ``segments`` (4,) primitive boundaries in pose samples, ``metrics`` (n, 5) per
+        ``segments`` (4,) primitive boundaries in pose samples, ``metrics`` (n, 6) per
         pose sample (:data:`asm_envs.demos.records.METRIC_NAMES`).
     primitives : dict of int to PrimitivePairs
         Supervised pairs of primitives 1, 2 and 3; empty for nominal demos.
@@ -132,6 +168,15 @@ def _atomic_h5(path: Path, fill: Any) -> None:
         fill(f)
 
 
+def _create(group: h5py.Group, name: str, data: Any) -> None:
+    """A dataset with HDF5's own Fletcher-32 checksum (which needs chunked storage)."""
+    arr = np.asarray(data)
+    if arr.size == 0:  # nothing to checksum, and HDF5 cannot chunk an empty extent
+        group.create_dataset(name, data=arr)
+    else:
+        group.create_dataset(name, data=arr, chunks=True, fletcher32=True)
+
+
 def _write_demo_group(group: h5py.Group, demo: DemoRecord) -> None:
     group.attrs["roll_deg"] = float(demo.roll_deg)
     group.attrs["trial"] = int(demo.trial)
@@ -142,65 +187,228 @@ def _write_demo_group(group: h5py.Group, demo: DemoRecord) -> None:
         raise ValueError(f"{demo.demo_id}: primitives {sorted(demo.primitives)}; expected 1, 2, 3")
     raw = group.create_group("raw")
     for name in _RAW_FIELDS:
-        raw.create_dataset(name, data=np.asarray(demo.raw[name]))
+        _create(raw, name, demo.raw[name])
     for i in sorted(demo.primitives):
         pairs = demo.primitives[i]
         g = group.create_group(f"prim{i}")
         for name in _PRIM_FIELDS:
-            g.create_dataset(name, data=getattr(pairs, name))
+            _create(g, name, getattr(pairs, name))
 
 
-def _read_demo_group(group: h5py.Group, where: str) -> DemoRecord:
-    try:
-        raw = {name: group["raw"][name][()] for name in _RAW_FIELDS}
-        with_pairs = PRIMITIVES if bool(group.attrs["has_pairs"]) else ()
-        prims = {
-            i: PrimitivePairs(**{name: group[f"prim{i}"][name][()] for name in _PRIM_FIELDS})
-            for i in with_pairs
-        }
-        attrs = {k: group.attrs[k] for k in ("roll_deg", "trial", "setting_index", "seed")}
-    except KeyError as exc:
-        raise DatasetError(f"{where}: missing group or field ({exc})") from None
-    except ValueError as exc:
-        raise DatasetError(f"{where}: {exc}") from None
-    return DemoRecord(
-        demo_id=group.name.rsplit("/", 1)[-1],
-        roll_deg=float(attrs["roll_deg"]),
-        trial=int(attrs["trial"]),
-        setting_index=int(attrs["setting_index"]),
-        seed=int(attrs["seed"]),
-        raw=raw,
-        primitives=prims,
-    )
+def _attrs_digest(metadata_json: str, demo_attrs: Mapping[str, Mapping[str, Any]]) -> str:
+    """SHA-256 over the header and every demo's attributes, which Fletcher-32 (a filter on
+    dataset chunks) does not cover."""
+    plain = {d: {k: (bool(v) if k == "has_pairs" else float(v) if k == "roll_deg" else int(v))
+                 for k, v in a.items()} for d, a in demo_attrs.items()}
+    text = json.dumps({"kind": KIND, "format_version": FORMAT_VERSION,
+                       "metadata": metadata_json, "demos": plain}, sort_keys=True)
+    return hashlib.sha256(text.encode()).hexdigest()
 
 
 def _write_header(f: h5py.File, metadata: Mapping[str, Any]) -> None:
+    """Root attributes; call after the demos are written (the digest covers their attrs)."""
+    text = json.dumps(metadata, sort_keys=True)
     f.attrs["format_version"] = FORMAT_VERSION
     f.attrs["kind"] = KIND
-    f.attrs["metadata"] = json.dumps(metadata, sort_keys=True)
+    f.attrs["metadata"] = text
+    demos = f["demos"]
+    f.attrs["attrs_sha256"] = _attrs_digest(
+        text, {k: {a: demos[k].attrs[a] for a in _DEMO_ATTRS} for k in demos})
 
 
-def _open_checked(path: Path) -> h5py.File:
-    if not path.exists():
-        raise DatasetError(f"{path}: no such dataset file")
+class _Reader:
+    """Validating reader of one open dataset file: every field is checked before use.
+
+    Links other than hard links (soft, external) are refused, as are external and virtual
+    storage, so a file cannot pull data from elsewhere; each array's declared size is
+    bounded by the file's size before it is read; Fletcher-32 failures are reported as
+    damage.
+    """
+
+    def __init__(self, path: Path, f: h5py.File) -> None:
+        self.path = path
+        self.f = f
+        self.budget = path.stat().st_size  # no compression: the data fit in the file
+        self.version = 0
+        self.metadata: dict[str, Any] = {}
+        self.metadata_json = ""
+
+    def error(self, where: str | None, problem: str, value: Any = None) -> DatasetError:
+        return DatasetError(self.path, problem, field=where, value=value)
+
+    def child(self, group: h5py.Group, name: str, where: str, kind: type) -> Any:
+        link = group.get(name, getlink=True)
+        if link is None:
+            raise self.error(where, "is missing")
+        if not isinstance(link, h5py.HardLink):
+            raise self.error(where, f"is a {type(link).__name__}; only plain groups and "
+                                    "datasets are read")
+        obj = group[name]
+        if not isinstance(obj, kind):
+            raise self.error(where, f"is a {type(obj).__name__}; expected a {kind.__name__}")
+        return obj
+
+    def array(self, group: h5py.Group, name: str, where: str, shape: tuple[int, ...],
+              kinds: str) -> np.ndarray:
+        ds = self.child(group, name, where, h5py.Dataset)
+        if ds.external or ds.is_virtual:
+            raise self.error(where, "uses external or virtual storage; refused")
+        if ds.dtype.kind not in kinds:
+            raise self.error(where, f"has dtype {ds.dtype}; expected kind {kinds!r}")
+        if ds.shape != shape:
+            raise self.error(where, f"has shape {ds.shape}; expected {shape}")
+        nbytes = int(ds.size) * ds.dtype.itemsize
+        if nbytes > self.budget:
+            raise self.error(where, f"declares {nbytes} bytes, more than the file holds")
+        self.budget -= nbytes
+        if self.version >= 2 and ds.size > 0 and not ds.fletcher32:
+            raise self.error(where, "has no Fletcher-32 checksum (required by version 2)")
+        try:
+            data = ds[()]
+        except OSError as exc:
+            raise self.error(where, f"fails its Fletcher-32 checksum or cannot be read: "
+                                    f"{exc}") from None
+        if kinds == "f" and not np.all(np.isfinite(data)):
+            raise self.error(where, "holds NaN or inf; expected finite values")
+        return data
+
+    def dims(self, group: h5py.Group, name: str, where: str, symbols: dict[str, int],
+             schema: tuple[str | int, ...]) -> tuple[int, ...]:
+        """The concrete shape of a field, binding its symbolic dims from its header."""
+        ds = self.child(group, name, where, h5py.Dataset)
+        if len(ds.shape) != len(schema):
+            raise self.error(where, f"has shape {ds.shape}; expected {schema}")
+        out = []
+        for have, want in zip(ds.shape, schema, strict=True):
+            if isinstance(want, str):
+                want = symbols.setdefault(want, int(have))
+            out.append(int(want))
+        return tuple(out)
+
+    def attr(self, obj: Any, key: str, where: str, kind: str) -> Any:
+        if key not in obj.attrs:
+            raise self.error(f"{where}@{key}", "is missing")
+        v = obj.attrs[key]
+        ok = {"int": isinstance(v, (int, np.integer)) and not isinstance(v, (bool, np.bool_)),
+              "float": isinstance(v, (float, int, np.floating, np.integer))
+              and not isinstance(v, (bool, np.bool_)),
+              "bool": isinstance(v, (bool, np.bool_)),
+              "str": isinstance(v, (str, bytes))}[kind]
+        if not ok or (kind == "float" and not np.isfinite(float(v))):
+            raise self.error(f"{where}@{key}", f"is not a{'n' if kind == 'int' else ''} "
+                                               f"{kind}" + (" (finite)" if kind == "float"
+                                                             else ""), v)
+        return v.decode() if isinstance(v, bytes) else v
+
+
+def _read_demo_group(r: _Reader, demos: h5py.Group, demo_id: str) -> DemoRecord:
+    where = f"/demos/{demo_id}"
+    group = r.child(demos, demo_id, where, h5py.Group)
+    roll = float(r.attr(group, "roll_deg", where, "float"))
+    if not -TILT_LIMIT_DEG <= roll <= TILT_LIMIT_DEG:
+        raise r.error(f"{where}@roll_deg", f"is outside [-{TILT_LIMIT_DEG}, "
+                                           f"{TILT_LIMIT_DEG}] deg", roll)
+    ints = {k: int(r.attr(group, k, where, "int")) for k in ("trial", "setting_index", "seed")}
+    for k, v in ints.items():
+        if v < 0:
+            raise r.error(f"{where}@{k}", "is negative", v)
+    has_pairs = bool(r.attr(group, "has_pairs", where, "bool"))
+    raw_group = r.child(group, "raw", f"{where}/raw", h5py.Group)
+    symbols: dict[str, int] = {}
+    raw = {}
+    for name in _RAW_FIELDS:
+        shape_spec, kinds = _RAW_SCHEMA[name]
+        fw = f"{where}/raw/{name}"
+        raw[name] = r.array(raw_group, name, fw, r.dims(raw_group, name, fw, symbols,
+                                                          shape_spec), kinds)
+    n, m = symbols["n"], symbols["m"]
+    if symbols["c"] not in _METRIC_COLUMNS[r.version]:
+        raise r.error(f"{where}/raw/metrics", f"has {symbols['c']} columns; expected "
+                      f"{_METRIC_COLUMNS[r.version]} in format version {r.version} "
+                      f"({', '.join(METRIC_NAMES)})")
+    tactile = raw["tactile"]
+    if tactile.size and (tactile.min() < 0 or tactile.max() > ADC_MAX_COUNTS):
+        raise r.error(f"{where}/raw/tactile", f"holds counts outside [0, {ADC_MAX_COUNTS}]",
+                      (int(tactile.min()), int(tactile.max())))
+    seg = raw["segments"]
+    if not (seg[0] == 0 and seg[-1] == n and np.all(np.diff(seg) >= 0)):
+        raise r.error(f"{where}/raw/segments", f"expected [0, b1, b2, {n}] non-decreasing",
+                      seg.tolist())
+    for name, count in (("t_pose", n), ("t_tactile", m)):
+        t = raw[name]
+        if count > 1 and not np.all(np.diff(t) > 0):
+            raise r.error(f"{where}/raw/{name}", "is not strictly increasing")
+    norms = np.linalg.norm(raw["pose"][:, 3:], axis=1)
+    if n and np.max(np.abs(norms - 1.0)) > 1e-6:
+        raise r.error(f"{where}/raw/pose", "holds non-unit quaternions in columns 3:7",
+                      float(norms[np.argmax(np.abs(norms - 1.0))]))
+    prims = {}
+    for i in PRIMITIVES if has_pairs else ():
+        pg = r.child(group, f"prim{i}", f"{where}/prim{i}", h5py.Group)
+        psym: dict[str, int] = {}
+        fields = {}
+        for name in _PRIM_FIELDS:
+            shape_spec, kinds = _PRIM_SCHEMA[name]
+            fw = f"{where}/prim{i}/{name}"
+            fields[name] = r.array(pg, name, fw, r.dims(pg, name, fw, psym, shape_spec), kinds)
+        if psym["k"] > m:
+            raise r.error(f"{where}/prim{i}", f"has {psym['k']} pairs, more than the {m} "
+                                              "tactile samples of the demo")
+        if np.any((fields["p"] < 0.0) | (fields["p"] > 1.0)):
+            raise r.error(f"{where}/prim{i}/p", "leaves the phase range [0, 1]")
+        prims[i] = PrimitivePairs(**fields)
+    return DemoRecord(demo_id=demo_id, roll_deg=roll, trial=ints["trial"],
+                      setting_index=ints["setting_index"], seed=ints["seed"], raw=raw,
+                      primitives=prims)
+
+
+@contextmanager
+def _open_checked(path: Path) -> Iterator[_Reader]:
+    """The validated header of a dataset file, as a :class:`_Reader` over the open file.
+
+    Any failure of the HDF5 library on a damaged file is reported as a
+    :class:`DatasetError` naming the file; nothing but our validated fields is read.
+    """
+    try:
+        check_regular_file(path)
+    except DataError as exc:
+        raise DatasetError(path, exc.problem) from None
     try:
         f = h5py.File(path, "r")
     except OSError as exc:
-        raise DatasetError(
-            f"{path}: not a readable HDF5 file (truncated or corrupted?): {exc}"
-        ) from None
-    kind = f.attrs.get("kind")
-    version = f.attrs.get("format_version")
-    if kind != KIND:
+        raise DatasetError(path, f"is not a readable HDF5 file (truncated or corrupted?): "
+                                 f"{exc}") from None
+    try:
+        r = _Reader(path, f)
+        kind = f.attrs.get("kind")
+        if kind != KIND:
+            raise r.error("@kind", f"expected {KIND!r}", kind)
+        version = f.attrs.get("format_version")
+        if (not isinstance(version, (int, np.integer)) or isinstance(version, np.bool_)
+                or int(version) not in READABLE_VERSIONS):
+            raise r.error("@format_version", f"is not supported; this asm_envs reads "
+                                             f"versions {READABLE_VERSIONS}", version)
+        r.version = int(version)
+        if r.version < FORMAT_VERSION:
+            warnings.warn(f"{path}: dataset format version {r.version} carries no checksums, "
+                          "so damage cannot be detected; re-create it with "
+                          "scripts/collect_demos.py to upgrade", UserWarning, stacklevel=4)
+        text = r.attr(f, "metadata", "", "str")
+        try:
+            meta = json.loads(text)
+        except (json.JSONDecodeError, RecursionError) as exc:
+            raise r.error("@metadata", f"is not valid JSON: {exc}") from None
+        if not isinstance(meta, dict):
+            raise r.error("@metadata", f"is a JSON {type(meta).__name__}; expected an object")
+        r.metadata, r.metadata_json = meta, text
+        yield r
+    except DatasetError:
+        raise
+    except (OSError, KeyError, ValueError, TypeError, RuntimeError, AttributeError) as exc:
+        # h5py's own failure on a structure damaged below our checks
+        raise DatasetError(path, f"is damaged: {type(exc).__name__}: {exc}") from None
+    finally:
         f.close()
-        raise DatasetError(f"{path}: kind={kind!r}; expected {KIND!r}")
-    if version is None or int(version) != FORMAT_VERSION:
-        f.close()
-        raise DatasetError(
-            f"{path}: format_version={version!r} is not supported; this asm_envs reads "
-            f"version {FORMAT_VERSION}"
-        )
-    return f
 
 
 def write_demo_file(path: str | os.PathLike, demo: DemoRecord, metadata: Mapping[str, Any]) -> None:
@@ -217,26 +425,47 @@ def write_demo_file(path: str | os.PathLike, demo: DemoRecord, metadata: Mapping
     """
 
     def fill(f: h5py.File) -> None:
-        _write_header(f, metadata)
         _write_demo_group(f.create_group("demos").create_group(demo.demo_id), demo)
+        _write_header(f, metadata)
 
     _atomic_h5(Path(path), fill)
 
 
 def read_metadata(path: str | os.PathLike) -> dict[str, Any]:
-    """The metadata of a dataset (or single-demo) file, after checking its header."""
-    path = Path(path)
-    with _open_checked(path) as f:
-        return json.loads(f.attrs["metadata"])
+    """The metadata of a dataset (or single-demo) file, after checking its header.
+
+    Only the header is read: use :func:`read_demos` to verify the data as well.
+    """
+    with _open_checked(Path(path)) as r:
+        return dict(r.metadata)
 
 
 def read_demos(path: str | os.PathLike) -> list[DemoRecord]:
-    """All demos of a dataset (or single-demo) file, in stored order."""
+    """All demos of a dataset (or single-demo) file, in stored order, verified.
+
+    Every field is checked against the format's schema and, from version 2 on, every
+    array against its Fletcher-32 checksum and the attributes against ``attrs_sha256``.
+
+    Raises
+    ------
+    DatasetError
+        Naming the file, the field and what is wrong.
+    """
     path = Path(path)
-    with _open_checked(path) as f:
-        if "demos" not in f:
-            raise DatasetError(f"{path}: missing group 'demos'")
-        return [_read_demo_group(f["demos"][k], f"{path}:/demos/{k}") for k in f["demos"]]
+    with _open_checked(path) as r:
+        demos_group = r.child(r.f, "demos", "/demos", h5py.Group)
+        ids = list(demos_group)
+        out = [_read_demo_group(r, demos_group, k) for k in ids]
+        if r.version >= 2:
+            digest = r.attr(r.f, "attrs_sha256", "", "str")
+            mine = _attrs_digest(r.metadata_json, {
+                d.demo_id: {"roll_deg": d.roll_deg, "trial": d.trial,
+                            "setting_index": d.setting_index, "seed": d.seed,
+                            "has_pairs": bool(d.primitives)} for d in out})
+            if digest != mine:
+                raise r.error("@attrs_sha256", "does not match the header and demo "
+                                               "attributes: the file is damaged")
+        return out
 
 
 def write_dataset(
@@ -259,10 +488,10 @@ def write_dataset(
         raise ValueError(f"demos have duplicate ids: {sorted(ids)}")
 
     def fill(f: h5py.File) -> None:
-        _write_header(f, metadata)
         group = f.create_group("demos")
         for demo in demos:
             _write_demo_group(group.create_group(demo.demo_id), demo)
+        _write_header(f, metadata)
 
     _atomic_h5(Path(path), fill)
 
@@ -336,7 +565,7 @@ class FeedbackDataset:
             raise ValueError(f"i={i!r} is out of range; allowed: {PRIMITIVES}")
         if i not in self._stacked:
             if not all(d.primitives for d in self.demos):
-                raise DatasetError(f"{self.path}: holds nominal demos without supervised pairs")
+                raise DatasetError(self.path, "holds nominal demos without supervised pairs")
             parts = [d.primitives[i] for d in self.demos]
             index = np.concatenate(
                 [np.full(len(pp.t), j, dtype=np.int64) for j, pp in enumerate(parts)]
@@ -405,7 +634,7 @@ def load_dataset(path: str | os.PathLike) -> FeedbackDataset:
     metadata = read_metadata(path)
     demos = read_demos(path)
     if not demos:
-        raise DatasetError(f"{path}: the dataset holds no demos")
+        raise DatasetError(path, "holds no demos")
     return FeedbackDataset(path, metadata, demos)
 
 

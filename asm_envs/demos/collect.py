@@ -13,7 +13,7 @@ from asm_envs.constants import TILT_LIMIT_DEG
 from asm_envs.demos.demonstrator import DemonstratorConfig, RollTeacher, nominal_trajectory
 from asm_envs.demos.records import METRIC_NAMES, Demo
 from asm_envs.dmp import segment_zero_velocity
-from asm_envs.sim.simulator import ScrapingSim
+from asm_envs.sim.simulator import TOOL_LOST_SLIP_MM, ScrapingSim
 from asm_envs.skills.plan import Plan, PlanLike
 
 _MODES = ("nominal", "corrected")
@@ -54,16 +54,21 @@ def run_episode(
     roll_compliance: bool | None = None,
     teacher: RollTeacher | None = None,
     pitch_deg: float = 0.0,
+    tool_lost_mm: float = TOOL_LOST_SLIP_MM,
 ) -> Demo:
     """Execute ``plan`` once and record it.
 
     Force control (z, 1 N) runs from the plan's primitive 2 on; roll compliance too when
     ``roll_compliance`` (default: on in ``"corrected"`` mode); ``teacher`` (if any) pushes
     the roll. ``pitch_deg`` pitches the board [deg] (the teacher and the nominal plan
-    assume 0; the demo record keeps only the roll).
+    assume 0; the demo record keeps only the roll). A demo whose tool slipped more than
+    ``tool_lost_mm`` [mm] in the grasp, in (0, 1000], is flagged ``tool_lost`` (the
+    check of the env's ``info["tool_lost"]``); it still runs to the end, so its record
+    has the shape of any other.
     """
-    if mode not in _MODES:
-        raise ValueError(f"mode={mode!r} is out of range; allowed: {_MODES}")
+    check_choice("mode", mode, _MODES)
+    tool_lost_mm = check_finite("tool_lost_mm", tool_lost_mm, low=0.0, high=1000.0,
+                                low_open=True)
     if roll_compliance is None:
         roll_compliance = mode == "corrected"
     sim.reset(roll_deg=roll_deg, pitch_deg=pitch_deg, seed=seed)
@@ -84,7 +89,7 @@ def run_episode(
         sim.pose_into(pose[k])
         wrench[k] = sim.wrench
         metrics[k] = (sim.paint_fraction, sim.flat_contact_fraction, sim.misalignment_deg,
-                      sim.normal_force, sim.contact_force_z)
+                      sim.normal_force, sim.contact_force_z, sim.tool_slip_mm)
         if sim.new_tactile:
             t_tac[j] = k * sim.dt
             tac[j] = sim.tactile
@@ -105,6 +110,7 @@ def run_episode(
         t_tactile=t_tac[:j].copy(), tactile=tac[:j].copy(), segments=segments, mode=mode,
         seed=int(seed), desired_pose=desired, wrench=wrench, external_roll_torque=push,
         metrics=metrics, grasp_slip=float(sim.grasp_slip), sim_unstable=bool(sim.sim_unstable),
+        tool_lost=bool(sim.tool_slip_mm > tool_lost_mm),
         plan_boundaries=(b1, int(plan.boundaries[1])),
     )
 
@@ -160,7 +166,7 @@ def collect_demo(
         Teacher calibration.
     """
     if mode not in _MODES:
-        raise ValueError(f"mode={mode!r} is out of range; allowed: {_MODES}")
+        check_choice("mode", mode, _MODES)
     cfg = config if config is not None else DemonstratorConfig()
     sim = sim if sim is not None else ScrapingSim()
     ss = np.random.SeedSequence([int(seed), int(setting_index), int(trial)])

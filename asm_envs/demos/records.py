@@ -15,6 +15,7 @@ METRIC_NAMES = (
     "misalignment_deg",  # roll of the blade edge relative to the board surface [deg]
     "normal_force",  # total normal force on the edge [N]
     "contact_force_z",  # F/T-measured upward force [N]
+    "tool_slip_mm",  # largest slip of the tool in the grasp so far [mm] (the env's info key)
 )
 
 
@@ -55,6 +56,11 @@ class Demo:
         Largest displacement of the tool in the hand during the demo [m].
     sim_unstable : bool
         True if the physics diverged (the demo should then be discarded).
+    tool_lost : bool
+        True if the tool slipped more than the collection's threshold in the grasp
+        (``tool_lost_mm`` of :func:`~asm_envs.demos.collect.run_episode`, 20 mm by
+        default; the same check as the env's ``info["tool_lost"]``); the demo should
+        then be discarded.
     plan_boundaries : tuple of int
         First step of primitives 2 and 3 in the executed plan (force-control schedule).
     """
@@ -74,6 +80,7 @@ class Demo:
     metrics: np.ndarray = field(default_factory=lambda: np.zeros((0, len(METRIC_NAMES))))
     grasp_slip: float = 0.0
     sim_unstable: bool = False
+    tool_lost: bool = False
     plan_boundaries: tuple[int, int] = (0, 0)
     version: int = DEMO_FORMAT_VERSION
 

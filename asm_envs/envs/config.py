@@ -1,16 +1,19 @@
 """Keyword validation and the tilt distribution of the scraping envs.
 
-Every check raises :class:`ValueError` naming the parameter, the value and the
-allowed range; config values are never clipped silently.
+Every check raises :class:`asm_envs.errors.ConfigError` (a ``ValueError``) through
+:mod:`asm_envs._checks`, naming the parameter, the value and the allowed range; config
+values are never clipped silently.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
-from asm_envs._checks import check_choice, check_finite
+from asm_envs._checks import check_choice, check_finite, fail, require
 from asm_envs.constants import TILT_LIMIT_DEG
 
 __all__ = ["COUPLING_DIMS", "OBS_MODES", "TILT_LIMIT_DEG", "TiltDistribution",
@@ -25,32 +28,51 @@ COUPLING_DIMS: dict[str, tuple[int, ...]] = {
 OBS_MODES = ("flat", "dict")
 
 
-def check_primitives(name: str, value, *, allow_empty: bool = False) -> tuple[int, ...]:
-    """A strictly increasing tuple of primitive numbers from {1, 2, 3}."""
-    try:
-        prims = tuple(int(p) for p in value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name}={value!r} is not a tuple of primitives; allowed: a subset "
-                         "of (1, 2, 3)") from None
-    if (not prims and not allow_empty) or any(p not in (1, 2, 3) for p in prims) or \
-            list(prims) != sorted(set(prims)):
-        raise ValueError(f"{name}={value!r} is out of range; allowed: a non-empty, increasing "
-                         "subset of (1, 2, 3)" if not allow_empty else
-                         f"{name}={value!r} is out of range; allowed: an increasing subset of "
-                         "(1, 2, 3)")
-    return prims
+def check_primitives(name: str, value: Any, *, allow_empty: bool = False) -> tuple[int, ...]:
+    """A strictly increasing tuple of primitive numbers from {1, 2, 3}.
+
+    Parameters
+    ----------
+    name : str
+        Parameter name for the error message.
+    value : sequence of int
+        The primitives, e.g. ``(2, 3)``. A string (``"23"``) or a float (``2.7``) is
+        rejected, not converted: ``int()`` would silently turn them into other primitives.
+    allow_empty : bool
+        Accept ``()``.
+
+    Returns
+    -------
+    tuple of int
+
+    Raises
+    ------
+    ConfigError
+        A ``ValueError`` naming the parameter, its value and the allowed subsets.
+    """
+    allowed = ("an increasing tuple of ints from (1, 2, 3)" if allow_empty
+               else "a non-empty, increasing tuple of ints from (1, 2, 3)")
+    if isinstance(value, (str, bytes)) or not isinstance(value, (Sequence, np.ndarray)):
+        raise fail(name, value, allowed, problem="is not a tuple of primitives")
+    prims = []
+    for p in value:
+        if isinstance(p, (bool, np.bool_)) or not isinstance(p, (int, np.integer)):
+            raise fail(name, value, allowed, problem="is not a tuple of primitives")
+        prims.append(int(p))
+    ok = (bool(prims) or allow_empty) and all(p in (1, 2, 3) for p in prims) \
+        and prims == sorted(set(prims))
+    require(name, value, ok, allowed)
+    return tuple(prims)
 
 
-def _range(name: str, value) -> tuple[float, float]:
-    try:
-        lo, hi = (float(v) for v in value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name}={value!r} is not a (low, high) pair; allowed: within "
-                         f"[-{TILT_LIMIT_DEG}, {TILT_LIMIT_DEG}] deg") from None
-    for v in (lo, hi):
-        check_finite(name, v, low=-TILT_LIMIT_DEG, high=TILT_LIMIT_DEG)
-    if lo > hi:
-        raise ValueError(f"{name}={value!r} has low > high; allowed: low <= high")
+def _range(name: str, value: Any) -> tuple[float, float]:
+    """A ``(low, high)`` tilt range [deg] within the tilt limit, ``low <= high``."""
+    allowed = f"a (low, high) pair within [-{TILT_LIMIT_DEG}, {TILT_LIMIT_DEG}] deg"
+    if isinstance(value, (str, bytes)) or not isinstance(value, (Sequence, np.ndarray)) \
+            or len(value) != 2:
+        raise fail(name, value, allowed, problem="is not a (low, high) pair")
+    lo, hi = (check_finite(name, v, low=-TILT_LIMIT_DEG, high=TILT_LIMIT_DEG) for v in value)
+    require(name, value, lo <= hi, "low <= high")
     return lo, hi
 
 
@@ -82,15 +104,13 @@ class TiltDistribution:
                                                           self.roll_range_deg))
         object.__setattr__(self, "pitch_range_deg", _range("pitch_range_deg",
                                                            self.pitch_range_deg))
-        try:
-            settings = tuple(float(s) for s in self.settings_deg)
-        except (TypeError, ValueError):
-            raise ValueError(f"settings_deg={self.settings_deg!r} is not a tuple of numbers; "
-                             f"allowed: values in [-{TILT_LIMIT_DEG}, {TILT_LIMIT_DEG}]") from None
-        if not settings:
-            raise ValueError("settings_deg=() is empty; allowed: at least one setting")
-        for s in settings:
-            check_finite("settings_deg", s, low=-TILT_LIMIT_DEG, high=TILT_LIMIT_DEG)
+        if isinstance(self.settings_deg, (str, bytes)) \
+                or not isinstance(self.settings_deg, (Sequence, np.ndarray)) \
+                or len(self.settings_deg) == 0:
+            raise fail("settings_deg", self.settings_deg, "a non-empty tuple of rolls in "
+                       f"[-{TILT_LIMIT_DEG}, {TILT_LIMIT_DEG}] deg")
+        settings = tuple(check_finite("settings_deg", s, low=-TILT_LIMIT_DEG,
+                                      high=TILT_LIMIT_DEG) for s in self.settings_deg)
         object.__setattr__(self, "settings_deg", settings)
 
     def sample(self, rng: np.random.Generator) -> tuple[float, float]:

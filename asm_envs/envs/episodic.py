@@ -51,9 +51,10 @@ class TiltBoardScrapingEpisodicEnv(gym.Env[Observation, Action], EzPickleWithSpe
     -------------------------
     The reward is the inner episode's return (sum of the dense rewards). The
     episode always terminates after one step (truncated instead if the physics
-    diverged). ``info`` is the inner env's final info plus ``episode_return``,
-    ``episode_length`` (inner steps) and the per-term sums ``return_paint``,
-    ``return_flat_contact``, ``return_misalignment``, ``return_action``.
+    diverged or the tool was lost: ``info["sim_unstable"]``, ``info["tool_lost"]``).
+    ``info`` is the inner env's final info plus ``episode_return``, ``episode_length``
+    (inner steps) and the per-term sums ``return_paint``, ``return_flat_contact``,
+    ``return_misalignment``, ``return_action``.
 
     Parameters
     ----------
@@ -152,7 +153,7 @@ class TiltBoardScrapingEpisodicEnv(gym.Env[Observation, Action], EzPickleWithSpe
         terminated : bool
             True unless the physics diverged.
         truncated : bool
-            The physics diverged (or the return is not finite).
+            The physics diverged, the tool was lost, or the return is not finite.
         info : dict
             The inner env's final info, the per-term returns, ``episode_return``,
             ``episode_length`` and ``action_clipped``.

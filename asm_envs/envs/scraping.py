@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 import os
 import sys
+from collections.abc import Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, TypeAlias
 
@@ -15,6 +16,7 @@ from gymnasium import spaces
 from gymnasium.envs.registration import EnvSpec
 from gymnasium.utils import EzPickle
 
+from asm_envs._checks import check_int, fail, require
 from asm_envs.constants import ADC_MAX_COUNTS, N_TACTILE_CHANNELS, TILT_LIMIT_DEG
 from asm_envs.envs.config import (
     COUPLING_DIMS,
@@ -24,6 +26,7 @@ from asm_envs.envs.config import (
     check_finite,
     check_primitives,
 )
+from asm_envs.sim.simulator import TOOL_LOST_SLIP_MM, ScrapingSim, SimConfig
 from asm_envs.skills import SkillMemory, SkillStepper, load_default_skill
 
 if TYPE_CHECKING:
@@ -43,6 +46,9 @@ __all__ = [
 
 #: Largest 12-bit tactile reading [counts] (:data:`asm_envs.constants.ADC_MAX_COUNTS`).
 TACTILE_MAX_COUNTS = float(ADC_MAX_COUNTS)
+#: Allowed ``tactile_scale`` [counts per observation unit]: the float32 observation and its
+#: bounds ``+-2 (4095 + 1) / tactile_scale`` stay finite and far from float32's range.
+TACTILE_SCALE_RANGE = (1e-3, 1e6)
 
 #: ``obs_mode="flat"`` observation: ``(43,)`` float32.
 FlatObservation: TypeAlias = npt.NDArray[np.float32]
@@ -103,6 +109,7 @@ _INFO_KEYS = (
     "roll_misalignment_deg", "paint_removed", "flat_contact", "tilt_deg", "pitch_deg",
     "primitive", "is_success", "reward_paint", "reward_flat_contact", "reward_misalignment",
     "reward_action", "sim_unstable", "action_clipped", "action_clipped_total", "time",
+    "tool_slip_mm", "tool_lost",
 )
 
 
@@ -190,7 +197,11 @@ class TiltBoardScrapingEnv(gym.Env[Observation, Action], EzPickleWithSpec):
     -----------
     ``terminated`` when the last primitive of ``episode_primitives`` completes;
     ``truncated`` with ``info["sim_unstable"] = True`` if the physics diverges
-    (never an exception).
+    (never an exception), and with ``info["tool_lost"] = True`` once the tool has
+    slipped more than ``tool_lost_mm`` in the grasp (``info["tool_slip_mm"]``, the
+    largest slip since reset, is reported every step; a normal episode slips about
+    0.6 mm). A lost tool ends the episode even if the physics stays finite: the
+    skill then scrapes with nothing in the hand.
 
     Parameters
     ----------
@@ -215,17 +226,26 @@ class TiltBoardScrapingEnv(gym.Env[Observation, Action], EzPickleWithSpec):
     obs_mode : {"flat", "dict"}, default "flat"
     tactile_scale : float, default 100
         Counts per unit of the ``dS`` observation (the coupled primitives' ``dS``
-        spans about +-40 counts at 10 deg).
+        spans about +-40 counts at 10 deg), in [1e-3, 1e6] (so the float32
+        observation and its bounds ``+-8192 / tactile_scale`` stay finite).
     orientation_scale : float, default 60
-        Coupling term per unit action for rotations [rad].
+        Coupling term per unit action for rotations [rad], in ``(0, a b pi]``
+        (491 rad for the default skill, ``a b`` the smallest spring gain of the
+        skill's quaternion DMPs): one unit of action holds at most a half turn.
     position_scale : float, default 1
-        Coupling term per unit action for positions [m] (6.4 mm steady offset).
+        Coupling term per unit action for positions [m] (6.4 mm steady offset), in
+        ``(0, 0.1 a b]`` (15.6 m for the default skill): at most 10 cm per unit.
+    tool_lost_mm : float, default 20
+        Slip of the tool in the grasp [mm] beyond which the episode is truncated
+        with ``info["tool_lost"] = True``, in (0, 1000]
+        (:data:`asm_envs.sim.simulator.TOOL_LOST_SLIP_MM`).
     paint_reward_weight, flat_contact_reward_weight : float, default 10, 1
     misalignment_cost_weight, action_cost_weight : float, default 0.2, 0.1
     success_paint_fraction : float, default 0.9
     success_misalignment_deg : float, default 1
     sim_config : asm_envs.sim.SimConfig, optional
-        Simulator configuration (scene, tactile noise, controllers).
+        Simulator configuration (scene, tactile noise, controllers); its control and
+        tactile rates must be the skill's (300 Hz, every 3rd step).
     render_mode : {"rgb_array", "human"}, optional
     width, height : int, default 640, 480
         Size of ``rgb_array`` frames and of the ``human`` window [px].
@@ -287,6 +307,7 @@ class TiltBoardScrapingEnv(gym.Env[Observation, Action], EzPickleWithSpec):
         action_cost_weight: float = 0.1,
         success_paint_fraction: float = 0.9,
         success_misalignment_deg: float = 1.0,
+        tool_lost_mm: float = TOOL_LOST_SLIP_MM,
         sim_config: Any = None,
         render_mode: str | None = None,
         width: int = 640,
@@ -303,7 +324,8 @@ class TiltBoardScrapingEnv(gym.Env[Observation, Action], EzPickleWithSpec):
             flat_contact_reward_weight=flat_contact_reward_weight,
             misalignment_cost_weight=misalignment_cost_weight,
             action_cost_weight=action_cost_weight, success_paint_fraction=success_paint_fraction,
-            success_misalignment_deg=success_misalignment_deg, sim_config=sim_config,
+            success_misalignment_deg=success_misalignment_deg, tool_lost_mm=tool_lost_mm,
+            sim_config=sim_config,
             render_mode=render_mode, width=width, height=height, camera=camera,
         )
         # ---- validation (before building anything)
@@ -313,20 +335,18 @@ class TiltBoardScrapingEnv(gym.Env[Observation, Action], EzPickleWithSpec):
         if render_mode is not None:
             check_choice("render_mode", render_mode, self.metadata["render_modes"])
         ep = check_primitives("episode_primitives", episode_primitives)
-        if list(ep) != list(range(ep[0], ep[-1] + 1)):
-            raise ValueError(f"episode_primitives={episode_primitives!r} is out of range; "
-                             "allowed: contiguous primitives, e.g. (1, 2, 3), (2,), (3,)")
+        require("episode_primitives", episode_primitives,
+                list(ep) == list(range(ep[0], ep[-1] + 1)),
+                "contiguous primitives, e.g. (1, 2, 3), (2,), (3,)")
         self.episode_primitives = ep
         self.coupled_primitives = check_primitives("coupled_primitives", coupled_primitives,
                                                    allow_empty=True)
         self.tilt = TiltDistribution(tilt_distribution, roll_range_deg, settings_deg,
                                      pitch_range_deg)
-        self.tactile_scale = check_finite("tactile_scale", tactile_scale, low=0.0,
-                                          low_open=True)
-        self.orientation_scale = check_finite("orientation_scale", orientation_scale, low=0.0,
-                                              low_open=True)
-        self.position_scale = check_finite("position_scale", position_scale, low=0.0,
-                                           low_open=True)
+        self.tactile_scale = check_finite("tactile_scale", tactile_scale,
+                                          low=TACTILE_SCALE_RANGE[0], high=TACTILE_SCALE_RANGE[1])
+        self.tool_lost_mm = check_finite("tool_lost_mm", tool_lost_mm, low=0.0, high=1000.0,
+                                         low_open=True)
         self.weights = {
             name: check_finite(name, value, low=0.0)
             for name, value in (("paint_reward_weight", paint_reward_weight),
@@ -339,8 +359,10 @@ class TiltBoardScrapingEnv(gym.Env[Observation, Action], EzPickleWithSpec):
         self.success_misalignment_deg = check_finite("success_misalignment_deg",
                                                      success_misalignment_deg, low=0.0)
         for name, v in (("width", width), ("height", height)):
-            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or not 16 <= v <= 8192:
-                raise ValueError(f"{name}={v!r} is out of range; allowed: integer in [16, 8192]")
+            check_int(name, v, 16, 8192)
+        if sim_config is not None and not isinstance(sim_config, SimConfig):
+            raise fail("sim_config", sim_config, "None or an asm_envs.sim.SimConfig",
+                       problem="is not supported")
         self.coupling = coupling
         self.obs_mode = obs_mode
         self.lead_in = lead_in
@@ -353,20 +375,28 @@ class TiltBoardScrapingEnv(gym.Env[Observation, Action], EzPickleWithSpec):
         elif isinstance(skill, (str, Path)):
             skill = SkillMemory.load(skill)
         elif not isinstance(skill, SkillMemory):
-            raise ValueError(f"skill={skill!r} is not supported; allowed: a SkillMemory, a skill "
-                             "file path or None")
+            raise fail("skill", skill, "a SkillMemory, a skill file path or None",
+                       problem="is not supported")
         if not skill.has_expected_traces:
-            raise ValueError("skill has no expected tactile traces; allowed: a skill after "
-                             "fit_expected_traces (see asm_envs.demos.build_skill)")
+            raise fail("skill", skill, "a skill after fit_expected_traces (see "
+                       "asm_envs.demos.build_skill)", problem="has no expected tactile traces")
         self.skill = skill
+        # The scales' bounds come from the skill's springs: C / (a b) is the steady offset.
+        ab_rot = min(p.quat.alpha * p.quat.beta for p in skill.primitives)
+        ab_pos = min(p.pos.alpha * p.pos.beta for p in skill.primitives)
+        self.orientation_scale = check_finite("orientation_scale", orientation_scale, low=0.0,
+                                              high=math.pi * ab_rot, low_open=True)
+        self.position_scale = check_finite("position_scale", position_scale, low=0.0,
+                                           high=0.1 * ab_pos, low_open=True)
+        cfg = sim_config if sim_config is not None else SimConfig()
+        hz = 1.0 / skill.dt
+        require("sim_config.control_hz", cfg.control_hz, abs(cfg.control_hz - hz) <= 1e-9 * hz,
+                f"the skill's control rate {hz:g} Hz")
+        require("sim_config.tactile.rate_hz", cfg.tactile.rate_hz,
+                abs(cfg.tactile.rate_hz * skill.tactile_every - hz) <= 1e-9 * hz,
+                f"the skill's tactile rate {hz / skill.tactile_every:g} Hz")
         self.stepper = SkillStepper(skill)
-        from asm_envs.sim import ScrapingSim  # heavy (MuJoCo model build); only here
-
         self.sim = ScrapingSim(sim_config)
-        if abs(self.sim.dt - skill.dt) > 1e-12 or self.sim.tactile_every != skill.tactile_every:
-            raise ValueError(f"sim_config control rate {1 / self.sim.dt:g} Hz / tactile every "
-                             f"{self.sim.tactile_every} steps does not match the skill's "
-                             f"{1 / skill.dt:g} Hz / {skill.tactile_every}")
         self.substeps = skill.tactile_every
         self.dt = skill.tactile_dt
         self.metadata = {**self.metadata, "render_fps": int(round(1.0 / self.dt))}
@@ -390,9 +420,9 @@ class TiltBoardScrapingEnv(gym.Env[Observation, Action], EzPickleWithSpec):
         ds_lim = 2.0 * (TACTILE_MAX_COUNTS + 1.0) / self.tactile_scale
         lo = min(float(e.min()) for e in self._expected)
         hi = max(float(e.max()) for e in self._expected)
-        if lo < -TACTILE_MAX_COUNTS or hi > 2.0 * TACTILE_MAX_COUNTS:
-            raise ValueError(f"skill S_expected spans [{lo:.0f}, {hi:.0f}] counts; allowed: "
-                             f"within [-{TACTILE_MAX_COUNTS:.0f}, {2 * TACTILE_MAX_COUNTS:.0f}]")
+        require("skill S_expected range", (round(lo), round(hi)),
+                lo >= -TACTILE_MAX_COUNTS and hi <= 2.0 * TACTILE_MAX_COUNTS,
+                f"within [-{TACTILE_MAX_COUNTS:.0f}, {2 * TACTILE_MAX_COUNTS:.0f}] counts")
         self._inv_scale = 1.0 / self.tactile_scale
         self._expected_scaled = [e * self._inv_scale for e in self._expected]
         self.u_min = u_min(skill)
@@ -443,11 +473,14 @@ class TiltBoardScrapingEnv(gym.Env[Observation, Action], EzPickleWithSpec):
             The step info keys with zero reward terms.
         """
         super().reset(seed=seed)
+        if options is not None and not isinstance(options, Mapping):
+            raise fail("options", options, "None or a dict with keys 'roll_deg', 'pitch_deg'",
+                       problem="is not supported")
         options = dict(options or {})
-        unknown = set(options) - {"roll_deg", "pitch_deg"}
+        unknown = sorted(map(str, set(options) - {"roll_deg", "pitch_deg"}))
         if unknown:
-            raise ValueError(f"options has unknown keys {sorted(unknown)}; allowed: "
-                             "'roll_deg', 'pitch_deg'")
+            raise fail("options", options, "keys 'roll_deg', 'pitch_deg'",
+                       problem=f"has unknown keys {unknown}")
         roll, pitch = self.tilt.sample(self.np_random)
         if "roll_deg" in options:
             roll = check_finite("options['roll_deg']", options["roll_deg"], low=-TILT_LIMIT_DEG,
@@ -474,7 +507,8 @@ class TiltBoardScrapingEnv(gym.Env[Observation, Action], EzPickleWithSpec):
                 from asm_envs.envs.policies import OraclePolicy
 
                 policy = OraclePolicy(self)
-            while self.stepper.primitive < first and not self.sim.sim_unstable:
+            while (self.stepper.primitive < first and not self.sim.sim_unstable
+                   and self.sim.tool_slip_mm <= self.tool_lost_mm):
                 a = self._zero if policy is None else policy(None)
                 self._advance(np.clip(np.asarray(a, dtype=np.float64), -1.0, 1.0).tolist())
             self._last_paint = self.sim.paint_fraction
@@ -533,20 +567,12 @@ class TiltBoardScrapingEnv(gym.Env[Observation, Action], EzPickleWithSpec):
         """
         if self._ended:
             raise RuntimeError("the episode has ended; call reset()")
-        # Python floats: for <= 6 entries this is several times cheaper than numpy calls.
-        try:
-            vals = np.asarray(action, dtype=np.float64).reshape(-1).tolist()
-        except (TypeError, ValueError):
-            raise ValueError(f"action={action!r} is not numeric; allowed: finite values in "
-                             "[-1, 1]") from None
-        if len(vals) != self._n_act:
-            raise ValueError(f"action.shape={np.shape(action)!r} is out of range; allowed: "
-                             f"{self.action_space.shape}")
+        vals = self._action_values(action)
         clipped, n_clipped = [], 0
         for v in vals:
             if not math.isfinite(v):
-                raise ValueError(f"action={np.asarray(action)!r} is out of range; allowed: "
-                                 "finite values (no NaN or inf), clipped to [-1, 1]")
+                raise fail("action", np.asarray(action), "finite values (no NaN or inf), "
+                           "clipped to [-1, 1]")
             c = -1.0 if v < -1.0 else (1.0 if v > 1.0 else v)
             n_clipped += c != v
             clipped.append(c)
@@ -562,8 +588,10 @@ class TiltBoardScrapingEnv(gym.Env[Observation, Action], EzPickleWithSpec):
             self._mis_sum += abs(mis)
             self._mis_n += 1
         unstable = bool(sim.sim_unstable)
+        lost = sim.tool_slip_mm > self.tool_lost_mm
+        truncated = unstable or lost
         last = self.episode_primitives[-1]
-        terminated = (not unstable) and (self.stepper.done or self.stepper.primitive > last)
+        terminated = (not truncated) and (self.stepper.done or self.stepper.primitive > last)
         success = False
         if terminated:
             if last == 3:
@@ -572,13 +600,33 @@ class TiltBoardScrapingEnv(gym.Env[Observation, Action], EzPickleWithSpec):
                            and mean_mis <= self.success_misalignment_deg)
             else:
                 success = abs(mis) <= self.success_misalignment_deg
-        self._ended = terminated or unstable
+        self._ended = terminated or truncated
         reward = r_paint + r_flat + r_mis + r_act
         obs = self._observation()
         info = self._info((r_paint, r_flat, r_mis, r_act), n_clipped, prim, success)
         if self.render_mode == "human":
             self.render()
-        return obs, float(reward), terminated, unstable, info
+        return obs, float(reward), terminated, truncated, info
+
+    def _action_values(self, action: npt.ArrayLike) -> list[float]:
+        """The action's entries as Python floats, after its dtype and shape checks.
+
+        Numeric dtypes only (bool, integer, float: what ``Box.contains`` can cast to
+        float32); a string such as ``"0.5"`` is rejected, not parsed.
+        """
+        try:
+            a = np.asarray(action)
+        except (TypeError, ValueError):
+            raise fail("action", action, "numbers in [-1, 1]",
+                       problem="is not numeric") from None
+        if a.dtype.kind not in "biuf":
+            raise fail("action", action, "numbers (bool, int or float dtype) in [-1, 1]",
+                       problem="is not numeric")
+        # Python floats: for <= 6 entries this is several times cheaper than numpy calls.
+        vals = a.astype(np.float64).reshape(-1).tolist()
+        if len(vals) != self._n_act:
+            raise fail("action.shape", np.shape(action), str(self.action_space.shape))
+        return vals
 
     # ------------------------------------------------------------------ observation
     def _obs_index(self) -> tuple[int, int]:
@@ -610,11 +658,9 @@ class TiltBoardScrapingEnv(gym.Env[Observation, Action], EzPickleWithSpec):
         -------
         ndarray of float32, shape (43,)
         """
-        if primitive not in (1, 2, 3):
-            raise ValueError(f"primitive={primitive!r} is out of range; allowed: 1, 2, 3")
+        check_choice("primitive", primitive, (1, 2, 3))
         n = len(self._phase[primitive - 1][0])
-        if not 0 <= sample < n:
-            raise ValueError(f"sample={sample!r} is out of range; allowed: [0, {n})")
+        check_int("sample", sample, 0, n - 1)
         return self._flat_observation(np.asarray(tactile), primitive, sample)
 
     def _flat_observation(self, tac: np.ndarray, prim: int, j: int) -> np.ndarray:
@@ -696,6 +742,8 @@ class TiltBoardScrapingEnv(gym.Env[Observation, Action], EzPickleWithSpec):
             "action_clipped": int(n_clipped),
             "action_clipped_total": int(self._clipped_total),
             "time": float(sim.time),
+            "tool_slip_mm": float(sim.tool_slip_mm),
+            "tool_lost": bool(sim.tool_slip_mm > self.tool_lost_mm),
         }
 
     # ------------------------------------------------------------------ privileged

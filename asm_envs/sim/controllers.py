@@ -18,7 +18,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from asm_envs._checks import require
+from asm_envs._checks import check_finite
 
 
 @dataclass(frozen=True)
@@ -46,11 +46,12 @@ class ForceControlConfig:
     filter_hz: float = 30.0
 
     def __post_init__(self) -> None:
-        require("target_force", self.target_force, self.target_force >= 0, ">= 0")
-        require("kp", self.kp, self.kp >= 0, ">= 0")
-        require("ki", self.ki, self.ki >= 0, ">= 0")
-        require("max_offset", self.max_offset, self.max_offset > 0, "> 0")
-        require("filter_hz", self.filter_hz, self.filter_hz > 0, "> 0")
+        # check_finite rejects NaN and inf, which plain comparisons let through.
+        check_finite("target_force", self.target_force, low=0.0, high=100.0)
+        check_finite("kp", self.kp, low=0.0, high=1.0)
+        check_finite("ki", self.ki, low=0.0, high=100.0)
+        check_finite("max_offset", self.max_offset, low=0.0, high=0.5, low_open=True)
+        check_finite("filter_hz", self.filter_hz, low=0.0, high=1e4, low_open=True)
 
 
 @dataclass(frozen=True)
@@ -81,10 +82,11 @@ class RollControlConfig:
     filter_hz: float = 30.0
 
     def __post_init__(self) -> None:
-        require("kp", self.kp, self.kp >= 0, ">= 0")
-        require("ki", self.ki, self.ki >= 0, ">= 0")
-        require("max_offset", self.max_offset, self.max_offset > 0, "> 0")
-        require("filter_hz", self.filter_hz, self.filter_hz > 0, "> 0")
+        check_finite("target_torque", self.target_torque, low=-10.0, high=10.0)
+        check_finite("kp", self.kp, low=0.0, high=1e3)
+        check_finite("ki", self.ki, low=0.0, high=1e4)
+        check_finite("max_offset", self.max_offset, low=0.0, high=math.pi, low_open=True)
+        check_finite("filter_hz", self.filter_hz, low=0.0, high=1e4, low_open=True)
 
 
 class _PI:

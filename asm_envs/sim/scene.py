@@ -47,12 +47,14 @@ Collision filtering: pads collide only with the adapter, edge spheres only with 
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import mujoco
 import numpy as np
 
-from asm_envs._checks import check_choice, require
+from asm_envs._checks import check_choice, check_finite, check_int, fail, require
 from asm_envs.sim.tactile import default_pad_layout
 
 HAND_JOINTS = ("hand_x", "hand_y", "hand_z", "hand_yaw", "hand_pitch", "hand_roll")
@@ -150,10 +152,98 @@ class SceneConfig:
     pad_layout: tuple[np.ndarray, np.ndarray] | None = field(default=None, compare=False)
 
     def __post_init__(self) -> None:
-        require("timestep", self.timestep, 0.0 < self.timestep <= 0.002, "(0, 0.002]")
-        require("n_edge", self.n_edge, self.n_edge >= 2, ">= 2")
-        require("grip_force", self.grip_force, self.grip_force > 0, "> 0")
+        # Every field is checked here, before MuJoCo sees it: MuJoCo accepts NaN friction
+        # or a zero gain and fails later (or never), far from the knob that caused it.
+        check_finite("timestep", self.timestep, low=0.0, high=0.002, low_open=True)
+        _check_vector("board_size", self.board_size, 3, low=0.0, high=1.0, low_open=True)
+        _check_vector("home_pos", self.home_pos, 3, low=-1.0, high=1.0)
+        _check_vector("adapter_half", self.adapter_half, 3, low=0.0, high=0.1, low_open=True)
+        _check_vector("pad_x_range", self.pad_x_range, 2, low=-0.1, high=0.1)
+        for name in ("edge_solref", "pad_solref"):
+            # MuJoCo's standard form (time constant [s], damping ratio), both positive
+            _check_vector(name, getattr(self, name), 2, low=0.0, high=10.0, low_open=True)
+        for name in ("edge_solimp", "pad_solimp"):
+            _check_solimp(name, getattr(self, name))
+        # Gains, masses and lengths: positive (a zero hand gain divides the payload
+        # feed-forward by zero, a zero mass fails the compile); frictions and damping >= 0.
+        for name, high in (("hand_kp_lin", 1e6), ("hand_kp_rot", 1e4), ("hand_mass", 100.0),
+                           ("edge_width", 0.1), ("edge_radius", 0.01),
+                           ("edge_stiffness", 1e6), ("edge_mass", 1.0),
+                           ("edge_travel", 0.05), ("blade_height", 0.5),
+                           ("blade_thickness", 0.01), ("adapter_center_z", 0.5),
+                           ("tool_mass", 100.0), ("pad_radius", 0.01), ("finger_mass", 10.0),
+                           ("finger_kp", 1e6), ("grip_force", 1e3), ("impratio", 1e4)):
+            check_finite(name, getattr(self, name), low=0.0, high=high, low_open=True)
+        for name, high in (("board_friction", 10.0), ("edge_friction", 10.0),
+                           ("pad_friction", 10.0), ("edge_armature", 1.0),
+                           ("finger_damping", 1e4)):
+            check_finite(name, getattr(self, name), low=0.0, high=high)
+        check_finite("blade_mass_fraction", self.blade_mass_fraction, low=0.0, high=1.0,
+                     low_open=True, high_open=True)
+        check_finite("pad_half_angle_deg", self.pad_half_angle_deg, low=0.0, high=90.0,
+                     low_open=True, high_open=True)
+        # Counts bound the model's size (geoms, pads), so a config cannot ask for a
+        # model that takes minutes to compile.
+        check_int("n_edge", self.n_edge, 2, 64)
+        check_int("pad_n_along", self.pad_n_along, 1, 32)
+        check_int("pad_n_across", self.pad_n_across, 1, 16)
+        check_int("iterations", self.iterations, 1, 10_000)
         check_choice("pinch_axis", self.pinch_axis, PINCH_AXES)
+        require("touch_sensors", self.touch_sensors, isinstance(self.touch_sensors, bool),
+                "True or False")
+
+
+def _check_vector(name: str, value: Any, n: int, *, low: float, high: float,
+                 low_open: bool = False) -> tuple[float, ...]:
+    """``value`` as ``n`` finite floats, each in [low, high] (``(low, high]`` if ``low_open``).
+
+    Parameters
+    ----------
+    name : str
+        Parameter name for the error message (entries are named ``name[i]``).
+    value : sequence of float
+        The vector.
+    n : int
+        Required length.
+    low, high : float
+        Bounds of every entry.
+    low_open : bool
+        Exclude ``low``.
+
+    Returns
+    -------
+    tuple of float
+
+    Raises
+    ------
+    ConfigError
+        A ``ValueError`` naming the parameter, its value and the allowed range.
+    """
+    if isinstance(value, (str, bytes)) or not isinstance(value, (Sequence, np.ndarray)) \
+            or len(value) != n:
+        raise fail(name, value, f"{n} numbers in {'(' if low_open else '['}{low}, {high}]")
+    return tuple(check_finite(f"{name}[{i}]", v, low=low, high=high, low_open=low_open)
+                 for i, v in enumerate(value))
+
+
+def _check_solimp(name: str, value: Any) -> tuple[float, ...]:
+    """MuJoCo ``solimp`` ``(dmin, dmax, width, midpoint, power)`` within MuJoCo's ranges.
+
+    ``0 < dmin <= dmax < 1``, ``width > 0`` [m], ``0 < midpoint < 1``, ``power >= 1``.
+    """
+    allowed = "(dmin, dmax, width, midpoint, power) with 0 < dmin <= dmax < 1, 0 < width " \
+              "<= 1, 0 < midpoint < 1, 1 <= power <= 100"
+    if isinstance(value, (str, bytes)) or not isinstance(value, (Sequence, np.ndarray)) \
+            or len(value) != 5:
+        raise fail(name, value, allowed)
+    try:
+        dmin, dmax, width, mid, power = (float(v) for v in value)
+    except (TypeError, ValueError):
+        raise fail(name, value, allowed, problem="is not a number") from None
+    ok = (0.0 < dmin <= dmax < 1.0 and 0.0 < width <= 1.0 and 0.0 < mid < 1.0
+          and 1.0 <= power <= 100.0)
+    require(name, value, ok, allowed)
+    return dmin, dmax, width, mid, power
 
 
 def pad_layout(config: SceneConfig) -> tuple[np.ndarray, np.ndarray]:

@@ -26,12 +26,13 @@ Measured quantities and where they come from
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import mujoco
 import numpy as np
 
-from asm_envs._checks import require
+from asm_envs._checks import check_finite, fail, require
 from asm_envs.constants import TILT_LIMIT_DEG
 from asm_envs.sim.controllers import (
     ForceControlConfig,
@@ -51,6 +52,12 @@ from asm_envs.sim.scene import (
 from asm_envs.sim.tactile import BioTacArray, TactileConfig
 
 _GRAVITY = 9.81
+#: Longest grasp settling :attr:`SimConfig.settle_time` accepts [s].
+MAX_SETTLE_TIME_S = 10.0
+#: Default slip of the tool in the grasp beyond which it counts as lost [mm]: 20 mm is
+#: some 30 times the slip of a normal episode (about 0.6 mm) and more than the 15 mm
+#: preload travel of the fingers, so the tool is no longer held where the skill expects.
+TOOL_LOST_SLIP_MM = 20.0
 _WARN_BAD = np.array([
     int(mujoco.mjtWarning.mjWARN_BADQACC),
     int(mujoco.mjtWarning.mjWARN_BADQPOS),
@@ -76,17 +83,20 @@ class SimConfig:
         Roll torque loop.
     control_hz : float
         Control rate [Hz]; ``1 / (control_hz * scene.timestep)`` must be an integer.
+        At most ``1 / scene.timestep`` and a multiple of ``tactile.rate_hz``.
     settle_time : float
-        Time the grasp settles in free air before each (cached) episode [s].
+        Time the grasp settles in free air before each (cached) episode [s], in
+        (0, 10].
     edge_load_threshold : float
-        Normal force above which an edge sphere counts as loaded [N].
+        Normal force above which an edge sphere counts as loaded [N], in [0, 100].
     paint_length : float
-        Length of the painted strip along the path [m].
+        Length of the painted strip along the path [m], in (0, board length].
     paint_width : float
-        Width of the painted strip across the path [m]. 9 mm, 2 mm narrower than the
-        11 mm edge: the nominal plan varies by about 0.7 mm across demos and the tool
-        shifts about 0.4 mm in the grasp once the hand rolls, so a strip as wide as the
-        edge would lose a 1 mm column to the lateral jitter alone, whatever the roll.
+        Width of the painted strip across the path [m], in (0, board width]. 9 mm, 2 mm
+        narrower than the 11 mm edge: the nominal plan varies by about 0.7 mm across
+        demos and the tool shifts about 0.4 mm in the grasp once the hand rolls, so a
+        strip as wide as the edge would lose a 1 mm column to the lateral jitter alone,
+        whatever the roll.
     """
 
     scene: SceneConfig = field(default_factory=SceneConfig)
@@ -100,21 +110,34 @@ class SimConfig:
     paint_width: float = 0.009
 
     def __post_init__(self) -> None:
-        for name in ("paint_length", "paint_width"):
+        # The sub-configs first: a dict in their place would fail later with an
+        # AttributeError that names neither the field nor what it should be.
+        for name, kind in (("scene", SceneConfig), ("tactile", TactileConfig),
+                           ("force", ForceControlConfig), ("roll", RollControlConfig)):
             value = getattr(self, name)
-            require(name, value, math.isfinite(value) and value > 0, "> 0 m")
-        ratio = 1.0 / (self.control_hz * self.scene.timestep)
-        if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
-            raise ValueError(
-                f"control_hz={self.control_hz!r} is out of range; allowed: 1/(control_hz*timestep)"
-                f" a positive integer (timestep={self.scene.timestep})"
-            )
+            if not isinstance(value, kind):
+                raise fail(name, value, f"an asm_envs.sim.{kind.__name__}",
+                           problem="is not supported")
+        timestep = self.scene.timestep
+        # 1 / control_hz is a whole number (>= 1) of physics steps: control_hz <= 1/timestep.
+        check_finite("control_hz", self.control_hz, low=0.0, high=1.0 / timestep,
+                     low_open=True)
+        ratio = 1.0 / (self.control_hz * timestep)
+        require("control_hz", self.control_hz,
+                abs(ratio - round(ratio)) <= 1e-9 and round(ratio) >= 1,
+                f"1/(control_hz*timestep) a positive integer (timestep={timestep})")
         tac = self.control_hz / self.tactile.rate_hz
-        if abs(tac - round(tac)) > 1e-9:
-            raise ValueError(
-                f"control_hz={self.control_hz!r} is out of range; allowed: a multiple of the "
-                f"tactile rate {self.tactile.rate_hz}"
-            )
+        require("control_hz", self.control_hz, abs(tac - round(tac)) <= 1e-9 and round(tac) >= 1,
+                f"a multiple of the tactile rate {self.tactile.rate_hz}")
+        # The grasp settles once per simulator in plain physics steps: bounded, so a
+        # config cannot ask for an hour of settling.
+        check_finite("settle_time", self.settle_time, low=0.0, high=MAX_SETTLE_TIME_S,
+                     low_open=True)
+        check_finite("edge_load_threshold", self.edge_load_threshold, low=0.0, high=100.0)
+        # The painted strip lies on the board (its 1 mm grid is sized from these).
+        bx, by, _ = self.scene.board_size
+        check_finite("paint_length", self.paint_length, low=0.0, high=2.0 * by, low_open=True)
+        check_finite("paint_width", self.paint_width, low=0.0, high=2.0 * bx, low_open=True)
 
 
 @dataclass(frozen=True)
@@ -179,6 +202,9 @@ class ScrapingSim:
     """
 
     def __init__(self, config: SimConfig | None = None) -> None:
+        if config is not None and not isinstance(config, SimConfig):
+            raise fail("config", config, "None or an asm_envs.sim.SimConfig",
+                       problem="is not supported")
         self.config = cfg = config if config is not None else SimConfig()
         scfg = cfg.scene
         pad_pos, pad_nrm = pad_layout(scfg)
@@ -353,9 +379,9 @@ class ScrapingSim:
         The grasp is settled once per simulator (in free air, at the home pose) and cached;
         every reset restores that state exactly, so episodes are bit-reproducible.
         """
-        for name, value in (("roll_deg", roll_deg), ("pitch_deg", pitch_deg)):
-            require(name, value,
-                    math.isfinite(value) and -TILT_LIMIT_DEG <= value <= TILT_LIMIT_DEG,
+        for name, tilt in (("roll_deg", roll_deg), ("pitch_deg", pitch_deg)):
+            require(name, tilt,
+                    math.isfinite(tilt) and -TILT_LIMIT_DEG <= tilt <= TILT_LIMIT_DEG,
                     f"[-{TILT_LIMIT_DEG}, {TILT_LIMIT_DEG}] deg")
         if self._settled is None:
             self._settled = self._settle()
@@ -401,8 +427,8 @@ class ScrapingSim:
         return self._rng
 
     # ------------------------------------------------------------------ step
-    def step(self, desired_pose: np.ndarray, *, force_control: bool, roll_compliance: bool,
-             external_roll_torque: float = 0.0) -> None:
+    def step(self, desired_pose: np.ndarray | Sequence[float], *, force_control: bool,
+             roll_compliance: bool, external_roll_torque: float = 0.0) -> None:
         """Advance one control step (``1/control_hz`` s).
 
         Parameters
@@ -552,6 +578,15 @@ class ScrapingSim:
         return self.step_count * self.dt
 
     @property
+    def tool_slip_mm(self) -> float:
+        """Largest displacement of the tool in the hand since :meth:`reset` [mm].
+
+        :attr:`grasp_slip` in millimetres (updated at the tactile rate, 100 Hz): about
+        0.6 mm in a normal episode; beyond :data:`TOOL_LOST_SLIP_MM` the tool is lost.
+        """
+        return 1e3 * self.grasp_slip
+
+    @property
     def pose(self) -> np.ndarray:
         """Actual TCP pose ``[x, y, z, qw, qx, qy, qz]`` (world frame), a new array."""
         out = np.empty(7)
@@ -645,4 +680,5 @@ class ScrapingSim:
             self._renderer = None
 
 
-__all__ = ["Geometry", "ScrapingSim", "SimConfig", "quat_to_zxy", "zxy_to_quat"]
+__all__ = ["MAX_SETTLE_TIME_S", "TOOL_LOST_SLIP_MM", "Geometry", "ScrapingSim", "SimConfig",
+           "quat_to_zxy", "zxy_to_quat"]

@@ -55,12 +55,13 @@ from __future__ import annotations
 
 import csv
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from importlib import resources
 
 import numpy as np
 
-from asm_envs._checks import require
+from asm_envs._checks import check_finite, check_int, fail, require
 from asm_envs.constants import ADC_MAX_COUNTS as MAX_COUNT
 from asm_envs.constants import ELECTRODES_PER_FINGER as N_ELECTRODES
 
@@ -233,15 +234,23 @@ class TactileConfig:
     drift_time_constant_s: float = 60.0
 
     def __post_init__(self) -> None:
-        require("rate_hz", self.rate_hz, self.rate_hz > 0, "> 0")
-        require("kernel_sigma_m", self.kernel_sigma_m, self.kernel_sigma_m > 0, "> 0")
-        require("normal_power", self.normal_power, self.normal_power >= 0, ">= 0")
-        require("normal_gain", self.normal_gain, self.normal_gain >= 0, ">= 0")
-        require("shear_gain", self.shear_gain, math.isfinite(self.shear_gain), "finite")
-        require("torsion_gain", self.torsion_gain, math.isfinite(self.torsion_gain), "finite")
-        require("film_counts", self.film_counts, self.film_counts > 0, "> 0")
-        require("divider_ratio", self.divider_ratio, self.divider_ratio > 0, "> 0")
-        lo, hi = self.baseline_counts
+        # NaN fails every comparison and inf passes "> 0": check_finite rejects both.
+        check_finite("rate_hz", self.rate_hz, low=0.0, high=10_000.0, low_open=True)
+        check_finite("kernel_sigma_m", self.kernel_sigma_m, low=0.0, high=0.1, low_open=True)
+        check_finite("normal_power", self.normal_power, low=0.0, high=100.0)
+        check_finite("normal_gain", self.normal_gain, low=0.0, high=1e6)
+        check_finite("shear_gain", self.shear_gain, low=-1e6, high=1e6)
+        check_finite("torsion_gain", self.torsion_gain, low=-1e8, high=1e8)
+        check_finite("film_counts", self.film_counts, low=0.0, high=float(MAX_COUNT),
+                     low_open=True)
+        check_finite("divider_ratio", self.divider_ratio, low=0.0, high=1e3, low_open=True)
+        check_int("sensor_id", self.sensor_id, 0)
+        if isinstance(self.baseline_counts, (str, bytes)) \
+                or not isinstance(self.baseline_counts, (Sequence, np.ndarray)) \
+                or len(self.baseline_counts) != 2:
+            raise fail("baseline_counts", self.baseline_counts, "a (lo, hi) pair of counts")
+        lo, hi = (check_finite(f"baseline_counts[{i}]", v) for i, v in
+                  enumerate(self.baseline_counts))
         top, bottom = self.response_range
         # The electronics map the electrode's whole range into the ADC: nothing clips.
         require(
@@ -252,16 +261,11 @@ class TactileConfig:
             "divider_ratio set the electrode's range)",
         )
         nyquist = 0.5 * self.rate_hz
-        require("lowpass_hz", self.lowpass_hz, 0 < self.lowpass_hz <= nyquist, f"(0, {nyquist}]")
-        require("noise_std_counts", self.noise_std_counts, self.noise_std_counts >= 0, ">= 0")
-        require("drift_std_counts", self.drift_std_counts, self.drift_std_counts >= 0, ">= 0")
-        require(
-            "drift_time_constant_s",
-            self.drift_time_constant_s,
-            self.drift_time_constant_s > 0,
-            "> 0",
-        )
-
+        check_finite("lowpass_hz", self.lowpass_hz, low=0.0, high=nyquist, low_open=True)
+        check_finite("noise_std_counts", self.noise_std_counts, low=0.0, high=float(MAX_COUNT))
+        check_finite("drift_std_counts", self.drift_std_counts, low=0.0, high=float(MAX_COUNT))
+        check_finite("drift_time_constant_s", self.drift_time_constant_s, low=0.0, high=1e6,
+                     low_open=True)
 
     @property
     def response_range(self) -> tuple[float, float]:

@@ -1,18 +1,25 @@
 """Skill files: a small versioned ``.npz`` (``allow_pickle=False``), written atomically.
 
-Layout (format ``asm_envs.skill_memory``, version 1): scalar arrays ``format``,
+Layout (format ``asm_envs.skill_memory``, version 2): scalar arrays ``format``,
 ``version``, ``dt``, ``tactile_dt``, ``n_basis``, ``alpha``, ``alpha_u``,
 ``width_scale``, ``metadata_json``; per primitive ``i`` in 1..3 the arrays
 ``p{i}_n_steps``, ``p{i}_pos_{weights,y0,goal}``, ``p{i}_quat_{weights,Q0,goal}``
-and, once expected traces are fitted, ``p{i}_sensor_{weights,y0,goal,g0}``.
+and, once expected traces are fitted, ``p{i}_sensor_{weights,y0,goal,g0}``; and
+``checksums_json``: the SHA-256 of every other array (:func:`asm_envs.safe_io.array_sha256`),
+checked on load. Version 1 (no checksums) is still read, with a warning.
+
+Every field is validated before use, against ranges that bound what a file can make the
+reader allocate: a primitive has at most :data:`MAX_PRIMITIVE_STEPS` control steps, the
+canonical system at most :data:`MAX_BASIS` kernels.
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
+import math
 import os
-import zipfile
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -20,13 +27,22 @@ import numpy as np
 from asm_envs.atomic import atomic_path
 from asm_envs.constants import N_TACTILE_CHANNELS
 from asm_envs.dmp import DMP, CanonicalSystem, QuaternionDMP
+from asm_envs.errors import DataError
+from asm_envs.safe_io import array_sha256, read_npz, verify_checksums
 from asm_envs.skills.memory import N_PRIMITIVES, PrimitiveSkill, SkillMemory
 
-__all__ = ["FORMAT", "FORMAT_VERSION", "content_digest", "load_skill", "save_skill",
-           "skill_to_arrays"]
+__all__ = ["FORMAT", "FORMAT_VERSION", "MAX_BASIS", "MAX_PRIMITIVE_STEPS", "content_digest",
+           "load_skill", "save_skill", "skill_to_arrays"]
 
 FORMAT = "asm_envs.skill_memory"
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
+READABLE_VERSIONS = (1, 2)
+#: Longest primitive a skill file may declare [control steps]: 10 min at 300 Hz. The env
+#: sizes per-step tables from it, so it is bounded before anything is allocated.
+MAX_PRIMITIVE_STEPS = 180_000
+#: Most kernels of the canonical system (the paper uses 25).
+MAX_BASIS = 1000
+_CHECKSUMS = "checksums_json"
 
 
 def skill_to_arrays(skill: SkillMemory) -> dict[str, np.ndarray]:
@@ -78,82 +94,154 @@ def content_digest(arrays: dict[str, np.ndarray]) -> str:
 
 def save_skill(skill: SkillMemory, path: str | os.PathLike) -> None:
     """Write ``skill`` to ``path`` (an ``.npz``), atomically (temp file + ``os.replace``)."""
+    arrays = skill_to_arrays(skill)
+    arrays[_CHECKSUMS] = np.array(json.dumps(
+        {k: array_sha256(v) for k, v in arrays.items()}, sort_keys=True))
     with atomic_path(path) as tmp, open(tmp, "wb") as f:
-        np.savez(f, **skill_to_arrays(skill))
+        # numpy's stub types **kwds against its keyword-only allow_pickle flag
+        np.savez(f, **arrays)  # type: ignore[arg-type]
 
 
-def _scalar(arrays: dict, name: str, path: Path):
-    try:
-        return arrays[name][()]
-    except KeyError:
-        raise ValueError(f"skill file {str(path)!r} lacks {name!r}; is it a skill file?") from None
+class _Fields:
+    """Typed, validated access to the arrays of one skill file."""
+
+    def __init__(self, path: Path, arrays: dict[str, np.ndarray]) -> None:
+        self.path = path
+        self.arrays = arrays
+
+    def get(self, name: str) -> np.ndarray:
+        if name not in self.arrays:
+            raise DataError(self.path, "is missing; is this a skill file?", field=name)
+        return self.arrays[name]
+
+    def text(self, name: str) -> str:
+        a = self.get(name)
+        if a.shape != () or a.dtype.kind != "U":
+            raise DataError(self.path, f"is a {a.dtype} array of shape {a.shape}; expected "
+                                       "a string", field=name)
+        return str(a[()])
+
+    def integer(self, name: str, low: int, high: int) -> int:
+        a = self.get(name)
+        if a.shape != () or a.dtype.kind not in "iu":
+            raise DataError(self.path, f"is a {a.dtype} array of shape {a.shape}; expected "
+                                       "an integer", field=name)
+        v = int(a[()])
+        if not low <= v <= high:
+            raise DataError(self.path, f"is out of range; allowed [{low}, {high}]",
+                            field=name, value=v)
+        return v
+
+    def number(self, name: str, low: float, high: float, *, low_open: bool = True) -> float:
+        a = self.get(name)
+        if a.shape != () or a.dtype.kind not in "fiu":
+            raise DataError(self.path, f"is a {a.dtype} array of shape {a.shape}; expected "
+                                       "a number", field=name)
+        v = float(a[()])
+        if not (math.isfinite(v) and (v > low if low_open else v >= low) and v <= high):
+            raise DataError(self.path, f"is out of range; allowed {'(' if low_open else '['}"
+                                       f"{low}, {high}]", field=name, value=v)
+        return v
+
+    def matrix(self, name: str, shape: tuple[int, ...]) -> np.ndarray:
+        a = self.get(name)
+        if a.dtype.kind != "f" or a.shape != shape:
+            raise DataError(self.path, f"is a {a.dtype} array of shape {a.shape}; expected "
+                                       f"float {shape}", field=name)
+        if not np.all(np.isfinite(a)):
+            raise DataError(self.path, "holds NaN or inf; expected finite values", field=name)
+        return np.array(a, dtype=np.float64)
+
+    def quaternion(self, name: str) -> np.ndarray:
+        q = self.matrix(name, (4,))
+        if abs(float(np.linalg.norm(q)) - 1.0) > 1e-6:
+            raise DataError(self.path, "is not a unit quaternion", field=name,
+                            value=float(np.linalg.norm(q)))
+        return q
 
 
 def load_skill(path: str | os.PathLike) -> SkillMemory:
-    """Read a skill file written by :func:`save_skill`.
+    """Read a skill file written by :func:`save_skill`, validating every field.
 
     Raises
     ------
-    ValueError
-        If the file is not a skill file, has an unknown format version, or is
-        inconsistent; the message names the file.
+    DataError
+        If the file is not a regular ``.npz`` skill file, is damaged (checksum), has an
+        unknown format version, or holds a field of the wrong type, shape or range; the
+        message names the file and the field. (A ``ValueError`` subclass.)
+
+    Warns
+    -----
+    UserWarning
+        For a version-1 file, which has no checksums.
     """
     path = Path(path)
-    try:
-        with np.load(path, allow_pickle=False) as z:
-            arrays = {k: z[k] for k in z.files}
-    except (OSError, zipfile.BadZipFile, ValueError) as exc:
-        raise ValueError(f"skill file {str(path)!r} cannot be read as .npz: {exc}") from exc
-    fmt = str(_scalar(arrays, "format", path))
+    z = _Fields(path, read_npz(path))
+    fmt = z.text("format")
     if fmt != FORMAT:
-        raise ValueError(f"skill file {str(path)!r} has format {fmt!r}; allowed: {FORMAT!r}")
-    version = int(_scalar(arrays, "version", path))
-    if version != FORMAT_VERSION:
-        raise ValueError(f"skill file {str(path)!r} has version {version}; allowed: "
-                         f"{FORMAT_VERSION} (upgrade asm_envs or regenerate the file with "
-                         "scripts/fit_skill.py)")
+        raise DataError(path, f"is not {FORMAT!r}", field="format", value=fmt)
+    version = z.integer("version", 0, 2**31)
+    if version not in READABLE_VERSIONS:
+        raise DataError(path, f"is not supported; this asm_envs reads versions "
+                              f"{READABLE_VERSIONS} (regenerate the file with "
+                              "scripts/fit_skill.py)", field="version", value=version)
+    if version >= 2:
+        try:
+            checksums = json.loads(z.text(_CHECKSUMS))
+        except json.JSONDecodeError as exc:
+            raise DataError(path, f"is not valid JSON: {exc}", field=_CHECKSUMS) from None
+        verify_checksums(path, {k: v for k, v in z.arrays.items() if k != _CHECKSUMS},
+                         checksums)
+    else:
+        warnings.warn(f"{path}: skill file version 1 carries no checksums, so damage cannot "
+                      "be detected; re-save it (SkillMemory.save) to upgrade", UserWarning,
+                      stacklevel=3)
+    dt = z.number("dt", 0.0, 0.1)
+    tactile_dt = z.number("tactile_dt", 0.0, 1.0)
+    ratio = tactile_dt / dt
+    if abs(ratio - round(ratio)) > 1e-6 or round(ratio) < 1:
+        raise DataError(path, f"must be a whole multiple of dt={dt}", field="tactile_dt",
+                        value=tactile_dt)
+    alpha = z.number("alpha", 0.0, 1e4)
+    n_basis = z.integer("n_basis", 2, MAX_BASIS)
     try:
-        dt = float(arrays["dt"])
-        tactile_dt = float(arrays["tactile_dt"])
-        alpha = float(arrays["alpha"])
-        cs = CanonicalSystem(n_basis=int(arrays["n_basis"]), alpha_u=float(arrays["alpha_u"]),
-                             width_scale=float(arrays["width_scale"]))
-        metadata = json.loads(str(arrays["metadata_json"]))
-        prims = []
-        for i in range(1, N_PRIMITIVES + 1):
-            n = int(arrays[f"p{i}_n_steps"])
-            tau = n * dt
-            pos = DMP(3, alpha=alpha, canonical=cs)
-            _set(pos, arrays[f"p{i}_pos_weights"], arrays[f"p{i}_pos_y0"],
-                 arrays[f"p{i}_pos_goal"], tau, dt, (cs.n_basis, 3), 3)
-            quat = QuaternionDMP(alpha=alpha, canonical=cs)
-            quat.weights = _shaped(arrays[f"p{i}_quat_weights"], (cs.n_basis, 3))
-            quat.Q0 = _shaped(arrays[f"p{i}_quat_Q0"], (4,))
-            quat.goal = _shaped(arrays[f"p{i}_quat_goal"], (4,))
-            quat.tau, quat.dt, quat.fitted = tau, dt, True
-            sensor = sensor_g0 = None
-            if f"p{i}_sensor_weights" in arrays:
-                sensor = DMP(N_TACTILE_CHANNELS, alpha=alpha, canonical=cs)
-                _set(sensor, arrays[f"p{i}_sensor_weights"], arrays[f"p{i}_sensor_y0"],
-                     arrays[f"p{i}_sensor_goal"], tau, tactile_dt, (cs.n_basis, N_TACTILE_CHANNELS),
-                     N_TACTILE_CHANNELS)
-                sensor_g0 = _shaped(arrays[f"p{i}_sensor_g0"], (N_TACTILE_CHANNELS,))
-            prims.append(PrimitiveSkill(pos=pos, quat=quat, sensor=sensor, n_steps=n,
-                                        sensor_g0=sensor_g0))
+        cs = CanonicalSystem(n_basis=n_basis, alpha_u=z.number("alpha_u", 0.0, 1e4),
+                             width_scale=z.number("width_scale", 0.0, 1e3))
+    except ValueError as exc:
+        raise DataError(path, f"canonical system rejected: {exc}") from None
+    try:
+        metadata = json.loads(z.text("metadata_json"))
+    except json.JSONDecodeError as exc:
+        raise DataError(path, f"is not valid JSON: {exc}", field="metadata_json") from None
+    if not isinstance(metadata, dict):
+        raise DataError(path, f"is a JSON {type(metadata).__name__}; expected an object",
+                        field="metadata_json")
+    prims = []
+    for i in range(1, N_PRIMITIVES + 1):
+        n = z.integer(f"p{i}_n_steps", 2, MAX_PRIMITIVE_STEPS)
+        tau = n * dt
+        pos = DMP(3, alpha=alpha, canonical=cs)
+        _set(pos, z, f"p{i}_pos", tau, dt, 3)
+        quat = QuaternionDMP(alpha=alpha, canonical=cs)
+        quat.weights = z.matrix(f"p{i}_quat_weights", (n_basis, 3))
+        quat.Q0 = z.quaternion(f"p{i}_quat_Q0")
+        quat.goal = z.quaternion(f"p{i}_quat_goal")
+        quat.tau, quat.dt, quat.fitted = tau, dt, True
+        sensor = sensor_g0 = None
+        if f"p{i}_sensor_weights" in z.arrays:
+            sensor = DMP(N_TACTILE_CHANNELS, alpha=alpha, canonical=cs)
+            _set(sensor, z, f"p{i}_sensor", tau, tactile_dt, N_TACTILE_CHANNELS)
+            sensor_g0 = z.matrix(f"p{i}_sensor_g0", (N_TACTILE_CHANNELS,))
+        prims.append(PrimitiveSkill(pos=pos, quat=quat, sensor=sensor, n_steps=n,
+                                    sensor_g0=sensor_g0))
+    try:
         return SkillMemory(prims, dt, tactile_dt, metadata)
-    except (KeyError, ValueError) as exc:
-        raise ValueError(f"skill file {str(path)!r} is inconsistent: {exc}") from exc
+    except ValueError as exc:
+        raise DataError(path, f"is inconsistent: {exc}") from None
 
 
-def _shaped(a: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
-    a = np.asarray(a, dtype=np.float64)
-    if a.shape != shape or not np.all(np.isfinite(a)):
-        raise ValueError(f"array of shape {a.shape}; expected finite {shape}")
-    return a.copy()
-
-
-def _set(dmp: DMP, w, y0, goal, tau: float, dt: float, wshape, d: int) -> None:
-    dmp.weights = _shaped(w, wshape)
-    dmp.y0 = _shaped(y0, (d,))
-    dmp.goal = _shaped(goal, (d,))
+def _set(dmp: DMP, z: _Fields, prefix: str, tau: float, dt: float, d: int) -> None:
+    dmp.weights = z.matrix(f"{prefix}_weights", (dmp.cs.n_basis, d))
+    dmp.y0 = z.matrix(f"{prefix}_y0", (d,))
+    dmp.goal = z.matrix(f"{prefix}_goal", (d,))
     dmp.tau, dmp.dt, dmp.fitted = tau, dt, True
