@@ -13,8 +13,10 @@ N_FINGERS: int = 2
 #: Tactile channels of the whole hand, finger 0's electrodes first: ``dS`` and
 #: ``S_expected`` have this many columns.
 N_TACTILE_CHANNELS: int = N_FINGERS * ELECTRODES_PER_FINGER
-#: Channel of the electrode the paper plots: electrode #6 of finger 1 (the second finger).
-PAPER_PLOTTED_ELECTRODE: int = ELECTRODES_PER_FINGER + 5
+#: Channel of the electrode the paper plots: the right finger's electrode #6 (its robot
+#: figure). The calibration maps simulated finger 0 to the right finger
+#: (``asm_envs.calibration.dataset_stats.SIM_CHANNEL_NAMES``), so it is channel 5.
+PAPER_PLOTTED_ELECTRODE: int = 5
 #: Largest count of the BioTac's 12-bit ADC: raw electrode counts lie in ``[0, 4095]``.
 ADC_MAX_COUNTS: int = 4095
 #: Index of the roll component in a 3-D orientation coupling term ``C`` (rotation about

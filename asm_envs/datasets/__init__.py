@@ -16,6 +16,8 @@ setting_statistics, calibration_table, plot_datacard
     The data card (:mod:`.datacard`).
 export_minari
     Export as a Minari dataset (:mod:`.minari_export`; needs the ``data`` extra).
+real_pairs, real_coupling_target, RealCouplingTarget, channel_permutation, FINGER_MAPS
+    The authors' real robot trial as supervised pairs (:mod:`.real_pairs`): a test set.
 """
 
 from asm_envs.constants import ROLL_AXIS
@@ -35,9 +37,17 @@ from asm_envs.datasets.hdf5 import (
 )
 from asm_envs.datasets.minari_export import export_minari
 from asm_envs.datasets.pairs import demo_record, extract_pairs, primitive_bounds, smooth_pose
+from asm_envs.datasets.real_pairs import (
+    FINGER_MAPS,
+    RealCouplingTarget,
+    channel_permutation,
+    real_coupling_target,
+    real_pairs,
+)
 
 __all__ = [
     "DATASET_FILE",
+    "FINGER_MAPS",
     "FORMAT_VERSION",
     "PARTS_DIR",
     "ROLL_AXIS",
@@ -45,8 +55,10 @@ __all__ = [
     "DemoRecord",
     "FeedbackDataset",
     "PrimitivePairs",
+    "RealCouplingTarget",
     "StackedPairs",
     "calibration_table",
+    "channel_permutation",
     "collect_dataset",
     "demo_record",
     "export_minari",
@@ -56,6 +68,8 @@ __all__ = [
     "primitive_bounds",
     "read_demos",
     "read_metadata",
+    "real_coupling_target",
+    "real_pairs",
     "setting_statistics",
     "smooth_pose",
     "write_dataset",
