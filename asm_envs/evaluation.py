@@ -106,7 +106,7 @@ class PredictPolicy:
         self.model = model
         self.deterministic = bool(deterministic)
         try:
-            params = inspect.signature(model.predict).parameters
+            params: Mapping[str, inspect.Parameter] = inspect.signature(model.predict).parameters
         except (TypeError, ValueError):  # builtins or C extensions without a signature
             params = {}
         self._stateful = "state" in params and "episode_start" in params

@@ -35,11 +35,29 @@ converged within the step budget (PMNN-6 and PMNN-0 stay near NMSE 1), while FFN
 the same NMSE at both rates. The dominant-features panel uses PMNN-100 of the first fold
 run (fold 0), with its best-validation weights.
 
-Runtime. Jobs (family, primitive, fold) run in --workers spawned processes with one torch
-and one BLAS thread each, longest first, with a progress bar. The default budget (max
-4000 steps, evaluation every 100, patience 10 evaluations) keeps the full benchmark within
-about 15 minutes on 2 cores; --quick (3 folds, max 600 steps) runs in under 2 minutes.
-Results are deterministic for a given --seed (and independent of --workers).
+Runtime. Jobs (family, primitive, fold) run through asm_envs.parallel.run_jobs on
+--backend: serial (this process), process (--workers spawned processes, the default) or
+ray (Ray tasks on a local instance of --workers CPUs, or on the cluster at --ray-address),
+one torch and one BLAS thread each, longest first, with a progress bar. Each job's result
+is written atomically to OUT/jobs/ when it finishes; rerunning the same command into the
+same --out resumes (finished jobs are not redone; a job whose stored result came from
+another seed, budget, --config or dataset is). A job that raises is reported with its
+arguments and traceback and the others still finish (exit status 1). The default budget
+(max 4000 steps, evaluation every 100, patience 10 evaluations) keeps the full benchmark
+within about 15 minutes on 2 cores; --quick (3 folds, max 600 steps) runs in under 2
+minutes. Results are deterministic for a given --seed and independent of --backend and
+--workers (bit for bit).
+
+Knob overrides. --config FILE reads per-family overrides of the model and training knobs,
+e.g. the best configuration scripts/tune_models.py writes:
+  {"config_version": 1,
+   "families": {"pmnn_100": {"model": {"hidden": [50]},
+                             "training": {"lr": 0.004, "dropout": 0.3}},
+                "pca_rbf": {"model": {"variance": 0.95, "n_phase": 30}}}}
+"model" knobs are the family class's constructor arguments (PMNN: hidden, n_phase; FFNN:
+hidden, phase_inputs; PCA+RBF: variance, ridge, n_phase, components; ...), "training"
+knobs are TrainingConfig fields (dropout, lr, batch_size, ...) and replace the budget's.
+The overrides are recorded in results.json (metadata.overrides).
 
 Examples
 --------
@@ -47,6 +65,9 @@ Examples
   python scripts/benchmark_models.py --out runs/benchmark_paper --paper-protocol
   python scripts/benchmark_models.py --out /tmp/bq --quick --families pmnn_100 ffnn
   python scripts/benchmark_models.py --out /tmp/bs --synthetic --quick   # no simulator
+  python scripts/benchmark_models.py --out runs/benchmark --backend ray --workers 2
+  python scripts/benchmark_models.py --out runs/benchmark --backend ray --ray-address auto
+  python scripts/benchmark_models.py --out runs/bench_tuned --config runs/tune/best_config.json
 """
 
 from __future__ import annotations
@@ -59,6 +80,7 @@ from pathlib import Path
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     """Parse the command line (see the module docstring)."""
+    from asm_envs.parallel import add_backend_arguments, check_backend_arguments
     from feedback_models.registry import FAMILY_IDS
 
     p = argparse.ArgumentParser(
@@ -92,9 +114,10 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                    help="CI smoke budget: 3 folds, max 600 steps, evaluation every 50, "
                         "patience 12, autoencoder max 300 steps")
     p.add_argument("--seed", type=int, default=0, help="master seed (default: 0)")
-    p.add_argument("--workers", type=int, default=2,
-                   help="worker processes, one torch and BLAS thread each; 0 runs in this "
-                        "process (default: 2)")
+    add_backend_arguments(p, workers_help="jobs at once, one torch and BLAS thread each")
+    p.add_argument("--config", type=Path, default=None, metavar="JSON",
+                   help="per-family knob overrides (see 'Knob overrides' below; "
+                        "scripts/tune_models.py writes one)")
     p.add_argument("--max-steps", type=int, default=None,
                    help="max RMSProp steps of PMNN/FFNN (default 4000; --quick 600)")
     p.add_argument("--eval-every", type=int, default=None,
@@ -109,8 +132,21 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figure")
     p.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     args = p.parse_args(argv)
-    if args.workers < 0:
-        p.error(f"--workers={args.workers} must be >= 0")
+    check_backend_arguments(p, args)
+    if args.config is not None:
+        from asm_envs.errors import AsmEnvsError
+        from feedback_models.bench import read_config
+
+        try:
+            args.overrides = read_config(args.config)
+        except AsmEnvsError as exc:
+            p.error(f"--config {args.config}: {exc}")
+        missing = sorted(set(args.overrides) - set(args.families))
+        if missing:
+            p.error(f"--config {args.config} overrides {missing}, which are not among "
+                    f"--families {' '.join(args.families)}")
+    else:
+        args.overrides = {}
     if args.lr is not None and not args.lr > 0:
         p.error(f"--lr={args.lr} must be > 0")
     if args.folds is not None and args.folds < 1:
@@ -125,6 +161,23 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
 def main(argv: list[str] | None = None) -> int:
     """Run the benchmark; returns the exit status."""
     args = parse_args(argv)
+    from asm_envs.errors import OutputLockedError
+    from asm_envs.output_lock import output_lock
+    from asm_envs.parallel import JobsFailedError
+
+    try:
+        with output_lock(args.out):
+            return _run(args, argv)
+    except OutputLockedError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except JobsFailedError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
+
+
+def _run(args: argparse.Namespace, argv: list[str] | None) -> int:
+    """The work of :func:`main`, with ``args.out`` locked."""
     from dataclasses import replace
 
     from asm_envs.datasets import load_dataset
@@ -158,7 +211,8 @@ def main(argv: list[str] | None = None) -> int:
         n_folds = K
     doc = run_benchmark(
         dataset, args.out, families=args.families, prims=args.primitives, n_folds=n_folds,
-        seed=args.seed, budget=budget, workers=args.workers,
+        seed=args.seed, budget=budget, workers=args.workers, backend=args.backend,
+        ray_address=args.ray_address, overrides=args.overrides,
         paper_protocol=args.paper_protocol, progress=not args.no_progress,
         figures=not args.no_figures,
         command=shlex.join([Path(sys.argv[0]).name, *(argv if argv is not None
@@ -166,8 +220,9 @@ def main(argv: list[str] | None = None) -> int:
     )
     print(format_tables(doc))
     md = doc["metadata"]
-    print(f"wall time {md['wall_time_s']:.1f} s ({len(doc['jobs'])} jobs, {args.workers} "
-          f"workers); wrote", *doc["files"].values(), sep="\n  ")
+    print(f"wall time {md['wall_time_s']:.1f} s ({len(doc['jobs'])} jobs, backend "
+          f"{args.backend}, {args.workers} workers); wrote", *doc["files"].values(),
+          sep="\n  ")
     return 0
 
 

@@ -8,11 +8,18 @@ primitive, sampled at 100 Hz. Each finished demo is written atomically to OUT/pa
 an interrupted run resumes where it stopped when rerun with the same arguments; the merged
 file is OUT/dataset.h5 (load it with ``asm_envs.datasets.load_dataset``).
 
+Demos are collected one per job through asm_envs.parallel.run_jobs on --backend: serial
+(this process), process (--workers spawned processes, the default) or ray (Ray tasks on a
+local instance of --workers CPUs, or on the cluster at --ray-address). The dataset is the
+same bit for bit on every backend. A demo that fails is reported with its arguments and
+traceback while the others finish (exit status 1; rerun to retry only the failed ones).
+
 Examples
 --------
   python scripts/collect_demos.py                       # 4 settings x 15 demos
   python scripts/collect_demos.py --report              # plus the data card (PNG + JSON)
   python scripts/collect_demos.py --nominal --out runs/nominal   # 15 nominal 0 deg demos
+  python scripts/collect_demos.py --backend ray --ray-address auto --workers 16
 """
 
 from __future__ import annotations
@@ -47,7 +54,11 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                    help="print per-setting statistics and the real-vs-simulated tactile "
                         "calibration table, and save the data-card plots")
     p.add_argument("--no-progress", action="store_true", help="hide the progress bar")
+    from asm_envs.parallel import add_backend_arguments, check_backend_arguments
+
+    add_backend_arguments(p, workers_help="demos collected at once")
     args = p.parse_args(argv)
+    check_backend_arguments(p, args)
     if args.demos_per_setting < 1:
         p.error(f"--demos-per-setting={args.demos_per_setting} must be >= 1")
     if args.settings_deg is None:
@@ -66,6 +77,8 @@ def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     from asm_envs.atomic import atomic_write_json
     from asm_envs.datasets.collection import collect_dataset
+    from asm_envs.errors import AsmEnvsError
+    from asm_envs.parallel import JobsFailedError
 
     skill = None
     if not args.nominal:
@@ -73,20 +86,31 @@ def main(argv: list[str] | None = None) -> int:
 
         skill = SkillMemory.load(args.skill) if args.skill else load_default_skill()
     t0 = time.perf_counter()
-    path = collect_dataset(
-        args.out,
-        settings_deg=args.settings_deg,
-        demos_per_setting=args.demos_per_setting,
-        seed=args.seed,
-        mode="nominal" if args.nominal else "corrected",
-        skill=skill,
-        progress=not args.no_progress,
-    )
+    try:
+        path = collect_dataset(
+            args.out,
+            settings_deg=args.settings_deg,
+            demos_per_setting=args.demos_per_setting,
+            seed=args.seed,
+            mode="nominal" if args.nominal else "corrected",
+            skill=skill,
+            progress=not args.no_progress,
+            backend=args.backend,
+            workers=args.workers,
+            ray_address=args.ray_address,
+        )
+    except JobsFailedError as exc:  # some demos failed; the others are stored
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
+    except (AsmEnvsError, ValueError) as exc:  # locked, foreign parts, bad arguments
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
     wall = time.perf_counter() - t0
     n = len(args.settings_deg) * args.demos_per_setting
     print(f"wrote {path} ({n} demos) in {wall:.1f} s")
     summary: dict[str, object] = {"dataset": str(path), "demos": n, "wall_time_s": wall,
-                                  "settings_deg": args.settings_deg, "seed": args.seed}
+                                  "settings_deg": args.settings_deg, "seed": args.seed,
+                                  "backend": args.backend, "workers": args.workers}
     if args.report:
         from asm_envs.calibration.dataset_stats import format_comparison
         from asm_envs.datasets.datacard import (

@@ -17,7 +17,6 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from script_loader import load_script
 
 from asm_envs.datasets import load_dataset
 from feedback_models.bench import (
@@ -37,11 +36,6 @@ from feedback_models.bench import (
     write_synthetic_dataset,
 )
 from feedback_models.registry import FAMILIES, FAMILY_IDS, get_family, model_classes
-
-
-def _load_script():
-    return load_script("benchmark_models")
-
 
 # ----------------------------------------------------------------------- folds
 
@@ -167,8 +161,8 @@ def test_dominant_feature_mask_marks_the_top_k_of_each_row():
 
 
 @pytest.fixture(scope="module")
-def runs(tiny_dataset, tmp_path_factory):
-    mod = _load_script()
+def runs(tiny_dataset, tmp_path_factory, load_script):
+    mod = load_script("benchmark_models")
     out = {}
     # The paper-protocol run needs only one gradient-trained and one closed-form family:
     # every run computes both protocols, so the honest run checks <= for all families.
@@ -268,8 +262,8 @@ def test_paper_protocol_is_optimistic_and_labelled(runs):
     assert "honest" in protocol_line and "optimistic" not in protocol_line.lower()
 
 
-def test_missing_dataset_is_reported_clearly(tmp_path, capsys):
-    mod = _load_script()
+def test_missing_dataset_is_reported_clearly(tmp_path, capsys, load_script):
+    mod = load_script("benchmark_models")
     rc = mod.main(["--dataset", str(tmp_path / "nope" / "dataset.h5"), "--no-collect",
                    "--out", str(tmp_path / "out"), "--no-progress"])
     assert rc == 2

@@ -9,11 +9,13 @@ import sys
 import time
 from pathlib import Path
 
+import h5py
 import numpy as np
 import pytest
 
 from asm_envs.datasets.collection import collect_dataset
-from asm_envs.datasets.hdf5 import load_dataset, read_demos
+from asm_envs.datasets.hdf5 import DatasetError, load_dataset, read_demos
+from asm_envs.skills import load_default_skill
 
 ROOT = Path(__file__).resolve().parents[1]
 SCRIPT = ROOT / "scripts" / "collect_demos.py"
@@ -88,3 +90,35 @@ def test_bad_arguments_are_rejected(tmp_path):
     out = subprocess.run([sys.executable, str(SCRIPT), "--settings-deg", "30"], cwd=ROOT,
                          capture_output=True, text=True)
     assert out.returncode == 2 and "[-20, 20]" in out.stderr
+
+
+def _overwrite_first_value(part: Path, dataset: str, value: float) -> None:
+    """Write ``value`` over the first float64 of a stored array, in the file's bytes (as
+    damage would, behind the library's back)."""
+    with h5py.File(part, "r") as f:
+        ds = f[dataset]
+        offset = ds.id.get_chunk_info(0).byte_offset if ds.chunks else ds.id.get_offset()
+        before = ds[()].ravel()[0]
+    assert before != value
+    with open(part, "r+b") as fh:
+        fh.seek(offset)
+        fh.write(np.float64(value).tobytes())
+
+
+def test_resume_recollects_a_damaged_part_with_a_warning(tmp_path):
+    """Failure 2: C_target[0, 1] of a part set to 2.0 once shipped in dataset.h5."""
+    kw = dict(settings_deg=(2.5,), demos_per_setting=2, seed=3, mode="corrected",
+              skill=load_default_skill(), progress=False)
+    target = collect_dataset(tmp_path / "a", **kw)
+    clean = read_demos(target)
+    part = tmp_path / "a" / "parts" / "s0_t01.h5"
+    _overwrite_first_value(part, "/demos/s0_t01/prim2/C_target", 2.0)
+    with pytest.raises(DatasetError, match=r"s0_t01\.h5: /demos/s0_t01/prim2/C_target: "
+                                           r"fails its Fletcher-32 checksum"):
+        read_demos(part)
+    with pytest.warns(UserWarning, match=r"collecting s0_t01\.h5 again: .*Fletcher-32"):
+        collect_dataset(tmp_path / "a", **kw)
+    again = read_demos(target)
+    for x, y in zip(clean, again, strict=True):
+        for i in (1, 2, 3):
+            np.testing.assert_array_equal(x.primitives[i].C_target, y.primitives[i].C_target)

@@ -21,7 +21,9 @@ PACKAGE_DIR = Path(__file__).resolve().parents[1] / PACKAGE
 #: top-level module); ``""`` is the package's own ``__init__`` (it registers the env ids as
 #: strings and imports nothing of the package).
 FLOORS: tuple[tuple[str, ...], ...] = (
-    ("", "_checks", "atomic", "constants"),  # shared helpers and constants
+    # shared helpers and constants: checks, errors, atomic writes, safe reads, locks, and
+    # the execution layer (run_jobs: serial, process pool, Ray imported lazily)
+    ("", "_checks", "atomic", "constants", "errors", "safe_io", "output_lock", "parallel"),
     ("dmp",),  # DMP core: canonical system, position and quaternion DMPs
     ("sim",),  # MuJoCo scene, controllers, tactile model, paint
     ("calibration",),  # real trial and tactile statistics (plain arrays)
@@ -140,3 +142,33 @@ def test_the_checker_catches_an_upward_import(tmp_path, code, expected):
     # the snippet stands in for asm_envs/skills/memory.py
     bad = import_violations({"asm_envs.skills.memory": fake})
     assert any(expected in b for b in bad), bad
+
+
+#: Top-level floors of the repository, lowest first: a distribution may import its own
+#: floor or a lower one. ``baselines`` (the RL baselines) is the top floor.
+TOP_FLOORS: tuple[str, ...] = ("asm_envs", "feedback_models", "baselines")
+
+
+def _top_imports(path: Path) -> list[tuple[str, int]]:
+    out = []
+    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"), str(path))):
+        if isinstance(node, ast.Import):
+            out.extend((a.name.split(".")[0], node.lineno) for a in node.names)
+        elif isinstance(node, ast.ImportFrom) and not node.level and node.module:
+            out.append((node.module.split(".")[0], node.lineno))
+    return out
+
+
+def test_top_level_floors_import_only_down():
+    root = PACKAGE_DIR.parent
+    bad = []
+    for level, top in enumerate(TOP_FLOORS):
+        files = sorted((root / top).rglob("*.py"))
+        if top != "baselines":
+            assert files, f"no modules under {top}/"
+        for path in files:
+            for name, line in _top_imports(path):
+                if name in TOP_FLOORS and TOP_FLOORS.index(name) > level:
+                    bad.append(f"{path.relative_to(root)}:{line} imports {name}, a higher "
+                               f"floor than {top}")
+    assert not bad, "\n".join(bad)

@@ -4,8 +4,8 @@ Split by job:
 
 * :mod:`.protocol` -- the training :class:`Budget`, the folds and seeds, and the
   two selection protocols (honest, paper-optimistic);
-* :mod:`.jobs` -- one (family, primitive, fold) fit per :class:`Job`, and the
-  process pool that runs them;
+* :mod:`.jobs` -- one (family, primitive, fold) fit per :class:`Job`, run and
+  resumed through :func:`asm_envs.parallel.run_jobs` (:func:`run_benchmark_jobs`);
 * :mod:`.report` -- the statistics over folds, the Markdown tables, the figure;
 * :mod:`.run` -- :func:`run_benchmark`, the driver behind
   ``scripts/benchmark_models.py``, and :func:`ensure_dataset`;
@@ -14,9 +14,19 @@ Split by job:
 The families themselves are listed in :mod:`feedback_models.registry`.
 """
 
-from .jobs import Job, JobResult, build_jobs, run_job, run_jobs
+from .jobs import (
+    JOBS_DIR,
+    Job,
+    JobResult,
+    JobResultStore,
+    build_jobs,
+    job_key,
+    run_benchmark_jobs,
+    run_job,
+)
 from .protocol import (
     BENCH_PRIMITIVES,
+    CONFIG_VERSION,
     DEFAULT_BUDGET,
     PROTOCOLS,
     QUICK_BUDGET,
@@ -26,11 +36,16 @@ from .protocol import (
     Budget,
     FoldRows,
     GeneralizationTracker,
+    check_overrides,
     fold_rows,
     job_seed,
     make_model,
+    model_knobs,
     optimistic_ridge_path,
+    overrides_to_json,
+    read_config,
     split_sizes,
+    write_config,
 )
 from .report import (
     PAPER_PCA_DIMENSIONS,
@@ -48,6 +63,7 @@ from .synthetic import synthetic_demos, write_synthetic_dataset
 
 __all__ = [
     "BENCH_PRIMITIVES",
+    "CONFIG_VERSION",
     "DEFAULT_BUDGET",
     "PAPER_PCA_DIMENSIONS",
     "PAPER_TABLE_I",
@@ -61,24 +77,32 @@ __all__ = [
     "Budget",
     "FoldRows",
     "GeneralizationTracker",
+    "JOBS_DIR",
     "Job",
     "JobResult",
+    "JobResultStore",
     "aggregate",
     "build_jobs",
+    "check_overrides",
     "dominant_feature_mask",
     "ensure_dataset",
     "fold_rows",
     "format_tables",
+    "job_key",
     "job_seed",
     "make_model",
+    "model_knobs",
     "optimistic_ridge_path",
+    "overrides_to_json",
     "paired_comparison",
     "paired_comparisons",
     "plot_nmse_and_dominant_features",
+    "read_config",
     "run_benchmark",
+    "run_benchmark_jobs",
     "run_job",
-    "run_jobs",
     "split_sizes",
     "synthetic_demos",
+    "write_config",
     "write_synthetic_dataset",
 ]

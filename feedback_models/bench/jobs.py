@@ -1,31 +1,34 @@
-"""The jobs of the benchmark: one (family, primitive, fold) fit each, and the process pool.
+"""The jobs of the benchmark: one (family, primitive, fold) fit each, run by asm_envs.parallel.
 
 :func:`build_jobs` cuts a dataset into picklable :class:`Job` s (the folds and
 seeds of :mod:`feedback_models.bench.protocol`), :func:`run_job` fits and
-scores one under both selection protocols, and :func:`run_jobs` runs them in
-spawned worker processes with one torch thread and one BLAS thread each,
-longest first.
+scores one under both selection protocols, and :func:`run_benchmark_jobs` runs
+them, longest first, through :func:`asm_envs.parallel.run_jobs` (serial, a
+process pool or Ray; one torch thread and one BLAS thread per job), storing
+each result as ``OUT/jobs/<family>_p<prim>_f<fold>.json`` so that a rerun
+resumes (:class:`JobResultStore`).
 """
 
 from __future__ import annotations
 
-import concurrent.futures as cf
-import contextlib
-import multiprocessing as mp
-import os
+import hashlib
 import time
-from collections.abc import Callable, Iterator, Mapping, Sequence
-from dataclasses import dataclass, field
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from asm_envs.constants import ROLL_AXIS
+from asm_envs.parallel import DEFAULT_BACKEND, InvalidResult, JsonStore
+from asm_envs.parallel import Job as ParallelJob
+from asm_envs.parallel import run_jobs as parallel_run_jobs
 
 from ..data import SupervisedSet
 from ..model import TorchFeedbackModel
 from ..pmnn import PMNN
-from ..rbf import AutoencoderRBF
+from ..rbf import PCARBF, AutoencoderRBF
 from ..registry import FAMILIES, FAMILY_IDS
 from .protocol import (
     REFERENCE_FAMILY,
@@ -38,7 +41,11 @@ from .protocol import (
     optimistic_ridge_path,
 )
 
-__all__ = ["Job", "JobResult", "build_jobs", "run_job", "run_jobs"]
+__all__ = ["JOBS_DIR", "Job", "JobResult", "JobResultStore", "build_jobs", "job_key", "run_job",
+           "run_benchmark_jobs"]
+
+JOBS_DIR = "jobs"
+"""Subdirectory of the benchmark's output holding one result file per job."""
 
 
 @dataclass(frozen=True)
@@ -61,6 +68,10 @@ class Job:
         ``train``, ``val``, ``test`` and ``gen`` (roll coupling term, M = 1).
     keep_weights : bool
         Return PMNN's phase-feature weight matrix (for the figure).
+    overrides : mapping
+        Per-family knob overrides of this job's family, ``{"model": {...},
+        "training": {...}}`` (:func:`~feedback_models.bench.protocol.make_model`;
+        the format of ``benchmark_models.py --config``). Empty: the registry's.
     """
 
     family: str
@@ -70,6 +81,7 @@ class Job:
     budget: Budget
     sets: Mapping[str, SupervisedSet]
     keep_weights: bool = False
+    overrides: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
 
 
 @dataclass
@@ -114,24 +126,28 @@ def run_job(job: Job) -> JobResult:
     JobResult
     """
     t0 = time.perf_counter()
-    model = make_model(job.family, job.budget, job.seed)
+    model = make_model(job.family, job.budget, job.seed, overrides=job.overrides)
     info: dict[str, Any] = {"rows": {s: int(d.n) for s, d in job.sets.items()}}
     if isinstance(model, TorchFeedbackModel):
         tracker = GeneralizationTracker(job.sets)
         hist = model.fit(job.sets["train"], job.sets["val"], monitor=tracker)
         honest = {s: float(model.score(job.sets[s])[0]) for s in SPLITS}
         opt = dict(tracker.best) if tracker.best is not None else dict(honest)
-        info.update(best_val_step=int(hist.best_step[0]), optimistic_step=tracker.best_step,
-                    last_step=int(hist.steps[-1]), stop_reason=hist.stop_reason,
-                    n_evals=tracker.n_evals)
+        info.update(best_val_step=int(model._fitted(hist.best_step)[0]),
+                    optimistic_step=tracker.best_step, last_step=int(hist.steps[-1]),
+                    stop_reason=hist.stop_reason, n_evals=tracker.n_evals)
     else:
+        if not isinstance(model, (PCARBF, AutoencoderRBF)):
+            raise TypeError(f"{job.family}: neither a torch family nor an RBF family "
+                            f"({type(model).__name__})")
         hist = model.fit(job.sets["train"], job.sets["val"])
         honest = {s: float(model.score(job.sets[s])[0]) for s in SPLITS}
         opt, ridge_opt = optimistic_ridge_path(model, job.sets)
-        info.update(n_components=int(model.n_components), ridge=float(hist.extra["ridge"][0]),
-                    optimistic_ridge=ridge_opt, stop_reason=hist.stop_reason)
+        info.update(n_components=int(model._fitted(model.n_components)),
+                    ridge=float(hist.extra["ridge"][0]), optimistic_ridge=ridge_opt,
+                    stop_reason=hist.stop_reason)
         if isinstance(model, AutoencoderRBF):
-            info.update(pca_dimension=int(model.pca_dimension),
+            info.update(pca_dimension=int(model._fitted(model.pca_dimension)),
                         ae_best_step=int(hist.extra["autoencoder"]["best_step"]))
     if opt["gen"] > honest["gen"]:
         # Only reachable through rounding when both protocols pick the same candidate.
@@ -151,7 +167,9 @@ def _roll_set(stacked: Any, rows: np.ndarray, roll_axis: int) -> SupervisedSet:
 
 
 def build_jobs(dataset: Any, families: Sequence[str], prims: Sequence[int],
-               folds: Sequence[int], seed: int, budget: Budget) -> list[Job]:
+               folds: Sequence[int], seed: int, budget: Budget, *,
+               overrides: Mapping[str, Mapping[str, Mapping[str, Any]]] | None = None
+               ) -> list[Job]:
     """All (family, primitive, fold) jobs, longest first.
 
     Parameters
@@ -167,11 +185,15 @@ def build_jobs(dataset: Any, families: Sequence[str], prims: Sequence[int],
     seed : int
         Master seed.
     budget : Budget
+    overrides : mapping, optional
+        Knob overrides per family id (``{family: {"model": {...}, "training": {...}}}``,
+        the ``families`` table of ``benchmark_models.py --config``).
 
     Returns
     -------
     list of Job
     """
+    overrides = dict(overrides or {})
     jobs = []
     for prim in prims:
         stacked = dataset.primitive(prim)
@@ -182,54 +204,131 @@ def build_jobs(dataset: Any, families: Sequence[str], prims: Sequence[int],
             sets = {name: _roll_set(stacked, r, ROLL_AXIS) for name, r in rows.items()}
             for fam in families:
                 jobs.append(Job(fam, int(prim), int(fold), s, budget, sets,
-                                keep_weights=(fam == REFERENCE_FAMILY and fold == folds[0])))
+                                keep_weights=(fam == REFERENCE_FAMILY and fold == folds[0]),
+                                overrides=dict(overrides.get(fam, {}))))
     order = {f: i for i, f in enumerate(FAMILY_IDS)}
     jobs.sort(key=lambda j: (-FAMILIES[j.family].cost, j.fold, j.prim, order[j.family]))
     return jobs
 
 
-_THREAD_ENV = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS",
-               "NUMEXPR_NUM_THREADS", "VECLIB_MAXIMUM_THREADS")
+def _sets_digest(sets: Mapping[str, SupervisedSet]) -> str:
+    """SHA-256 of a job's input arrays (every split's dS, p, u and C), in split order."""
+    h = hashlib.sha256()
+    for name in sorted(sets):
+        d = sets[name]
+        h.update(name.encode())
+        for a in (d.dS, d.p, d.u, d.C):
+            a = np.ascontiguousarray(a)
+            h.update(f"{a.dtype}{a.shape}".encode())
+            h.update(a.tobytes())
+    return h.hexdigest()
 
 
-@contextlib.contextmanager
-def _single_thread_env() -> Iterator[None]:
-    """Set the BLAS/OpenMP thread variables to 1 while worker processes are spawned.
+def job_key(job: Job, *, data_digest: str | None = None) -> dict[str, Any]:
+    """What determines a job's result: a stored result is reused only if its key matches.
 
-    Spawned children read them when they import numpy/torch. Multi-threaded
-    OpenBLAS in every worker oversubscribes the cores: the ridge SVD of the RBF
-    families was measured 25x slower with 2 OpenBLAS threads than with one. The
-    parent's environment is restored afterwards.
+    Parameters
+    ----------
+    job : Job
+    data_digest : str, optional
+        :func:`_sets_digest` of ``job.sets`` if already computed (shared by a fold's
+        families).
+
+    Returns
+    -------
+    dict
+        Family, primitive, fold, seed, budget, overrides, weights flag and the SHA-256
+        of the job's data, JSON-ready.
     """
-    saved = {k: os.environ.get(k) for k in _THREAD_ENV}
-    os.environ.update({k: "1" for k in _THREAD_ENV})
-    try:
-        yield
-    finally:
-        for k, v in saved.items():
-            if v is None:
-                os.environ.pop(k, None)
-            else:
-                os.environ[k] = v
+    return {"family": job.family, "prim": int(job.prim), "fold": int(job.fold),
+            "seed": int(job.seed), "budget": asdict(job.budget),
+            "overrides": _jsonable(job.overrides), "keep_weights": bool(job.keep_weights),
+            "data_sha256": data_digest if data_digest is not None else _sets_digest(job.sets)}
 
 
-def _worker_init() -> None:
-    """Pool initializer: one torch thread per worker."""
-    import torch
+def _jsonable(obj: Any) -> Any:
+    """Tuples to lists, recursively (what a JSON round trip gives), for key comparison."""
+    if isinstance(obj, Mapping):
+        return {str(k): _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [_jsonable(v) for v in obj]
+    return obj
 
-    torch.set_num_threads(1)
+
+@dataclass(frozen=True)
+class JobResultStore:
+    """The :class:`asm_envs.parallel.ResultStore` of the benchmark: one JSON file per job.
+
+    The file holds the :class:`JobResult` (NMSEs, info, wall time, PMNN weights as
+    nested lists: JSON floats read back bit for bit) and the job's :func:`job_key`.
+    A file whose key differs (another seed, budget, overrides or dataset) is not reused.
+
+    Parameters
+    ----------
+    keys : mapping of Path to dict
+        The expected key of each job, by its output path.
+    """
+
+    keys: Mapping[Path, Mapping[str, Any]]
+
+    def _json(self) -> JsonStore:
+        return JsonStore(encode=None, decode=self._decode)
+
+    def save(self, path: Path, job: ParallelJob, result: JobResult) -> None:
+        """Write ``result`` with its key, atomically."""
+        doc = {"key": dict(self.keys[Path(path)]), "family": result.family,
+               "prim": result.prim, "fold": result.fold, "nmse": result.nmse,
+               "info": result.info, "wall_s": result.wall_s,
+               "weights": None if result.weights is None else result.weights.tolist()}
+        self._json().save(path, job, doc)
+
+    def load(self, path: Path, job: ParallelJob) -> JobResult:
+        """The stored :class:`JobResult`; :class:`~asm_envs.parallel.InvalidResult` if stale."""
+        return self._json().load(path, job)
+
+    def _decode(self, doc: Any, job: ParallelJob) -> JobResult:
+        path = Path(job.output) if job.output is not None else Path("?")
+        want = _jsonable(self.keys[path])
+        if doc["key"] != want:
+            changed = sorted(k for k in want if doc["key"].get(k) != want[k])
+            raise InvalidResult(f"{path}: computed with another {', '.join(changed)}; "
+                                "running the job again")
+        w = doc["weights"]
+        return JobResult(str(doc["family"]), int(doc["prim"]), int(doc["fold"]),
+                         {p: {s: float(v) for s, v in d.items()}
+                          for p, d in doc["nmse"].items()},
+                         dict(doc["info"]), float(doc["wall_s"]),
+                         None if w is None else np.asarray(w, dtype=np.float64))
 
 
-def run_jobs(jobs: Sequence[Job], *, workers: int = 2, progress: bool = True,
-             runner: Callable[[Job], JobResult] = run_job) -> list[JobResult]:
-    """Run jobs in ``workers`` spawned processes, one BLAS and one torch thread each.
+def _result_path(out_dir: Path, job: Job) -> Path:
+    return out_dir / JOBS_DIR / f"{job.family}_p{job.prim}_f{job.fold}.json"
+
+
+def run_benchmark_jobs(jobs: Sequence[Job], out_dir: str | Path, *,
+                       backend: str = DEFAULT_BACKEND, workers: int = 2,
+                       ray_address: str | None = None, progress: bool = True,
+                       runner: Callable[[Job], JobResult] = run_job) -> list[JobResult]:
+    """Run (or resume) the benchmark's jobs with :func:`asm_envs.parallel.run_jobs`.
+
+    Each result is stored atomically as ``out_dir/jobs/<family>_p<prim>_f<fold>.json``
+    when its job finishes; a rerun into the same ``out_dir`` reuses every stored result
+    whose :func:`job_key` matches. Every job runs with one torch thread (the models'
+    ``num_threads=1``) and one BLAS thread (the workers' environment), so the numbers
+    do not depend on the backend or on ``workers``.
 
     Parameters
     ----------
     jobs : sequence of Job
+        From :func:`build_jobs` (longest first).
+    out_dir : path-like
+        The benchmark's output directory.
+    backend : {"serial", "process", "ray"}
+        See :func:`asm_envs.parallel.run_jobs`.
     workers : int
-        Worker processes (>= 1); 0 runs the jobs in this process (debugging;
-        torch uses one thread, BLAS whatever this process was started with).
+        Jobs at once (>= 1).
+    ray_address : str, optional
+        A running Ray cluster to join (``backend="ray"``).
     progress : bool
         Show a tqdm bar over the jobs.
     runner : callable
@@ -239,42 +338,28 @@ def run_jobs(jobs: Sequence[Job], *, workers: int = 2, progress: bool = True,
     -------
     list of JobResult
         Sorted by (family, primitive, fold).
+
+    Raises
+    ------
+    asm_envs.parallel.JobsFailedError
+        If a job raised (the others are stored).
     """
-    from tqdm.auto import tqdm
-
-    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 0:
-        raise ValueError(f"workers={workers!r} is out of range; allowed: integer >= 0")
-    out: list[JobResult] = []
-    bar = tqdm(total=len(jobs), desc="benchmark (family, prim, fold)", disable=not progress,
-               unit="job")
-
-    def done(r: JobResult) -> None:
-        out.append(r)
-        bar.set_postfix_str(f"{r.family} P{r.prim} fold {r.fold}")
-        bar.update()
-
-    try:
-        if workers == 0:
-            import torch
-
-            prev = torch.get_num_threads()
-            torch.set_num_threads(1)
-            try:
-                for job in jobs:
-                    done(runner(job))
-            finally:
-                torch.set_num_threads(prev)
-        else:
-            ctx = mp.get_context("spawn")
-            with _single_thread_env(), cf.ProcessPoolExecutor(
-                    max_workers=workers, mp_context=ctx, initializer=_worker_init) as ex:
-                futs = [ex.submit(runner, job) for job in jobs]
-                for fut in cf.as_completed(futs):
-                    done(fut.result())
-    finally:
-        bar.close()
+    out = Path(out_dir)
+    digests: dict[int, str] = {}
+    keys: dict[Path, dict[str, Any]] = {}
+    pjobs = []
+    for job in jobs:
+        d = digests.get(id(job.sets))
+        if d is None:
+            d = digests[id(job.sets)] = _sets_digest(job.sets)
+        path = _result_path(out, job)
+        keys[path] = job_key(job, data_digest=d)
+        pjobs.append(ParallelJob(runner, {"job": job}, path,
+                                 name=f"{job.family} P{job.prim} fold {job.fold}"))
+    results = parallel_run_jobs(pjobs, backend, workers=workers, ray_address=ray_address,
+                                store=JobResultStore(keys), progress=progress,
+                                desc="benchmark (family, prim, fold)")
     order = {f: i for i, f in enumerate(FAMILY_IDS)}
-    out.sort(key=lambda r: (order.get(r.family, 99), r.prim, r.fold))
-    return out
-
-
+    out_list: list[JobResult] = list(results)
+    out_list.sort(key=lambda r: (order.get(r.family, 99), r.prim, r.fold))
+    return out_list

@@ -52,21 +52,30 @@ Both are computed in every job, from the same training run
 
 from __future__ import annotations
 
+import inspect
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any
 
 import numpy as np
+
+from asm_envs._checks import fail
+from asm_envs.atomic import atomic_write_json
+from asm_envs.errors import DataError
+from asm_envs.safe_io import read_json_file
 
 from ..data import EvalRecord, SupervisedSet
 from ..metrics import nmse
 from ..model import FeedbackModel
 from ..rbf import PCARBF, AutoencoderRBF
 from ..registry import Family, get_family
-from ..training import TrainingConfig
+from ..training import TRAINING_FIELDS, TrainingConfig
 
 __all__ = [
     "BENCH_PRIMITIVES",
+    "CONFIG_VERSION",
     "DEFAULT_BUDGET",
     "PROTOCOLS",
     "QUICK_BUDGET",
@@ -76,11 +85,16 @@ __all__ = [
     "Budget",
     "FoldRows",
     "GeneralizationTracker",
+    "check_overrides",
     "fold_rows",
     "job_seed",
     "make_model",
+    "model_knobs",
     "optimistic_ridge_path",
+    "overrides_to_json",
+    "read_config",
     "split_sizes",
+    "write_config",
 ]
 
 SPLITS: tuple[str, ...] = ("train", "val", "test", "gen")
@@ -163,7 +177,155 @@ QUICK_BUDGET = Budget(max_steps=600, eval_every=50, patience=12, batch_size=128,
                       ae_max_steps=300, lr=1e-2)
 
 
-def make_model(family: str, budget: Budget, seed: int) -> FeedbackModel:
+CONFIG_VERSION = 1
+"""Version of the knob-override file (``benchmark_models.py --config``, written by
+``scripts/tune_models.py``)."""
+
+#: Constructor parameters that are not knobs (set by the benchmark itself).
+_NOT_KNOBS = ("self", "seed", "num_threads", "training")
+
+
+def model_knobs(family: str) -> tuple[str, ...]:
+    """The architecture knobs ``family``'s class accepts (its constructor's parameters).
+
+    Parameters
+    ----------
+    family : str
+        A family id.
+
+    Returns
+    -------
+    tuple of str
+        E.g. ``("hidden", "n_phase", "centers", "widths")`` for PMNN.
+    """
+    sig = inspect.signature(get_family(family).model_class.__init__)
+    return tuple(n for n in sig.parameters if n not in _NOT_KNOBS)
+
+
+def check_overrides(overrides: Mapping[str, Any]) -> dict[str, dict[str, dict[str, Any]]]:
+    """Validate per-family knob overrides; the ``families`` table of a ``--config`` file.
+
+    Parameters
+    ----------
+    overrides : mapping
+        ``{family_id: {"model": {knob: value}, "training": {knob: value}}}``. ``model``
+        knobs are constructor parameters of the family's class (:func:`model_knobs`;
+        lists become tuples, e.g. ``"hidden": [50]``); ``training`` knobs are
+        :class:`~feedback_models.training.TrainingConfig` fields and apply after the
+        :class:`Budget` (so a tuned ``lr`` replaces the budget's). Both are optional.
+
+    Returns
+    -------
+    dict
+        The same overrides with plain dicts and tuples for lists.
+
+    Raises
+    ------
+    ConfigError
+        For an unknown family, section or knob, a ``training`` section for a family that
+        trains nothing (PCA+RBF), or a value the model or TrainingConfig rejects.
+    """
+    if not isinstance(overrides, Mapping):
+        raise fail("families", overrides, "a mapping of family id to {model, training}")
+    out: dict[str, dict[str, dict[str, Any]]] = {}
+    for fid, sections in overrides.items():
+        try:
+            fam = get_family(fid)
+        except ValueError as exc:
+            raise fail("families", fid, str(exc).split("allowed: ", 1)[-1],
+                       problem="is not a family") from None
+        if not isinstance(sections, Mapping) or set(sections) - {"model", "training"}:
+            raise fail(f"families.{fid}", sections, "a mapping with keys 'model' and/or "
+                                                    "'training'")
+        model = {k: tuple(v) if isinstance(v, list) else v
+                 for k, v in dict(sections.get("model") or {}).items()}
+        training = dict(sections.get("training") or {})
+        bad = sorted(set(model) - set(model_knobs(fid)))
+        if bad:
+            raise fail(f"families.{fid}.model", bad, str(model_knobs(fid)),
+                       problem="names unknown knobs")
+        if training and fam.trains is None:
+            raise fail(f"families.{fid}.training", training,
+                       "no training section (this family trains nothing)")
+        bad = sorted(set(training) - set(TRAINING_FIELDS))
+        if bad:
+            raise fail(f"families.{fid}.training", bad, str(TRAINING_FIELDS),
+                       problem="names unknown knobs")
+        out[fid] = {"model": model, "training": training}
+        # Build one model now, so a bad value fails here and not in a worker.
+        make_model(fid, DEFAULT_BUDGET, 0, overrides=out[fid])
+    return out
+
+
+def overrides_to_json(overrides: Mapping[str, Any]) -> dict[str, Any]:
+    """Overrides as JSON-ready data (tuples as lists)."""
+    return {f: {sec: {k: list(v) if isinstance(v, tuple) else v for k, v in knobs.items()}
+                for sec, knobs in o.items()} for f, o in overrides.items()}
+
+
+def read_config(path: str | Path) -> dict[str, dict[str, dict[str, Any]]]:
+    """The per-family knob overrides of a ``benchmark_models.py --config`` file.
+
+    The file is a JSON object ``{"config_version": 1, "families": {family_id:
+    {"model": {...}, "training": {...}}}, ...}`` (other top-level keys, such as the
+    ``"tuning"`` record :func:`write_config` adds, are ignored), e.g.::
+
+        {"config_version": 1,
+         "families": {"pmnn_100": {"model": {"hidden": [50]},
+                                   "training": {"lr": 0.004, "dropout": 0.3}},
+                      "pca_rbf": {"model": {"variance": 0.95, "n_phase": 30}}}}
+
+    Parameters
+    ----------
+    path : path-like
+        The file.
+
+    Returns
+    -------
+    dict
+        :func:`check_overrides` of its ``families`` table.
+
+    Raises
+    ------
+    DataError
+        If the file is missing, not JSON, of another version, or has no ``families``.
+    ConfigError
+        For an unknown family or knob, or a value out of range (:func:`check_overrides`).
+    """
+    doc = read_json_file(path)
+    if doc.get("config_version") != CONFIG_VERSION:
+        raise DataError(path, f"config_version must be {CONFIG_VERSION}",
+                        field="config_version", value=doc.get("config_version"))
+    if not isinstance(doc.get("families"), dict):
+        raise DataError(path, "needs a 'families' object of per-family overrides",
+                        field="families", value=doc.get("families"))
+    return check_overrides(doc["families"])
+
+
+def write_config(path: str | Path, overrides: Mapping[str, Any], **record: Any) -> Path:
+    """Write per-family overrides in the format :func:`read_config` reads, atomically.
+
+    Parameters
+    ----------
+    path : path-like
+        The file.
+    overrides : mapping
+        ``{family_id: {"model": {...}, "training": {...}}}`` (checked first).
+    **record
+        Extra JSON-ready top-level entries (e.g. ``tuning=...``, how it was found).
+
+    Returns
+    -------
+    Path
+    """
+    checked = check_overrides(overrides)
+    doc = {"config_version": CONFIG_VERSION, "families": overrides_to_json(checked), **record}
+    atomic_write_json(path, doc, allow_nan=False)
+    return Path(path)
+
+
+def make_model(family: str, budget: Budget, seed: int, *,
+               overrides: Mapping[str, Mapping[str, Any]] | None = None) -> FeedbackModel:
     """An unfitted model of benchmark family ``family`` under ``budget``, one torch thread.
 
     Parameters
@@ -174,13 +336,26 @@ def make_model(family: str, budget: Budget, seed: int) -> FeedbackModel:
         Training budget (:meth:`Budget.training_for`).
     seed : int
         Model seed (initialisation, mini-batches, dropout).
+    overrides : mapping, optional
+        ``{"model": {...}, "training": {...}}`` knob overrides of this family
+        (:func:`check_overrides`): model knobs replace the registry's architecture
+        kwargs, training knobs replace the budget's TrainingConfig fields.
 
     Returns
     -------
     FeedbackModel
     """
     fam = get_family(family)
-    return fam.make(training=budget.training_for(fam), seed=seed, num_threads=1)
+    ov = overrides or {}
+    training = budget.training_for(fam)
+    if ov.get("training"):
+        if training is None:
+            raise fail(f"overrides of {family}", dict(ov), "no training knobs (this "
+                       "family trains nothing)")
+        training = replace(training, **dict(ov["training"]))
+    if ov.get("model"):
+        fam = replace(fam, kwargs={**fam.kwargs, **dict(ov["model"])})
+    return fam.make(training=training, seed=seed, num_threads=1)
 
 
 # ----------------------------------------------------------------------- folds
@@ -338,7 +513,7 @@ def optimistic_ridge_path(model: PCARBF | AutoencoderRBF,
     ridge : float
         The selected relative ridge.
     """
-    nz = model.normalizer
+    nz = model._require_fitted()
     F = {s: model.design_matrix(d.dS, d.p, d.u) for s, d in sets.items()}
     y = {s: nz.norm_c(d.C) for s, d in sets.items()}
     Ftr = F["train"]

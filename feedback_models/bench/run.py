@@ -15,7 +15,7 @@ import json
 import platform
 import time
 from collections import Counter
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import asdict
 from pathlib import Path
 from typing import Any
@@ -24,11 +24,12 @@ import numpy as np
 
 from asm_envs.atomic import atomic_write_json, atomic_write_text
 from asm_envs.datasets import DATASET_FILE, collect_dataset, load_dataset
+from asm_envs.parallel import DEFAULT_BACKEND
 from asm_envs.skills import load_default_skill
 
 from ..reference import tilt_phase_oracle
 from ..registry import FAMILY_IDS
-from .jobs import build_jobs, run_jobs
+from .jobs import JOBS_DIR, build_jobs, run_benchmark_jobs
 from .protocol import (
     BENCH_PRIMITIVES,
     DEFAULT_BUDGET,
@@ -36,7 +37,9 @@ from .protocol import (
     REFERENCE_FAMILY,
     SPLIT_FRACTIONS,
     Budget,
+    check_overrides,
     job_seed,
+    overrides_to_json,
 )
 from .report import (
     PAPER_PCA_DIMENSIONS,
@@ -117,6 +120,8 @@ def run_benchmark(dataset_path: Path, out_dir: Path, *,
                   prims: Sequence[int] = BENCH_PRIMITIVES,
                   n_folds: int | None = None, seed: int = 0,
                   budget: Budget = DEFAULT_BUDGET, workers: int = 2,
+                  backend: str = DEFAULT_BACKEND, ray_address: str | None = None,
+                  overrides: Mapping[str, Any] | None = None,
                   paper_protocol: bool = False, progress: bool = True,
                   figures: bool = True, command: str | None = None) -> dict[str, Any]:
     """Run the leave-one-demo-out benchmark and write ``results.json``, ``table.md`` and figures.
@@ -138,7 +143,17 @@ def run_benchmark(dataset_path: Path, out_dir: Path, *,
     budget : Budget
         Training budget.
     workers : int
-        Worker processes (one torch thread each).
+        Jobs at once (>= 1), one torch and one BLAS thread each.
+    backend : {"serial", "process", "ray"}
+        Where the jobs run (:func:`asm_envs.parallel.run_jobs`); the numbers do not
+        depend on it. Each job's result is stored in ``out_dir/jobs/`` as it finishes,
+        and a rerun into the same ``out_dir`` reuses the stored results (resume).
+    ray_address : str, optional
+        A running Ray cluster to join (``backend="ray"``); default a local instance.
+    overrides : mapping, optional
+        Per-family knob overrides, ``{family: {"model": {...}, "training": {...}}}``
+        (:func:`~feedback_models.bench.protocol.check_overrides`; the ``families``
+        table of ``benchmark_models.py --config``). Recorded in the metadata.
     paper_protocol : bool
         Report the optimistic paper protocol under ``results`` (both protocols
         are always in ``results_by_protocol``).
@@ -170,10 +185,16 @@ def run_benchmark(dataset_path: Path, out_dir: Path, *,
     if not 1 <= n_folds <= K:
         raise ValueError(f"n_folds={n_folds!r} is out of range; allowed: 1..{K} (the dataset's K)")
     folds = list(range(n_folds))
+    checked = check_overrides(overrides or {})
+    unused = sorted(set(checked) - set(families))
+    if unused:
+        raise ValueError(f"overrides for {unused}, which are not among families={families}")
     t_load = time.perf_counter() - t0
-    jobs = build_jobs(ds, families, prims, folds, seed, budget)
+    jobs = build_jobs(ds, families, prims, folds, seed, budget, overrides=checked)
     t_jobs = time.perf_counter()
-    results = run_jobs(jobs, workers=workers, progress=progress)
+    out_dir = Path(out_dir)
+    results = run_benchmark_jobs(jobs, out_dir, backend=backend, workers=workers,
+                                 ray_address=ray_address, progress=progress)
     t_run = time.perf_counter() - t_jobs
 
     by_proto = {p: aggregate(results, p) for p in PROTOCOLS}
@@ -184,7 +205,7 @@ def run_benchmark(dataset_path: Path, out_dir: Path, *,
     for r in results:
         if r.family == "pca_rbf":
             pca.setdefault(str(r.prim), []).append(int(r.info["n_components"]))
-    ae = {}
+    ae: dict[str, list[int]] = {}
     for r in results:
         if r.family == "ae_rbf":
             ae.setdefault(str(r.prim), []).append(int(r.info["n_components"]))
@@ -235,7 +256,10 @@ def run_benchmark(dataset_path: Path, out_dir: Path, *,
                       "per_prim_fold": {f"{p}/{k}": job_seed(seed, p, k)
                                         for p in prims for k in folds}},
             "budget": asdict(budget),
+            "overrides": overrides_to_json(checked),
+            "backend": backend, "ray_address": ray_address,
             "workers": workers, "torch_threads_per_worker": 1,
+            "job_results": str(out_dir / JOBS_DIR),
             "std": "population standard deviation over folds (ddof=0)",
             "dominant_features": f"PMNN-100, fold {folds[0]}, honest (best-validation) weights",
             "wall_time_s": time.perf_counter() - t0,
@@ -255,7 +279,6 @@ def run_benchmark(dataset_path: Path, out_dir: Path, *,
     doc["dominant_features"] = {
         p: {"top10_per_phase_kernel": np.argsort(-np.abs(W), axis=1, kind="stable")[:, :10]
             .tolist(), "shape": list(W.shape)} for p, W in sorted(weights.items())}
-    out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     files = {"results": str(out_dir / "results.json"), "table": str(out_dir / "table.md")}
     if figures:
