@@ -1,0 +1,115 @@
+#!/usr/bin/env python
+"""Train (or evaluate) one RL run of a baselines method, resumable from its last checkpoint.
+
+Trains --method with --seed into --out (SB3 methods: SB3's own save/load, checkpoints in
+OUT/checkpoint/; episodic methods and the retraining loop: OUT/checkpoint.pkl after every
+generation / iteration), logs to TensorBoard (OUT/tb), shows a progress bar, then evaluates
+the result with asm_envs.evaluation and writes OUT/result.json. Rerunning the same command
+continues from the last checkpoint. --eval-only re-evaluates a finished run.
+
+Examples
+--------
+  python scripts/train_rl.py --method ppo --seed 0 --out runs/rl/ppo_s0 --episodes 20
+  python scripts/train_rl.py --method cmaes --tilt 12 --seed 0 --out runs/rl/cma12
+  python scripts/train_rl.py --method ppo_pmnn --tilt 12 --pmnn runs/policies/pmnn_100 --out D
+  python scripts/train_rl.py --method ppo --seed 0 --out runs/rl/ppo_s0 --eval-only
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+
+def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
+    from baselines.registry import METHODS
+
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
+                                epilog=__doc__.split("\n\n", 1)[1],
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--method", required=True, help=f"one of {', '.join(METHODS)}")
+    p.add_argument("--seed", type=int, default=0, help="training seed (default: 0)")
+    p.add_argument("--out", type=Path, required=True, metavar="DIR", help="run directory")
+    p.add_argument("--episodes", type=int, default=None,
+                   help="env-episode budget (default: n_timesteps of the YAML)")
+    p.add_argument("--tilt", type=float, default=None, metavar="DEG",
+                   help="tilt of a per-tilt or fine-tuning method [deg]")
+    p.add_argument("--pmnn", type=Path, default=None, metavar="DIR",
+                   help="demo PMNN bundle (PMNN-based methods)")
+    p.add_argument("--dataset", type=Path, default=None, metavar="PATH",
+                   help="demo dataset (pi2_retrain)")
+    p.add_argument("--hyperparams", type=Path, default=None, metavar="YAML",
+                   help="hyperparameter file (default: baselines/hyperparams.yml)")
+    p.add_argument("--eval-tilts", type=float, nargs="+", default=None, metavar="DEG",
+                   help="evaluation tilts (default: 2.5 5 7.5 10 1.25 6.25 8.75 12 -5, or "
+                        "--tilt)")
+    p.add_argument("--eval-seeds", type=int, default=3, help="episodes per tilt (default: 3)")
+    p.add_argument("--curve-points", type=int, default=0,
+                   help="learning-curve evaluations over the budget (default: 0)")
+    p.add_argument("--workers", type=int, default=2, help="evaluation workers (default: 2)")
+    p.add_argument("--eval-only", action="store_true", help="evaluate a trained run only")
+    p.add_argument("--fresh", action="store_true", help="ignore existing checkpoints")
+    p.add_argument("--no-progress", action="store_true", help="hide progress bars")
+    args = p.parse_args(argv)
+    if args.method not in METHODS:
+        p.error(f"--method {args.method!r} is not a method; allowed: {', '.join(METHODS)}")
+    m = METHODS[args.method]
+    if m.kind in ("per_tilt", "finetune") and args.tilt is None:
+        p.error(f"--method {args.method} runs at one tilt; pass --tilt DEG")
+    if m.needs_pmnn and args.pmnn is None:
+        p.error(f"--method {args.method} needs --pmnn DIR (a CouplingPolicy bundle)")
+    for flag, path in (("--pmnn", args.pmnn), ("--dataset", args.dataset),
+                       ("--hyperparams", args.hyperparams)):
+        if path is not None and not path.exists():
+            p.error(f"{flag} {path}: no such file or directory")
+    if args.method == "pi2_retrain" and args.dataset is None:
+        p.error("--method pi2_retrain needs --dataset PATH (the demos)")
+    if args.eval_only and not (args.out / "run.json").is_file():
+        p.error(f"--eval-only: {args.out} holds no finished run (no run.json)")
+    return args
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(argv)
+    import os
+    import pickle
+
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    from asm_envs.atomic import atomic_path, atomic_write_json
+    from baselines.common import eval_seeds_for, set_torch_threads
+    from baselines.config import TRAINED, UNSEEN
+    from baselines.registry import get_method
+    from baselines.runner import evaluate_output, make_context
+
+    set_torch_threads(1)
+    tilts = args.eval_tilts or ([args.tilt] if args.tilt is not None else [*TRAINED, *UNSEEN])
+    ctx = make_context(args.method, args.seed, args.out, hyperparams=args.hyperparams,
+                       episodes=args.episodes, tilt_deg=args.tilt,
+                       curve_tilts=tuple(tilts), curve_seeds=eval_seeds_for(args.seed, 1),
+                       curve_points=args.curve_points, pmnn_bundle=args.pmnn,
+                       dataset=args.dataset, progress=not args.no_progress,
+                       resume=not args.fresh)
+    if args.eval_only:
+        with (args.out / "output.pkl").open("rb") as fh:
+            out = pickle.load(fh)
+    else:
+        out = get_method(args.method).train(ctx)
+        with atomic_path(args.out / "output.pkl", suffix=".pkl") as tmp:
+            tmp.write_bytes(pickle.dumps(out))
+        atomic_write_json(args.out / "run.json", {"method": args.method, "seed": args.seed,
+                                                   "episodes": out.episodes,
+                                                   "steps": out.steps, "curve": out.curve})
+    records = evaluate_output(out, args.method, tilts, eval_seeds_for(args.seed, args.eval_seeds),
+                              workers=args.workers, progress=not args.no_progress)
+    atomic_write_json(args.out / "result.json", {"method": args.method, "seed": args.seed,
+                                                  "env_id": out.env_id, "records": records})
+    mis = [r["misalignment_p3_mean_deg"] for r in records]
+    print(f"{args.method} seed {args.seed}: {out.episodes} env episodes, mean misalignment "
+          f"{sum(mis) / len(mis):.2f} deg over {len(mis)} episodes; wrote "
+          f"{args.out / 'result.json'}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

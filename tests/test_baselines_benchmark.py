@@ -1,0 +1,72 @@
+"""benchmark_rl.py end to end: a run killed mid-way and resumed gives the same results."""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+pytest.importorskip("stable_baselines3")
+
+ROOT = Path(__file__).resolve().parents[1]
+SCRIPT = ROOT / "scripts" / "benchmark_rl.py"
+METHODS = ["cmaes", "pi2"]
+# wall-clock fields, the table (it has a wall-time column) and the figure paths
+WALL = re.compile(r"wall|latency|speed|^table$|^figures$")
+
+
+def _cmd(out: Path) -> list[str]:
+    return [sys.executable, str(SCRIPT), "--preset", "smoke", "--out", str(out), "--methods",
+            *METHODS, "--no-progress", "--workers", "1", "--no-speed"]
+
+
+def _strip(obj):
+    if isinstance(obj, dict):
+        return {k: _strip(v) for k, v in obj.items() if not WALL.search(k)}
+    if isinstance(obj, list):
+        return [_strip(v) for v in obj]
+    return obj
+
+
+def _env():
+    return {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
+
+
+@pytest.mark.slow
+def test_killed_and_resumed_benchmark_gives_the_same_results(tmp_path):
+    a, b = tmp_path / "a", tmp_path / "b"
+    subprocess.run(_cmd(a), check=True, env=_env(), cwd=ROOT, capture_output=True)
+    proc = subprocess.Popen(_cmd(b), env=_env(), cwd=ROOT, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL, start_new_session=True)
+    first = b / "units" / "cmaes" / "seed0" / "tilt12" / "result.json"
+    deadline = time.time() + 120
+    while not first.is_file() and proc.poll() is None and time.time() < deadline:
+        time.sleep(0.05)
+    assert first.is_file(), "the first run never finished"
+    os.killpg(proc.pid, signal.SIGKILL)  # mid-way: pi2 not finished
+    proc.wait()
+    assert not (b / "results.json").exists()
+    done_before = sorted(p.relative_to(b) for p in b.rglob("result.json"))
+    subprocess.run(_cmd(b), check=True, env=_env(), cwd=ROOT, capture_output=True)
+    ra = json.loads((a / "results.json").read_text())
+    rb = json.loads((b / "results.json").read_text())
+    assert _strip(ra) == _strip(rb)
+    assert ra["statistics"]["methods"]["cmaes"]["runs"] == 1
+    assert Path("units/cmaes/seed0/tilt12/result.json") in done_before
+
+
+def test_bad_arguments_give_clear_errors(tmp_path):
+    for args, msg in ((["--preset", "huge"], "not a preset"),
+                      (["--preset", "smoke", "--methods", "dqn"], "not a method"),
+                      (["--preset", "smoke", "--pmnn", str(tmp_path / "nope")],
+                       "no such file")):
+        r = subprocess.run([sys.executable, str(SCRIPT), *args, "--out", str(tmp_path / "o")],
+                           env=_env(), cwd=ROOT, capture_output=True, text=True)
+        assert r.returncode == 2 and msg in r.stderr, r.stderr

@@ -1,0 +1,105 @@
+"""baselines.stats: rliable's own statistics on synthetic unit results, the targets."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+pytest.importorskip("rliable")
+pytest.importorskip("stable_baselines3")
+
+from rliable import library as rly  # noqa: E402
+from rliable import metrics  # noqa: E402
+
+from baselines.stats import TAUS, aggregate, format_table, interval  # noqa: E402
+
+ENV = "asm_envs/TiltBoardScraping-v0"
+TRAINED, UNSEEN = [2.5, 5.0], [12.0]
+
+
+def _rec(tilt: float, seed: int, mis: float) -> dict:
+    return {"tilt_deg": tilt, "seed": seed, "misalignment_p3_mean_deg": mis,
+            "success": mis < 2.0}
+
+
+def _docs(rng: np.random.Generator) -> tuple[list[dict], dict]:
+    """Nominal refs, a PMNN reference run and a scratch method, 4 seeds; the true scores."""
+    tilts = [*TRAINED, *UNSEEN]
+    nominal = {(t, 1000 * s): 4.0 + t for t in tilts for s in range(4)}
+    docs: list[dict] = [{"kind": "nominal", "env_id": ENV, "wall_time_s": 1.0,
+                         "records": [_rec(t, s, m) for (t, s), m in nominal.items()]}]
+    truth: dict = {"pmnn": np.zeros((4, 3)), "ppo": np.zeros((4, 3))}
+    for name, lo, hi in (("pmnn", 0.5, 0.9), ("ppo", -0.5, 0.4)):
+        for k in range(4):
+            recs = []
+            for j, t in enumerate(tilts):
+                sc = rng.uniform(lo, hi)
+                truth[name][k, j] = sc
+                recs.append(_rec(t, 1000 * k, (1.0 - sc) * nominal[(t, 1000 * k)]))
+            curve = [] if name == "pmnn" else [
+                {"episodes": e, "steps": 985 * e,
+                 "records": [_rec(12.0, 1000 * k, (1.0 - v) * nominal[(12.0, 1000 * k)])]}
+                for e, v in ((2, -0.9), (4, -0.2))]
+            docs.append({"kind": "run", "method": name, "seed": k, "tilt_deg": None,
+                         "env_id": ENV, "episodes": 0 if name == "pmnn" else 4,
+                         "steps": 0, "curve": curve, "records": recs, "wall_time_s": 2.0})
+    return docs, truth
+
+
+def test_aggregate_reports_rliables_iqm_ci_profile_and_improvement():
+    docs, truth = _docs(np.random.default_rng(0))
+    stats = aggregate(docs, trained=TRAINED, unseen=UNSEEN, reps=300)
+    for name in ("pmnn", "ppo"):
+        tr = stats["methods"][name]["trained"]
+        np.testing.assert_allclose(tr["scores"], truth[name][:, :2], rtol=1e-12)
+        assert tr["iqm"] == pytest.approx(metrics.aggregate_iqm(truth[name][:, :2]))
+        p, lo, hi = interval((truth[name][:, :2],), metrics.aggregate_iqm, 300)
+        assert (tr["ci_low"], tr["ci_high"]) == (lo, hi) and lo <= tr["iqm"] <= hi
+        prof = stats["performance_profile"][name]
+        np.testing.assert_allclose(prof["fraction"], rly.score_distributions(truth[name], TAUS))
+        assert all(a <= b for a, b in zip(prof["ci_low"], prof["ci_high"], strict=True))
+    poi = stats["probability_of_improvement"]["ppo"]
+    assert poi["p"] == pytest.approx(metrics.probability_of_improvement(truth["ppo"],
+                                                                        truth["pmnn"]))
+    assert poi["p"] == 0.0  # every ppo score is below every pmnn score here
+    # the curve never reaches the PMNN's score at (12 deg, same seed)
+    assert stats["methods"]["ppo"]["episodes_to_match_pmnn"]["reached"] == 0
+    assert stats["bootstrap"].startswith("rliable.library.get_interval_estimates")
+    # seeded: the same numbers twice
+    assert aggregate(docs, trained=TRAINED, unseen=UNSEEN, reps=300) == stats
+    table = format_table(stats, budgets={"ppo": {"episodes": 4}})
+    assert "> budget (4)" in table and "| pmnn |" in table
+
+
+def test_finetune_targets_report_final_and_best_cuts_and_the_worst_point():
+    docs, _ = _docs(np.random.default_rng(1))
+    ref = {r["seed"]: r["misalignment_p3_mean_deg"] for r in docs[0]["records"]
+           if r["tilt_deg"] == 12.0}
+    for k, (mid, end) in enumerate(((1.2, 0.9), (0.5, 0.8))):
+        start = 2.0
+        pts = [(0, start), (50, mid * start), (100, end * start), (150, 0.1)]
+        docs.append({"kind": "run", "method": "ppo_pmnn", "seed": k, "tilt_deg": 12.0,
+                     "env_id": ENV, "episodes": 150, "steps": 0, "wall_time_s": 1.0,
+                     "records": [_rec(12.0, 1000 * k, end * start)],
+                     "curve": [{"episodes": e, "steps": 985 * e,
+                                "records": [_rec(12.0, 1000 * k, m)]} for e, m in pts]})
+    assert ref  # the nominal run covers 12 deg
+    t = aggregate(docs, trained=TRAINED, unseen=UNSEEN, reps=50)["targets"]["ppo_pmnn"]["12"]
+    runs = t["runs"]
+    # the point at 150 episodes is past the 100-episode budget: it counts for neither cut
+    assert [r["final_episodes"] for r in runs] == [100, 100]
+    assert [r["final_cut"] for r in runs] == pytest.approx([0.1, 0.2])
+    assert [r["cut"] for r in runs] == pytest.approx([0.1, 0.5])
+    assert t["final_cut_of_mean"] == pytest.approx(1 - (1.8 + 1.6) / 4.0)
+    assert t["max_worst_vs_start"] == pytest.approx(0.2)  # seed 0 went 20 % worse at 50
+
+
+def test_interval_is_reproducible_and_leaves_the_global_rng_alone():
+    x = np.random.default_rng(3).uniform(size=(5, 3))
+    np.random.seed(123)  # noqa: NPY002
+    before = np.random.get_state()[1].copy()  # noqa: NPY002
+    a = interval((x,), metrics.aggregate_iqm, 200, seed=0)
+    assert np.array_equal(np.random.get_state()[1], before)  # noqa: NPY002
+    np.random.seed(7)  # noqa: NPY002  (another global stream: same answer)
+    assert interval((x,), metrics.aggregate_iqm, 200, seed=0) == a
+    assert interval((x,), metrics.aggregate_iqm, 200, seed=1) != a

@@ -1,0 +1,179 @@
+"""baselines: PI2 on toy costs, the PMNN actor and the residual at initialisation, errors."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+torch = pytest.importorskip("torch")
+pytest.importorskip("stable_baselines3")
+
+from baselines.pi2 import pi2_bb_update, pi2_time_update, reps_weights  # noqa: E402
+
+
+def test_reps_weights_respect_the_order_and_sum_to_one():
+    p = reps_weights(np.array([3.0, 1.0, 2.0]), kl_bound=0.5)
+    assert p.sum() == pytest.approx(1.0)
+    assert p[1] > p[2] > p[0]
+    assert np.allclose(reps_weights(np.ones(4)), 0.25)
+
+
+def test_pi_bb_converges_on_a_quadratic():
+    rng = np.random.default_rng(0)
+    target = rng.uniform(-1, 1, 6)
+    theta, sigma = np.zeros(6), 0.5
+    for _ in range(80):
+        eps = rng.standard_normal((16, 6)) * sigma
+        costs = np.sum((theta + eps - target) ** 2, axis=1)
+        theta = pi2_bb_update(theta, eps, costs, kl_bound=1.0)
+        sigma *= 0.95
+    assert np.sum((theta - target) ** 2) < 1e-2 * np.sum(target ** 2)
+
+
+def test_per_time_step_pi2_converges_on_a_quadratic_tracking_cost():
+    rng = np.random.default_rng(1)
+    T, n = 60, 5
+    centers = np.linspace(0, T - 1, n)
+    g = np.exp(-0.5 * ((np.arange(T)[:, None] - centers) / 6.0) ** 2)
+    g /= g.sum(axis=1, keepdims=True)
+    y = g @ rng.uniform(-1, 1, n)  # a reachable trajectory
+    theta, sigma = np.zeros(n), 0.4
+    err0 = np.mean((g @ theta - y) ** 2)
+    for _ in range(60):
+        eps = rng.standard_normal((12, n)) * sigma
+        costs = ((g @ (theta + eps).T).T - y) ** 2  # (K, T) per-step cost
+        theta = pi2_time_update(theta, eps, costs, g, kl_bound=1.0)
+        sigma *= 0.95
+    assert np.mean((g @ theta - y) ** 2) < 0.02 * err0
+
+
+@pytest.fixture(scope="module")
+def bundle(tmp_path_factory):
+    """A small PMNN-100 bundle on synthetic data (no env episodes needed to train it)."""
+    import gymnasium as gym
+
+    import asm_envs  # noqa: F401
+    from feedback_models.data import SupervisedSet
+    from feedback_models.pmnn import PMNN
+    from feedback_models.policy import CouplingPolicy
+    from feedback_models.training import TrainingConfig
+
+    rng = np.random.default_rng(0)
+    models = {}
+    for prim in (2, 3):
+        n = 400
+        ds = rng.normal(0, 30, (n, 38))
+        p = rng.uniform(0, 1, n)
+        u = -rng.uniform(0, 2, n)
+        c = (ds[:, :3].sum(1) * 0.05 * u)[:, None]
+        m = PMNN(hidden=(8,), training=TrainingConfig(max_steps=50, eval_every=10), seed=prim)
+        s = SupervisedSet(ds, p, u, c)
+        m.fit(s, s)
+        models[prim] = m
+    env = gym.make("asm_envs/TiltBoardScraping-v0")
+    out = CouplingPolicy(models, env).save(tmp_path_factory.mktemp("b") / "bundle")
+    env.close()
+    return out
+
+
+@pytest.fixture(scope="module")
+def observations():
+    """Observations of primitives 1-3 of one nominal episode (every 7th step)."""
+    import gymnasium as gym
+
+    import asm_envs  # noqa: F401
+
+    env = gym.make("asm_envs/TiltBoardScraping-v0")
+    obs, _ = env.reset(seed=0, options={"roll_deg": 10.0})
+    out, done, k = [], False, 0
+    while not done:
+        if k % 7 == 0:
+            out.append(obs)
+        obs, _, term, trunc, _ = env.step(np.zeros(1, np.float32))
+        done, k = term or trunc, k + 1
+    env.close()
+    return np.stack(out)
+
+
+def test_pmnn_actor_reproduces_the_coupling_policy_at_initialisation(bundle, observations):
+    import gymnasium as gym
+    from stable_baselines3 import PPO
+
+    from baselines.ppo_pmnn import PMNNActorCriticPolicy
+    from feedback_models.policy import CouplingPolicy
+
+    env = gym.make("asm_envs/TiltBoardScraping-v0")
+    model = PPO(PMNNActorCriticPolicy, env, seed=0, device="cpu", n_steps=64, batch_size=32,
+                policy_kwargs={"bundle": str(bundle)})
+    ref = CouplingPolicy.load(bundle, env)
+    expected = np.stack([ref(o) for o in observations])
+    got, _ = model.predict(observations, deterministic=True)
+    assert np.abs(expected).max() > 1e-3  # the PMNN is not trivially zero here
+    # float64 head, float32 action: equal up to the float32 rounding of the action
+    np.testing.assert_allclose(got, expected, rtol=0, atol=2e-7)
+    # and the round trip back to a bundle is the same policy
+    back = model.policy.to_coupling_policy(env)
+    np.testing.assert_array_equal(np.stack([back(o) for o in observations]), expected)
+    env.close()
+
+
+def test_residual_is_zero_at_initialisation(bundle, observations):
+    import gymnasium as gym
+    from stable_baselines3 import SAC
+
+    from baselines.residual_sac import ResidualPolicy, ResidualWrapper, zero_residual
+    from feedback_models.policy import CouplingPolicy
+
+    raw = gym.make("asm_envs/TiltBoardScraping-v0")
+    base = CouplingPolicy.load(bundle, raw)
+    env = ResidualWrapper(raw, base, alpha=0.3)
+    model = SAC("MlpPolicy", env, seed=0, device="cpu", learning_starts=0)
+    zero_residual(model)
+    res, _ = model.predict(observations, deterministic=True)
+    assert np.all(res == 0.0)
+    pol = ResidualPolicy(base, model, 0.3)
+    np.testing.assert_array_equal(np.stack([pol(o) for o in observations]),
+                                  np.stack([base(o) for o in observations]))
+    raw.close()
+
+
+def test_kernel_weights_policy_matches_the_episodic_env():
+    import gymnasium as gym
+
+    import asm_envs  # noqa: F401
+    from asm_envs.evaluation import rollout_policy
+    from baselines.episodic import KernelWeightsPolicy
+
+    w = np.random.default_rng(3).uniform(-0.3, 0.3, 50)
+    epi = gym.make("asm_envs/TiltBoardScrapingEpisodic-v0")
+    epi.reset(seed=5, options={"roll_deg": 7.5})
+    _, _, _, _, info = epi.step(w.astype(np.float32))
+    env = gym.make("asm_envs/TiltBoardScraping-v0")
+    rec = rollout_policy(env, KernelWeightsPolicy(w, env), tilt_deg=7.5, seed=5)
+    assert rec.paint_removed == pytest.approx(info["paint_removed"], abs=1e-3)
+    env.close()
+    epi.close()
+
+
+def test_bad_names_give_clear_errors():
+    from baselines.config import get_preset, load_hyperparams
+    from baselines.registry import get_method
+
+    with pytest.raises(ValueError, match="is not a method; allowed"):
+        get_method("dqn")
+    with pytest.raises(ValueError, match="is not a preset; allowed"):
+        get_preset("huge")
+    with pytest.raises(ValueError, match="has no entry"):
+        load_hyperparams("dqn")
+    with pytest.raises(ValueError, match="no such file"):
+        load_hyperparams("ppo", "/nonexistent.yml")
+
+
+def test_every_method_has_hyperparameters_and_a_budget_in_every_preset():
+    from baselines.config import PRESETS, load_hyperparams
+    from baselines.registry import METHODS
+
+    for m in METHODS:
+        load_hyperparams(m)
+        for p in PRESETS.values():
+            assert m in p.budgets, (p.name, m)
