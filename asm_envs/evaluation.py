@@ -37,14 +37,13 @@ import pickle
 import sys
 import time
 from collections.abc import Callable, Iterable, Mapping, Sequence
-from concurrent.futures import FIRST_EXCEPTION, ProcessPoolExecutor, wait
 from dataclasses import dataclass, field, fields
-from multiprocessing import get_context
 from typing import Any, Protocol
 
 import numpy as np
 
 from asm_envs.constants import PAPER_PLOTTED_ELECTRODE
+from asm_envs.parallel import Job, JobsFailedError, WorkerTraceback, run_jobs
 
 __all__ = [
     "BUILTIN_POLICIES",
@@ -459,8 +458,11 @@ def evaluate(
     env_kwargs : mapping, optional
         Extra keyword arguments of ``gym.make`` (e.g. ``{"skill": path}``).
     workers : int, default 1
-        Worker processes (>= 1; ``1`` runs in this process). Workers are spawned, not
-        forked, so they start clean (no inherited MuJoCo or GL state).
+        Worker processes (>= 1; ``1`` runs in this process). The episodes run through
+        :func:`asm_envs.parallel.run_jobs` (its ``"serial"`` backend for one worker or
+        one episode, else its ``"process"`` pool). Workers are spawned, not forked, so
+        they start clean (no inherited MuJoCo or GL state); their thread settings are
+        left alone, as in this process.
     progress : bool
         Show a tqdm progress bar.
     keep_traces : bool
@@ -478,9 +480,10 @@ def evaluate(
         If an argument is out of range.
     TypeError
         If a factory is not callable or, with ``workers > 1``, not picklable.
+    Exception
+        The first exception an episode raised (no further episode is started), with a
+        note naming the episode; from a worker, its traceback is the ``__cause__``.
     """
-    from tqdm.auto import tqdm
-
     if isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) or workers < 1:
         raise ValueError(f"workers={workers!r} is out of range; allowed: integer >= 1")
     if not isinstance(factories, Mapping) or not factories:
@@ -508,39 +511,22 @@ def evaluate(
         _check_picklable("env_kwargs", kwargs)
     jobs = [_Job(name, factory, t, s, env_id, kwargs, bool(keep_traces))
             for name, factory in factories.items() for t in tilt_list for s in seed_list]
-    results: list[EpisodeRecord | None] = [None] * len(jobs)
-    with tqdm(total=len(jobs), disable=not progress, desc="evaluate", unit="episode") as bar:
-        if workers == 1 or len(jobs) <= 1:
-            for i, job in enumerate(jobs):
-                try:
-                    results[i] = _run_job(job)
-                except Exception as exc:
-                    _add_context(exc, job)
-                    raise
-                bar.update(1)
-        else:
-            _run_pool(jobs, results, min(int(workers), len(jobs)), bar)
-    return results  # type: ignore[return-value]
-
-
-def _run_pool(jobs: Sequence[_Job], results: list[EpisodeRecord | None], workers: int,
-              bar: Any) -> None:
-    ctx = get_context("spawn")
-    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
-        futures = {pool.submit(_run_job, job): i for i, job in enumerate(jobs)}
-        pending = set(futures)
-        while pending:
-            done, pending = wait(pending, return_when=FIRST_EXCEPTION)
-            for fut in done:
-                i = futures[fut]
-                exc = fut.exception()
-                if exc is not None:
-                    for other in pending:
-                        other.cancel()
-                    _add_context(exc, jobs[i])
-                    raise exc
-                results[i] = fut.result()
-                bar.update(1)
+    backend = "serial" if workers == 1 or len(jobs) <= 1 else "process"
+    try:
+        records = run_jobs([Job(_run_job, {"job": job}, name=job.describe()) for job in jobs],
+                           backend, workers=min(int(workers), len(jobs)),
+                           threads_per_job=None, progress=progress, desc="evaluate",
+                           unit="episode", fail_fast=True)
+    except JobsFailedError as err:
+        first = err.failures[0]
+        exc = first.exception
+        if exc is None:  # it could not be pickled back from the worker: the report
+            raise
+        _add_context(exc, jobs[first.index])
+        if backend == "serial":
+            raise exc from exc.__cause__
+        raise exc from WorkerTraceback(first.traceback)
+    return records
 
 
 # ---------------------------------------------------------------------------- summaries

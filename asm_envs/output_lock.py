@@ -19,13 +19,13 @@ import os
 import socket
 import sys
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator, Mapping
 from contextlib import contextmanager
 from pathlib import Path
 
 from asm_envs.errors import OutputLockedError
 
-__all__ = ["LOCK_NAME", "output_lock"]
+__all__ = ["LOCK_NAME", "output_lock", "run_locked"]
 
 LOCK_NAME = ".asm_envs.lock"
 
@@ -86,3 +86,32 @@ def output_lock(directory: str | os.PathLike[str]) -> Iterator[Path]:
             fcntl.flock(fd, fcntl.LOCK_UN)
     finally:
         os.close(fd)
+
+
+def run_locked(directory: str | os.PathLike[str], run: Callable[[], int], *,
+               failures: Mapping[type[BaseException], int] | None = None) -> int:
+    """A script's work under :func:`output_lock`, as an exit status.
+
+    Parameters
+    ----------
+    directory : path-like
+        The script's output directory.
+    run : callable
+        The work; returns the exit status.
+    failures : mapping of exception type to exit status, optional
+        Expected failures of the work (e.g. ``{JobsFailedError: 1}``): their message is
+        printed to stderr as ``error: ...`` and their status returned, without a
+        traceback. :class:`OutputLockedError` always maps to 2.
+
+    Returns
+    -------
+    int
+        ``run()``'s status, or the status of the failure that stopped it.
+    """
+    statuses: dict[type[BaseException], int] = {OutputLockedError: 2, **(failures or {})}
+    try:
+        with output_lock(directory):
+            return run()
+    except tuple(statuses) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return next(code for kind, code in statuses.items() if isinstance(exc, kind))

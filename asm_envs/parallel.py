@@ -31,6 +31,11 @@ What every backend shares:
 * **Failures stay local.** A job that raises does not stop the others. Its arguments
   and traceback are reported, the other results are still written, and at the end
   :class:`JobsFailedError` lists every failure. A rerun retries only the failed jobs.
+  With ``fail_fast=True`` (for callers that want the first error, such as
+  :func:`asm_envs.evaluation.evaluate`) no job is started after the first failure; the
+  jobs already running still finish and are stored. Each :class:`JobFailure` carries the
+  job's exception object as well when it survives a pickle round trip, so such a caller
+  can re-raise it.
 * **Retries on Ray** happen only when a worker process or node is lost
   (``max_retries``), never because our code raised (``retry_exceptions=False``, and
   job exceptions are caught inside the task anyway).
@@ -52,6 +57,7 @@ import contextlib
 import json
 import multiprocessing as mp
 import os
+import pickle
 import sys
 import traceback
 import warnings
@@ -74,6 +80,7 @@ __all__ = [
     "JobsFailedError",
     "JsonStore",
     "ResultStore",
+    "WorkerTraceback",
     "add_backend_arguments",
     "check_backend_arguments",
     "run_jobs",
@@ -212,12 +219,33 @@ class JobFailure:
         ``"ExceptionType: message"``.
     traceback : str
         The formatted traceback, from the worker.
+    exception : BaseException or None
+        The exception the job raised: the object itself on the serial backend, a copy
+        (pickled back from the worker, without its traceback) on the others; None if it
+        cannot be pickled, or for a lost worker.
     """
 
     index: int
     job: str
     error: str
     traceback: str
+    exception: BaseException | None = field(default=None, compare=False, repr=False)
+
+
+class WorkerTraceback(Exception):
+    """The traceback text of a job that raised in a worker process, as an exception.
+
+    Set as the ``__cause__`` of an exception re-raised from a :class:`JobFailure` of a
+    pool or Ray job, so the worker's traceback is printed with it (as
+    ``concurrent.futures`` does).
+    """
+
+    def __init__(self, text: str) -> None:
+        super().__init__(text)
+        self.text = text
+
+    def __str__(self) -> str:
+        return f"\n\"\"\"\n{self.text.rstrip()}\n\"\"\""
 
 
 class JobsFailedError(AsmEnvsError, RuntimeError):
@@ -227,29 +255,50 @@ class JobsFailedError(AsmEnvsError, RuntimeError):
     ----------
     failures : list of JobFailure
     results : list
-        Every job's result in submission order, None for the failed ones.
+        Every job's result in submission order, None for the failed ones (and, with
+        ``fail_fast``, for the jobs that were not started).
+    not_run : int
+        Jobs not started because of ``fail_fast`` (0 otherwise).
     """
 
-    def __init__(self, failures: list[JobFailure], results: list[Any]) -> None:
+    def __init__(self, failures: list[JobFailure], results: list[Any], not_run: int = 0
+                 ) -> None:
         self.failures = failures
         self.results = results
-        lines = [f"{len(failures)} of {len(results)} jobs failed (the others finished and "
-                 "are stored; rerun the same command to retry only the failed ones):"]
+        self.not_run = int(not_run)
+        others = ("the others finished and are stored" if not not_run else
+                  f"{not_run} were not started after the first failure, the others "
+                  "finished and are stored")
+        lines = [f"{len(failures)} of {len(results)} jobs failed ({others}; rerun the "
+                 "same command to retry only the failed and unstarted ones):"]
         for f in failures:
             lines += [f"--- job {f.index}: {f.job}", f"{f.error}", f.traceback.rstrip()]
         super().__init__("\n".join(lines))
 
 
-def _call(fn: Callable[..., Any], kwargs: Mapping[str, Any]) -> tuple[bool, Any]:
-    """Run one job in a worker: ``(True, result)`` or ``(False, (error, traceback))``.
+def _portable(exc: BaseException) -> BaseException | None:
+    """``exc`` if a pickle round trip reproduces it (so it can leave a worker), else None."""
+    try:
+        pickle.loads(pickle.dumps(exc))
+    except Exception:  # noqa: BLE001 - any failure means "cannot travel"
+        return None
+    return exc
+
+
+def _call(fn: Callable[..., Any], kwargs: Mapping[str, Any], portable: bool = True,
+          ) -> tuple[bool, Any]:
+    """Run one job: ``(True, result)`` or ``(False, (error, traceback, exception))``.
 
     Exceptions of the job are caught here, in the worker, so they never look like a lost
-    worker to the backend (no retry) and never take the pool down.
+    worker to the backend (no retry) and never take the pool down. ``exception`` is the
+    exception object, or None when ``portable`` (it has to be pickled back from a worker)
+    and it does not survive a pickle round trip.
     """
     try:
         return True, fn(**kwargs)
     except Exception as exc:  # noqa: BLE001 - reported with the job's arguments
-        return False, (f"{type(exc).__name__}: {exc}", traceback.format_exc())
+        return False, (f"{type(exc).__name__}: {exc}", traceback.format_exc(),
+                       _portable(exc) if portable else exc)
 
 
 # ---------------------------------------------------------------------- run_jobs
@@ -351,6 +400,8 @@ def run_jobs(
     threads_per_job: int | None = 1,
     progress: bool = True,
     desc: str = "jobs",
+    unit: str = "job",
+    fail_fast: bool = False,
 ) -> list[Any]:
     """Run ``jobs`` (or resume them) on ``backend``; their results in submission order.
 
@@ -383,6 +434,11 @@ def run_jobs(
         Show a tqdm progress bar of finished jobs (on stderr).
     desc : str
         The progress bar's label.
+    unit : str
+        What the progress bar counts (e.g. ``"episode"``).
+    fail_fast : bool
+        Start no job after the first failure (the jobs already running finish and are
+        stored), then raise :class:`JobsFailedError`. Default: run every job.
 
     Returns
     -------
@@ -395,8 +451,9 @@ def run_jobs(
         For a bad backend, worker count or retry count, duplicate outputs, or a Ray
         address that cannot be reached (the message says how to start a cluster).
     JobsFailedError
-        After every job has run, if any raised or lost its worker; it carries the
-        failures (arguments and tracebacks) and the other results.
+        After every job has run (with ``fail_fast``, after the running ones), if any
+        raised or lost its worker; it carries the failures (arguments, tracebacks and,
+        where they can be pickled, the exceptions) and the other results.
     """
     check_choice("backend", backend, BACKENDS)
     workers = check_int("workers", workers, 1)
@@ -443,29 +500,35 @@ def run_jobs(
     from tqdm.auto import tqdm
 
     failures: list[JobFailure] = []
-    bar = tqdm(total=len(jobs), initial=len(jobs) - len(todo), desc=desc, unit="job",
+    bar = tqdm(total=len(jobs), initial=len(jobs) - len(todo), desc=desc, unit=unit,
                disable=not progress, file=sys.stderr)
+    done = 0
 
-    def finish(i: int, outcome: tuple[bool, Any]) -> None:
+    def finish(i: int, outcome: tuple[bool, Any]) -> bool:
+        """Store or report one outcome; False once no further job may start."""
+        nonlocal done
         ok, value = outcome
         job = jobs[i]
+        done += 1
         if ok:
             if job.output is not None:
                 st.save(Path(job.output), job, value)
             results[i] = value
         else:
-            error, tb = value
-            failures.append(JobFailure(i, job.describe(), error, tb))
+            error, tb, exc = value
+            failures.append(JobFailure(i, job.describe(), error, tb, exc))
             bar.write(f"job {i} failed: {job.describe()}: {error}", file=sys.stderr)
         bar.set_postfix_str(job.label(), refresh=False)
         bar.update()
+        return not (fail_fast and failures)
 
     try:
         if todo:
             if backend == "serial":
                 with _environ(_thread_env(threads_per_job)), _blas_threads(threads_per_job):
                     for i in todo:
-                        finish(i, _call(jobs[i].fn, jobs[i].kwargs))
+                        if not finish(i, _call(jobs[i].fn, jobs[i].kwargs, False)):
+                            break
             elif backend == "process":
                 _run_process(jobs, todo, finish, workers=workers,
                              env=_thread_env(threads_per_job))
@@ -476,27 +539,37 @@ def run_jobs(
         bar.close()
     if failures:
         failures.sort(key=lambda f: f.index)
-        raise JobsFailedError(failures, results)
+        raise JobsFailedError(failures, results, not_run=len(todo) - done)
     return results
 
 
 def _run_process(jobs: Sequence[Job], todo: Sequence[int],
-                 finish: Callable[[int, tuple[bool, Any]], None], *, workers: int,
+                 finish: Callable[[int, tuple[bool, Any]], bool], *, workers: int,
                  env: Mapping[str, str]) -> None:
-    """The ``"process"`` backend: spawned workers, results handled as they finish."""
+    """The ``"process"`` backend: spawned workers, results handled as they finish.
+
+    Once ``finish`` returns False (``fail_fast``), the jobs not yet started are
+    cancelled; the running ones are still collected.
+    """
     ctx = mp.get_context("spawn")
     with _environ(env), cf.ProcessPoolExecutor(max_workers=min(workers, len(todo)),
                                                mp_context=ctx) as pool:
         futures = {pool.submit(_call, jobs[i].fn, jobs[i].kwargs): i for i in todo}
         try:
             for fut in cf.as_completed(futures):
+                if fut.cancelled():
+                    continue
                 i = futures[fut]
                 try:
                     outcome = fut.result()
                 except cf.process.BrokenProcessPool as exc:
+                    # The pool raises one shared exception object for every lost
+                    # job: its message only (its traceback grows with each raise).
                     outcome = (False, (f"worker process lost ({exc})",
-                                       traceback.format_exc()))
-                finish(i, outcome)
+                                       "".join(traceback.format_exception_only(exc)), None))
+                if not finish(i, outcome):
+                    for other in futures:
+                        other.cancel()
         except BaseException:
             for fut in futures:
                 fut.cancel()
@@ -526,9 +599,13 @@ def _ray_connect(ray: Any, *, address: str | None, workers: int) -> bool:
 
 
 def _run_ray(jobs: Sequence[Job], todo: Sequence[int],
-             finish: Callable[[int, tuple[bool, Any]], None], *, workers: int,
+             finish: Callable[[int, tuple[bool, Any]], bool], *, workers: int,
              address: str | None, max_retries: int, env: Mapping[str, str]) -> None:
-    """The ``"ray"`` backend: one task per job, at most ``workers`` in flight."""
+    """The ``"ray"`` backend: one task per job, at most ``workers`` in flight.
+
+    Once ``finish`` returns False (``fail_fast``), no further task is submitted; the
+    ones in flight are still collected.
+    """
     try:
         import ray
         from ray.exceptions import RayError
@@ -557,8 +634,9 @@ def _run_ray(jobs: Sequence[Job], todo: Sequence[int],
                     outcome = (False, (f"Ray could not run the task: its worker or node was "
                                        f"lost (after {max_retries} retries) or the task "
                                        f"could not be loaded ({type(exc).__name__}: {exc})",
-                                       traceback.format_exc()))
-                finish(i, outcome)
+                                       traceback.format_exc(), None))
+                if not finish(i, outcome):
+                    queue.clear()
     except BaseException:
         for ref in pending:
             with contextlib.suppress(Exception):

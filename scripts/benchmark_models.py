@@ -161,19 +161,10 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
 def main(argv: list[str] | None = None) -> int:
     """Run the benchmark; returns the exit status."""
     args = parse_args(argv)
-    from asm_envs.errors import OutputLockedError
-    from asm_envs.output_lock import output_lock
+    from asm_envs.output_lock import run_locked
     from asm_envs.parallel import JobsFailedError
 
-    try:
-        with output_lock(args.out):
-            return _run(args, argv)
-    except OutputLockedError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    except JobsFailedError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 1
+    return run_locked(args.out, lambda: _run(args, argv), failures={JobsFailedError: 1})
 
 
 def _run(args: argparse.Namespace, argv: list[str] | None) -> int:

@@ -113,15 +113,9 @@ def plot_calibration(path: Path, real: Any, sim_one: Any, sim_all: list[Any],
 def main(argv: list[str] | None = None) -> int:
     """Run the comparison; returns the exit status."""
     args = parse_args(argv)
-    from asm_envs.errors import OutputLockedError
-    from asm_envs.output_lock import output_lock
+    from asm_envs.output_lock import run_locked
 
-    try:
-        with output_lock(args.out):
-            return _run(args)
-    except OutputLockedError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
+    return run_locked(args.out, lambda: _run(args))
 
 
 def _run(args: argparse.Namespace) -> int:

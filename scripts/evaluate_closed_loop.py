@@ -179,15 +179,9 @@ def side_by_side_video(model_dir: Path, out: Path, tilt: float = 10.0, every: in
 
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
-    from asm_envs.errors import OutputLockedError
-    from asm_envs.output_lock import output_lock
+    from asm_envs.output_lock import run_locked
 
-    try:
-        with output_lock(args.out):
-            return _run(args, argv)
-    except OutputLockedError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
+    return run_locked(args.out, lambda: _run(args, argv))
 
 
 def _run(args: argparse.Namespace, argv: list[str] | None) -> int:

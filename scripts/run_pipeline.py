@@ -119,15 +119,9 @@ def calibration_figure(out: Path, dataset_path: Path) -> Path | None:
 
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
-    from asm_envs.errors import OutputLockedError
-    from asm_envs.output_lock import output_lock
+    from asm_envs.output_lock import run_locked
 
-    try:
-        with output_lock(args.out):
-            return _run(args)
-    except OutputLockedError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
+    return run_locked(args.out, lambda: _run(args))
 
 
 def _run(args: argparse.Namespace) -> int:

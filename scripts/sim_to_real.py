@@ -356,6 +356,13 @@ def plot_figures(out: Path, doc: dict[str, Any], curves: dict[str, Any]) -> dict
 def main(argv: list[str] | None = None) -> int:
     """Run the sim-to-real check; returns the exit status."""
     args = parse_args(argv)
+    from asm_envs.output_lock import run_locked
+
+    return run_locked(args.out, lambda: _run(args, argv))
+
+
+def _run(args: argparse.Namespace, argv: list[str] | None) -> int:
+    """The work of :func:`main`, with ``args.out`` locked (one writer at a time)."""
     t_start = time.perf_counter()
     import torch
     from tqdm import tqdm

@@ -326,6 +326,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--env-id", default=ENV_ID, help=f"env id (default {ENV_ID})")
     ap.add_argument("--no-progress", action="store_true", help="no progress bar")
     args = ap.parse_args(argv)
+    from asm_envs.output_lock import run_locked
+
+    return run_locked(args.out, lambda: _run(args))
+
+
+def _run(args: argparse.Namespace) -> int:
+    """The work of :func:`main`, with ``args.out`` locked (one writer at a time)."""
 
     plans = [episode_plan(args.seed, i) for i in range(args.episodes)]
     rss_main_start = rss_mb()

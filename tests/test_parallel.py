@@ -124,14 +124,18 @@ if address:
     import ray
     ray.init(address=address, log_to_driver=False,
              runtime_env={{"env_vars": {{"PYTHONPATH": {tests!r}}}}})
-run_jobs(make_jobs(Path({out!r}), 6, log=Path({log!r}), delays=[0.7] * 6), {backend!r},
+run_jobs(make_jobs(Path({out!r}), 6, log=Path({log!r}), delays=[0.4] * 6), {backend!r},
          workers=2, progress=False)
 """
 
 
 def kill_midway_then_resume(tmp_path: Path, backend: str, address: str | None = None,
                             ) -> None:
-    """Kill a driver once 2 of 6 results exist, rerun here: same results, none redone."""
+    """SIGKILL a driver once 2 of 6 results exist, rerun here: same results, none redone.
+
+    "None redone" is checked twice: the job log (every finished call appends its ``x``)
+    and the stored files (an atomic rewrite would give a new inode and mtime).
+    """
     out, log = tmp_path / "out", tmp_path / "calls.log"
     code = _DRIVER.format(tests=str(TESTS), out=str(out), log=str(log), backend=backend,
                           address=address)
@@ -148,6 +152,8 @@ def kill_midway_then_resume(tmp_path: Path, backend: str, address: str | None = 
     time.sleep(1.0)  # let orphaned workers notice (a pool worker, a Ray task) and stop
     finished = sorted(int(p.stem[3:]) for p in out.glob("job*.json"))
     assert 2 <= len(finished) < 6, finished
+    stats = {i: (st.st_ino, st.st_mtime_ns) for i in finished
+             for st in [(out / f"job{i}.json").stat()]}
     started_before = calls(log)
     res = run_jobs(make_jobs(out, 6, log=log, delays=[0.0] * 6), backend, workers=2,
                    progress=False)
@@ -155,11 +161,61 @@ def kill_midway_then_resume(tmp_path: Path, backend: str, address: str | None = 
     rerun = calls(log)[len(started_before):]
     assert not set(rerun) & set(finished), (finished, rerun)  # no finished job redone
     assert sorted(rerun) == sorted(set(range(6)) - set(finished))
+    assert {i: (st.st_ino, st.st_mtime_ns) for i in finished
+            for st in [(out / f"job{i}.json").stat()]} == stats  # stored files untouched
 
 
 @pytest.mark.parametrize("backend", ["serial", "process"])
 def test_killed_run_resumes_to_the_same_results(tmp_path, backend):
     kill_midway_then_resume(tmp_path, backend)
+
+
+class Unpicklable(Exception):
+    """An exception that cannot be rebuilt from a pickle (a required keyword argument)."""
+
+    def __init__(self, *, what: str) -> None:
+        super().__init__(what)
+
+
+def raise_at(*, x: int, at: int, log: str, portable: bool = True, delay_s: float = 0.0,
+             ) -> dict[str, float]:
+    """Sleeps ``delay_s`` [s], logs ``x``; raises at ``x == at`` (ValueError/Unpicklable)."""
+    time.sleep(delay_s)
+    with open(log, "a") as f:
+        f.write(f"{x}\n")
+    if x == at:
+        raise ValueError(f"boom at x={x}") if portable else Unpicklable(what=f"x={x}")
+    return {"x": x, "value": x * x / 3.0}
+
+
+@pytest.mark.parametrize("backend", ["serial", "process"])
+def test_fail_fast_starts_no_job_after_the_first_failure(tmp_path, backend):
+    log, out = tmp_path / "calls.log", tmp_path / "out"
+    # 0.2 s per job: the failure reaches the driver long before the pool could drain.
+    jobs = [Job(raise_at, {"x": i, "at": 1, "log": str(log), "delay_s": 0.2},
+                out / f"job{i}.json") for i in range(12)]
+    with pytest.raises(JobsFailedError, match="were not started") as info:
+        run_jobs(jobs, backend, workers=1, progress=False, fail_fast=True)
+    err = info.value
+    (f,) = err.failures
+    assert f.index == 1 and isinstance(f.exception, ValueError)
+    assert str(f.exception) == "boom at x=1"
+    if backend == "serial":
+        assert f.exception.__traceback__ is not None  # the object itself, traceback kept
+    ran = calls(log)
+    # One worker: job 0 finished, then job 1 failed. The pool had already handed up to
+    # 3 more to its worker (the call queue holds workers + 1); those finish, no other.
+    assert ran[:2] == [0, 1] and len(ran) <= (2 if backend == "serial" else 5), ran
+    assert err.not_run == 12 - len(ran) and err.not_run >= 7
+    assert sorted(p.name for p in out.glob("*.json")) == sorted(
+        f"job{i}.json" for i in ran if i != 1)  # what ran is stored
+    # An exception that cannot travel back from a worker is reported without the object.
+    bad = [Job(raise_at, {"x": 0, "at": 0, "log": str(log), "portable": False})]
+    with pytest.raises(JobsFailedError) as info:
+        run_jobs(bad, backend, workers=1, progress=False, fail_fast=True)
+    (f,) = info.value.failures
+    assert f.error == "Unpicklable: x=0"
+    assert (f.exception is not None) == (backend == "serial")
 
 
 def test_bad_arguments_give_clear_errors(tmp_path):

@@ -126,12 +126,14 @@ def test_benchmark_results_are_identical_on_every_backend(ray_cluster, tmp_path)
 
     data = write_synthetic_dataset(tmp_path / "dataset.h5", settings_deg=(2.5, 10.0),
                                    demos_per_setting=3, durations_s=(0.5, 1.0, 1.0), seed=2)
-    budget = Budget(max_steps=100, eval_every=50, patience=2, ae_max_steps=50)
+    # A torch family and a closed-form one, one fold: one job per worker. The time of
+    # this test is the workers' start-up (torch imports), not the fits.
+    budget = Budget(max_steps=40, eval_every=20, patience=2, ae_max_steps=20)
     docs = {}
     for backend in ("serial", "process", "ray"):
         docs[backend] = run_benchmark(
             data, tmp_path / backend, families=("pmnn_100", "pca_rbf"), prims=(2,),
-            n_folds=2, budget=budget, backend=backend, workers=2, progress=False,
+            n_folds=1, budget=budget, backend=backend, workers=2, progress=False,
             figures=False)
         assert docs[backend]["metadata"]["backend"] == backend
     ref = strip(json.loads((tmp_path / "serial" / "results.json").read_text()))

@@ -102,6 +102,19 @@ def test_a_second_writer_fails_at_once_naming_the_holder(held_lock, load_script,
     assert not (out / "parts").exists()
 
 
+@pytest.mark.parametrize(("script", "args"), [
+    ("benchmark_models", ["--synthetic", "--quick"]),
+    ("soak", ["--episodes", "1"]),
+    ("calibrate_tactile", ["--dataset", "missing.h5"]),
+])
+def test_every_writing_script_refuses_a_locked_out_dir(held_lock, load_script, capsys,
+                                                        script, args):
+    out, proc = held_lock
+    assert load_script(script).main([*args, "--out", str(out)]) == 2
+    assert f"pid {proc.pid}" in capsys.readouterr().err
+    assert sorted(p.name for p in out.iterdir()) == [".asm_envs.lock"]  # nothing written
+
+
 def test_the_lock_dies_with_its_holder(held_lock):
     out, proc = held_lock
     proc.kill()
