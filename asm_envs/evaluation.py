@@ -236,6 +236,9 @@ class EpisodeRecord:
         ``info["is_success"]`` of the last step.
     unstable : bool
         ``info["sim_unstable"]`` of the last step (the physics diverged).
+    tool_lost : bool
+        ``info["tool_lost"]`` of the last step (the tool slipped out of the grasp; the
+        episode was truncated there).
     episode_return : float
         Sum of the rewards.
     steps : int
@@ -264,6 +267,7 @@ class EpisodeRecord:
     paint_removed: float
     success: bool
     unstable: bool
+    tool_lost: bool
     episode_return: float
     steps: int
     wall_time_s: float
@@ -367,7 +371,8 @@ def rollout_policy(
         misalignment_p3_max_deg=float(mis3_arr.max()),
         flat_contact=float(np.mean(flat)) if flat else math.nan,
         paint_removed=float(info["paint_removed"]), success=bool(info["is_success"]),
-        unstable=bool(info["sim_unstable"]), episode_return=ret, steps=steps,
+        unstable=bool(info["sim_unstable"]), tool_lost=bool(info.get("tool_lost", False)),
+        episode_return=ret, steps=steps,
         wall_time_s=wall,
         latency_median_us=float(np.median(lat_ns)) / 1e3 if lat_ns else math.nan,
         **traces,
@@ -550,7 +555,8 @@ def summarize(records: Sequence[EpisodeRecord]) -> dict[str, dict[str, dict[str,
         * ``misalignment_p3_mean_deg``, ``flat_contact``, ``paint_removed``: means over
           the episodes, each with ``*_std`` (population std) and ``*_median``;
         * ``misalignment_p3_max_deg``: the max over the episodes;
-        * ``success_rate``; ``unstable``: number of unstable episodes; ``episodes``;
+        * ``success_rate``; ``unstable``, ``tool_lost``: the numbers of unstable
+          episodes and of episodes that lost the tool; ``episodes``;
         * ``return``, ``return_std``; ``steps``: mean steps;
         * ``wall_time_s``: mean per episode [s]; ``latency_median_us``: median of the
           episodes' median policy-call time [us].
@@ -570,6 +576,7 @@ def summarize(records: Sequence[EpisodeRecord]) -> dict[str, dict[str, dict[str,
                                                            for x in rs]))
             row["success_rate"] = float(np.mean([x.success for x in rs]))
             row["unstable"] = int(sum(x.unstable for x in rs))
+            row["tool_lost"] = int(sum(x.tool_lost for x in rs))
             row["episodes"] = len(rs)
             for k in _SPREAD_KEYS:
                 v = [getattr(x, k) for x in rs]

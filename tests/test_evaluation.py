@@ -196,7 +196,8 @@ def test_as_policy_and_bad_arguments():
 def _record(policy, tilt, seed, mis, paint, success, ret=1.0):
     return EpisodeRecord(policy=policy, tilt_deg=tilt, seed=seed, misalignment_p3_mean_deg=mis,
                          misalignment_p3_max_deg=mis + 1, flat_contact=0.5, paint_removed=paint,
-                         success=success, unstable=False, episode_return=ret, steps=10,
+                         success=success, unstable=False, tool_lost=False,
+                         episode_return=ret, steps=10,
                          wall_time_s=0.1, latency_median_us=float(seed + 1))
 
 
@@ -233,3 +234,15 @@ def test_import_does_not_pull_in_torch():
             "assert not bad, bad")
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert res.returncode == 0, res.stderr
+
+
+def test_an_episode_that_loses_the_tool_is_recorded_and_counted():
+    """The env truncates an episode whose tool slipped past ``tool_lost_mm``; the record
+    and the summary say so (a 0.05 mm threshold: every episode slips about 0.6 mm)."""
+    env = gym.make("asm_envs/TiltBoardScraping-v0", tool_lost_mm=0.05)
+    rec = rollout_policy(env, builtin("nominal")(env), tilt_deg=5.0, seed=0, name="nominal")
+    env.close()
+    assert rec.tool_lost and not rec.unstable and not rec.success
+    assert rec.steps < 985  # truncated before the end of the skill
+    row = summarize([rec])["nominal"]["5"]
+    assert row["tool_lost"] == 1 and row["unstable"] == 0
