@@ -185,11 +185,12 @@ def _run_search(ctx: RunContext, kind: str) -> TrainOutput:
             logger.record("train/cost_mean", float(np.mean(costs)))
             logger.record("train/cost_min", float(np.min(costs)))
             logger.dump(state["episodes"])
-            for p in schedule:
-                if before < p <= state["episodes"]:
-                    state["curve"].append(curve_point(
-                        _factory(mean), env_id=STEP_ENV, tilts=[tilt], seeds=ctx.curve_seeds,
-                        episodes=state["episodes"], steps=state["steps"]))
+            # one point per generation, however many scheduled counts it passed (the
+            # policy only changes between generations)
+            if any(before < p <= state["episodes"] for p in schedule):
+                state["curve"].append(curve_point(
+                    _factory(mean), env_id=STEP_ENV, tilts=[tilt], seeds=ctx.curve_seeds,
+                    episodes=state["episodes"], steps=state["steps"]))
             save_checkpoint(ckpt_path, state)
     env.close()
     logger.close()

@@ -159,7 +159,7 @@ def _iqm_ci(mat: np.ndarray, reps: int) -> dict[str, float]:
             "tasks": int(mat.shape[1])}
 
 
-def _curve_scores(d: dict, ref: dict) -> list[dict[str, float]]:
+def _curve_scores(d: dict, ref: dict) -> list[dict[str, Any]]:
     out = []
     for pt in d.get("curve", []):
         s = [score(ref, d["env_id"], r["tilt_deg"], r["seed"], r["misalignment_p3_mean_deg"])

@@ -70,3 +70,21 @@ def test_bad_arguments_give_clear_errors(tmp_path):
         r = subprocess.run([sys.executable, str(SCRIPT), *args, "--out", str(tmp_path / "o")],
                            env=_env(), cwd=ROOT, capture_output=True, text=True)
         assert r.returncode == 2 and msg in r.stderr, r.stderr
+
+
+@pytest.mark.slow
+def test_the_smoke_preset_runs_every_method_end_to_end(tmp_path):
+    """The CI run of ``benchmark_rl.py --preset smoke``: every registered method trains
+    for one tiny iteration and is evaluated, and the outputs exist."""
+    from baselines.registry import METHODS as ALL
+
+    out = tmp_path / "smoke"
+    res = subprocess.run([sys.executable, str(SCRIPT), "--preset", "smoke", "--out", str(out),
+                          "--cache", str(tmp_path / "cache"), "--no-progress"],  # cold, as in CI
+                         env=_env(), cwd=ROOT, capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr[-3000:]
+    doc = json.loads((out / "results.json").read_text())
+    assert set(doc["statistics"]["methods"]) == set(ALL)
+    assert all(doc["statistics"]["methods"][m]["runs"] >= 1 for m in ALL)
+    for name in ("table.md", "curves.png", "profiles.png"):
+        assert (out / name).stat().st_size > 0
