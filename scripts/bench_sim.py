@@ -29,35 +29,64 @@ import platform
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 import mujoco
 import numpy as np
 
 from asm_envs.atomic import atomic_write_json
 from asm_envs.demos import nominal_trajectory
-from asm_envs.demos.timing import time_corrected_demo
+from asm_envs.demos.timing import EpisodeTiming, time_corrected_demo
 from asm_envs.sim import ScrapingSim
 
-RESULTS_VERSION = 1
+RESULTS_VERSION = 2
+#: Target of ``real_time_factor / physics_bound_rtf`` (issue 15).
+TARGET_RTF_SHARE = 0.9
 
 
-def bench_episodes(sim: ScrapingSim, n: int) -> tuple[list[float], list[float],
-                                                       dict[str, float]]:
-    """Time ``n`` corrected demo episodes at 5 deg.
+def episode_summary(runs: list[EpisodeTiming], n_substeps: int) -> dict[str, Any]:
+    """Medians over episodes of the RTF, its physics bound, their ratio, Python per step.
+
+    Parameters
+    ----------
+    runs : list of EpisodeTiming
+    n_substeps : int
+        Physics steps per control step.
+    """
+    rtf = [r.rtf for r in runs]
+    phys = [r.physics_bound_rtf for r in runs]
+    py_us = [(r.wall_s - r.stage_s["step"]) / (r.n_physics_steps / n_substeps) * 1e6
+             for r in runs]
+    return {"real_time_factor": float(np.median(rtf)),
+            "physics_bound_rtf": float(np.median(phys)),
+            "rtf_over_physics_bound": float(np.median([a / b for a, b in zip(rtf, phys,
+                                                                             strict=True)])),
+            "python_us_per_control_step": float(np.median(py_us)),
+            "rtf_per_episode": rtf, "physics_bound_rtf_per_episode": phys}
+
+
+def bench_episodes(sim: ScrapingSim, n: int, reference: ScrapingSim | None = None
+                   ) -> tuple[list[EpisodeTiming], list[EpisodeTiming], dict[str, float]]:
+    """Time ``n`` corrected demo episodes at 5 deg, alternating with ``reference``'s.
 
     Returns
     -------
-    rtf : list of float
-        Real-time factor (simulated / wall time) of each episode.
-    physics_rtf : list of float
-        Simulated time / time inside ``mj_step`` (MuJoCo's step timer) of each episode.
+    runs : list of EpisodeTiming
+        The episodes of ``sim``.
+    ref_runs : list of EpisodeTiming
+        The same episodes on ``reference`` (empty without one), each run right after
+        ``sim``'s, so that load changes hit both alike.
     stage_us : dict of str to float
-        Mean time per physics step of MuJoCo's stage timers [us], over all episodes.
+        Mean time per physics step of MuJoCo's stage timers [us], over ``sim``'s episodes.
     """
-    runs = [time_corrected_demo(sim, 5.0, seed) for seed in range(n)]
+    runs, ref_runs = [], []
+    for seed in range(n):
+        runs.append(time_corrected_demo(sim, 5.0, seed))
+        if reference is not None:
+            ref_runs.append(time_corrected_demo(reference, 5.0, seed))
     n_steps = sum(r.n_physics_steps for r in runs)
     stage_us = {k: sum(r.stage_s[k] for r in runs) / n_steps * 1e6 for k in runs[0].stage_s}
-    return [r.rtf for r in runs], [r.physics_bound_rtf for r in runs], stage_us
+    return runs, ref_runs, stage_us
 
 
 def bench_steps(sim: ScrapingSim, blocks: int, block: int) -> tuple[list[float], list[float]]:
@@ -108,22 +137,38 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--episodes", type=int, default=5, help="full episodes to time (default 5)")
     ap.add_argument("--blocks", type=int, default=40, help="interleaved timing blocks")
     ap.add_argument("--block-steps", type=int, default=150, help="control steps per block")
+    ap.add_argument("--no-compare-numpy", dest="compare_numpy", action="store_false",
+                    help="skip the episodes of the numpy reference path")
     args = ap.parse_args(argv)
     for name in ("episodes", "blocks", "block_steps"):
         if getattr(args, name) < 1:
             ap.error(f"--{name.replace('_', '-')} must be >= 1")
 
     sim = ScrapingSim()
-    sim.reset(seed=0)  # settle the grasp once, outside the timings
-    rtf, physics_rtf, stage_us = bench_episodes(sim, args.episodes)
+    reference = ScrapingSim(compiled=False) if args.compare_numpy and sim.compiled else None
+    for s in (sim, reference):
+        if s is not None:
+            s.reset(seed=0)  # settle the grasp once, outside the timings
+            time_corrected_demo(s, 5.0, 0)  # warm-up: numba's first calls, caches
+    runs, ref_runs, stage_us = bench_episodes(sim, args.episodes, reference)
+    summary = episode_summary(runs, sim.n_substeps)
     step_us, raw_us = bench_steps(sim, args.blocks, args.block_steps)
     step_med = float(np.median(step_us))
     raw_med = float(np.median(raw_us))
+    numpy_path = None
+    if ref_runs:
+        numpy_path = episode_summary(ref_runs, sim.n_substeps)
+        numpy_path["kernel_speedup_of_python"] = (numpy_path["python_us_per_control_step"]
+                                                  / summary["python_us_per_control_step"])
     results = {
         "version": RESULTS_VERSION,
-        "real_time_factor": float(np.median(rtf)),
+        "compiled": sim.compiled,
+        "real_time_factor": summary["real_time_factor"],
         "overhead_ratio": step_med / raw_med,
-        "physics_bound_rtf": float(np.median(physics_rtf)),
+        "physics_bound_rtf": summary["physics_bound_rtf"],
+        "rtf_over_physics_bound": summary["rtf_over_physics_bound"],
+        "python_us_per_control_step": summary["python_us_per_control_step"],
+        "numpy_path": numpy_path,
         "physics_us": stage_us,
         "contacts_in_stroke": int(sim.data.ncon),
         "constraint_rows_in_stroke": int(sim.data.nefc),
@@ -135,9 +180,10 @@ def main(argv: list[str] | None = None) -> int:
         "timestep_s": float(sim.model.opt.timestep),
         "control_hz": sim.config.control_hz,
         "episodes": args.episodes,
-        "rtf_per_episode": rtf,
-        "physics_bound_rtf_per_episode": physics_rtf,
-        "targets": {"real_time_factor": ">= 60", "overhead_ratio": "<= 1.5"},
+        "rtf_per_episode": summary["rtf_per_episode"],
+        "physics_bound_rtf_per_episode": summary["physics_bound_rtf_per_episode"],
+        "targets": {"real_time_factor": ">= 60", "overhead_ratio": "<= 1.5",
+                    "rtf_over_physics_bound": f">= {TARGET_RTF_SHARE}"},
         "mujoco": mujoco.__version__,
         "python": sys.version.split()[0],
         "machine": platform.machine(),
@@ -149,6 +195,17 @@ def main(argv: list[str] | None = None) -> int:
         ("overhead_ratio (step / raw mj_step)", f"{results['overhead_ratio']:.2f}", "<= 1.5"),
         ("physics_bound_rtf (sim time / time in mj_step)",
          f"{results['physics_bound_rtf']:.1f}", ""),
+        ("rtf / physics_bound_rtf (median episode)",
+         f"{results['rtf_over_physics_bound']:.3f}", f">= {TARGET_RTF_SHARE}"),
+        ("  python outside mj_step [us per control step]",
+         f"{results['python_us_per_control_step']:.1f}", ""),
+        *(() if numpy_path is None else (
+            ("numpy path: rtf / physics_bound_rtf", f"{numpy_path['rtf_over_physics_bound']:.3f}",
+             ""),
+            ("numpy path: python [us per control step]",
+             f"{numpy_path['python_us_per_control_step']:.1f}", ""),
+            ("numpy path: real_time_factor", f"{numpy_path['real_time_factor']:.1f}", ""),
+        )),
         *((f"  mj_step stage {k} [us per physics step]", f"{v:.1f}", "")
           for k, v in stage_us.items()),
         ("ScrapingSim.step [us]", f"{step_med:.1f}", ""),

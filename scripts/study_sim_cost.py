@@ -14,9 +14,10 @@ variant, what it buys in speed and what it costs in physics:
 Variants (``--variants``, default all):
 
 ``base``
-    The default scene (elliptic cones, impratio 30, Newton).
-``impratio10`` / ``impratio3_noslip5``
-    Softer friction, without and with MuJoCo's noslip post-solver.
+    The calibrated scene (elliptic cones, impratio 100, Newton, 1/600 s).
+``impratio30`` / ``impratio10_noslip5``
+    Softer friction cones, without and with MuJoCo's noslip post-solver (noslip in place
+    of a high impratio).
 ``pyramidal``
     Pyramidal friction cones.
 ``tolerance1e-6``
@@ -26,6 +27,21 @@ Variants (``--variants``, default all):
     welded to the hand; only the edge touches the board. It has no tactile signal and its
     teacher no longer controls the blade's roll; it shows the speed of a grasp that costs
     the solver nothing.
+
+Candidates of issue 15 that are not variants here, and why:
+
+* **Contact exclusions.** The scene's ``contype``/``conaffinity`` already leave only the
+  27 pairs that can touch (20 pads with the adapter, 7 edge spheres with the board): no
+  pair is left to exclude, and an explicit ``<pair>`` list would name the same 27.
+* **A 1/450 s step.** The 300 Hz control step must be a whole number of physics steps
+  (``SimConfig.control_hz``): 450 / 300 = 1.5 is not; and 1/300 s (one substep) is above
+  the scene's 2 ms stability bound (``SceneConfig.timestep``).
+* **Pad count and size.** They set the tactile signal the calibration fitted; a change
+  needs a new calibration, not a speed study.
+
+No variant is adopted by this script: a variant replaces the default only if the
+calibration bands (``tests/test_calibration_stats.py``), the slip and stability tests
+and the closed-loop table all hold with it.
 
 Writes ``DIR/results.json``, ``DIR/table.md`` and ``DIR/cost_vs_slip.png``.
 
@@ -70,10 +86,10 @@ class Variant:
 
 
 VARIANTS = (
-    Variant("base", "default: elliptic cones, impratio 30, Newton"),
-    Variant("impratio10", "impratio 10", scene={"impratio": 10.0}),
-    Variant("impratio3_noslip5", "impratio 3 + 5 noslip iterations",
-            scene={"impratio": 3.0}, option={"noslip_iterations": 5}),
+    Variant("base", "default: elliptic cones, impratio 100, Newton, 1/600 s"),
+    Variant("impratio30", "impratio 30", scene={"impratio": 30.0}),
+    Variant("impratio10_noslip5", "impratio 10 + 5 noslip iterations",
+            scene={"impratio": 10.0}, option={"noslip_iterations": 5}),
     Variant("pyramidal", "pyramidal friction cones",
             option={"cone": mujoco.mjtCone.mjCONE_PYRAMIDAL}),
     Variant("tolerance1e-6", "solver tolerance 1e-6 (default 1e-8)",

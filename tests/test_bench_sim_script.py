@@ -27,6 +27,15 @@ def test_tiny_run_writes_consistent_results(tmp_path, capsys, load_script):
     # The grasp and the edge are in contact during the stroke (what the solver pays for).
     assert doc["contacts_in_stroke"] >= 10 and doc["constraint_rows_in_stroke"] >= 30
     assert "physics_bound_rtf" in capsys.readouterr().out
+    # the share of the wall time inside mj_step, and the numpy reference path beside it
+    assert 0 < doc["rtf_over_physics_bound"] <= 1.0
+    assert doc["python_us_per_control_step"] > 0
+    if doc["compiled"]:
+        ref = doc["numpy_path"]
+        assert 0 < ref["rtf_over_physics_bound"] <= 1.0
+        assert math.isclose(ref["kernel_speedup_of_python"],
+                            ref["python_us_per_control_step"]
+                            / doc["python_us_per_control_step"])
 
 
 def test_cost_study_labels_the_bound_and_leaves_the_default_scene_alone(tmp_path,

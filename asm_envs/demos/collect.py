@@ -86,10 +86,8 @@ def run_episode(
     if teacher is not None:
         teacher.prepare(n)
     for k in range(n):
-        sim.pose_into(pose[k])
-        wrench[k] = sim.wrench
-        metrics[k] = (sim.paint_fraction, sim.flat_contact_fraction, sim.misalignment_deg,
-                      sim.normal_force, sim.contact_force_z, sim.tool_slip_mm)
+        # one call writes what pose_into, wrench and the metric properties read
+        sim.record_into(pose[k], wrench[k], metrics[k])
         if sim.new_tactile:
             t_tac[j] = k * sim.dt
             tac[j] = sim.tactile

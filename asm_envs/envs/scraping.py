@@ -10,6 +10,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, TypeAlias
 
 import gymnasium as gym
+import mujoco
 import numpy as np
 import numpy.typing as npt
 from gymnasium import spaces
@@ -26,7 +27,7 @@ from asm_envs.envs.config import (
     check_finite,
     check_primitives,
 )
-from asm_envs.sim.simulator import TOOL_LOST_SLIP_MM, ScrapingSim, SimConfig
+from asm_envs.sim.simulator import TOOL_LOST_SLIP_MM, FreeAirState, ScrapingSim, SimConfig
 from asm_envs.skills import SkillMemory, SkillStepper, load_default_skill
 
 if TYPE_CHECKING:
@@ -105,6 +106,9 @@ def _release_egl_context() -> None:
 
 
 _LEAD_INS = ("nominal", "oracle")
+#: Env steps the cached free-air prefix of the lead-in stops before the earliest board
+#: contact of the probed extreme tilts (a margin for contacts between the probe's checks).
+FREE_AIR_MARGIN_STEPS = 10
 _INFO_KEYS = (
     "roll_misalignment_deg", "paint_removed", "flat_contact", "tilt_deg", "pitch_deg",
     "primitive", "is_success", "reward_paint", "reward_flat_contact", "reward_misalignment",
@@ -216,6 +220,10 @@ class TiltBoardScrapingEnv(gym.Env[Observation, Action], EzPickleWithSpec):
     lead_in : {"nominal", "oracle"}, default "oracle"
         Policy executing the coupled primitives before ``episode_primitives[0]``
         at reset (Prim3: primitive 2 corrected as in the demonstrations, or not).
+    fast_lead_in : bool, default True
+        Start the lead-in from a cached free-air state instead of simulating the approach
+        in the air at every reset (the same observations, rewards and counts bit for bit;
+        see :meth:`reset`). Only applies when primitive 1 is uncoupled.
     tilt_distribution : {"uniform", "discrete"}, default "uniform"
     roll_range_deg : (float, float), default (0, 10)
         Board roll range of ``"uniform"`` [deg], within [-20, 20].
@@ -293,6 +301,7 @@ class TiltBoardScrapingEnv(gym.Env[Observation, Action], EzPickleWithSpec):
         coupled_primitives: tuple[int, ...] = (2, 3),
         coupling: str = "roll",
         lead_in: str = "oracle",
+        fast_lead_in: bool = True,
         tilt_distribution: str = "uniform",
         roll_range_deg: tuple[float, float] = (0.0, 10.0),
         settings_deg: tuple[float, ...] = (0.0, 2.5, 5.0, 7.5, 10.0),
@@ -317,6 +326,7 @@ class TiltBoardScrapingEnv(gym.Env[Observation, Action], EzPickleWithSpec):
         EzPickleWithSpec.__init__(
             self, skill=skill, episode_primitives=episode_primitives,
             coupled_primitives=coupled_primitives, coupling=coupling, lead_in=lead_in,
+            fast_lead_in=fast_lead_in,
             tilt_distribution=tilt_distribution, roll_range_deg=roll_range_deg,
             settings_deg=settings_deg, pitch_range_deg=pitch_range_deg, obs_mode=obs_mode,
             tactile_scale=tactile_scale, orientation_scale=orientation_scale,
@@ -332,6 +342,8 @@ class TiltBoardScrapingEnv(gym.Env[Observation, Action], EzPickleWithSpec):
         check_choice("coupling", coupling, tuple(COUPLING_DIMS))
         check_choice("obs_mode", obs_mode, OBS_MODES)
         check_choice("lead_in", lead_in, _LEAD_INS)
+        if not isinstance(fast_lead_in, bool):
+            raise fail("fast_lead_in", fast_lead_in, "True or False", problem="is not a bool")
         if render_mode is not None:
             check_choice("render_mode", render_mode, self.metadata["render_modes"])
         ep = check_primitives("episode_primitives", episode_primitives)
@@ -366,6 +378,10 @@ class TiltBoardScrapingEnv(gym.Env[Observation, Action], EzPickleWithSpec):
         self.coupling = coupling
         self.obs_mode = obs_mode
         self.lead_in = lead_in
+        self.fast_lead_in = fast_lead_in
+        # free-air prefix of the lead-in: probed at the first reset that needs it
+        self._free_air: FreeAirState | None = None
+        self._free_air_probed = False
         self.render_mode = render_mode
         self.width, self.height, self.camera = int(width), int(height), str(camera)
 
@@ -491,8 +507,16 @@ class TiltBoardScrapingEnv(gym.Env[Observation, Action], EzPickleWithSpec):
         self._tilt_deg = (roll, pitch)
         self.episode_id += 1
         sim_seed = int(self.np_random.integers(2**32))
+        first = self.episode_primitives[0]
+        prefix = self._free_air_prefix() if first > 1 else None
         self.sim.reset(roll_deg=roll, pitch_deg=pitch, seed=sim_seed)
         self.stepper.reset()
+        if prefix is not None:
+            # the approach in the air does not depend on the tilt or the seed: resume it,
+            # and replay the (uncoupled) skill steps it took
+            self.sim.resume(prefix)
+            for _ in range(prefix.n_steps):
+                self.stepper.step(0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
         self._ended = False
         self._clipped_total = 0
         self._mis_sum = 0.0
@@ -500,7 +524,6 @@ class TiltBoardScrapingEnv(gym.Env[Observation, Action], EzPickleWithSpec):
         self._last_paint = 0.0
         self._zero = np.zeros(len(self._dims))
         # lead-in: run the primitives before the episode's first one
-        first = self.episode_primitives[0]
         if first > 1:
             policy = None
             if self.lead_in == "oracle" and any(p < first for p in self.coupled_primitives):
@@ -518,6 +541,74 @@ class TiltBoardScrapingEnv(gym.Env[Observation, Action], EzPickleWithSpec):
         if self.render_mode == "human":
             self.render()
         return obs, info
+
+    def _free_air_prefix(self) -> FreeAirState | None:
+        """The lead-in's free-air prefix, probed once; None where it does not apply.
+
+        Until the tool touches the board, nothing the physics computes depends on the
+        tilt (it only moves the board) or on the seed (it only drives the tactile noise),
+        and primitive 1, uncoupled, commands the same poses at every tilt. So the state
+        some steps before the first board contact is the same for every episode, up to
+        what :meth:`ScrapingSim.resume` recomputes.
+
+        The earliest contact over all tilts happens at a corner of the tilt box
+        ``[-20, 20]^2`` deg: the distance of a tool point ``q`` above the board's plane,
+        ``n(roll, pitch) . q = cos(pitch) (sin(roll) q_x + cos(roll) q_z) - sin(pitch)
+        q_y``, is concave in roll and in pitch over the box for a point above the board
+        near the pivot, so its minimum lies at a corner. The probe runs primitive 1 at
+        the four corners (two seeds), finds the first step with a board contact in any of
+        them, stops :data:`FREE_AIR_MARGIN_STEPS` earlier, and keeps the prefix only if
+        the four MuJoCo states there agree bit for bit.
+        """
+        if self._free_air_probed:
+            return self._free_air
+        self._free_air_probed = True
+        if not self.fast_lead_in or 1 in self.coupled_primitives:
+            return None
+        sim, st = self.sim, self.stepper
+        m = sim.model
+        board = np.flatnonzero(m.geom_bodyid == mujoco.mj_name2id(
+            m, mujoco.mjtObj.mjOBJ_BODY, "board"))
+        zero = [0.0] * self._n_act
+        lim = TILT_LIMIT_DEG
+        corners = [(-lim, -lim, 0), (lim, lim, 0), (-lim, lim, 1), (lim, -lim, 1)]
+        size = mujoco.mj_stateSize(m, mujoco.mjtState.mjSTATE_INTEGRATION)
+
+        def run(roll: float, pitch: float, seed: int, n: int | None) -> list[np.ndarray]:
+            """MuJoCo states after each env step of primitive 1: to the first board
+            contact (included), the end of primitive 1 or ``n`` steps; [] if unstable."""
+            sim.reset(roll_deg=roll, pitch_deg=pitch, seed=seed)
+            st.reset()
+            states: list[np.ndarray] = []
+            while st.primitive == 1 and not sim.sim_unstable and len(states) != n:
+                self._advance(zero)
+                state = np.empty(size)
+                mujoco.mj_getState(m, sim.data, state, mujoco.mjtState.mjSTATE_INTEGRATION)
+                states.append(state)
+                if n is None and np.isin(sim.data.contact.geom, board).any():
+                    return states
+            return [] if sim.sim_unstable else states
+
+        saved_log = sim.contact_log
+        try:
+            sim.contact_log = None
+            runs = [run(roll, pitch, seed, None) for roll, pitch, seed in corners]
+            if not all(runs):
+                return None  # unstable at a corner
+            cut = min(len(r) for r in runs) - FREE_AIR_MARGIN_STEPS
+            if cut < 1 or not all(np.array_equal(r[cut - 1], runs[0][cut - 1])
+                                  for r in runs[1:]):
+                return None
+            # the prefix itself, with the loads of its tactile samples
+            log: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
+            sim.contact_log = log
+            again = run(*corners[0], cut)
+            if len(again) != cut or not np.array_equal(again[-1], runs[0][cut - 1]):
+                return None
+            self._free_air = sim.free_air_state(log[1:])
+        finally:
+            sim.contact_log = saved_log
+        return self._free_air
 
     # ------------------------------------------------------------------ step
     def _advance(self, action: list[float]) -> int:

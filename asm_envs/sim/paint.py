@@ -13,6 +13,7 @@ import mujoco
 import numpy as np
 
 from asm_envs._checks import require
+from asm_envs.sim import _kernel
 
 _PAINT_RGBA = np.array([0.15, 0.35, 0.85, 1.0], dtype=np.float32)
 _IDENTITY_MAT = np.eye(3).ravel()
@@ -36,6 +37,10 @@ class PaintGrid:
         Board-frame y where the strip starts [m]; it runs toward +y.
     thickness_m : float
         Visual thickness of the paint [m] (rendering only; paint has no physics).
+    compiled : bool, optional
+        Run :meth:`scrape`'s loop in the numba kernel of :mod:`asm_envs.sim._kernel` (the
+        same cells removed); default: when numba is importable and
+        ``ASM_ENVS_DMP_NUMBA`` is not ``"0"``.
     """
 
     def __init__(
@@ -46,7 +51,15 @@ class PaintGrid:
         x_center_m: float = 0.0,
         y_start_m: float = -0.0375,
         thickness_m: float = 0.0003,
+        *,
+        compiled: bool | None = None,
     ) -> None:
+        if compiled is None:
+            compiled = _kernel.enabled()
+        elif compiled and not _kernel.enabled():
+            raise ValueError("compiled=True needs numba (and ASM_ENVS_DMP_NUMBA != '0')")
+        #: True when :meth:`scrape` runs in the numba kernel, else in Python.
+        self.compiled = bool(compiled)
         for name, value in (("width_m", width_m), ("length_m", length_m), ("cell_m", cell_m)):
             require(name, value, value > 0, "> 0")
         require("cell_m", cell_m, cell_m <= min(width_m, length_m), "<= min(width, length)")
@@ -119,6 +132,18 @@ class PaintGrid:
             )
         if not np.any(loaded):
             return 0
+        if self.compiled:
+            prev_arr = (np.ascontiguousarray(prev_points_xy, dtype=np.float64)
+                        if prev_points_xy is not None else points_xy)
+            if prev_arr.shape != points_xy.shape:
+                raise ValueError(f"prev_points_xy {prev_arr.shape} must be {points_xy.shape}")
+            removed = _kernel.paint_scrape(self.mask, np.ascontiguousarray(points_xy),
+                                           prev_arr, np.ascontiguousarray(loaded),
+                                           float(half_width_m), self.x0, self.y0,
+                                           1.0 / self.cell_m)
+            if removed >= 0:
+                return int(removed)
+            # a non-finite loaded point: the Python path below raises, as it always has
         pts = points_xy[loaded].tolist()
         prev = (
             np.asarray(prev_points_xy, dtype=np.float64)[loaded].tolist()

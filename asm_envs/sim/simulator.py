@@ -34,6 +34,7 @@ import numpy as np
 
 from asm_envs._checks import check_finite, fail, require
 from asm_envs.constants import TILT_LIMIT_DEG
+from asm_envs.sim import _kernel
 from asm_envs.sim.controllers import (
     ForceControlConfig,
     PIForceController,
@@ -64,7 +65,7 @@ _WARN_BAD = np.array([
     int(mujoco.mjtWarning.mjWARN_BADQVEL),
     int(mujoco.mjtWarning.mjWARN_CONTACTFULL),
     int(mujoco.mjtWarning.mjWARN_CNSTRFULL),
-])
+], dtype=np.int64)
 
 
 @dataclass(frozen=True)
@@ -181,6 +182,61 @@ def zxy_to_quat(yaw: float, pitch: float, roll: float) -> np.ndarray:
     ])
 
 
+@dataclass(frozen=True)
+class FreeAirState:
+    """A simulator state reached in free air, from which any episode can resume.
+
+    Captured by :meth:`ScrapingSim.free_air_state` while nothing has touched the board, so
+    that nothing in it depends on the board's tilt or on the episode seed, except what
+    :meth:`ScrapingSim.resume` recomputes: the tactile electronics (replayed from the
+    loads of every sample with the new episode's generator) and the board-frame quantities
+    (the paint sweep's last edge points and the misalignment, from world-frame copies).
+
+    Attributes
+    ----------
+    n_steps : int
+        Control steps since :meth:`ScrapingSim.reset`.
+    physics : ndarray
+        ``mj_getState(..., mjSTATE_INTEGRATION)``: everything the next ``mj_step`` reads.
+    controllers : tuple
+        ``(meas, integral, offset, active)`` of the force and the roll-torque loop.
+    wrench : tuple of float
+        The last external wrench (hand frame); ``fz_world`` its world z force.
+    loads, shear, torque : ndarray
+        The last 100 Hz contact read (pad and edge loads, fingertip forces and torques).
+    samples : tuple of (ndarray, ndarray, ndarray)
+        Pad forces, fingertip forces and torques of each tactile sample after the reset's.
+    paint_phase : int
+        Phase of the 50 Hz paint update.
+    edge_world : ndarray or None
+        World positions of the edge spheres at the last paint update.
+    tool_x : tuple of float
+        The blade edge's direction (world) at the last 100 Hz pass.
+    grasp_slip, normal_force, flat_contact_fraction : float
+    new_tactile : bool
+    """
+
+    n_steps: int
+    physics: np.ndarray
+    controllers: tuple[tuple[float, float, float, bool], ...]
+    wrench: tuple[float, ...]
+    fz_world: float
+    loads: np.ndarray
+    shear: np.ndarray
+    torque: np.ndarray
+    samples: tuple[tuple[np.ndarray, np.ndarray, np.ndarray], ...]
+    paint_phase: int
+    edge_world: np.ndarray | None
+    tool_x: tuple[float, float, float]
+    grasp_slip: float
+    normal_force: float
+    flat_contact_fraction: float
+    new_tactile: bool
+
+
+_STATE_SIG = int(mujoco.mjtState.mjSTATE_INTEGRATION)
+
+
 class ScrapingSim:
     """Tilted-board scraping simulator (see the module docstring).
 
@@ -188,6 +244,10 @@ class ScrapingSim:
     ----------
     config : SimConfig, optional
         All parameters; defaults give the calibrated scene.
+    compiled : bool, optional
+        Run the 100 Hz contact read and tactile sample in the numba kernels of
+        :mod:`asm_envs.sim._kernel` (bit-identical to the numpy path); default: when numba
+        is importable and ``ASM_ENVS_DMP_NUMBA`` is not ``"0"``.
 
     Notes
     -----
@@ -201,10 +261,17 @@ class ScrapingSim:
                 counts = sim.tactile            # (38,) int32
     """
 
-    def __init__(self, config: SimConfig | None = None) -> None:
+    def __init__(self, config: SimConfig | None = None, *, compiled: bool | None = None
+                 ) -> None:
         if config is not None and not isinstance(config, SimConfig):
             raise fail("config", config, "None or an asm_envs.sim.SimConfig",
                        problem="is not supported")
+        if compiled is None:
+            compiled = _kernel.enabled()
+        elif compiled and not _kernel.enabled():
+            raise ValueError("compiled=True needs numba (and ASM_ENVS_DMP_NUMBA != '0')")
+        #: True when the 100 Hz contact read and tactile sample run in numba kernels.
+        self.compiled = bool(compiled)
         self.config = cfg = config if config is not None else SimConfig()
         scfg = cfg.scene
         pad_pos, pad_nrm = pad_layout(scfg)
@@ -255,13 +322,27 @@ class ScrapingSim:
             a = m.sensor_adr[name2id(m, obj.mjOBJ_SENSOR, f"fingertip{side}_torque")]
             self._ft_sl.append(slice(a, a + 3))
         self._finger_mass = float(m.body_mass[self._finger_ids[0]])
+        # the same addresses as arrays, for the compiled contact read
+        self._finger_ids_a = np.array(self._finger_ids, dtype=np.int64)
+        # MjData's buffers never move: views cached once for the kernels
+        self._xmat, self._sensordata = d.xmat, d.sensordata
+        self._qpos, self._qacc = d.qpos, d.qacc
+        self._warn_number = d.warning.number
+        self._loaded = np.zeros(scfg.n_edge, dtype=bool)
+        self._hand_rot_t = d.xmat[self._hand_id].reshape(3, 3).T
+        self._hand_xpos = d.xpos[self._hand_id]
+        self._tool_xpos = d.xpos[self._tool_id]
+        self._bad = False
+        self._ff_adr = np.array([sl.start for sl in self._ff_sl], dtype=np.int64)
+        self._ft_adr = np.array([sl.start for sl in self._ft_sl], dtype=np.int64)
         self._home = np.array(scfg.home_pos, dtype=np.float64)
         # payload feedforward: the controller knows the tool's weight (as a robot does after
         # payload identification), so the hand does not sag by m g / kp
         self._z_ff = float(m.body_subtreemass[self._tool_id]) * _GRAVITY / scfg.hand_kp_lin
         self._home_l = self._home.tolist()
 
-        self.tactile_model = BioTacArray(pad_pos, pad_nrm, cfg.tactile, n_fingers=2)
+        self.tactile_model = BioTacArray(pad_pos, pad_nrm, cfg.tactile, n_fingers=2,
+                                         compiled=self.compiled)
         half_path = 0.5 * cfg.paint_length
         self.geometry = Geometry(
             home_pos=self._home.copy(),
@@ -272,7 +353,7 @@ class ScrapingSim:
             edge_width=scfg.edge_width,
         )
         self.paint = PaintGrid(width_m=cfg.paint_width, length_m=cfg.paint_length,
-                               cell_m=0.001, y_start_m=-half_path)
+                               cell_m=0.001, y_start_m=-half_path, compiled=self.compiled)
         self._edge_hw = edge_half_width(scfg.edge_width, scfg.n_edge)
         self.force_ctrl = PIForceController(cfg.force, self.dt)
         self.roll_ctrl = PIRollTorqueController(cfg.roll, self.dt)
@@ -299,6 +380,7 @@ class ScrapingSim:
         self._paint_phase = 0
         self._wrench = [0.0] * 6
         self._prev_edge_xy: np.ndarray | None = None
+        self._edge_world: np.ndarray | None = None  # world edge points behind _prev_edge_xy
         self._settled: dict[str, np.ndarray] | None = None
         self._renderer: mujoco.Renderer | None = None
         self._rng: np.random.Generator | None = None
@@ -407,6 +489,7 @@ class ScrapingSim:
         self.paint_fraction = 0.0
         self._paint_phase = 0
         self._prev_edge_xy = None
+        self._edge_world = None
         self._push = 0.0
         self.data.xfrc_applied[:] = 0.0
         self.step_count = 0
@@ -418,6 +501,97 @@ class ScrapingSim:
         self.new_tactile = True
         if not np.isfinite(self._ft_view).all():
             self.sim_unstable = True
+
+    def free_air_state(self, samples: Sequence[tuple[np.ndarray, np.ndarray, np.ndarray]]
+                       ) -> FreeAirState:
+        """Capture the state for :meth:`resume` (only valid before any board contact).
+
+        Parameters
+        ----------
+        samples : sequence of (ndarray, ndarray, ndarray)
+            The :attr:`contact_log` entries of the tactile samples since :meth:`reset`,
+            without the reset's own sample.
+
+        Raises
+        ------
+        RuntimeError
+            If the edge has touched the board (loads or paint), the physics is unstable,
+            the last step was not a tactile sample, or ``samples`` does not hold one entry
+            per tactile sample.
+        """
+        if self.sim_unstable or self.paint_fraction != 0.0 or not self.paint.mask.all() \
+                or np.any(self._edge_forces != 0.0):
+            raise RuntimeError("free_air_state needs a stable state before board contact")
+        if self.step_count % self.tactile_every or \
+                len(samples) != self.step_count // self.tactile_every:
+            raise RuntimeError(f"{len(samples)} samples for {self.step_count} control steps "
+                               "(capture at a tactile sample, one entry per sample)")
+        m, d = self.model, self.data
+        physics = np.empty(mujoco.mj_stateSize(m, _STATE_SIG))
+        mujoco.mj_getState(m, d, physics, _STATE_SIG)
+        ctrls = tuple((c.meas, c.integral, c.offset, c.active)
+                      for c in (self.force_ctrl, self.roll_ctrl))
+        ex, ey, ez = self._tool_x.tolist()
+        return FreeAirState(
+            n_steps=self.step_count, physics=physics, controllers=ctrls,
+            wrench=tuple(self._wrench), fz_world=self._fz_world, loads=self._loads.copy(),
+            shear=self._shear.copy(), torque=self._finger_torque.copy(),
+            samples=tuple((a.copy(), b.copy(), c.copy()) for a, b, c in samples),
+            paint_phase=self._paint_phase,
+            edge_world=None if self._edge_world is None else self._edge_world.copy(),
+            tool_x=(ex, ey, ez), grasp_slip=self.grasp_slip, normal_force=self.normal_force,
+            flat_contact_fraction=self.flat_contact_fraction, new_tactile=self.new_tactile)
+
+    def resume(self, state: FreeAirState) -> None:
+        """Continue the episode just reset from ``state``, as if its steps had been run.
+
+        Call right after :meth:`reset` (any tilt and seed). The physics, controllers and
+        loads are restored; the tactile samples are re-run from their loads with this
+        episode's generator; the paint sweep's last points and the misalignment are
+        recomputed in this board's frame from their world-frame copies, with the same
+        operations as :meth:`_contact_pass`. The result is bit for bit the state that
+        stepping would reach, provided the steps did not touch the board at this tilt
+        (the caller's proof: ``TiltBoardScrapingEnv`` probes the extreme tilts).
+
+        Parameters
+        ----------
+        state : FreeAirState
+            From :meth:`free_air_state` on a simulator with the same configuration.
+
+        Raises
+        ------
+        RuntimeError
+            If the simulator has stepped since its reset.
+        """
+        if self.step_count != 0:
+            raise RuntimeError("resume() must directly follow reset()")
+        mujoco.mj_setState(self.model, self.data, state.physics, _STATE_SIG)
+        for c, (meas, integral, offset, active) in zip(
+                (self.force_ctrl, self.roll_ctrl), state.controllers, strict=True):
+            c.meas, c.integral, c.offset, c.active = meas, integral, offset, active
+        self._wrench = list(state.wrench)
+        self._fz_world = state.fz_world
+        self._loads[:] = state.loads
+        self._shear[:] = state.shear
+        self._finger_torque[:] = state.torque
+        for pad, shear, torque in state.samples:
+            self.tactile_model.sample(pad, shear, torque, out=self._tactile)
+            if self.contact_log is not None:
+                self.contact_log.append((pad.copy(), shear.copy(), torque.copy()))
+        self.step_count = state.n_steps
+        self.new_tactile = state.new_tactile
+        self._paint_phase = state.paint_phase
+        if state.edge_world is not None:
+            world = state.edge_world.copy()
+            self._edge_world = world
+            self._prev_edge_xy = ((world - self._board_pos) @ self._board_rot)[:, :2].copy()
+        ex, ey, ez = state.tool_x
+        nb = self._nb
+        dot = ex * nb[0] + ey * nb[1] + ez * nb[2]
+        self.misalignment_deg = math.degrees(math.asin(max(-1.0, min(1.0, dot))))
+        self.grasp_slip = state.grasp_slip
+        self.normal_force = state.normal_force
+        self.flat_contact_fraction = state.flat_contact_fraction
 
     @property
     def rng(self) -> np.random.Generator:
@@ -456,7 +630,7 @@ class ScrapingSim:
         if isinstance(desired_pose, np.ndarray):
             x, y, z, qw, qx, qy, qz = desired_pose.tolist()
         else:
-            x, y, z, qw, qx, qy, qz = (float(v) for v in desired_pose)
+            x, y, z, qw, qx, qy, qz = map(float, desired_pose)  # cheaper than a genexpr
         n2 = qw * qw + qx * qx + qy * qy + qz * qz
         if not math.isfinite(x + y + z + n2) or n2 < 1e-12:
             raise ValueError(f"desired_pose={desired_pose!r} is not a finite pose with a "
@@ -483,7 +657,11 @@ class ScrapingSim:
             self._contact_pass()
             self._sample_tactile()
             self.new_tactile = True
-            self._check_warnings()
+            if self.compiled:
+                # the contact kernel ran the warning check of _check_warnings
+                self.sim_unstable |= self._bad
+            else:
+                self._check_warnings()
         else:
             self.new_tactile = False
 
@@ -512,14 +690,73 @@ class ScrapingSim:
             self.sim_unstable = True
 
     def _contact_pass(self) -> None:
-        """One numpy pass over the contact list: pad and edge normal forces, metrics, paint.
+        """One pass over the contact list: pad and edge normal forces, metrics, paint.
 
         The fingertip's total contact force comes from a force sensor at its site (the
         finger's interaction with the hand, minus the finger's own weight).
         """
         d = self.data
-        n = d.ncon
-        if n == 0:
+        mgf = -_GRAVITY * self._finger_mass
+        shear = self._shear
+        if self.compiled:
+            # one kernel call: pad/edge loads from the contact list, fingertip loads from
+            # their sensors, the loaded edge spheres, the warning check (bit for bit the
+            # numpy path)
+            con = d.contact
+            n_loaded, self.normal_force, self._bad = _kernel.contact_pass(
+                con.geom, con.efc_address, d.efc_force, self._role_lut, self._loads,
+                2 * self.n_pads, self.config.edge_load_threshold, self._loaded, self._xmat,
+                self._sensordata, self._finger_ids_a, self._ff_adr, self._ft_adr, -mgf,
+                shear, self._finger_torque, self._warn_number, _WARN_BAD, self._warn0,
+                self._qpos, self._qacc)
+            loaded = self._loaded
+        else:
+            self._numpy_loads()
+            edge = self._edge_forces
+            loaded = edge > self.config.edge_load_threshold
+            n_loaded = int(np.count_nonzero(loaded))
+            self.normal_force = float(edge.sum())
+        self.flat_contact_fraction = n_loaded / self.scene_config.n_edge
+        self._paint_phase ^= 1
+        if self._paint_phase or self._prev_edge_xy is None:
+            # paint at half the tactile rate, sweeping the interval since the last update
+            world = d.geom_xpos[self._edge_geoms]
+            self._edge_world = world
+            pts = (world - self._board_pos) @ self._board_rot
+            xy = pts[:, :2].copy()
+            if n_loaded:
+                self._scrape(xy, loaded)
+            self._prev_edge_xy = xy
+        ex, ey, ez = self._tool_x.tolist()
+        nb = self._nb
+        dot = ex * nb[0] + ey * nb[1] + ez * nb[2]  # blade edge (tool x) . board normal
+        self.misalignment_deg = math.degrees(math.asin(max(-1.0, min(1.0, dot))))
+        # cached views of the same rows: the same operands, so the same product
+        rel = self._hand_rot_t @ (self._tool_xpos - self._hand_xpos) - self._tool_ref
+        slip = math.sqrt(float(rel @ rel))
+        if slip > self.grasp_slip:
+            self.grasp_slip = slip
+
+    def _scrape(self, xy: np.ndarray, loaded: np.ndarray) -> None:
+        """Sweep the paint from the last edge points to ``xy``; update the fraction."""
+        paint = self.paint
+        if not self.compiled:
+            paint.scrape(xy, loaded, self._edge_hw, self._prev_edge_xy)
+            self.paint_fraction = paint.fraction_removed
+            return
+        # PaintGrid.scrape's kernel, called directly: the buffers are the simulator's own
+        prev = xy if self._prev_edge_xy is None else self._prev_edge_xy
+        removed = _kernel.paint_scrape(paint.mask, xy, prev, loaded, self._edge_hw, paint.x0,
+                                       paint.y0, 1.0 / paint.cell_m)
+        if removed < 0:  # a non-finite point: PaintGrid's Python path raises, as before
+            paint.scrape(xy, loaded, self._edge_hw, self._prev_edge_xy)
+        if removed:  # recount only when cells went (the simulator alone scrapes its grid)
+            self.paint_fraction = paint.fraction_removed
+
+    def _numpy_loads(self) -> None:
+        """The reference (numpy) path of the loads :func:`_kernel.contact_loads` computes."""
+        d = self.data
+        if d.ncon == 0:
             self._loads[:] = 0.0
         else:
             con = d.contact
@@ -539,34 +776,11 @@ class ScrapingSim:
             # external torque about the sensor origin (the finger's centre of mass, so its
             # weight has no moment there)
             np.negative(self._fq_views[side], out=self._finger_torque[side])
-        edge = self._edge_forces
-        loaded = edge > self.config.edge_load_threshold
-        n_loaded = int(np.count_nonzero(loaded))
-        self.normal_force = float(edge.sum())
-        self.flat_contact_fraction = n_loaded / len(edge)
-        self._paint_phase ^= 1
-        if self._paint_phase or self._prev_edge_xy is None:
-            # paint at half the tactile rate, sweeping the interval since the last update
-            pts = (d.geom_xpos[self._edge_geoms] - self._board_pos) @ self._board_rot
-            xy = pts[:, :2].copy()
-            if n_loaded:
-                self.paint.scrape(xy, loaded, self._edge_hw, self._prev_edge_xy)
-                self.paint_fraction = self.paint.fraction_removed
-            self._prev_edge_xy = xy
-        ex, ey, ez = self._tool_x.tolist()
-        nb = self._nb
-        dot = ex * nb[0] + ey * nb[1] + ez * nb[2]  # blade edge (tool x) . board normal
-        self.misalignment_deg = math.degrees(math.asin(max(-1.0, min(1.0, dot))))
-        hr = d.xmat[self._hand_id]
-        dp = d.xpos[self._tool_id] - d.xpos[self._hand_id]
-        rel = hr.reshape(3, 3).T @ dp - self._tool_ref
-        slip = math.sqrt(float(rel @ rel))
-        if slip > self.grasp_slip:
-            self.grasp_slip = slip
 
     def _sample_tactile(self) -> None:
-        self._tactile[:] = self.tactile_model.sample(self._pad_forces, self._shear,
-                                                     self._finger_torque)
+        # the simulator's own buffers have the kernel's shapes: no argument checks
+        self.tactile_model.sample_into(self._pad_forces, self._shear, self._finger_torque,
+                                       self._tactile)
         if self.contact_log is not None:
             self.contact_log.append((self._pad_forces.copy(), self._shear.copy(),
                                      self._finger_torque.copy()))
@@ -598,6 +812,31 @@ class ScrapingSim:
         """Write the actual TCP pose into ``out[:7]`` (no allocation)."""
         out[:3] = self.data.site_xpos[self._tcp_site]
         out[3:7] = self.data.xquat[self._hand_id]
+
+    def record_into(self, pose: np.ndarray, wrench: np.ndarray, metrics: np.ndarray) -> None:
+        """Write the pose, the wrench and the six recorded metrics in place (no allocation).
+
+        The values of :attr:`pose`, :attr:`wrench` and ``(paint_fraction,
+        flat_contact_fraction, misalignment_deg, normal_force, contact_force_z,
+        tool_slip_mm)`` (:data:`asm_envs.demos.records.METRIC_NAMES`), in one call for
+        the episode recorder's 300 Hz loop.
+
+        Parameters
+        ----------
+        pose : ndarray, shape (7,)
+        wrench : ndarray, shape (6,)
+        metrics : ndarray, shape (6,)
+        """
+        d = self.data
+        pose[:3] = d.site_xpos[self._tcp_site]
+        pose[3:7] = d.xquat[self._hand_id]
+        w = self._wrench
+        wrench[:] = w
+        # contact_force_z with Python floats: the same products as the property
+        r6, r7, r8 = self._hand_zrow.tolist()
+        metrics[:] = (self.paint_fraction, self.flat_contact_fraction, self.misalignment_deg,
+                      self.normal_force, r6 * w[0] + r7 * w[1] + r8 * w[2],
+                      1e3 * self.grasp_slip)
 
     @property
     def wrench(self) -> np.ndarray:
@@ -680,5 +919,6 @@ class ScrapingSim:
             self._renderer = None
 
 
-__all__ = ["MAX_SETTLE_TIME_S", "TOOL_LOST_SLIP_MM", "Geometry", "ScrapingSim", "SimConfig",
+__all__ = ["MAX_SETTLE_TIME_S", "TOOL_LOST_SLIP_MM", "FreeAirState", "Geometry", "ScrapingSim",
+           "SimConfig",
            "quat_to_zxy", "zxy_to_quat"]

@@ -64,6 +64,7 @@ import numpy as np
 from asm_envs._checks import check_finite, check_int, fail, require
 from asm_envs.constants import ADC_MAX_COUNTS as MAX_COUNT
 from asm_envs.constants import ELECTRODES_PER_FINGER as N_ELECTRODES
+from asm_envs.sim import _kernel
 
 _SKIN_RADIUS_M = 0.007  # BioTac skin radius, the length unit of the torsion field
 
@@ -301,6 +302,10 @@ class BioTacArray:
         Model parameters.
     n_fingers : int
         Number of fingertips; output channels are finger-major (finger 0's 19 first).
+    compiled : bool, optional
+        Run :meth:`sample` (with contact torques) in the numba kernel of
+        :mod:`asm_envs.sim._kernel`, which gives the numpy path's counts bit for bit;
+        default: when numba is importable and ``ASM_ENVS_DMP_NUMBA`` is not ``"0"``.
 
     Notes
     -----
@@ -315,8 +320,16 @@ class BioTacArray:
         pad_normals: np.ndarray,
         config: TactileConfig | None = None,
         n_fingers: int = 2,
+        *,
+        compiled: bool | None = None,
     ) -> None:
         require("n_fingers", n_fingers, n_fingers >= 1, ">= 1")
+        if compiled is None:
+            compiled = _kernel.enabled()
+        elif compiled and not _kernel.enabled():
+            raise ValueError("compiled=True needs numba (and ASM_ENVS_DMP_NUMBA != '0')")
+        #: True when :meth:`sample` runs in the numba kernel, else in numpy.
+        self.compiled = bool(compiled)
         pos = np.asarray(pad_positions, dtype=np.float64)
         nrm = np.asarray(pad_normals, dtype=np.float64)
         if pos.ndim == 2:
@@ -368,6 +381,16 @@ class BioTacArray:
         self._drift = np.zeros((n_fingers, N_ELECTRODES))
         self._rng: np.random.Generator | None = None
         self._primed = False
+        # the compiled sample's buffers and constants (C-contiguous, as the kernel reads them)
+        self._z = np.empty((2, n_fingers, N_ELECTRODES))
+        self._kernels = tuple(np.ascontiguousarray(a) for a in (
+            self._pressure_kernel, self._shear_kernel, self._torsion_kernel,
+            self.contact_centres, self.face_normals, self.baseline))
+        g, k = cfg.film_counts, cfg.divider_ratio
+        # the scalars exactly as the numpy path computes them (_film, sample_sequence)
+        self._film_args = (g, k, g * (1.0 + k) ** 2 / k, self._drift_decay,
+                           self._drift_step, self._alpha, cfg.noise_std_counts,
+                           float(MAX_COUNT))
 
     def reset(self, rng: np.random.Generator) -> None:
         """Start a new episode: draw the drift state and clear the filter.
@@ -430,7 +453,8 @@ class BioTacArray:
         return span * (1.0 / (1.0 + k * x) - 1.0 / (1.0 + k))
 
     def sample(self, pad_normal_forces: np.ndarray, shear_forces: np.ndarray,
-               contact_torques: np.ndarray | None = None) -> np.ndarray:
+               contact_torques: np.ndarray | None = None, *,
+               out: np.ndarray | None = None) -> np.ndarray:
         """One 100 Hz sample of all channels as 12-bit integer counts.
 
         Parameters
@@ -441,16 +465,68 @@ class BioTacArray:
             Total contact force on each fingertip in its sensor frame [N].
         contact_torques : ndarray, shape (n_fingers, 3), optional
             Contact torque on each fingertip about its sensor origin [N m].
+        out : ndarray of int32, shape (n_fingers * 19,), optional
+            Where to write the counts (no allocation); returned.
 
         Returns
         -------
         ndarray of int32, shape (n_fingers * 19,)
             Counts in [0, 4095], finger 0 first.
         """
-        return self.sample_sequence(np.asarray(pad_normal_forces)[None],
+        if self.compiled and contact_torques is not None:
+            return self._sample_compiled(pad_normal_forces, shear_forces, contact_torques, out)
+        counts = self.sample_sequence(np.asarray(pad_normal_forces)[None],
                                     np.asarray(shear_forces)[None],
                                     None if contact_torques is None
                                     else np.asarray(contact_torques)[None])[0]
+        if out is None:
+            return counts
+        out[:] = counts
+        return out
+
+    def sample_into(self, pad_normal_forces: np.ndarray, shear_forces: np.ndarray,
+                    contact_torques: np.ndarray, out: np.ndarray) -> None:
+        """:meth:`sample` into ``out`` in the numba kernel, without argument checks.
+
+        For a caller that owns correctly shaped buffers (the simulator's 100 Hz pass):
+        C-contiguous float64 ``(n_fingers, n_pads)``, ``(n_fingers, 3)``, ``(n_fingers, 3)``
+        and a contiguous int32 ``out`` of ``n_fingers * 19``. Without :attr:`compiled` it is
+        :meth:`sample` (numpy) copied into ``out``.
+        """
+        if not self.compiled:
+            out[:] = self.sample(pad_normal_forces, shear_forces, contact_torques)
+            return
+        if self._rng is None:
+            raise RuntimeError("BioTacArray.sample called before reset(rng)")
+        # The same draw as sample_sequence's standard_normal((1, 2, n_fingers, 19)): the
+        # generator fills the buffer in C order, drift innovations first, then the noise.
+        self._rng.standard_normal(out=self._z)
+        _kernel.tactile_sample(pad_normal_forces, shear_forces, contact_torques,
+                               *self._kernels, self._drift, self._filtered, self._z,
+                               self._primed, *self._film_args, out)
+        self._primed = True
+
+    def _sample_compiled(self, pad_normal_forces: np.ndarray, shear_forces: np.ndarray,
+                         contact_torques: np.ndarray, out: np.ndarray | None) -> np.ndarray:
+        """:meth:`sample` in the numba kernel: the same counts, drift and filter state."""
+        if self._rng is None:
+            raise RuntimeError("BioTacArray.sample called before reset(rng)")
+        shape = (self.n_fingers, self.n_pads)
+        f = np.ascontiguousarray(pad_normal_forces, dtype=np.float64)
+        t = np.ascontiguousarray(shear_forces, dtype=np.float64)
+        q = np.ascontiguousarray(contact_torques, dtype=np.float64)
+        if f.shape != shape or t.shape != (self.n_fingers, 3) or q.shape != t.shape:
+            raise ValueError(f"pad forces {f.shape}, fingertip forces {t.shape} and torques "
+                             f"{q.shape} must be {shape}, ({self.n_fingers}, 3), "
+                             f"({self.n_fingers}, 3)")
+        if out is None:
+            out = np.empty(self.n_channels, dtype=np.int32)
+        elif out.dtype != np.int32 or out.shape != (self.n_channels,) \
+                or not out.flags.c_contiguous:
+            raise ValueError(f"out must be a contiguous int32 array of shape "
+                             f"({self.n_channels},)")
+        self.sample_into(f, t, q, out)
+        return out
 
     def sample_sequence(self, pad_normal_forces: np.ndarray, shear_forces: np.ndarray,
                         contact_torques: np.ndarray | None = None) -> np.ndarray:
