@@ -57,6 +57,9 @@ class TrainingConfig:
     rms_alpha, rms_eps : float
         RMSProp smoothing constant and epsilon. ``rms_alpha=0.9`` is the decay
         of TensorFlow's RMSProp, which the paper used.
+    weight_decay : float
+        L2 penalty coefficient of RMSProp (``torch.optim.RMSprop``'s ``weight_decay``),
+        >= 0. The paper uses none (0, the default); a knob for model selection.
 
     Raises
     ------
@@ -73,6 +76,7 @@ class TrainingConfig:
     min_delta: float = 0.0
     rms_alpha: float = 0.9
     rms_eps: float = 1e-8
+    weight_decay: float = 0.0
 
     def __post_init__(self) -> None:
         checked = {
@@ -86,6 +90,7 @@ class TrainingConfig:
             "rms_alpha": check_finite("rms_alpha", self.rms_alpha, low=0.0, high=1.0,
                                       high_open=True),
             "rms_eps": check_finite("rms_eps", self.rms_eps, low=0.0, low_open=True),
+            "weight_decay": check_finite("weight_decay", self.weight_decay, low=0.0),
         }
         for name, value in checked.items():
             object.__setattr__(self, name, value)  # plain int / float, not NumPy scalars
@@ -200,7 +205,7 @@ def train_rmsprop(params: dict[str, torch.Tensor], config: TrainingConfig, *, n:
         The stop reason: ``"max_steps"``, ``"patience"`` or ``"monitor"``.
     """
     opt = torch.optim.RMSprop(list(params.values()), lr=config.lr, alpha=config.rms_alpha,
-                              eps=config.rms_eps)
+                              eps=config.rms_eps, weight_decay=config.weight_decay)
     bs = min(config.batch_size, n)
     perm = torch.empty(0, dtype=torch.long)
     pos = n  # forces a fresh permutation at the first step

@@ -21,8 +21,8 @@ Search spaces (what the families offer):
   PCA+RBF (pca_rbf): it trains nothing by gradient, so no lr, dropout or hidden size; its
     knobs are the PCA variance kept (0.80 .. 0.999) and the number of phase kernels n_phase
     (10 .. 40). Its ridge is already chosen by validation NMSE inside every fit.
-  Weight decay: not searched. TrainingConfig (feedback_models/training.py) has no weight
-    decay knob, and the paper's RMSProp training has none.
+  Weight decay: the gradient-trained families also search RMSProp's L2 penalty
+    weight_decay (log-uniform 1e-6 .. 1e-2; the paper's default is 0, no decay).
 
 The best configuration of every family goes to OUT/best_config.json, in the format
 `benchmark_models.py --config` reads ({"config_version": 1, "families": {...}} plus a
@@ -107,7 +107,8 @@ def search_space(family: str) -> dict[str, Any]:
     fam = get_family(family)
     if family == "pca_rbf":
         return {"variance": tune.uniform(0.80, 0.999), "n_phase": tune.randint(10, 41)}
-    space: dict[str, Any] = {"lr": tune.loguniform(1e-3, 3e-2)}
+    space: dict[str, Any] = {"lr": tune.loguniform(1e-3, 3e-2),
+                             "weight_decay": tune.loguniform(1e-6, 1e-2)}
     if fam.kwargs.get("hidden"):
         space["dropout"] = tune.uniform(0.0, 0.6)
         if family == "pmnn_6":

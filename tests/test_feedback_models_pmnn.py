@@ -476,3 +476,19 @@ def test_warm_start_and_init_from_errors_name_the_problem():
         _pmnn(hidden=(4,), **FAST).init_from(FFNN(hidden=(4,), **FAST))
     with pytest.raises(ValueError, match="not fitted"):
         _pmnn(hidden=(4,), **FAST).init_from(_pmnn(hidden=(4,), **FAST))
+
+
+def test_weight_decay_shrinks_the_weights_and_defaults_to_none():
+    """RMSProp's L2 penalty (``TrainingConfig.weight_decay``): 0 by default (the paper's
+    training), and a positive value ends training with smaller weights, same seed."""
+    assert TrainingConfig().weight_decay == 0.0
+    with pytest.raises(ValueError, match=r"^weight_decay=-1\.0 is out of range"):
+        TrainingConfig(weight_decay=-1.0)
+    data = random_set(300, np.random.default_rng(4), D=6, M=1)
+    norms = []
+    for wd in (0.0, 0.5):
+        cfg = TrainingConfig(max_steps=200, eval_every=200, patience=5, weight_decay=wd)
+        model = _pmnn(hidden=(8,), training=cfg, num_threads=1)
+        model.fit(data, data)
+        norms.append(sum(float(np.sum(w**2)) for w in model.get_weights().values()))
+    assert norms[1] < 0.9 * norms[0]

@@ -91,8 +91,8 @@ def test_bad_config_files_are_rejected(tmp_path):
              ({"config_version": 1, "families": {"pca_rbf": {"training": {"lr": 0.1}}}},
               ConfigError, "trains nothing"),
              ({"config_version": 1, "families": {"pmnn_100": {"training": {"weight_decay":
-                                                                           0.1}}}},
-              ConfigError, "weight_decay"),
+                                                                           -0.1}}}},
+              ConfigError, "weight_decay=-0.1"),
              ({"config_version": 1, "families": {"pmnn_100": {"training": {"lr": -1}}}},
               ConfigError, "lr=-1")]
     for doc, exc, msg in cases:
