@@ -143,14 +143,14 @@ PRESETS: dict[str, Preset] = {
         demo_demos_per_setting=1, demo_pmnn_steps=200, speed_steps=256),
     # Sized for a shared 2-core machine: while it was measured the machine ran at load ~10
     # and each of our single-threaded processes got 10-20 % of a core. So every budget is
-    # far below the issue's: the fine-tuners run at 12 deg only (not -5 deg) and get 24
+    # far below the issue's: the fine-tuners (at 12 and -5 deg) get 24
     # (PPO), 4 + 2 prefill (residual SAC, one gradient step per env step) and 41
     # (pi2_retrain: one iteration of the YAML's, the authors', 38 samples) episodes
     # instead of ~100; the from-scratch budgets are tokens (the table says "> budget").
     # `full` has the issue's budgets and both novel tilts.
     "standard": Preset(
         name="standard", seeds=3, eval_seeds=1, trained_tilts=TRAINED, unseen_tilts=UNSEEN,
-        finetune_tilts=(12.0,), episodic_tilts=(10.0, 12.0),
+        finetune_tilts=(12.0, -5.0), episodic_tilts=(10.0, 12.0),
         budgets={"ppo": 10, "sac": 3, "ppo_prim3": 15, "sac_prim3": 6, "cmaes": 8,
                  "pi2": 8, "pmnn": 0, "ppo_pmnn": 24, "residual_sac": 4,
                  "pi2_retrain": 41},
