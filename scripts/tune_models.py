@@ -149,10 +149,8 @@ def tuning_sets(dataset: Path, prims: list[int], folds: list[int], seed: int
     :func:`~feedback_models.bench.job_seed`), of which only ``train`` and ``val`` are
     kept: the test rows and the held-out demos never leave this function.
     """
-    from asm_envs.constants import ROLL_AXIS
     from asm_envs.datasets import load_dataset
-    from feedback_models.bench import fold_rows, job_seed
-    from feedback_models.data import SupervisedSet
+    from feedback_models.bench import fold_rows, job_seed, roll_set
 
     ds = load_dataset(dataset)
     out = []
@@ -162,9 +160,7 @@ def tuning_sets(dataset: Path, prims: list[int], folds: list[int], seed: int
             _, held = ds.leave_one_demo_out(fold)
             s = job_seed(seed, prim, fold)
             rows = fold_rows(st.demo, held, s)
-            sets = {name: SupervisedSet(st.dS[r], st.p[r], st.u[r],
-                                        st.C[r, ROLL_AXIS:ROLL_AXIS + 1])
-                    for name, r in (("train", rows.train), ("val", rows.val))}
+            sets = {"train": roll_set(st, rows.train), "val": roll_set(st, rows.val)}
             out.append({"prim": prim, "fold": fold, "seed": s, "sets": sets})
     return out
 
@@ -230,11 +226,16 @@ def _plain(v: Any) -> Any:
 def main(argv: list[str] | None = None) -> int:
     """Tune every --family; returns the exit status."""
     args = parse_args(argv)
+    from asm_envs.output_lock import run_locked
+
+    return run_locked(args.out, lambda: _run(args))
+
+
+def _run(args: argparse.Namespace) -> int:
+    """The work of :func:`main`, with ``args.out`` locked (one writer at a time)."""
     import ray
 
     from asm_envs.atomic import atomic_write_json
-    from asm_envs.errors import OutputLockedError
-    from asm_envs.output_lock import output_lock
     from feedback_models.bench import (
         DEFAULT_BUDGET,
         QUICK_BUDGET,
@@ -244,57 +245,52 @@ def main(argv: list[str] | None = None) -> int:
     )
 
     budget = QUICK_BUDGET if args.quick else DEFAULT_BUDGET
-    try:
-        with output_lock(args.out):
-            dataset = (write_synthetic_dataset(args.out / "synthetic_dataset.h5",
-                                               settings_deg=(2.5, 10.0), demos_per_setting=3,
-                                               durations_s=(0.5, 1.0, 1.0))
-                       if args.synthetic else args.dataset)
-            from asm_envs.datasets import load_dataset
+    dataset = (write_synthetic_dataset(args.out / "synthetic_dataset.h5",
+                                       settings_deg=(2.5, 10.0), demos_per_setting=3,
+                                       durations_s=(0.5, 1.0, 1.0))
+               if args.synthetic else args.dataset)
+    from asm_envs.datasets import load_dataset
 
-            K = load_dataset(dataset).n_folds
-            folds = list(range(min(args.folds, K)))
-            data = tuning_sets(dataset, args.primitives, folds, args.seed)
-            try:
-                if args.ray_address is None:
-                    ray.init(address="local", num_cpus=args.workers, include_dashboard=False,
-                             log_to_driver=False)
-                else:
-                    ray.init(address=args.ray_address, log_to_driver=False)
-            except (ConnectionError, ValueError, RuntimeError) as exc:
-                print(f"error: --ray-address={args.ray_address!r} could not be used "
-                      f"({type(exc).__name__}: {exc}); start a cluster with "
-                      "`ray start --head`, or leave it unset for a local instance",
-                      file=sys.stderr)
-                return 2
-            t0 = time.perf_counter()
-            found: dict[str, Any] = {}
-            try:
-                for fam in args.family:
-                    t = time.perf_counter()
-                    found[fam] = tune_family(fam, data=data, budget=budget,
-                                             samples=args.samples, workers=args.workers,
-                                             seed=args.seed, storage=args.out / "ray_results")
-                    found[fam]["wall_time_s"] = time.perf_counter() - t
-            finally:
-                ray.shutdown()
-            overrides = {f: r["overrides"] for f, r in found.items()}
-            record = {
-                "objective": f"mean validation NMSE over primitives {args.primitives} x "
-                             f"folds {folds} (train split fit, validation split score; test "
-                             "and generalization rows never built)",
-                "dataset": str(dataset), "synthetic": bool(args.synthetic),
-                "budget": "quick" if args.quick else "default", "seed": args.seed,
-                "samples": args.samples, "searcher": "ray.tune OptunaSearch (TPE)",
-                "best": {f: r["best"] for f, r in found.items()},
-                "wall_time_s": time.perf_counter() - t0,
-            }
-            path = write_config(args.out / "best_config.json", overrides, tuning=record)
-            atomic_write_json(args.out / "trials.json",
-                              {f: r["trials"] for f, r in found.items()})
-    except OutputLockedError as exc:
-        print(f"error: {exc}", file=sys.stderr)
+    K = load_dataset(dataset).n_folds
+    folds = list(range(min(args.folds, K)))
+    data = tuning_sets(dataset, args.primitives, folds, args.seed)
+    try:
+        if args.ray_address is None:
+            ray.init(address="local", num_cpus=args.workers, include_dashboard=False,
+                     log_to_driver=False)
+        else:
+            ray.init(address=args.ray_address, log_to_driver=False)
+    except (ConnectionError, ValueError, RuntimeError) as exc:
+        print(f"error: --ray-address={args.ray_address!r} could not be used "
+              f"({type(exc).__name__}: {exc}); start a cluster with "
+              "`ray start --head`, or leave it unset for a local instance",
+              file=sys.stderr)
         return 2
+    t0 = time.perf_counter()
+    found: dict[str, Any] = {}
+    try:
+        for fam in args.family:
+            t = time.perf_counter()
+            found[fam] = tune_family(fam, data=data, budget=budget,
+                                     samples=args.samples, workers=args.workers,
+                                     seed=args.seed, storage=args.out / "ray_results")
+            found[fam]["wall_time_s"] = time.perf_counter() - t
+    finally:
+        ray.shutdown()
+    overrides = {f: r["overrides"] for f, r in found.items()}
+    record = {
+        "objective": f"mean validation NMSE over primitives {args.primitives} x "
+                     f"folds {folds} (train split fit, validation split score; test "
+                     "and generalization rows never built)",
+        "dataset": str(dataset), "synthetic": bool(args.synthetic),
+        "budget": "quick" if args.quick else "default", "seed": args.seed,
+        "samples": args.samples, "searcher": "ray.tune OptunaSearch (TPE)",
+        "best": {f: r["best"] for f, r in found.items()},
+        "wall_time_s": time.perf_counter() - t0,
+    }
+    path = write_config(args.out / "best_config.json", overrides, tuning=record)
+    atomic_write_json(args.out / "trials.json",
+                      {f: r["trials"] for f, r in found.items()})
     for fam, r in found.items():
         print(f"{fam}: best validation NMSE {r['best'][METRIC]:.4f} with "
               f"{overrides_to_json({fam: r['overrides']})[fam]} "

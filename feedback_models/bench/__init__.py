@@ -21,6 +21,7 @@ from .jobs import (
     JobResultStore,
     build_jobs,
     job_key,
+    roll_set,
     run_benchmark_jobs,
     run_job,
 )
@@ -99,6 +100,7 @@ __all__ = [
     "plot_nmse_and_dominant_features",
     "read_config",
     "run_benchmark",
+    "roll_set",
     "run_benchmark_jobs",
     "run_job",
     "split_sizes",

@@ -160,7 +160,7 @@ def run_job(job: Job) -> JobResult:
                      info, time.perf_counter() - t0, weights)
 
 
-def _roll_set(stacked: Any, rows: np.ndarray, roll_axis: int) -> SupervisedSet:
+def roll_set(stacked: Any, rows: np.ndarray, roll_axis: int = ROLL_AXIS) -> SupervisedSet:
     """Rows ``rows`` of a primitive's stacked pairs, with the roll column of C as output."""
     return SupervisedSet(stacked.dS[rows], stacked.p[rows], stacked.u[rows],
                          stacked.C[rows, roll_axis:roll_axis + 1])
@@ -201,7 +201,7 @@ def build_jobs(dataset: Any, families: Sequence[str], prims: Sequence[int],
             _, held = dataset.leave_one_demo_out(fold)
             s = job_seed(seed, prim, fold)
             rows = fold_rows(stacked.demo, held, s).as_dict()
-            sets = {name: _roll_set(stacked, r, ROLL_AXIS) for name, r in rows.items()}
+            sets = {name: roll_set(stacked, r) for name, r in rows.items()}
             for fam in families:
                 jobs.append(Job(fam, int(prim), int(fold), s, budget, sets,
                                 keep_weights=(fam == REFERENCE_FAMILY and fold == folds[0]),
