@@ -248,9 +248,16 @@ class _Reader:
             raise self.error(where, f"is a {type(obj).__name__}; expected a {kind.__name__}")
         return obj
 
-    def array(self, group: h5py.Group, name: str, where: str, shape: tuple[int, ...],
-              kinds: str) -> np.ndarray:
+    def array(self, group: h5py.Group, name: str, where: str,
+              schema: tuple[str | int, ...], kinds: str, symbols: dict[str, int]
+              ) -> np.ndarray:
+        """A dataset's data after every check; its symbolic dims (``"n"``...) are bound in
+        ``symbols`` by the first field that has them and must agree in the others."""
         ds = self.child(group, name, where, h5py.Dataset)
+        if len(ds.shape) != len(schema):
+            raise self.error(where, f"has shape {ds.shape}; expected {schema}")
+        shape = tuple(symbols.setdefault(d, int(have)) if isinstance(d, str) else d
+                      for have, d in zip(ds.shape, schema, strict=True))
         if ds.external or ds.is_virtual:
             raise self.error(where, "uses external or virtual storage; refused")
         if ds.dtype.kind not in kinds:
@@ -271,19 +278,6 @@ class _Reader:
         if kinds == "f" and not np.all(np.isfinite(data)):
             raise self.error(where, "holds NaN or inf; expected finite values")
         return data
-
-    def dims(self, group: h5py.Group, name: str, where: str, symbols: dict[str, int],
-             schema: tuple[str | int, ...]) -> tuple[int, ...]:
-        """The concrete shape of a field, binding its symbolic dims from its header."""
-        ds = self.child(group, name, where, h5py.Dataset)
-        if len(ds.shape) != len(schema):
-            raise self.error(where, f"has shape {ds.shape}; expected {schema}")
-        out = []
-        for have, want in zip(ds.shape, schema, strict=True):
-            if isinstance(want, str):
-                want = symbols.setdefault(want, int(have))
-            out.append(int(want))
-        return tuple(out)
 
     def attr(self, obj: Any, key: str, where: str, kind: str) -> Any:
         if key not in obj.attrs:
@@ -317,10 +311,8 @@ def _read_demo_group(r: _Reader, demos: h5py.Group, demo_id: str) -> DemoRecord:
     symbols: dict[str, int] = {}
     raw = {}
     for name in _RAW_FIELDS:
-        shape_spec, kinds = _RAW_SCHEMA[name]
-        fw = f"{where}/raw/{name}"
-        raw[name] = r.array(raw_group, name, fw, r.dims(raw_group, name, fw, symbols,
-                                                          shape_spec), kinds)
+        raw[name] = r.array(raw_group, name, f"{where}/raw/{name}", *_RAW_SCHEMA[name],
+                            symbols)
     n, m = symbols["n"], symbols["m"]
     if symbols["c"] not in _METRIC_COLUMNS[r.version]:
         raise r.error(f"{where}/raw/metrics", f"has {symbols['c']} columns; expected "
@@ -348,9 +340,8 @@ def _read_demo_group(r: _Reader, demos: h5py.Group, demo_id: str) -> DemoRecord:
         psym: dict[str, int] = {}
         fields = {}
         for name in _PRIM_FIELDS:
-            shape_spec, kinds = _PRIM_SCHEMA[name]
-            fw = f"{where}/prim{i}/{name}"
-            fields[name] = r.array(pg, name, fw, r.dims(pg, name, fw, psym, shape_spec), kinds)
+            fields[name] = r.array(pg, name, f"{where}/prim{i}/{name}", *_PRIM_SCHEMA[name],
+                                   psym)
         if psym["k"] > m:
             raise r.error(f"{where}/prim{i}", f"has {psym['k']} pairs, more than the {m} "
                                               "tactile samples of the demo")
