@@ -7,7 +7,7 @@ STAMP  := $(VENV)/.installed-stamp
 export MUJOCO_GL ?= egl
 export PYOPENGL_PLATFORM ?= $(MUJOCO_GL)
 
-.PHONY: help install sysdeps demo test test-fast lint bench clean
+.PHONY: help install sysdeps demo test test-fast test-other-machine lint bench clean
 
 help:  ## list targets
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | sed 's/:.*## /\t/'
@@ -33,6 +33,15 @@ demo: install  ## the whole pipeline with its defaults (demos, skill, dataset, P
 
 test: install  ## the whole test suite (slow tests included)
 	$(VPY) -m pytest
+
+# "Another machine" on this one (docs/cross_machine.md): numba compiled for a generic x86-64
+# (in a cache of its own) and OpenBLAS's Prescott kernels. A machine that sets
+# OPENBLAS_CORETYPE itself, as some do for correctness, keeps its own value.
+OTHER_MACHINE_ENV := NUMBA_CPU_NAME=generic NUMBA_CACHE_DIR=$(CURDIR)/$(VENV)/numba-cache-generic \
+	OPENBLAS_CORETYPE=$${OPENBLAS_CORETYPE:-Prescott}
+
+test-other-machine: install  ## the whole suite again, as on another x86-64 CPU (CI's second pass)
+	env $(OTHER_MACHINE_ENV) $(VPY) -m pytest
 
 test-fast: install  ## the test suite without tests marked slow
 	$(VPY) -m pytest -m "not slow"

@@ -160,9 +160,10 @@ def test_episodic_env():
     e.reset(seed=0, options={"roll_deg": 10.0})
     _, r1, _, _, info1 = e.step(np.full(50, 0.455, np.float32))
     assert r1 > r0 + 10.0 and info1["paint_removed"] > info0["paint_removed"] + 0.2
-    # the blend of the weights is what the inner env receives
+    # the blend of the weights is what the inner env receives, as a float32 action
     acts = e.unwrapped.coupling_actions(np.full(50, 0.455))
-    np.testing.assert_allclose(acts[2], 0.455, rtol=1e-12)
+    assert acts[2].dtype == np.float32
+    np.testing.assert_allclose(acts[2], np.float32(0.455), rtol=1e-7)
     pm = gym.make("asm_envs/TiltBoardScrapingEpisodic-v0", phase_velocity_modulated=True)
     acts = pm.unwrapped.coupling_actions(np.ones(50))
     assert acts[2][0, 0] == 0.0 and np.abs(acts[2]).max() <= 1.0 + 1e-12

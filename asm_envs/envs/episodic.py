@@ -11,6 +11,7 @@ import numpy.typing as npt
 from gymnasium import spaces
 
 from asm_envs._checks import check_all_finite
+from asm_envs.envs.policies import KernelWeightsPolicy
 from asm_envs.envs.scraping import (
     Action,
     EzPickleWithSpec,
@@ -38,6 +39,12 @@ class TiltBoardScrapingEpisodicEnv(gym.Env[Observation, Action], EzPickleWithSpe
     ``G_i = psi_i / sum_j psi_j * u``, divided by ``|u_min| = a_u / (2 e)`` so
     that still ``|a| <= 1``; the coupling then vanishes where ``u`` does, at the
     start and end of each primitive, as a PMNN's.
+
+    The step computes these actions from the phase that each observation carries
+    (float32), through :class:`~asm_envs.envs.policies.KernelWeightsPolicy` (see
+    :meth:`policy`): that policy in the step-wise env, with the same seed and tilt,
+    replays this env's episode bit for bit, so weights found here score the same
+    there.
 
     Spaces
     ------
@@ -69,7 +76,9 @@ class TiltBoardScrapingEpisodicEnv(gym.Env[Observation, Action], EzPickleWithSpe
 
     Version history
     ---------------
-    * v0: initial release (asm-envs 0.1).
+    * v0: initial release (asm-envs 0.1). Since issue 20 the actions are computed
+      from the observation's float32 phase, as a step-wise policy sees it, instead of
+      the float64 phase grid (returns change by about 1e-3 of the paint).
     """
 
     metadata = TiltBoardScrapingEnv.metadata
@@ -97,16 +106,7 @@ class TiltBoardScrapingEpisodicEnv(gym.Env[Observation, Action], EzPickleWithSpe
         n = self._n_weights = len(self.prims) * self.n_basis * self.n_dims
         self.action_space = spaces.Box(-1.0, 1.0, (n,), dtype=np.float32)
         self.observation_space = inner.observation_space
-        # Kernels on each primitive's 100 Hz grid (m_i, N), normalised (and u-modulated).
-        self._kernels = {}
-        for p in self.prims:
-            prim = inner.skill.primitives[p - 1]
-            m = prim.n_steps // inner.substeps + 1
-            ph, u = inner.skill.phase(p, np.arange(m) * inner.dt)
-            k = prim.canonical.normalized_basis(ph)
-            if phase_velocity_modulated:
-                k = k * (u / abs(inner.u_min))[:, None]
-            self._kernels[p] = k
+        self._obs: Observation | None = None
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
               ) -> tuple[Observation, dict[str, Any]]:
@@ -127,13 +127,29 @@ class TiltBoardScrapingEpisodicEnv(gym.Env[Observation, Action], EzPickleWithSpe
             The inner env's reset info.
         """
         super().reset(seed=seed)
-        return self.inner.reset(seed=seed, options=options)
+        self._obs, info = self.inner.reset(seed=seed, options=options)
+        return self._obs, info
+
+    def policy(self, action: npt.ArrayLike) -> KernelWeightsPolicy:
+        """The step-wise policy the weights ``action`` stand for (weights clipped to [-1, 1]).
+
+        Running it in ``TiltBoardScraping-v0`` with the same seed and tilt reproduces
+        this env's episode bit for bit.
+        """
+        return KernelWeightsPolicy(action, self.inner, primitives=self.prims,
+                                   phase_velocity_modulated=self.phase_velocity_modulated)
 
     def coupling_actions(self, action: np.ndarray) -> dict[int, np.ndarray]:
-        """Per coupled primitive, the inner env's action on its 100 Hz grid (m_i, n_dims)."""
-        w = np.asarray(action, dtype=np.float64).reshape(len(self.prims), self.n_basis,
-                                                         self.n_dims)
-        return {p: self._kernels[p] @ w[i] for i, p in enumerate(self.prims)}
+        """Per coupled primitive, the inner env's action on its 100 Hz grid (m_i, n_dims).
+
+        The actions :meth:`step` applies, at the phases the observations carry
+        (float32), computed by the same :class:`KernelWeightsPolicy`.
+        """
+        pol = self.policy(np.clip(np.asarray(action, dtype=np.float64), -1.0, 1.0))
+        f32 = np.float32
+        return {p: np.stack([pol.action_at(p, float(f32(ph)), float(f32(u)))
+                             for ph, u in zip(*self.inner._phase[p - 1], strict=True)])
+                for p in self.prims}
 
     def step(self, action: npt.ArrayLike
              ) -> tuple[Observation, float, bool, bool, dict[str, Any]]:
@@ -170,16 +186,16 @@ class TiltBoardScrapingEpisodicEnv(gym.Env[Observation, Action], EzPickleWithSpe
         check_all_finite("action", a)
         clipped = np.clip(a.reshape(-1), -1.0, 1.0)
         n_clipped = int(np.count_nonzero(clipped != a.reshape(-1)))
-        acts = self.coupling_actions(clipped)
+        if self._obs is None:
+            raise RuntimeError("call reset() before step()")
+        policy = self.policy(clipped)
         inner = self.inner
-        zero = np.zeros(self.n_dims)
+        obs = self._obs
         total = 0.0
         sums = dict.fromkeys(("paint", "flat_contact", "misalignment", "action"), 0.0)
         n = 0
         while True:
-            prim, j = inner._obs_index()
-            step_action = acts[prim][j] if prim in acts else zero
-            obs, r, terminated, truncated, info = inner.step(step_action)
+            obs, r, terminated, truncated, info = inner.step(policy(obs))
             total += r
             n += 1
             for key in sums:
@@ -191,6 +207,7 @@ class TiltBoardScrapingEpisodicEnv(gym.Env[Observation, Action], EzPickleWithSpe
         info["episode_return"] = total
         info["episode_length"] = n
         info["action_clipped"] = n_clipped
+        self._obs = None  # the episode has ended: the next step needs a reset
         if not math.isfinite(total):
             total, truncated = 0.0, True
         return obs, float(total), not truncated, bool(truncated), info

@@ -1,8 +1,11 @@
-"""Reference policies of the scraping envs: ``nominal`` (no coupling) and ``oracle``.
+"""Policies of the scraping envs: ``nominal``, ``oracle`` and open-loop kernel weights.
 
-Both are callables ``policy(obs, info=None) -> action`` bound to one env. The
+All are callables ``policy(obs, info=None) -> action`` bound to one env. The
 oracle reads the env's privileged state (true tilt and misalignment), so it is
 an upper reference for the learned feedback models, not a deployable policy.
+:class:`KernelWeightsPolicy` is the open-loop coupling ``a = sum_i K_i(p) w_i`` that
+the episodic env applies inside its one step; both compute it through this one class,
+so that weights found on the episodic env score the same in the step-wise env.
 """
 
 from __future__ import annotations
@@ -11,7 +14,7 @@ import math
 
 import numpy as np
 
-__all__ = ["NominalPolicy", "OraclePolicy", "make_policy"]
+__all__ = ["KernelWeightsPolicy", "NominalPolicy", "OraclePolicy", "make_policy"]
 
 
 class NominalPolicy:
@@ -83,6 +86,91 @@ class OraclePolicy:
                      + self.kp * e + self.ki * self._integral)
         self._integral += e * env.dt
         return np.clip(env.action_from_coupling(c), -1.0, 1.0)
+
+
+class KernelWeightsPolicy:
+    """Open-loop coupling from phase-kernel weights: ``a(p) = sum_i K_i(p) w_i``.
+
+    ``K_i = psi_i(p) / sum_j psi_j(p)`` are the skill's normalised phase kernels, or,
+    with ``phase_velocity_modulated=True``, the PMNN's ``G_i = K_i u`` divided by
+    ``|u_min|`` (so that still ``|a| <= 1``). The phase ``p`` and its velocity ``u``
+    are read from the observation, as any step-wise policy must: the episodic env
+    (:class:`~asm_envs.envs.episodic.TiltBoardScrapingEpisodicEnv`) runs this same
+    class inside its step, so both envs apply bit-identical actions for the same
+    weights on any machine (issue 20: the episodic env once used the float64 phase
+    grid where the observation carries float32, and contact amplified the difference
+    to 0.7 % of the paint).
+
+    Parameters
+    ----------
+    weights : array_like, shape (n_prim * n_basis * n_dims,), or None
+        Ordered (primitive, kernel, dim), as the episodic env's action; clipped to
+        [-1, 1]. None is all zeros (the nominal plan).
+    env : TiltBoardScrapingEnv (or a wrapper of it)
+    phase_velocity_modulated : bool, default False
+        Use the PMNN kernels ``G_i / |u_min|`` instead of ``K_i``.
+    primitives : sequence of int, optional
+        The primitives the weights cover, in order (default: the env's coupled
+        primitives; the episodic env passes those its episode runs).
+
+    Attributes
+    ----------
+    prims : tuple of int
+        The coupled primitives, in the order of the weights.
+    n_basis, n_dims : int
+        Kernels per primitive, coupled dims of the action.
+    w : dict of int to ndarray, shape (n_basis, n_dims)
+        The clipped weights per primitive.
+    """
+
+    def __init__(self, weights, env, *, phase_velocity_modulated: bool = False,
+                 primitives=None) -> None:
+        base = env.unwrapped
+        if not isinstance(phase_velocity_modulated, bool):
+            raise ValueError(f"phase_velocity_modulated={phase_velocity_modulated!r} is not "
+                             "supported; allowed: True, False")
+        self.env = base
+        self.phase_velocity_modulated = phase_velocity_modulated
+        self.prims = tuple(p for p in (1, 2, 3) if p in base.coupled_primitives) \
+            if primitives is None else tuple(int(p) for p in primitives)
+        if any(p not in base.coupled_primitives for p in self.prims):
+            raise ValueError(f"primitives={primitives!r} is out of range; allowed: a subset "
+                             f"of the coupled primitives {tuple(base.coupled_primitives)}")
+        self.n_basis = base.skill.primitives[0].canonical.n_basis
+        self.n_dims = int(base.action_space.shape[0])
+        n_w = len(self.prims) * self.n_basis * self.n_dims
+        w = np.zeros(n_w) if weights is None else np.asarray(weights, np.float64).reshape(-1)
+        if w.size != n_w:
+            raise ValueError(f"weights has {w.size} entries; allowed: {n_w} "
+                             f"({len(self.prims)} primitives x {self.n_basis} kernels x "
+                             f"{self.n_dims} dims)")
+        w = np.clip(w, -1.0, 1.0).reshape(len(self.prims), self.n_basis, self.n_dims)
+        self.w = {p: np.ascontiguousarray(w[i]) for i, p in enumerate(self.prims)}
+        self._inv_u = 1.0 / abs(base.u_min)
+        self._zero = np.zeros(self.n_dims, dtype=np.float32)
+
+    def kernels(self, primitive: int, p: float, u: float) -> np.ndarray:
+        """The kernel activations (n_basis,) at phase ``p`` and phase velocity ``u``."""
+        canon = self.env.skill.primitives[primitive - 1].canonical
+        k = canon.normalized_basis(np.array([p], dtype=np.float64))[0]
+        return k * (u * self._inv_u) if self.phase_velocity_modulated else k
+
+    def basis(self, obs) -> tuple[int, np.ndarray]:
+        """The primitive and its kernel activations (n_basis,) for an observation."""
+        _, p, u, prim = self.env.decode_observation(obs)
+        return prim, self.kernels(prim, p, u)
+
+    def action_at(self, primitive: int, p: float, u: float) -> np.ndarray:
+        """The action (n_dims,) float32 at a point of the skill (0 if not coupled)."""
+        if primitive not in self.w:
+            return self._zero.copy()
+        a = self.kernels(primitive, p, u) @ self.w[primitive]
+        return np.clip(a, -1.0, 1.0).astype(np.float32)
+
+    def __call__(self, obs, info=None) -> np.ndarray:
+        """The action ``sum_i K_i(p) w_i`` for the observation (0 outside coupled prims)."""
+        _, p, u, prim = self.env.decode_observation(obs)
+        return self.action_at(prim, p, u)
 
 
 def make_policy(name: str, env, **kwargs):
