@@ -16,8 +16,8 @@ import numpy as np
 from asm_envs._checks import check_choice, check_finite, fail, require
 from asm_envs.constants import TILT_LIMIT_DEG
 
-__all__ = ["COUPLING_DIMS", "OBS_MODES", "TILT_LIMIT_DEG", "TiltDistribution",
-           "check_choice", "check_finite", "check_primitives"]
+__all__ = ["COUPLING_DIMS", "OBS_MODES", "RENDER_PANELS", "TILT_LIMIT_DEG", "TiltDistribution",
+           "check_choice", "check_finite", "check_primitives", "check_render_panels"]
 
 #: Coupling mode -> (indices into the 6-D coupling [pos x y z, rot x y z], kind per index).
 COUPLING_DIMS: dict[str, tuple[int, ...]] = {
@@ -26,6 +26,40 @@ COUPLING_DIMS: dict[str, tuple[int, ...]] = {
     "pose": (0, 1, 2, 3, 4, 5),
 }
 OBS_MODES = ("flat", "dict")
+#: Panels of a rendered frame, drawn left to right in the order given: the ``camera`` view,
+#: the ``contact`` camera on the blade's edge, and the tactile panel with its overlay strip.
+RENDER_PANELS = ("scene", "contact", "tactile")
+
+
+def check_render_panels(name: str, value: Any) -> tuple[str, ...]:
+    """A non-empty tuple of distinct panel names from :data:`RENDER_PANELS`.
+
+    Parameters
+    ----------
+    name : str
+        Parameter name for the error message.
+    value : sequence of str
+        The panels, e.g. ``("scene", "tactile")``. A bare string (``"scene"``) is
+        rejected, not split into letters.
+
+    Returns
+    -------
+    tuple of str
+
+    Raises
+    ------
+    ConfigError
+        A ``ValueError`` naming the parameter, its value and the allowed panels.
+    """
+    allowed = f"a non-empty tuple of distinct names from {RENDER_PANELS}"
+    if isinstance(value, (str, bytes)) or not isinstance(value, (Sequence, np.ndarray)):
+        raise fail(name, value, allowed, problem="is not supported")
+    panels = tuple(value)
+    ok = (len(panels) > 0 and all(isinstance(p, str) and p in RENDER_PANELS for p in panels)
+          and len(set(panels)) == len(panels))
+    if not ok:
+        raise fail(name, value, allowed, problem="is not supported")
+    return panels
 
 
 def check_primitives(name: str, value: Any, *, allow_empty: bool = False) -> tuple[int, ...]:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib.util
 import math
 import os
 import sys
@@ -26,12 +27,13 @@ from asm_envs.envs.config import (
     check_choice,
     check_finite,
     check_primitives,
+    check_render_panels,
 )
 from asm_envs.sim.simulator import TOOL_LOST_SLIP_MM, FreeAirState, ScrapingSim, SimConfig
 from asm_envs.skills import SkillMemory, SkillStepper, load_default_skill
 
 if TYPE_CHECKING:
-    from gymnasium.envs.mujoco.mujoco_rendering import MujocoRenderer
+    from asm_envs.envs._window import PanelWindow
 
 __all__ = [
     "TACTILE_MAX_COUNTS",
@@ -59,7 +61,7 @@ DictObservation: TypeAlias = dict[str, npt.NDArray[np.float32]]
 Observation: TypeAlias = FlatObservation | DictObservation
 #: Action of the action space (the env's ``ActType``); ``step`` accepts any array-like.
 Action: TypeAlias = npt.NDArray[np.float32]
-#: ``rgb_array`` frame: ``(height, width, 3)`` uint8.
+#: ``rgb_array`` frame: ``(height, n_panels * width, 3)`` uint8 (the panels side by side).
 RenderFrame: TypeAlias = npt.NDArray[np.uint8]
 
 
@@ -255,18 +257,42 @@ class TiltBoardScrapingEnv(gym.Env[Observation, Action], EzPickleWithSpec):
         Simulator configuration (scene, tactile noise, controllers); its control and
         tactile rates must be the skill's (300 Hz, every 3rd step).
     render_mode : {"rgb_array", "human"}, optional
+    render_panels : tuple of {"scene", "contact", "tactile"}, default ("scene",)
+        Panels of a rendered frame, left to right (see Rendering below); each is
+        ``width`` x ``height``.
     width, height : int, default 640, 480
-        Size of ``rgb_array`` frames and of the ``human`` window [px].
-    camera : {"side", "front", "closeup"}, default "side"
-        Camera of ``rgb_array`` frames; the ``human`` window starts at it.
+        Size of one panel [px] (an ``rgb_array`` frame and the ``human`` window are
+        ``len(render_panels) * width`` wide).
+    camera : {"side", "front", "closeup", "contact"}, default "side"
+        Camera of the ``"scene"`` panel; the ``human`` window starts at it.
 
     Rendering
     ---------
-    ``rgb_array``: :meth:`asm_envs.sim.ScrapingSim.render` (offscreen, the remaining
-    paint drawn). ``human``: Gymnasium's
-    :class:`~gymnasium.envs.mujoco.mujoco_rendering.MujocoRenderer` window (GLFW;
-    needs a display, e.g. Xvfb), refreshed on every ``reset`` and ``step``, with the
-    remaining paint added as markers; Tab cycles the cameras, Space pauses.
+    Nothing is drawn unless a frame is asked for: without a ``render_mode`` the env
+    never renders, and ``step`` does no panel work in ``rgb_array`` mode. A frame puts
+    the ``render_panels`` side by side:
+
+    * ``"scene"``: the ``camera`` view (:meth:`asm_envs.sim.ScrapingSim.render`,
+      offscreen, the remaining paint drawn).
+    * ``"contact"``: the scene's ``contact`` camera, close on the blade's edge and the
+      board, looking along the stroke (+y): a roll misalignment shows as the edge
+      tilting against the board, and a misaligned edge leaves a stripe of paint.
+    * ``"tactile"``: both BioTacs' 19 electrodes, LF and RF, coloured by ``dS``
+      [counts] with a colour bar, saturated electrodes ringed, above a strip with the
+      primitive and its phase, the coupling term applied [rad], the roll
+      misalignment [deg] and the paint removed
+      (:func:`asm_envs.envs.tactile_panel.draw_tactile_column`; needs Pillow, which
+      the ``viz`` extra brings).
+
+    ``rgb_array``: :meth:`render` returns the composed frame, ``(height,
+    len(render_panels) * width, 3)``; with the default ``("scene",)`` it is the
+    simulator's frame, as before. ``human``: one GLFW window (needs a display, e.g.
+    Xvfb), refreshed on every ``reset`` and ``step``, with the same panels: MuJoCo's
+    viewer (Gymnasium's :class:`~gymnasium.envs.mujoco.mujoco_rendering.WindowViewer`:
+    Tab cycles the scene panel's cameras, Space pauses, the mouse moves the camera)
+    renders the scene and contact views into their parts of the window, and the
+    tactile panel is drawn beside them with ``mjr_drawPixels``
+    (:class:`asm_envs.envs._window.PanelWindow`).
 
     Pickling
     --------
@@ -322,6 +348,7 @@ class TiltBoardScrapingEnv(gym.Env[Observation, Action], EzPickleWithSpec):
         width: int = 640,
         height: int = 480,
         camera: str = "side",
+        render_panels: tuple[str, ...] = ("scene",),
     ) -> None:
         EzPickleWithSpec.__init__(
             self, skill=skill, episode_primitives=episode_primitives,
@@ -337,6 +364,7 @@ class TiltBoardScrapingEnv(gym.Env[Observation, Action], EzPickleWithSpec):
             success_misalignment_deg=success_misalignment_deg, tool_lost_mm=tool_lost_mm,
             sim_config=sim_config,
             render_mode=render_mode, width=width, height=height, camera=camera,
+            render_panels=render_panels,
         )
         # ---- validation (before building anything)
         check_choice("coupling", coupling, tuple(COUPLING_DIMS))
@@ -346,6 +374,11 @@ class TiltBoardScrapingEnv(gym.Env[Observation, Action], EzPickleWithSpec):
             raise fail("fast_lead_in", fast_lead_in, "True or False", problem="is not a bool")
         if render_mode is not None:
             check_choice("render_mode", render_mode, self.metadata["render_modes"])
+        panels = check_render_panels("render_panels", render_panels)
+        if render_mode is not None and "tactile" in panels \
+                and importlib.util.find_spec("PIL") is None:
+            raise ImportError("render_panels with 'tactile' needs Pillow: pip install "
+                              "'asm-envs[viz]' (or pip install pillow)")
         ep = check_primitives("episode_primitives", episode_primitives)
         require("episode_primitives", episode_primitives,
                 list(ep) == list(range(ep[0], ep[-1] + 1)),
@@ -372,6 +405,10 @@ class TiltBoardScrapingEnv(gym.Env[Observation, Action], EzPickleWithSpec):
                                                      success_misalignment_deg, low=0.0)
         for name, v in (("width", width), ("height", height)):
             check_int(name, v, 16, 8192)
+        if "tactile" in panels:  # the smallest panel its labels and strip fit in
+            for name, v, low in (("width", width, 64), ("height", height, 96)):
+                require(name, v, v >= low, f"integers in [{low}, 8192] with 'tactile' in "
+                        "render_panels")
         if sim_config is not None and not isinstance(sim_config, SimConfig):
             raise fail("sim_config", sim_config, "None or an asm_envs.sim.SimConfig",
                        problem="is not supported")
@@ -384,6 +421,7 @@ class TiltBoardScrapingEnv(gym.Env[Observation, Action], EzPickleWithSpec):
         self._free_air_probed = False
         self.render_mode = render_mode
         self.width, self.height, self.camera = int(width), int(height), str(camera)
+        self.render_panels = panels
 
         # ---- skill, integrator, simulator
         if skill is None:
@@ -461,7 +499,7 @@ class TiltBoardScrapingEnv(gym.Env[Observation, Action], EzPickleWithSpec):
                 "time": spaces.Box(0.0, 1e3, (1,), dtype=f32),
             })
             self.observation_space = dict_space
-        self._window: MujocoRenderer | None = None  # the human window, opened lazily
+        self._window: PanelWindow | None = None  # the human window, opened lazily
         self._oracle = None
         self._tilt_deg = (0.0, 0.0)
         self._ended = True
@@ -897,11 +935,12 @@ class TiltBoardScrapingEnv(gym.Env[Observation, Action], EzPickleWithSpec):
     def render(self) -> RenderFrame | None:
         """Return the current frame (``rgb_array``) or refresh the window (``human``).
 
-        ``human`` mode renders on every ``reset`` and ``step`` by itself.
+        Both show the ``render_panels`` side by side (see the class docstring, section
+        Rendering). ``human`` mode renders on every ``reset`` and ``step`` by itself.
 
         Returns
         -------
-        ndarray of uint8, shape (height, width, 3), or None
+        ndarray of uint8, shape (height, len(render_panels) * width, 3), or None
             The frame in ``rgb_array`` mode; None in ``human`` mode, and (with a
             warning) without a render mode.
 
@@ -918,19 +957,56 @@ class TiltBoardScrapingEnv(gym.Env[Observation, Action], EzPickleWithSpec):
                             "'rgb_array' or 'human' to the constructor")
             return None
         if self.render_mode == "rgb_array":
-            return self.sim.render(camera=self.camera, width=self.width, height=self.height)
+            return self._compose_frame()
         self._render_window()
         return None
 
-    def _open_window(self) -> MujocoRenderer:
-        """Gymnasium's renderer for the ``human`` window, starting at ``camera``."""
+    def _compose_frame(self) -> RenderFrame:
+        """The ``rgb_array`` frame: each panel ``width`` x ``height``, left to right."""
+        w, h = self.width, self.height
+        frames = []
+        for panel in self.render_panels:
+            if panel == "tactile":
+                frames.append(self._tactile_image(w, h))
+            else:  # the same size for both cameras, so the simulator keeps one renderer
+                cam = self.camera if panel == "scene" else "contact"
+                frames.append(self.sim.render(camera=cam, width=w, height=h))
+        return frames[0] if len(frames) == 1 else np.concatenate(frames, axis=1)
+
+    def _applied_coupling(self) -> np.ndarray:
+        """The 6-D coupling ``[pos x y z (m), rot x y z (rad)]`` the skill's DMPs run with.
+
+        The stepper holds the last step's coupling term (zero-order hold, zero in an
+        uncoupled primitive and after a reset), which is what acts on the DMPs now.
+        """
+        return np.asarray(self.stepper._c_hold, dtype=np.float64)
+
+    def _tactile_image(self, width: int, height: int) -> RenderFrame:
+        """The ``"tactile"`` panel: electrode maps of the current ``dS``, with its strip."""
+        from asm_envs.envs.tactile_panel import draw_tactile_column, saturated_electrodes
+
+        prim, j = self._obs_index()
+        tac = self.sim.tactile
+        model = self.sim.tactile_model
+        c = self._applied_coupling()
+        return draw_tactile_column(
+            tac - self._expected[prim - 1][j],
+            saturated=saturated_electrodes(tac, model.baseline,
+                                           response_range=model.config.response_range),
+            primitive=prim, phase=self._phase[prim - 1][0][j],
+            coupling_rad=float(c[4]) if self.coupling == "roll" else c[3:6].tolist(),
+            misalignment_deg=float(self.sim.misalignment_deg),
+            paint_removed=float(self.sim.paint_fraction), time_s=float(self.sim.time),
+            width=width, height=height)
+
+    def _open_window(self) -> PanelWindow:
+        """The ``human`` window with the ``render_panels``, starting at ``camera``."""
         if sys.platform.startswith("linux") and not (os.environ.get("DISPLAY")
                                                      or os.environ.get("WAYLAND_DISPLAY")):
             raise RuntimeError("render_mode='human' needs a display (DISPLAY or "
                                "WAYLAND_DISPLAY is unset); use render_mode='rgb_array' "
                                "headless")
-        import mujoco
-        from gymnasium.envs.mujoco.mujoco_rendering import MujocoRenderer
+        from asm_envs.envs._window import PanelWindow
 
         model = self.sim.model
         cam = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, self.camera)
@@ -940,34 +1016,28 @@ class TiltBoardScrapingEnv(gym.Env[Observation, Action], EzPickleWithSpec):
             raise ValueError(f"camera={self.camera!r} is not supported; allowed: {names}")
         self._board_body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "board")
         n_paint = self.sim.paint.mask.size  # bound on the paint boxes (one per run of cells)
-        self._paint_scene = mujoco.MjvScene(model, maxgeom=n_paint)
-        return MujocoRenderer(
-            model, self.sim.data,
-            default_cam_config={"type": mujoco.mjtCamera.mjCAMERA_FIXED, "fixedcamid": cam},
-            width=self.width, height=self.height, max_geom=model.ngeom + n_paint + 1000,
+        return PanelWindow(
+            model, self.sim.data, camera=cam, panels=self.render_panels, width=self.width,
+            height=self.height, max_geom=model.ngeom + n_paint + 1000,
+            contact_camera=mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, "contact"),
+            decorate=self._add_paint, tactile=self._tactile_image,
         )
+
+    def _add_paint(self, scene: mujoco.MjvScene) -> None:
+        """Draw the remaining paint into a window's scene (it is not part of the model)."""
+        data = self.sim.data
+        self.sim.paint.add_to_scene(scene, data.xpos[self._board_body],
+                                    data.xmat[self._board_body])
 
     def _render_window(self) -> None:
         """Draw the current state, with the remaining paint, into the ``human`` window."""
         import glfw
 
+        # before the window exists too: creating it makes its GLX context current
+        _release_egl_context()
         if self._window is None:
             self._window = self._open_window()
-        _release_egl_context()
-        # The public render() creates the viewer too, but markers must be added before it.
-        viewer = self._window._get_viewer("human")
-        viewer.make_context_current()
-        # The paint is not part of the MuJoCo model: draw it into a scratch scene with the
-        # simulator's own routine and hand its boxes to the viewer as markers.
-        scene, data = self._paint_scene, self.sim.data
-        scene.ngeom = 0
-        self.sim.paint.add_to_scene(scene, data.xpos[self._board_body],
-                                    data.xmat[self._board_body])
-        for k in range(scene.ngeom):
-            g = scene.geoms[k]
-            viewer.add_marker(type=g.type, size=g.size, pos=g.pos, mat=g.mat.ravel(),
-                              rgba=g.rgba)
-        self._window.render("human")
+        self._window.render()
         # Free the thread for an offscreen (EGL) context; None detaches (GLFW's NULL).
         glfw.make_context_current(None)  # type: ignore[arg-type]
 

@@ -16,6 +16,10 @@ from asm_envs._checks import require
 from asm_envs.sim import _kernel
 
 _PAINT_RGBA = np.array([0.15, 0.35, 0.85, 1.0], dtype=np.float32)
+#: Emission of the paint boxes (MuJoCo's ``mjvGeom.emission``, a fraction of the colour).
+#: The hand's shadow falls on the path; without it the paint there turns navy on grey and
+#: its removal is hard to see. Rendering only: paint has no physics.
+_PAINT_EMISSION = 0.4
 _IDENTITY_MAT = np.eye(3).ravel()
 
 
@@ -204,6 +208,7 @@ class PaintGrid:
                 pos = pos0 + rot @ np.array([x, y, half_t])
                 geom = scene.geoms[scene.ngeom]
                 mujoco.mjv_initGeom(geom, mujoco.mjtGeom.mjGEOM_BOX, size, pos, mat, _PAINT_RGBA)
+                geom.emission = _PAINT_EMISSION
                 scene.ngeom += 1
                 added += 1
         return added

@@ -43,6 +43,15 @@ collapsing onto one corner. ``touch`` sensors on the pad/edge sites are optional
 
 Collision filtering: pads collide only with the adapter, edge spheres only with the board
 (contype/conaffinity bits), so nothing else can touch.
+
+Cameras
+-------
+World-fixed, placed by look-at (:data:`CAMERAS`): ``side`` and ``front`` frame the hand and
+the path, ``closeup`` the path, and ``contact`` the blade's edge on the board, looking along
+the stroke (+y) from behind its start and a little to +x, so that a roll misalignment shows
+as the edge tilting against the board, and the paint left behind (a stripe, when the edge
+is not flat) next to the blade. Cameras have no physics: adding one changes no simulated
+number.
 """
 
 from __future__ import annotations
@@ -62,6 +71,17 @@ FINGER_JOINTS = ("finger0_slide", "finger1_slide")
 
 _PAD_BIT = 1  # pads <-> adapter
 _EDGE_BIT = 2  # edge spheres <-> board
+
+#: Cameras of the scene (world-fixed): ``side`` and ``front`` frame the hand and the path,
+#: ``closeup`` the path, ``contact`` the blade's edge on the board along the stroke.
+CAMERAS = ("side", "front", "closeup", "contact")
+#: Position of the ``contact`` camera [m] (world frame): behind the stroke's start, 22 deg
+#: off the stroke axis toward +x.
+CONTACT_CAMERA_EYE = (0.05, -0.12, 0.04)
+#: Point the ``contact`` camera looks at [m]: the board surface ahead of the blade.
+CONTACT_CAMERA_TARGET = (0.0, 0.012, 0.006)
+#: Vertical field of view of the ``contact`` camera [deg].
+CONTACT_CAMERA_FOVY_DEG = 34.0
 
 
 @dataclass(frozen=True)
@@ -478,6 +498,16 @@ def build_spec(config: SceneConfig | None = None) -> mujoco.MjSpec:
                       ("closeup", (0.07, -0.085, 0.035))):
         look = target if name != "closeup" else np.array([0.0, -0.02, 0.0])
         world.add_camera(name=name, pos=list(eye), xyaxes=_look_at(np.array(eye), look))
+    # The contact view looks along the stroke (+y), so a roll (about y) shows as the
+    # blade's edge tilting against the board's surface and the board's far edge. It
+    # sits behind the stroke's start and 22 deg to +x: the blade is as wide as the
+    # paint strip, so from straight behind it would hide the strip; off to the side it
+    # shows the scraped trail (a misaligned edge leaves a stripe of paint) and the
+    # paint still ahead.
+    contact_eye = np.array(CONTACT_CAMERA_EYE)
+    world.add_camera(name="contact", pos=list(CONTACT_CAMERA_EYE),
+                     xyaxes=_look_at(contact_eye, np.array(CONTACT_CAMERA_TARGET)),
+                     fovy=CONTACT_CAMERA_FOVY_DEG)
     return spec
 
 
@@ -503,6 +533,10 @@ def set_board_tilt(model: mujoco.MjModel, data: mujoco.MjData, roll: float, pitc
 
 
 __all__ = [
+    "CAMERAS",
+    "CONTACT_CAMERA_EYE",
+    "CONTACT_CAMERA_FOVY_DEG",
+    "CONTACT_CAMERA_TARGET",
     "FINGER_JOINTS",
     "HAND_JOINTS",
     "PINCH_AXES",
