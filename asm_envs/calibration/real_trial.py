@@ -4,7 +4,10 @@ One real corrected scraping demonstration of Sutanto et al. (ICRA 2018), repacke
 their public repository ``gsutanto/dmp`` (MIT licence; see
 ``asm_envs/data/real_robot/README.md``): setting 2 (board roll about +2.5 deg), trial 3,
 three primitives, with the nominal DMPs that the authors learned for every modality,
-including the DMPs of the expected BioTac traces. :func:`load_real_trial` reads it;
+including the DMPs of the expected BioTac traces. A second trial in the same layout, from
+another session on another hand at about +6.25 deg, ships beside it
+(:data:`HAND208_TRIAL_PATH`; :data:`SHIPPED_TRIALS` lists both with their tilts).
+:func:`load_real_trial` reads either (or any file in the layout);
 :func:`expected_traces` unrolls the sensor DMPs into ``S_expected`` and returns
 ``dS = S_actual - S_expected`` per primitive, computed the authors' way.
 
@@ -107,12 +110,17 @@ __all__ = [
     "BETA_Z",
     "CHANNEL_NAMES",
     "DEFAULT_TRIAL_PATH",
+    "DEFAULT_TRIAL_ROLL_DEG",
     "DEFAULT_TRIAL_SHA256",
     "DT",
+    "HAND208_ROLL_DEG",
+    "HAND208_TRIAL_PATH",
+    "HAND208_TRIAL_SHA256",
     "MODALITIES",
     "N_BASIS",
     "N_OFFSET_ROWS",
     "PRIMITIVES",
+    "SHIPPED_TRIALS",
     "ExpectedTraces",
     "NominalDMP",
     "RealPrimitive",
@@ -152,11 +160,30 @@ _WIDTH_SCALE: float = 0.55
 MODALITIES: tuple[str, ...] = ("sense_R_LF", "sense_R_RF", "orientation", "position")
 _SENSOR_MODALITIES: tuple[str, str] = ("sense_R_LF", "sense_R_RF")
 
-#: The package copy of the trial.
+_DATA_DIR: Path = Path(__file__).resolve().parent.parent / "data" / "real_robot"
 #: SHA-256 of the package copy of the trial, checked when it is loaded.
 DEFAULT_TRIAL_SHA256 = "3ed3d5a50ce274611c6a6ab0c0d79e68965fa02a00a191e01e287092760267aa"
-DEFAULT_TRIAL_PATH: Path = (Path(__file__).resolve().parent.parent / "data" / "real_robot"
-                            / "scraping_setting2_trial3.npz")
+#: The package copy of the trial (setting 2, board roll +2.5 deg).
+DEFAULT_TRIAL_PATH: Path = _DATA_DIR / "scraping_setting2_trial3.npz"
+#: Board roll of the default trial, deg: setting 2 in the authors' 1.25 deg steps.
+DEFAULT_TRIAL_ROLL_DEG: float = 2.5
+
+#: The package copy of the second real trial: another session and another hand (Barrett
+#: hand 208, the authors' commit ``62e52e4``), in the same layout.
+HAND208_TRIAL_PATH: Path = _DATA_DIR / "scraping_2019-07_62e52e4_hand208.npz"
+#: SHA-256 of :data:`HAND208_TRIAL_PATH`, checked when it is loaded.
+HAND208_TRIAL_SHA256 = "5028c50820865db2d6fa46eedd110a7c5f080361bfe14683346fd9e4e709fe14"
+#: Board roll of the second trial, deg: *about* +6.25 (setting 5). Not labelled (its path
+#: says setting 2); measured from the correction, the real orientation about the roll axis
+#: relative to the nominal goal averages +5.5 / +6.3 deg over primitives 2 / 3 (the first
+#: trial: +1.5 / +3.0). See ``asm_envs/data/real_robot/README.md``.
+HAND208_ROLL_DEG: float = 6.25
+
+#: The shipped real trials, file name -> (path, SHA-256, board roll [deg]).
+SHIPPED_TRIALS: Mapping[str, tuple[Path, str, float]] = MappingProxyType({
+    DEFAULT_TRIAL_PATH.name: (DEFAULT_TRIAL_PATH, DEFAULT_TRIAL_SHA256, DEFAULT_TRIAL_ROLL_DEG),
+    HAND208_TRIAL_PATH.name: (HAND208_TRIAL_PATH, HAND208_TRIAL_SHA256, HAND208_ROLL_DEG),
+})
 
 # Expected shape of every field (None: the primitive's row count n).
 _PRIM_FIELDS: tuple[tuple[str, tuple[int | None, ...]], ...] = (
@@ -455,6 +482,17 @@ def _nominal(data: Mapping[str, np.ndarray], modality: str, spec: tuple, prim: i
                       frames=MappingProxyType(frames))
 
 
+def _shipped_sha256(p: Path) -> str | None:
+    """The shipped checksum if ``p`` is one of the package copies, else None."""
+    for path, sha, _ in SHIPPED_TRIALS.values():
+        try:
+            if p.resolve() == path:
+                return sha
+        except (OSError, RuntimeError):  # a looping symlink: the loader reports it
+            return None
+    return None
+
+
 def load_real_trial(path: str | os.PathLike[str] | None = None, *,
                     sha256: str | None = None) -> RealTrial:
     """Load the real trial (default: the package copy) and validate every field.
@@ -466,9 +504,10 @@ def load_real_trial(path: str | os.PathLike[str] | None = None, *,
         default :data:`DEFAULT_TRIAL_PATH`. Read with ``allow_pickle=False``, through
         :func:`asm_envs.safe_io.read_npz` (regular files only, sizes bounded).
     sha256 : str, optional
-        Expected SHA-256 of the file. Default: :data:`DEFAULT_TRIAL_SHA256` for the
-        package copy, none for another path (the published data carry no checksum of
-        their own; their fields are validated either way).
+        Expected SHA-256 of the file. Default: the shipped checksum for a package copy
+        (:data:`SHIPPED_TRIALS`: :data:`DEFAULT_TRIAL_SHA256`, :data:`HAND208_TRIAL_SHA256`),
+        none for another path (the published data carry no checksum of their own; their
+        fields are validated either way).
 
     Returns
     -------
@@ -488,8 +527,8 @@ def load_real_trial(path: str | os.PathLike[str] | None = None, *,
     source = str(p)
     if not os.path.lexists(p):  # a dangling or looping symlink is a DataError below
         raise FileNotFoundError(f"real trial file not found: {source}")
-    if sha256 is None and path is None:
-        sha256 = DEFAULT_TRIAL_SHA256
+    if sha256 is None:
+        sha256 = _shipped_sha256(p)
     if sha256 is not None and file_sha256(p) != sha256:
         raise DataError(p, "SHA-256 differs from the published trial's: the file is damaged")
     data = read_npz(p)
