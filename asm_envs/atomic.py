@@ -13,10 +13,12 @@ from __future__ import annotations
 import json
 import os
 import tempfile
-from collections.abc import Iterator
+from collections.abc import Iterator, Mapping
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 
 @contextmanager
@@ -100,4 +102,20 @@ def atomic_write_json(path: str | os.PathLike, obj: Any, *, indent: int = 2,
     atomic_write_text(path, json.dumps(obj, indent=indent, allow_nan=allow_nan) + "\n")
 
 
-__all__ = ["atomic_path", "atomic_write_json", "atomic_write_text", "remove_stale_temps"]
+def atomic_write_npz(path: str | os.PathLike, arrays: Mapping[str, np.ndarray]) -> None:
+    """Write ``arrays`` as an uncompressed ``.npz`` to ``path`` atomically.
+
+    Object arrays are refused (``allow_pickle=False``), so the file can always be read back
+    by :func:`asm_envs.safe_io.read_npz`, which never unpickles.
+
+    Raises
+    ------
+    ValueError
+        If an array holds Python objects (nothing is written then).
+    """
+    with atomic_path(path, suffix=".npz") as tmp, open(tmp, "wb") as fh:
+        np.savez(fh, allow_pickle=False, **arrays)
+
+
+__all__ = ["atomic_path", "atomic_write_json", "atomic_write_npz", "atomic_write_text",
+           "remove_stale_temps"]

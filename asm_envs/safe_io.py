@@ -91,13 +91,33 @@ def check_zip_sizes(path: str | os.PathLike[str]) -> Path:
         with zipfile.ZipFile(p) as zf:
             infos = zf.infolist()
     except (zipfile.BadZipFile, OSError, EOFError, ValueError, NotImplementedError) as exc:
-        raise DataError(p, f"is not a readable zip archive: {exc}") from None
+        raise DataError(p, f"is not a readable zip archive: {exc}{_pickle_hint(p)}") from None
     for info in infos:
         ratio = 1 if info.compress_type == zipfile.ZIP_STORED else MAX_DEFLATE_RATIO
         if info.file_size > ratio * info.compress_size + 4096:
             raise DataError(p, f"declares {info.file_size} bytes from {info.compress_size} "
                                "stored; refusing to allocate them", field=info.filename)
     return p
+
+
+#: First bytes of a pickle of protocol 2 or later (PROTO opcode then the protocol number).
+_PICKLE_MAGIC = tuple(bytes([0x80, k]) for k in range(2, 6))
+
+
+def _pickle_hint(path: Path) -> str:
+    """``"; it is a pickle, ..."`` if the file starts like a pickle, else ``""``.
+
+    A file that should be a zip but is a pickle is most likely an older writer's format
+    (``pickle.dump``); the message says so, and that it will not be loaded.
+    """
+    try:
+        with open(path, "rb") as fh:
+            head = fh.read(2)
+    except OSError:
+        return ""
+    if head in _PICKLE_MAGIC:
+        return "; it is a pickle, which is never loaded (unpickling can run arbitrary code)"
+    return ""
 
 
 def _read_npy(fh: Any, limit: int) -> np.ndarray:

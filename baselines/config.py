@@ -15,7 +15,10 @@ from typing import Any
 
 import yaml
 
-__all__ = ["DEFAULT_HYPERPARAMS", "PRESETS", "Preset", "get_preset", "load_hyperparams"]
+from asm_envs._checks import fail
+
+__all__ = ["DEFAULT_HYPERPARAMS", "PRESETS", "Preset", "check_sac_kwargs", "get_preset",
+           "load_hyperparams"]
 
 DEFAULT_HYPERPARAMS = Path(__file__).resolve().parent / "hyperparams.yml"
 #: Keys of a method's entry that are not SB3 constructor kwargs.
@@ -65,6 +68,33 @@ def load_hyperparams(method: str, path: str | os.PathLike | None = None) -> dict
 def sb3_kwargs(entry: dict[str, Any]) -> dict[str, Any]:
     """The SB3 constructor kwargs of a hyperparameter entry (all but :data:`META_KEYS`)."""
     return {k: copy.deepcopy(v) for k, v in entry.items() if k not in META_KEYS}
+
+
+def check_sac_kwargs(method: str, kwargs: dict[str, Any]) -> None:
+    """Refuse SAC kwargs that SB3 would silently ignore.
+
+    SB3's SAC actor uses ``policy_kwargs.log_std_init`` only with gSDE (``use_sde``);
+    otherwise its log std is a linear layer at PyTorch's default initialisation, whatever
+    the value (residual SAC once started 2.4 times noisier than its YAML said).
+
+    Parameters
+    ----------
+    method : str
+        The method (for the message).
+    kwargs : dict
+        SAC constructor kwargs (:func:`sb3_kwargs`).
+
+    Raises
+    ------
+    asm_envs.errors.ConfigError
+        If ``log_std_init`` is set without ``use_sde: true``.
+    """
+    pk = kwargs.get("policy_kwargs") or {}
+    if "log_std_init" in pk and not kwargs.get("use_sde", False):
+        raise fail(f"{method}.policy_kwargs.log_std_init", pk["log_std_init"],
+                   "only with use_sde: true (SB3's SAC ignores it otherwise; residual_sac "
+                   "sets its initial noise with method.action_log_std_init)",
+                   problem="has no effect")
 
 
 @dataclass(frozen=True)

@@ -3,18 +3,24 @@
 Each run learns, at one tilt, the 50 phase-kernel weights of the roll coupling term
 (25 per coupled primitive) from the episodic env's return: the classic DMP policy search,
 an open-loop correction that needs no touch. The result is evaluated in the step-wise env
-by :class:`KernelWeightsPolicy`, which applies ``a(t) = sum_i K_i(p(t)) w_i`` from the
-observed phase, as the episodic env does inside its one step.
+by :class:`~asm_envs.envs.policies.KernelWeightsPolicy` (re-exported here), which applies
+``a(t) = sum_i K_i(p(t)) w_i`` from the observed phase: the episodic env runs the same
+class inside its one step, so a search scores the same in both envs.
 """
 
 from __future__ import annotations
 
+import copy
 import math
 import time
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from asm_envs.envs.policies import KernelWeightsPolicy
+from asm_envs.errors import DataError
 
 from .common import (
     RunContext,
@@ -32,49 +38,6 @@ __all__ = ["KernelWeightsFactory", "KernelWeightsPolicy", "train_cmaes", "train_
 STEP_ENV = "asm_envs/TiltBoardScraping-v0"
 
 
-class KernelWeightsPolicy:
-    """Open-loop coupling from phase-kernel weights, for the step-wise env.
-
-    Parameters
-    ----------
-    weights : array_like, shape (n_prim * n_basis,), or None
-        Ordered (primitive, kernel), as the episodic env's action (roll coupling);
-        None is all zeros (the nominal plan).
-    env : gymnasium.Env
-        A step-wise ``TiltBoardScraping`` env (or a wrapper).
-    """
-
-    def __init__(self, weights: Any, env: Any) -> None:
-        base = env.unwrapped
-        if tuple(base.action_space.shape) != (1,):
-            raise ValueError(f"env action shape {base.action_space.shape}; allowed: (1,) "
-                             "(coupling='roll')")
-        self.env = base
-        self.prims = tuple(p for p in (1, 2, 3) if p in base.coupled_primitives)
-        self.n_basis = base.skill.primitives[0].canonical.n_basis
-        n_w = len(self.prims) * self.n_basis
-        w = np.zeros(n_w) if weights is None else np.asarray(weights, np.float64).reshape(-1)
-        if w.size != len(self.prims) * self.n_basis:
-            raise ValueError(f"weights has {w.size} entries; allowed: "
-                             f"{len(self.prims) * self.n_basis}")
-        self.w = {p: np.clip(w[i * self.n_basis:(i + 1) * self.n_basis], -1.0, 1.0)
-                  for i, p in enumerate(self.prims)}
-        self._zero = np.zeros(1, dtype=np.float32)
-
-    def basis(self, obs: Any) -> tuple[int, np.ndarray]:
-        """The primitive and its normalised kernel activations ``K_i(p)`` (n_basis,)."""
-        _, p, _, prim = self.env.decode_observation(obs)
-        canon = self.env.skill.primitives[prim - 1].canonical
-        return prim, canon.normalized_basis(np.array([p], dtype=np.float64))[0]
-
-    def __call__(self, obs: Any, info: dict | None = None) -> np.ndarray:
-        """The action ``sum_i K_i(p) w_i`` (0 outside the coupled primitives)."""
-        prim, k = self.basis(obs)
-        if prim not in self.w:
-            return self._zero.copy()
-        return np.array([np.clip(k @ self.w[prim], -1.0, 1.0)], dtype=np.float32)
-
-
 @dataclass(frozen=True)
 class KernelWeightsFactory:
     """Picklable factory of a :class:`KernelWeightsPolicy`."""
@@ -86,7 +49,7 @@ class KernelWeightsFactory:
 
 
 class _Randn:
-    """Picklable ``randn(*shape)`` drawing from a Generator (CMA-ES's sampler hook)."""
+    """``randn(*shape)`` drawing from a Generator (CMA-ES's sampler hook)."""
 
     def __init__(self, rng: np.random.Generator) -> None:
         self.rng = rng
@@ -95,8 +58,57 @@ class _Randn:
         return self.rng.standard_normal(shape)
 
 
+def _new_cmaes(n: int, knobs: dict[str, Any], rng: np.random.Generator) -> Any:
+    """A CMA-ES at the zero weights that samples through ``rng``."""
+    import cma
+
+    # CMA-ES samples through our generator: no global RNG is seeded or used
+    opts = {"popsize": int(knobs.get("popsize", 8)), "bounds": [-1.0, 1.0],
+            "seed": math.nan, "verbose": -9, "randn": _Randn(rng)}
+    return cma.CMAEvolutionStrategy(np.zeros(n), float(knobs.get("sigma0", 0.2)), opts)
+
+
+def _replay_cmaes(path: Path, state: dict[str, Any], n: int, knobs: dict[str, Any]) -> Any:
+    """The CMA-ES of a checkpoint, rebuilt by replaying its generations.
+
+    The checkpoint holds no CMA-ES object (that would be a pickle), only the generator's
+    initial state and every generation's samples and costs. The ES is built anew from that
+    state and each generation's ``ask()`` / ``tell()`` replayed, with the episode seeds
+    drawn in between, so the ES and ``state["rng"]`` end exactly where the run stopped.
+    The generator the new ES samples through becomes ``state["rng"]``.
+
+    Raises
+    ------
+    DataError
+        If a replayed generation's samples, or the generator at the end, differ from the
+        recorded ones (a checkpoint of other options or another ``cma`` version).
+    """
+    rng = copy.deepcopy(state["rng_init"])
+    es = _new_cmaes(n, knobs, rng)
+    for g, gen in enumerate(state["generations"]):
+        xs = es.ask()
+        samples = np.asarray(gen["samples"], dtype=np.float64)
+        if len(samples) > len(xs) or not np.array_equal(np.asarray(xs[:len(samples)]),
+                                                        samples):
+            raise DataError(path, "CMA-ES does not replay to the recorded samples (other "
+                                  "options or another cma version?); start afresh",
+                            field=f"generations[{g}]")
+        for _ in samples:  # the episode seeds drawn in the generation
+            rng.integers(2**31)
+        if len(samples) == es.popsize:
+            es.tell(xs, [float(c) for c in gen["costs"]])
+    if rng.bit_generator.state != state["rng"].bit_generator.state:
+        raise DataError(path, "the generator does not replay to its recorded state; start "
+                              "afresh", field="rng")
+    state["rng"] = rng
+    return es
+
+
 def _factory(w: np.ndarray) -> KernelWeightsFactory:
-    return KernelWeightsFactory(tuple(float(x) for x in np.clip(w, -1.0, 1.0)))
+    # float32, as the episodic env's action that the search scored: the step-wise env
+    # then replays the same episode bit for bit
+    return KernelWeightsFactory(tuple(float(x) for x in
+                                      np.clip(w, -1.0, 1.0).astype(np.float32)))
 
 
 def _rollout_cost(env: Any, w: np.ndarray, tilt: float, seed: int) -> tuple[float, dict]:
@@ -107,7 +119,12 @@ def _rollout_cost(env: Any, w: np.ndarray, tilt: float, seed: int) -> tuple[floa
 
 
 def _run_search(ctx: RunContext, kind: str) -> TrainOutput:
-    """CMA-ES or PI-BB at ``ctx.tilt_deg`` with a checkpoint after every generation."""
+    """CMA-ES or PI-BB at ``ctx.tilt_deg`` with a checkpoint after every generation.
+
+    The checkpoint (``OUT/checkpoint.npz``, :func:`~baselines.common.save_checkpoint`)
+    holds arrays, JSON and generator states only; a resumed run gives the same result,
+    bit for bit, as an uninterrupted one.
+    """
     from tqdm.auto import tqdm
 
     if ctx.tilt_deg is None:
@@ -118,25 +135,24 @@ def _run_search(ctx: RunContext, kind: str) -> TrainOutput:
     env = make_step_env(ctx.env_id)
     n = int(np.prod(env.action_space.shape))
     rng = ctx.rng("search", repr(tilt))
-    ckpt_path = ctx.out_dir / "checkpoint.pkl"
+    ckpt_path = ctx.out_dir / "checkpoint.npz"
     state = load_checkpoint(ckpt_path) if ctx.resume else None
     schedule = ctx.curve_schedule(budget, start=False)
+    es: Any = None
     if state is None:
-        state = {"episodes": 0, "curve": [], "best": (math.inf, np.zeros(n)), "history": []}
+        state = {"episodes": 0, "steps": 0, "curve": [], "best": (math.inf, np.zeros(n)),
+                 "history": [], "rng": rng}
         if kind == "cmaes":
-            import cma
-
-            # CMA-ES samples through our generator: no global RNG is seeded or used
-            opts = {"popsize": int(knobs.get("popsize", 8)), "bounds": [-1.0, 1.0],
-                    "seed": math.nan, "verbose": -9, "randn": _Randn(rng)}
-            state["es"] = cma.CMAEvolutionStrategy(np.zeros(n), float(knobs.get("sigma0", 0.2)),
-                                                   opts)
+            # what a resume replays the ES from (see _replay_cmaes)
+            state["rng_init"] = copy.deepcopy(rng)
+            state["generations"] = []
+            es = _new_cmaes(n, knobs, rng)
         else:
             state["theta"] = np.zeros(n)
             state["sigma"] = float(knobs.get("sigma", 0.2))
-        state["rng"] = rng
-    rng = state["rng"]  # one pickle: the CMA sampler's generator is this same object
-    state.setdefault("steps", 0)
+    elif kind == "cmaes":
+        es = _replay_cmaes(ckpt_path, state, n, knobs)
+    rng = state["rng"]  # one generator: the CMA sampler draws from it too
     logger = make_logger(ctx.out_dir)
     t0 = time.perf_counter()
     with tqdm(total=budget, initial=state["episodes"], disable=not ctx.progress,
@@ -144,9 +160,9 @@ def _run_search(ctx: RunContext, kind: str) -> TrainOutput:
         while state["episodes"] < budget:
             left = budget - state["episodes"]
             if kind == "cmaes":
-                es = state["es"]
                 xs = es.ask()
                 xs = xs[:left] if len(xs) > left else xs
+                samples = np.array(xs, dtype=np.float64)  # as asked, before tell()
                 costs = []
                 for x in xs:
                     c, info = _rollout_cost(env, np.asarray(x), tilt, int(rng.integers(2**31)))
@@ -155,6 +171,7 @@ def _run_search(ctx: RunContext, kind: str) -> TrainOutput:
                     bar.update(1)
                 if len(xs) == es.popsize:
                     es.tell(xs, costs)
+                state["generations"].append({"samples": samples, "costs": list(costs)})
                 mean = np.asarray(es.mean, dtype=np.float64)
                 pop = [np.asarray(x) for x in xs]
             else:
@@ -194,7 +211,7 @@ def _run_search(ctx: RunContext, kind: str) -> TrainOutput:
             save_checkpoint(ckpt_path, state)
     env.close()
     logger.close()
-    mean = np.asarray(state["es"].mean if kind == "cmaes" else state["theta"])
+    mean = np.asarray(es.mean if kind == "cmaes" else state["theta"])
     np.save(ctx.out_dir / "weights.npy", np.clip(mean, -1.0, 1.0))
     return TrainOutput(factory=_factory(mean), env_id=STEP_ENV, episodes=state["episodes"],
                        steps=state["steps"], curve=state["curve"],

@@ -112,9 +112,11 @@ residual_sac:
   gradient_steps: 1
   gamma: 0.99
   tau: 0.005
-  policy_kwargs: {net_arch: [64, 64], log_std_init: -3.0}
+  policy_kwargs: {net_arch: [64, 64]}  # no log_std_init: SB3's SAC uses it only with gSDE
   method:
     alpha: 0.2              # residual scale [action units per unit residual]
+    action_log_std_init: -3.0  # log std of the combined action's initial noise [log action
+                               # units]: ppo_pmnn's log_std_init, so both start as quiet
     prefill_episodes: 2     # PMNN rollouts put in the replay buffer before training
 
 pi2_retrain:

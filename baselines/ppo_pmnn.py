@@ -25,7 +25,7 @@ from .config import sb3_kwargs
 from .pmnn import PMNNHead, load_pmnns
 from .sb3_run import run_sb3, save_sb3, tb_dir
 
-__all__ = ["ActorWarmup", "PMNNActorCriticPolicy", "train_ppo_pmnn"]
+__all__ = ["ActorWarmup", "PMNNActorCriticPolicy", "build_ppo_pmnn", "train_ppo_pmnn"]
 
 
 class PMNNActorCriticPolicy(ActorCriticPolicy):
@@ -118,6 +118,36 @@ class _FineTunedFactory:
         return self.model.policy.to_coupling_policy(env)
 
 
+def build_ppo_pmnn(env: Any, hp: dict[str, Any], bundle: str | Path, *, seed: int,
+                   tensorboard_log: str | None = None) -> Any:
+    """A new PPO model whose actor mean is the PMNN of ``bundle``.
+
+    Parameters
+    ----------
+    env : gymnasium.Env
+        A step-wise scraping env (its scales go to the PMNN head).
+    hp : dict
+        The ``ppo_pmnn`` hyperparameters.
+    bundle : path-like
+        The ``CouplingPolicy`` bundle.
+    seed : int
+    tensorboard_log : str, optional
+
+    Returns
+    -------
+    stable_baselines3.PPO
+    """
+    from stable_baselines3 import PPO
+
+    base = env.unwrapped
+    kwargs = sb3_kwargs(hp)
+    pk = dict(kwargs.pop("policy_kwargs", {}))
+    pk.update(bundle=str(bundle), tactile_scale=base.tactile_scale,
+              orientation_scale=base.orientation_scale)
+    return PPO(PMNNActorCriticPolicy, env, policy_kwargs=pk, seed=int(seed), device="cpu",
+               tensorboard_log=tensorboard_log, verbose=0, **kwargs)
+
+
 def train_ppo_pmnn(ctx: RunContext) -> TrainOutput:
     """PPO fine-tuning of the demo PMNN at ``ctx.tilt_deg``; writes ``OUT/bundle``.
 
@@ -126,22 +156,14 @@ def train_ppo_pmnn(ctx: RunContext) -> TrainOutput:
     TrainOutput
         Its factory is ``feedback_models.closed_loop.bundle_factory(OUT/bundle)``.
     """
-    from stable_baselines3 import PPO
-
     if ctx.tilt_deg is None:
         raise ValueError("ppo_pmnn fine-tunes at one tilt; tilt_deg=None")
     bundle = ctx.require_pmnn()
     env = make_step_env(ctx.env_id, tilt_deg=ctx.tilt_deg)
-    base = env.unwrapped
-    kwargs = sb3_kwargs(ctx.hp)
-    pk = dict(kwargs.pop("policy_kwargs", {}))
-    pk.update(bundle=str(bundle), tactile_scale=base.tactile_scale,
-              orientation_scale=base.orientation_scale)
     warm = int(ctx.hp.get("method", {}).get("critic_warmup_rollouts", 0))
 
     def build(e: Any) -> Any:
-        return PPO(PMNNActorCriticPolicy, e, policy_kwargs=pk, seed=int(ctx.seed),
-                   device="cpu", tensorboard_log=tb_dir(ctx), verbose=0, **kwargs)
+        return build_ppo_pmnn(e, ctx.hp, bundle, seed=ctx.seed, tensorboard_log=tb_dir(ctx))
 
     model, state = run_sb3(
         ctx, algo="ppo", env=env, build=build, curve_factory=_FineTunedFactory,

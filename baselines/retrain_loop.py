@@ -162,7 +162,7 @@ def train_pi2_retrain(ctx: RunContext) -> TrainOutput:
     iterations = max(1, min(int(knobs.get("iterations", 4)), budget // per_iter))
     sigma, kl = float(knobs.get("sigma", 0.1)), float(knobs.get("kl_bound", 1.0))
     env = make_step_env(ctx.env_id, tilt_deg=tilt)
-    ckpt = ctx.out_dir / "checkpoint.pkl"
+    ckpt = ctx.out_dir / "checkpoint.npz"  # arrays, JSON, generator state: no pickle
     state = load_checkpoint(ckpt) if ctx.resume else None
     if state is None:
         state = {"iteration": 0, "episodes": 0, "steps": 0, "bundle": str(bundle0),

@@ -1,18 +1,141 @@
-"""One run: train a method (``RunContext``) and evaluate it with ``asm_envs.evaluation``."""
+"""One run: train a method (``RunContext``) and evaluate it with ``asm_envs.evaluation``.
+
+A finished run is recorded as JSON (:func:`save_run`, :func:`load_run`): its counts,
+curve, extras and its policy factory as a kind and the factory's fields, so a finished
+run is re-evaluated without unpickling anything.
+"""
 
 from __future__ import annotations
 
+import dataclasses
+import os
 import time
 from pathlib import Path
 from typing import Any
 
+from asm_envs.atomic import atomic_write_json
+from asm_envs.errors import DataError
 from asm_envs.evaluation import evaluate
+from asm_envs.safe_io import read_json_file
 
-from .common import RunContext, TrainOutput, eval_seeds_for, set_torch_threads
+from .common import RunContext, SB3Factory, TrainOutput, eval_seeds_for, set_torch_threads
 from .config import load_hyperparams, merge
 from .registry import get_method
 
-__all__ = ["evaluate_output", "make_context", "train_and_evaluate"]
+__all__ = ["RUN_FORMAT", "evaluate_output", "factory_from_json", "factory_to_json",
+           "load_run", "make_context", "save_run", "train_and_evaluate"]
+
+#: ``format`` of a run record (``run.json``); ``version`` is :data:`RUN_VERSION`.
+RUN_FORMAT = "baselines-run"
+RUN_VERSION = 1
+
+
+def _factory_classes() -> dict[str, type]:
+    """Every factory a method returns, by the kind recorded in a run record."""
+    from feedback_models.closed_loop import BundleFactory
+
+    from .episodic import KernelWeightsFactory
+    from .residual_sac import ResidualFactory
+
+    return {"sb3": SB3Factory, "residual_sac": ResidualFactory,
+            "kernel_weights": KernelWeightsFactory, "bundle": BundleFactory}
+
+
+def factory_to_json(factory: Any) -> dict[str, Any]:
+    """A method's policy factory as ``{"kind": ..., field: value, ...}``.
+
+    Raises
+    ------
+    asm_envs.errors.ConfigError
+        If it is not one of the factories the methods return.
+    """
+    from asm_envs._checks import fail
+
+    for kind, cls in _factory_classes().items():
+        if type(factory) is cls:
+            fields = {f.name: getattr(factory, f.name) for f in dataclasses.fields(cls)}
+            return {"kind": kind, **{k: list(v) if isinstance(v, tuple) else v
+                                     for k, v in fields.items()}}
+    raise fail("factory", type(factory).__name__, str(tuple(_factory_classes())),
+               problem="cannot be recorded")
+
+
+def factory_from_json(doc: Any, path: str | os.PathLike[str]) -> Any:
+    """The factory :func:`factory_to_json` recorded (fields checked: str, number, list).
+
+    Raises
+    ------
+    DataError
+        Naming ``path`` if the kind is unknown or the fields are not the factory's.
+    """
+    classes = _factory_classes()
+    kind = doc.get("kind") if isinstance(doc, dict) else None
+    if kind not in classes:
+        raise DataError(path, f"is not a factory kind; allowed: {tuple(classes)}",
+                        field="factory.kind", value=kind)
+    cls = classes[kind]
+    names = {f.name for f in dataclasses.fields(cls)}
+    fields = {k: v for k, v in doc.items() if k != "kind"}
+    if set(fields) != names:
+        raise DataError(path, f"has the fields {sorted(fields)}; expected {sorted(names)}",
+                        field="factory")
+    for k, v in fields.items():
+        ok = (isinstance(v, (str, int, float)) and not isinstance(v, bool)) or (
+            isinstance(v, list) and all(isinstance(x, (int, float))
+                                        and not isinstance(x, bool) for x in v))
+        if not ok:
+            raise DataError(path, "is not a string, a number or a list of numbers",
+                            field=f"factory.{k}", value=v)
+    return cls(**{k: tuple(float(x) for x in v) if isinstance(v, list) else v
+                  for k, v in fields.items()})
+
+
+def save_run(path: str | os.PathLike[str], out: TrainOutput, *, method: str, seed: int
+             ) -> None:
+    """Record a finished run as JSON at ``path`` (atomically).
+
+    Parameters
+    ----------
+    path : path-like
+        The record (``OUT/run.json``).
+    out : TrainOutput
+        Its ``extra`` must be JSON-friendly, as :class:`TrainOutput` requires.
+    method : str
+    seed : int
+    """
+    atomic_write_json(path, {"format": RUN_FORMAT, "version": RUN_VERSION, "method": method,
+                             "seed": int(seed), "env_id": out.env_id,
+                             "episodes": int(out.episodes), "steps": int(out.steps),
+                             "curve": out.curve, "extra": out.extra,
+                             "factory": factory_to_json(out.factory)})
+
+
+def load_run(path: str | os.PathLike[str]) -> tuple[dict[str, Any], TrainOutput]:
+    """The record :func:`save_run` wrote, and its :class:`TrainOutput`.
+
+    Read as JSON (:func:`asm_envs.safe_io.read_json_file`); nothing is unpickled. The
+    factory may still load files its run wrote (an SB3 zip through SB3's own ``load``:
+    trusted run directories only).
+
+    Raises
+    ------
+    DataError
+        If ``path`` is not a run record of this version (e.g. one of an older version,
+        whose policy was in a pickle, ``output.pkl``, that is never loaded).
+    """
+    doc = read_json_file(path)
+    if doc.get("format") != RUN_FORMAT or doc.get("version") != RUN_VERSION:
+        raise DataError(path, f"is not a {RUN_FORMAT!r} record of version {RUN_VERSION} "
+                              "(an older run's output.pkl is never loaded: train it again "
+                              "with --fresh)", value=doc.get("format"))
+    for key, kind in (("env_id", str), ("episodes", int), ("steps", int), ("curve", list),
+                      ("extra", dict)):
+        if not isinstance(doc.get(key), kind) or isinstance(doc.get(key), bool):
+            raise DataError(path, f"is not a {kind.__name__}", field=key, value=doc.get(key))
+    out = TrainOutput(factory=factory_from_json(doc.get("factory"), path),
+                      env_id=doc["env_id"], episodes=doc["episodes"], steps=doc["steps"],
+                      curve=doc["curve"], extra=doc["extra"])
+    return doc, out
 
 
 def make_context(method: str, seed: int, out_dir: str | Path, *, hyperparams: str | Path | None

@@ -5,6 +5,12 @@ with the env's fixed episode length), counts episodes, evaluates learning-curve 
 through :mod:`asm_envs.evaluation` at scheduled episode counts, writes a checkpoint
 (model zip, replay buffer, progress) every ``checkpoint_every`` episodes and resumes from
 the last one, logs to TensorBoard and shows a tqdm bar.
+
+The progress file (``checkpoint/progress.npz``) is ours and is read without unpickling
+(:func:`~baselines.common.load_checkpoint`). The model zip and the replay buffer are
+SB3's own files, written and read only by SB3 (``save``/``load``,
+``save_replay_buffer``/``load_replay_buffer``), and SB3 unpickles parts of them: resume
+only from run directories you trust (ones this package wrote).
 """
 
 from __future__ import annotations
@@ -114,6 +120,11 @@ def run_sb3(ctx: RunContext, *, algo: str, env: Any, build: Callable[[Any], Any]
     checkpoint_every : int
         Episodes between checkpoints.
 
+    Notes
+    -----
+    Resuming loads ``OUT/checkpoint/model.zip`` and ``replay_buffer.pkl`` through SB3,
+    which unpickles parts of them: trusted run directories only.
+
     Returns
     -------
     (model, state) : the trained model and ``{"episodes", "steps", "curve", ...}``.
@@ -130,13 +141,13 @@ def run_sb3(ctx: RunContext, *, algo: str, env: Any, build: Callable[[Any], Any]
         total = int(ctx.hp["n_timesteps"])
         budget_episodes = max(1, total // ep_len)
     ckdir = ctx.out_dir / "checkpoint"
-    progress_file = ckdir / "progress.pkl"
+    progress_file = ckdir / "progress.npz"
     state = load_checkpoint(progress_file) if ctx.resume else None
     if state is not None and (ckdir / "model.zip").is_file():
         model = load_sb3(algo, ckdir / "model.zip", env=env)
         buf = ckdir / "replay_buffer.pkl"
         if hasattr(model, "load_replay_buffer") and buf.is_file():
-            model.load_replay_buffer(str(buf))
+            model.load_replay_buffer(str(buf))  # SB3's own pickle: trusted directories only
         reset = False
     else:
         state = {"episodes": 0, "prefill_episodes": 0, "curve": []}

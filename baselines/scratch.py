@@ -9,7 +9,7 @@ from __future__ import annotations
 from typing import Any
 
 from .common import RunContext, SB3Factory, TrainOutput, make_step_env, sb3_class
-from .config import sb3_kwargs
+from .config import check_sac_kwargs, sb3_kwargs
 from .sb3_run import run_sb3, save_sb3, tb_dir
 
 __all__ = ["train_scratch"]
@@ -32,6 +32,8 @@ def train_scratch(ctx: RunContext, algo: str) -> TrainOutput:
     cls = sb3_class(algo)
     env = make_step_env(ctx.env_id, train_range_deg=ctx.train_range_deg)
     kwargs = sb3_kwargs(ctx.hp)
+    if algo == "sac":
+        check_sac_kwargs(ctx.method, kwargs)
 
     def build(e: Any) -> Any:
         return cls(ctx.hp.get("policy", "MlpPolicy"), e, seed=int(ctx.seed), device="cpu",

@@ -17,7 +17,8 @@ the other in this process, each evaluating with --workers processes), process (-
 units at once in spawned processes, the default) or ray (Ray tasks on a local instance
 of --workers CPUs, or on the cluster at --ray-address). The numbers do not depend on the
 backend. A run that raises is reported with its arguments and traceback while the others
-finish (exit status 1; rerun to retry only the failed ones).
+finish (exit status 1; rerun to retry only the failed ones). OUT is locked for the whole
+run: a second benchmark_rl.py on the same OUT fails at once (exit status 2).
 The demo PMNN is --pmnn, or is trained (and cached in --cache) from --dataset, or from a
 dataset collected into the cache when there is none.
 
@@ -103,7 +104,16 @@ def resolve_pmnn(args: argparse.Namespace, preset) -> tuple[Path, Path | None]:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run (or resume) the benchmark with ``--out`` locked; returns the exit status."""
     args = parse_args(argv)
+    from asm_envs.output_lock import run_locked
+    from asm_envs.parallel import JobsFailedError
+
+    return run_locked(args.out, lambda: _run(args), failures={JobsFailedError: 1})
+
+
+def _run(args: argparse.Namespace) -> int:
+    """The work of :func:`main`, with ``args.out`` locked (one writer at a time)."""
     import os
 
     os.environ.setdefault("MUJOCO_GL", "egl")
@@ -125,17 +135,10 @@ def main(argv: list[str] | None = None) -> int:
     pmnn, dataset = (None, args.dataset)
     if any(get_method(m).needs_pmnn for m in methods):
         pmnn, dataset = resolve_pmnn(args, preset)
-    args.out.mkdir(parents=True, exist_ok=True)
-    from asm_envs.parallel import JobsFailedError
-
-    try:
-        docs = run_benchmark(preset, args.out, methods=methods, pmnn=pmnn, dataset=dataset,
-                             workers=args.workers, progress=not args.no_progress,
-                             hyperparams=args.hyperparams, backend=args.backend,
-                             ray_address=args.ray_address)
-    except JobsFailedError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 1
+    docs = run_benchmark(preset, args.out, methods=methods, pmnn=pmnn, dataset=dataset,
+                         workers=args.workers, progress=not args.no_progress,
+                         hyperparams=args.hyperparams, backend=args.backend,
+                         ray_address=args.ray_address)
     reps = args.reps or (200 if preset.name == "smoke" else 2000)
     stats = aggregate(docs, trained=list(preset.trained_tilts),
                       unseen=list(preset.unseen_tilts), reps=reps)

@@ -2,10 +2,16 @@
 """Train (or evaluate) one RL run of a baselines method, resumable from its last checkpoint.
 
 Trains --method with --seed into --out (SB3 methods: SB3's own save/load, checkpoints in
-OUT/checkpoint/; episodic methods and the retraining loop: OUT/checkpoint.pkl after every
-generation / iteration), logs to TensorBoard (OUT/tb), shows a progress bar, then evaluates
-the result with asm_envs.evaluation and writes OUT/result.json. Rerunning the same command
-continues from the last checkpoint. --eval-only re-evaluates a finished run.
+OUT/checkpoint/; episodic methods and the retraining loop: OUT/checkpoint.npz after every
+generation / iteration), logs to TensorBoard (OUT/tb), shows a progress bar, records the
+finished run in OUT/run.json, then evaluates the result with asm_envs.evaluation and
+writes OUT/result.json. Rerunning the same command continues from the last checkpoint.
+--eval-only re-evaluates a finished run. OUT is locked for the whole run: a second
+train_rl.py on the same OUT fails at once (exit status 2).
+
+Our checkpoints and run.json are arrays and JSON, read without unpickling. SB3's model
+files (OUT/model.zip, OUT/checkpoint/model.zip and replay_buffer.pkl) are read only by
+SB3, which unpickles parts of them: resume or evaluate only run directories you trust.
 
 Examples
 --------
@@ -71,35 +77,44 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Train and evaluate one run with ``--out`` locked; returns the exit status."""
     args = parse_args(argv)
+    from asm_envs.errors import DataError
+    from asm_envs.output_lock import run_locked
+
+    # a checkpoint or record that cannot be trusted is an error message, not a traceback
+    return run_locked(args.out, lambda: _run(args), failures={DataError: 1})
+
+
+def _run(args: argparse.Namespace) -> int:
+    """The work of :func:`main`, with ``args.out`` locked (one writer at a time)."""
     import os
-    import pickle
 
     os.environ.setdefault("MUJOCO_GL", "egl")
-    from asm_envs.atomic import atomic_path, atomic_write_json
+    from asm_envs.atomic import atomic_write_json
+    from asm_envs.errors import DataError
     from baselines.common import eval_seeds_for, set_torch_threads
     from baselines.config import TRAINED, UNSEEN
     from baselines.registry import get_method
-    from baselines.runner import evaluate_output, make_context
+    from baselines.runner import evaluate_output, load_run, make_context, save_run
 
     set_torch_threads(1)
     tilts = args.eval_tilts or ([args.tilt] if args.tilt is not None else [*TRAINED, *UNSEEN])
-    ctx = make_context(args.method, args.seed, args.out, hyperparams=args.hyperparams,
-                       episodes=args.episodes, tilt_deg=args.tilt,
-                       curve_tilts=tuple(tilts), curve_seeds=eval_seeds_for(args.seed, 1),
-                       curve_points=args.curve_points, pmnn_bundle=args.pmnn,
-                       dataset=args.dataset, progress=not args.no_progress,
-                       resume=not args.fresh)
     if args.eval_only:
-        with (args.out / "output.pkl").open("rb") as fh:
-            out = pickle.load(fh)
+        doc, out = load_run(args.out / "run.json")
+        if doc.get("method") != args.method:
+            raise DataError(args.out / "run.json", f"records a run of another method; "
+                                                   f"--method is {args.method!r}",
+                            field="method", value=doc.get("method"))
     else:
+        ctx = make_context(args.method, args.seed, args.out, hyperparams=args.hyperparams,
+                           episodes=args.episodes, tilt_deg=args.tilt,
+                           curve_tilts=tuple(tilts), curve_seeds=eval_seeds_for(args.seed, 1),
+                           curve_points=args.curve_points, pmnn_bundle=args.pmnn,
+                           dataset=args.dataset, progress=not args.no_progress,
+                           resume=not args.fresh)
         out = get_method(args.method).train(ctx)
-        with atomic_path(args.out / "output.pkl", suffix=".pkl") as tmp:
-            tmp.write_bytes(pickle.dumps(out))
-        atomic_write_json(args.out / "run.json", {"method": args.method, "seed": args.seed,
-                                                   "episodes": out.episodes,
-                                                   "steps": out.steps, "curve": out.curve})
+        save_run(args.out / "run.json", out, method=args.method, seed=args.seed)
     records = evaluate_output(out, args.method, tilts, eval_seeds_for(args.seed, args.eval_seeds),
                               workers=args.workers, progress=not args.no_progress)
     atomic_write_json(args.out / "result.json", {"method": args.method, "seed": args.seed,

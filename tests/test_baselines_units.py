@@ -137,6 +137,84 @@ def test_residual_is_zero_at_initialisation(bundle, observations):
     raw.close()
 
 
+#: Actions drawn per observation by the initial-noise test: with ~20 observations the
+#: measured std is within about 1 / sqrt(2 * 2000 * 20) = 0.1 % of the true one.
+NOISE_SAMPLES = 2000
+#: Residual SAC's initial action std may differ from PPO-PMNN's by this fraction. The two
+#: are equal by construction up to sampling error and clipping at +-1 (none here); the
+#: old initialisation (SAC's log_std layer at PyTorch's default) was ~2.4 times noisier.
+NOISE_RTOL = 0.05
+
+
+def _sampled_std(actions: np.ndarray, n_obs: int) -> float:
+    """Mean over observations of the std of the actions sampled at each one."""
+    return float(np.asarray(actions).reshape(NOISE_SAMPLES, n_obs).std(axis=0, ddof=1).mean())
+
+
+def _residual_std(model, base_actions: np.ndarray, obs: np.ndarray, alpha: float) -> float:
+    """Std of the combined action ``clip(base + alpha * residual)`` the env would receive."""
+    from baselines.residual_sac import combine
+
+    res, _ = model.predict(np.tile(obs, (NOISE_SAMPLES, 1)), deterministic=False)
+    a = combine(base_actions[None], np.asarray(res).reshape(NOISE_SAMPLES, len(obs), 1),
+                alpha)
+    return _sampled_std(a, len(obs))
+
+
+def test_residual_sac_starts_as_quiet_as_ppo_pmnn(bundle, observations):
+    """Measured on the env's observations: actions sampled from both initial policies,
+    built from the real hyperparameter file, have the same std about their mean."""
+    import math
+
+    import gymnasium as gym
+    from stable_baselines3 import SAC
+
+    from baselines.config import load_hyperparams, sb3_kwargs
+    from baselines.ppo_pmnn import build_ppo_pmnn
+    from baselines.residual_sac import ResidualWrapper, build_residual_sac, zero_residual
+    from feedback_models.policy import CouplingPolicy
+
+    obs = observations[::3]
+    env = gym.make("asm_envs/TiltBoardScraping-v0")
+    ppo = build_ppo_pmnn(env, load_hyperparams("ppo_pmnn"), bundle, seed=0)
+    acts, _ = ppo.predict(np.tile(obs, (NOISE_SAMPLES, 1)), deterministic=False)
+    ppo_std = _sampled_std(acts, len(obs))
+    assert ppo_std == pytest.approx(math.exp(-3.0), rel=NOISE_RTOL)  # its log_std_init
+
+    hp = load_hyperparams("residual_sac")
+    alpha = float(hp["method"]["alpha"])
+    renv = ResidualWrapper(env, CouplingPolicy.load(bundle, env), alpha)
+    base = np.stack([renv.base(o) for o in obs])
+    assert np.abs(base).max() + 5 * ppo_std < 1.0  # no clipping: the stds compare as such
+    sac_std = _residual_std(build_residual_sac(renv, hp, seed=0), base, obs, alpha)
+    assert sac_std == pytest.approx(ppo_std, rel=NOISE_RTOL)
+
+    # the old initialisation fails this test: log_std_init reached SAC, which ignores it
+    kwargs = sb3_kwargs(hp)
+    kwargs["policy_kwargs"] = {**kwargs["policy_kwargs"], "log_std_init": -3.0}
+    old = SAC(hp["policy"], renv, seed=0, device="cpu", **kwargs)
+    zero_residual(old)
+    old_std = _residual_std(old, base, obs, alpha)
+    assert old_std > (1 + 10 * NOISE_RTOL) * ppo_std
+    env.close()
+
+
+def test_an_ignored_sac_log_std_init_is_an_error(bundle):
+    import gymnasium as gym
+
+    from asm_envs.errors import ConfigError
+    from baselines.config import load_hyperparams, merge
+    from baselines.residual_sac import ResidualWrapper, build_residual_sac
+    from feedback_models.policy import CouplingPolicy
+
+    env = gym.make("asm_envs/TiltBoardScraping-v0")
+    renv = ResidualWrapper(env, CouplingPolicy.load(bundle, env), 0.2)
+    hp = merge(load_hyperparams("residual_sac"), {"policy_kwargs": {"log_std_init": -3.0}})
+    with pytest.raises(ConfigError, match=r"log_std_init=-3\.0 has no effect.*use_sde"):
+        build_residual_sac(renv, hp, seed=0)
+    env.close()
+
+
 def test_kernel_weights_policy_matches_the_episodic_env():
     import gymnasium as gym
 
@@ -144,13 +222,18 @@ def test_kernel_weights_policy_matches_the_episodic_env():
     from asm_envs.evaluation import rollout_policy
     from baselines.episodic import KernelWeightsPolicy
 
-    w = np.random.default_rng(3).uniform(-0.3, 0.3, 50)
+    # float32: the episodic env's action dtype, and what the searches hand both envs
+    w = np.random.default_rng(3).uniform(-0.3, 0.3, 50).astype(np.float32)
     epi = gym.make("asm_envs/TiltBoardScrapingEpisodic-v0")
     epi.reset(seed=5, options={"roll_deg": 7.5})
-    _, _, _, _, info = epi.step(w.astype(np.float32))
+    _, _, _, _, info = epi.step(w)
     env = gym.make("asm_envs/TiltBoardScraping-v0")
     rec = rollout_policy(env, KernelWeightsPolicy(w, env), tilt_deg=7.5, seed=5)
-    assert rec.paint_removed == pytest.approx(info["paint_removed"], abs=1e-3)
+    # one class computes the actions in both envs, from the observation's phase, so the
+    # episodes are the same bits on any machine (issue 20), not only close
+    assert rec.paint_removed == info["paint_removed"]
+    assert rec.episode_return == info["episode_return"]
+    assert rec.steps == info["episode_length"]
     env.close()
     epi.close()
 
