@@ -16,6 +16,11 @@ The torch-trained networks (PMNN, FFNN and the autoencoder) share one
 families (``pmnn_100``, ``ffnn``, ...; :func:`make_model`), and
 :mod:`feedback_models.bench` runs the paper's leave-one-demo-out benchmark over them.
 
+Model files: :mod:`feedback_models.io` is the file format (plain dicts of tensors);
+:meth:`FeedbackModel.save` and the classmethod :meth:`FeedbackModel.load` (or
+:func:`save_model` / :func:`load_model`) convert a model to and from it, finding the
+class by the ``family`` id each family class registers when it is defined.
+
 :class:`CouplingPolicy` turns fitted models (one per coupled primitive) into a policy of
 ``asm_envs/TiltBoardScraping-v0``.
 
@@ -26,14 +31,15 @@ from __future__ import annotations
 
 from .data import EvalRecord, Normalizer, SupervisedSet, TrainingHistory
 from .ffnn import FFNN
-from .io import FORMAT_VERSION, load_model, save_model
+from .io import FORMAT_VERSION
 from .metrics import mean_nmse, nmse
-from .model import FeedbackModel, Monitor, TorchFeedbackModel
+from .model import FeedbackModel, Monitor, load_model, save_model
 from .phase import PhaseKernelLayer, default_kernels, phase_kernels, phase_kernels_np
 from .pmnn import PMNN
 from .policy import CouplingPolicy
 from .rbf import PCARBF, AutoencoderRBF, fit_pca
 from .registry import FAMILIES, FAMILY_IDS, Family, make_model
+from .torch_model import TorchFeedbackModel
 from .training import TrainingConfig
 
 __all__ = [

@@ -20,7 +20,7 @@ import torch
 
 from asm_envs._checks import check_layers
 
-from .model import TorchFeedbackModel
+from .torch_model import TorchFeedbackModel, hidden_one
 from .training import TrainingConfig
 
 __all__ = ["FFNN"]
@@ -84,11 +84,7 @@ class FFNN(TorchFeedbackModel):
                      gen: torch.Generator) -> dict[str, torch.Tensor]:
         M = n_out
         params: dict[str, torch.Tensor] = {}
-        prev = n_in
-        for i, width in enumerate(self.hidden):
-            params[f"W{i}"] = self._uniform((M, width, prev), prev, gen)
-            params[f"b{i}"] = self._uniform((M, width), prev, gen)
-            prev = width
+        prev = self._init_hidden(params, n_in, M, gen)
         params["w"] = self._uniform((M, prev), prev, gen)
         params["b"] = self._uniform((M,), prev, gen)
         return params
@@ -97,33 +93,21 @@ class FFNN(TorchFeedbackModel):
                  phase: torch.Tensor, gen: torch.Generator | None) -> torch.Tensor:
         # ``phase`` is empty: p and u enter, if at all, as input columns of x.
         dt = params["w"].dtype
-        h = x.to(dt)  # (n, D), shared by all M networks
-        last = len(self.hidden) - 1
-        for i in range(len(self.hidden)):
-            W, b = params[f"W{i}"], params[f"b{i}"]
-            # (n, D) @ (M, D, H) broadcasts to (M, n, H); later (M, n, K) @ (M, K, H).
-            h = torch.tanh(torch.matmul(h, W.transpose(1, 2)) + b[:, None, :])
-            if i < last:
-                h = self._dropout(h, gen)
+        # No dropout on the last hidden layer, which stands in for PMNN's phase layer.
+        h = self._hidden(params, x.to(dt), gen, drop_last=False)
         return ((h * params["w"][:, None, :]).sum(dim=-1) + params["b"][:, None]).T  # (n, M)
 
     def _build_fast(self) -> dict[str, Any]:
         nz = self._require_fitted()
         P = {k: v.detach().double().numpy().copy()
              for k, v in self._fitted(self._params).items()}
-        layers = [[P[f"W{i}"], P[f"b{i}"]] for i in range(len(self.hidden))]
-        W = layers[0][0] / nz.x_std  # fold the input normalisation into layer 0
-        layers[0] = [W, layers[0][1] - W @ nz.x_mean]
         return {
-            "layers": [(np.ascontiguousarray(W), np.ascontiguousarray(b)) for W, b in layers],
+            "layers": self._fast_hidden(P),  # the input normalisation folded into layer 0
             "w": P["w"] * nz.c_scale[:, None],  # fold the output de-normalisation
             "b": P["b"] * nz.c_scale + nz.c_offset,
         }
 
     def _predict_one_fast(self, fast: dict[str, Any], x: np.ndarray, p: float,
                           u: float) -> np.ndarray:
-        h = np.concatenate([x, (p, u)]) if self.phase_inputs else x
-        for i, (W, b) in enumerate(fast["layers"]):
-            z = W @ h if i == 0 else (W @ h[:, :, None])[:, :, 0]
-            h = np.tanh(z + b)
+        h = hidden_one(fast["layers"], np.concatenate([x, (p, u)]) if self.phase_inputs else x)
         return np.einsum("mk,mk->m", fast["w"], h) + fast["b"]

@@ -1,4 +1,12 @@
-"""Versioned, atomic save/load of feedback models.
+"""The model file format: versioned, atomic writes and checked reads of a plain payload.
+
+This module is the file-format layer under the model classes: it writes and reads a
+*plain dict* of tensors and containers and knows nothing of the families.
+:meth:`FeedbackModel.save <feedback_models.model.FeedbackModel.save>` builds the
+payload from a fitted model, and the classmethod :meth:`FeedbackModel.load
+<feedback_models.model.FeedbackModel.load>` looks the recorded family up among the
+classes (each family class registers itself under its ``family`` id) and rebuilds
+the model from the checked payload.
 
 File format (``FORMAT_VERSION = 2``): one ``torch.save`` of a plain dict::
 
@@ -34,6 +42,7 @@ import hashlib
 import json
 import os
 import warnings
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -44,10 +53,9 @@ from asm_envs.atomic import atomic_path
 from asm_envs.errors import DataError
 from asm_envs.safe_io import array_sha256, check_zip_sizes
 
-from .data import Normalizer, TrainingHistory
-from .model import FeedbackModel
-
-__all__ = ["FORMAT_NAME", "FORMAT_VERSION", "SUPPORTED_VERSIONS", "load_model", "save_model"]
+__all__ = ["FORMAT_NAME", "FORMAT_VERSION", "MAX_INPUTS", "MAX_OUTPUTS", "SUPPORTED_VERSIONS",
+           "check_finite_tensors", "config_from_file", "model_dims", "read_model_file",
+           "write_model_file"]
 
 FORMAT_NAME = "asm_envs.feedback_models"
 FORMAT_VERSION = 2
@@ -79,7 +87,8 @@ def _signature(payload: dict[str, Any]) -> tuple[dict[str, str], str]:
     return sums, hashlib.sha256(text.encode()).hexdigest()
 
 
-def _plain_config(config: dict[str, Any]) -> dict[str, Any]:
+def _plain_config(config: Mapping[str, Any]) -> dict[str, Any]:
+    """A model config with arrays as float64 tensors and numpy scalars as Python ones."""
     out: dict[str, Any] = {}
     for k, v in config.items():
         if isinstance(v, np.ndarray):
@@ -91,68 +100,53 @@ def _plain_config(config: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
-def _config_from_file(config: dict[str, Any]) -> dict[str, Any]:
+def config_from_file(config: Mapping[str, Any]) -> dict[str, Any]:
+    """The inverse of the writer's config conversion: tensors back to float64 arrays."""
     return {k: (v.numpy().copy() if isinstance(v, torch.Tensor) else v)
             for k, v in config.items()}
 
 
-def save_model(model: FeedbackModel, path: str | os.PathLike[str]) -> None:
-    """Write ``model`` to ``path`` atomically (temp file + ``os.replace``).
+def write_model_file(path: str | os.PathLike[str], content: Mapping[str, Any]) -> None:
+    """Write a model payload to ``path`` atomically (temp file + ``os.replace``).
 
     Parameters
     ----------
-    model : FeedbackModel
-        A fitted model.
     path : str or PathLike
         Destination; its directory is created if missing.
-
-    Raises
-    ------
-    RuntimeError
-        If the model is not fitted.
+    content : mapping
+        ``family``, ``config`` (plain values and arrays; arrays are stored as float64
+        tensors), ``dims``, ``normalizer``, ``state``, ``meta`` and ``history``, as
+        :meth:`FeedbackModel.save <feedback_models.model.FeedbackModel.save>` builds
+        them. The format marker, the version and the checksums are added here.
     """
-    if not model.is_fitted:
-        raise RuntimeError(f"{type(model).__name__}: fit() before save()")
-    path = Path(path)
-    payload = {
-        "format": FORMAT_NAME,
-        "format_version": FORMAT_VERSION,
-        "family": model.family,
-        "config": _plain_config(model.config),
-        "dims": dict(zip(("n_inputs", "n_outputs"), model._dims(), strict=True)),
-        "normalizer": model._require_fitted().to_state(),
-        "state": model._get_state(),
-        "meta": {a: getattr(model, a) for a in model._meta_attrs},
-        "history": None if model.history is None else model.history.as_dict(),
-    }
+    payload: dict[str, Any] = {"format": FORMAT_NAME, "format_version": FORMAT_VERSION}
+    payload.update(content)
+    payload["config"] = _plain_config(content["config"])
     payload["checksums"], payload["header_sha256"] = _signature(payload)
-    with atomic_path(path) as tmp, open(tmp, "wb") as f:
+    with atomic_path(Path(path)) as tmp, open(tmp, "wb") as f:
         torch.save(payload, f)
         f.flush()
         os.fsync(f.fileno())
 
 
-def load_model(path: str | os.PathLike[str],
-               expected: type[FeedbackModel] | None = None) -> FeedbackModel:
-    """Load a model written by :func:`save_model`.
+def read_model_file(path: str | os.PathLike[str]) -> dict[str, Any]:
+    """Read the payload of a model file, checking its container, version and checksums.
 
     Parameters
     ----------
     path : str or PathLike
-    expected : FeedbackModel subclass, optional
-        If given, the file must hold this family.
 
     Returns
     -------
-    FeedbackModel
-        A fitted model of the family recorded in the file.
+    dict
+        The payload (see the module docstring). Its family, tensors and dims are not
+        checked yet: see :func:`check_finite_tensors` and :func:`model_dims`.
 
     Raises
     ------
     DataError
         Naming the file (a ``ValueError``): not a regular file, unreadable / truncated /
-        not a model file, damaged (checksum), unknown format version, unknown or
-        unexpected family, or missing, ill-shaped or non-finite tensors.
+        not a model file, damaged (checksum), unknown format version.
     FileNotFoundError
         If ``path`` does not exist.
 
@@ -161,9 +155,6 @@ def load_model(path: str | os.PathLike[str],
     UserWarning
         For a version-1 file, which has no checksums.
     """
-    # The registry imports every family module, which import this module's caller.
-    from .registry import model_classes
-
     path = Path(path)
     if not os.path.lexists(path):  # a dangling or looping symlink is a DataError below
         raise FileNotFoundError(f"{path}: no such feedback-model file")
@@ -194,53 +185,35 @@ def load_model(path: str | os.PathLike[str],
             raise DataError(path, "does not match the file's config, dims and metadata: the "
                                   "file is damaged", field="header_sha256")
     else:
+        # stacklevel 3: the caller of FeedbackModel.load
         warnings.warn(f"{path}: model file version 1 carries no checksums, so damage cannot "
-                      "be detected; re-save it to upgrade", UserWarning, stacklevel=2)
-    family = payload.get("family")
-    classes = model_classes()
-    if family not in classes:
-        raise DataError(path, f"unknown model family; known: {sorted(classes)}",
-                        field="family", value=family)
-    cls = classes[family]
-    if expected is not None and cls is not expected and not issubclass(cls, expected):
-        raise DataError(path, f"holds family {family!r} ({cls.__name__}), expected "
-                              f"{expected.family!r} ({expected.__name__})", field="family")
+                      "be detected; re-save it to upgrade", UserWarning, stacklevel=3)
+    return payload
+
+
+def check_finite_tensors(path: str | os.PathLike[str], payload: Mapping[str, Any]) -> None:
+    """Raise a :class:`DataError` naming the first floating tensor with a NaN or an inf."""
     tensors: dict[str, torch.Tensor] = {}
-    _skeleton(payload, "", tensors)
+    _skeleton(dict(payload), "", tensors)
     for key, t in tensors.items():
         if t.is_floating_point() and not bool(torch.isfinite(t).all()):
             raise DataError(path, "holds NaN or inf; expected finite values",
                             field=key.lstrip("/"))
-    try:
-        dims = payload["dims"]
-        n_in, n_out = dims["n_inputs"], dims["n_outputs"]
-        for name, v, hi in (("n_inputs", n_in, MAX_INPUTS), ("n_outputs", n_out, MAX_OUTPUTS)):
-            if isinstance(v, bool) or not isinstance(v, int) or not 1 <= v <= hi:
-                raise DataError(path, f"is out of range; allowed integers in [1, {hi}]",
-                                field=f"dims/{name}", value=v)
-        nz = Normalizer.from_state(payload["normalizer"])
-        for name in ("x_std", "c_scale"):
-            a = np.asarray(getattr(nz, name))
-            if not np.all(a > 0):
-                raise DataError(path, "must be > 0 everywhere (a scale)",
-                                field=f"normalizer/{name}", value=float(a.min()))
-        if not nz.u_scale > 0:
-            raise DataError(path, "must be > 0 (a scale)", field="normalizer/u_scale",
-                            value=nz.u_scale)
-        model = cls.from_config(_config_from_file(payload["config"]))
-        model._n_inputs = n_in
-        model._n_outputs = n_out
-        model._normalizer = nz
-        model._set_state(payload["state"])
-        for k, v in payload.get("meta", {}).items():
-            if k in cls._meta_attrs:
-                setattr(model, k, v)
-        hist = payload.get("history")
-        model.history = None if hist is None else TrainingHistory.from_dict(hist)
-        model._fast = model._build_fast()
-    except DataError:
-        raise
-    except (KeyError, TypeError, ValueError, RuntimeError, AttributeError) as exc:
-        raise DataError(path, f"malformed {family!r} model file: {type(exc).__name__}: "
-                              f"{exc}") from None
-    return model
+
+
+def model_dims(path: str | os.PathLike[str], payload: Mapping[str, Any]) -> tuple[int, int]:
+    """``(n_inputs, n_outputs)`` of a payload, each an integer in ``[1, MAX_*]``.
+
+    Raises
+    ------
+    DataError
+        For a value out of range; a missing ``dims`` entry raises ``KeyError`` (the
+        loader reports it as a malformed file).
+    """
+    dims = payload["dims"]
+    n_in, n_out = dims["n_inputs"], dims["n_outputs"]
+    for name, v, hi in (("n_inputs", n_in, MAX_INPUTS), ("n_outputs", n_out, MAX_OUTPUTS)):
+        if isinstance(v, bool) or not isinstance(v, int) or not 1 <= v <= hi:
+            raise DataError(path, f"is out of range; allowed integers in [1, {hi}]",
+                            field=f"dims/{name}", value=v)
+    return n_in, n_out

@@ -1,9 +1,15 @@
-"""The base classes of the feedback-model families: the ``fit / predict / save / load`` API.
+"""The base class of the feedback-model families: the ``fit / predict / save / load`` API.
 
 :class:`FeedbackModel` is the interface every family implements (PMNN, FFNN,
-PCA+RBF, AE+RBF); :class:`TorchFeedbackModel` is the base of the gradient-trained
-families (PMNN, FFNN), trained by :func:`feedback_models.training.train_rmsprop`
-with a :class:`~feedback_models.training.TrainingConfig`.
+PCA+RBF, AE+RBF); :class:`~feedback_models.torch_model.TorchFeedbackModel` is the base
+of the gradient-trained families (PMNN, FFNN), trained by
+:func:`feedback_models.training.train_rmsprop` with a
+:class:`~feedback_models.training.TrainingConfig`.
+
+Each family class registers itself under its ``family`` id when it is defined
+(:meth:`FeedbackModel.__init_subclass__`), and :meth:`FeedbackModel.load` looks the id a
+file records up there; the file format itself, on plain dicts, is
+:mod:`feedback_models.io`.
 
 Training runs in float32 on the CPU; the API takes and returns float64 NumPy
 arrays and inference runs in float64. ``num_threads`` sets
@@ -33,22 +39,24 @@ import numpy as np
 import torch
 
 from asm_envs._checks import check_all_finite, check_finite, check_int, check_shape
+from asm_envs.errors import DataError
 
 from .data import EvalRecord, Normalizer, SupervisedSet, TrainingHistory
-from .metrics import nmse
-from .training import (
-    TRAINING_FIELDS,
-    TrainingConfig,
-    dropout,
-    resolve_training,
-    train_rmsprop,
-    uniform_init,
+from .io import (
+    check_finite_tensors,
+    config_from_file,
+    model_dims,
+    read_model_file,
+    write_model_file,
 )
+from .metrics import nmse
+from .training import TRAINING_FIELDS, TrainingConfig
 
 __all__ = [
     "FeedbackModel",
     "Monitor",
-    "TorchFeedbackModel",
+    "load_model",
+    "save_model",
     "thread_scope",
 ]
 
@@ -94,7 +102,10 @@ class FeedbackModel(abc.ABC):
     Subclasses set ``family`` (the id stored in saved files), ``center_output``
     and, if they train a network, ``default_training``, and implement ``_fit``,
     ``_predict_raw``, ``_build_fast``, ``_predict_one_fast``, ``_get_state`` and
-    ``_set_state``. Which id maps to which class is listed once, in
+    ``_set_state``. A class that sets ``family`` in its own body registers itself under
+    that id when it is defined, which is how :meth:`load` finds it; an abstract base
+    (no ``family`` of its own) or a subclass that inherits its parent's is not
+    registered. The benchmark's configurations of the classes are listed in
     :mod:`feedback_models.registry`.
 
     Parameters
@@ -116,6 +127,33 @@ class FeedbackModel(abc.ABC):
     """The family's training knobs when none are given; None if it trains no network."""
     supports_warm_start: ClassVar[bool] = False
     """Whether ``fit(..., warm_start=True)`` can continue from the current weights."""
+    _by_family: ClassVar[dict[str, type[FeedbackModel]]] = {}
+    """Every family class by its ``family`` id (filled by :meth:`__init_subclass__`)."""
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        """Register a class that names its own ``family`` under that id.
+
+        Raises
+        ------
+        TypeError
+            If another class already registered the same id.
+        """
+        super().__init_subclass__(**kwargs)
+        family = cls.__dict__.get("family", "")
+        if not family:
+            return
+        known = FeedbackModel._by_family.get(family)
+        # The same class defined again (a module reload) replaces its old self.
+        if known is not None and (known.__module__, known.__qualname__) != (
+                cls.__module__, cls.__qualname__):
+            raise TypeError(f"family={family!r} of {cls.__qualname__} is already the id of "
+                            f"{known.__module__}.{known.__qualname__}; allowed: a new id")
+        FeedbackModel._by_family[family] = cls
+
+    @staticmethod
+    def family_classes() -> dict[str, type[FeedbackModel]]:
+        """Every registered family class, by the ``family`` id its files record."""
+        return dict(FeedbackModel._by_family)
 
     def __init__(self, config: dict[str, Any], *, seed: int = 0,
                  num_threads: int | None = None) -> None:
@@ -364,27 +402,91 @@ class FeedbackModel(abc.ABC):
         """Inverse of ``_get_state``; called after the normaliser and dims are set."""
 
     def save(self, path: str | os.PathLike[str]) -> None:
-        """Save as one versioned file, atomically; see :mod:`feedback_models.io`."""
-        from .io import save_model
+        """Save as one versioned file, atomically; the format is :mod:`feedback_models.io`'s.
 
-        save_model(self, path)
+        Raises
+        ------
+        RuntimeError
+            If the model is not fitted.
+        """
+        if not self.is_fitted:
+            raise RuntimeError(f"{type(self).__name__}: fit() before save()")
+        write_model_file(path, {
+            "family": self.family,
+            "config": self.config,
+            "dims": dict(zip(("n_inputs", "n_outputs"), self._dims(), strict=True)),
+            "normalizer": self._require_fitted().to_state(),
+            "state": self._get_state(),
+            "meta": {a: getattr(self, a) for a in self._meta_attrs},
+            "history": None if self.history is None else self.history.as_dict(),
+        })
 
     @classmethod
     def load(cls, path: str | os.PathLike[str]) -> FeedbackModel:
         """Load a file written by :meth:`save`.
 
         Called on a family class (``PMNN.load``), the file must hold that
-        family; on ``FeedbackModel.load`` any family is accepted.
+        family; on ``FeedbackModel.load`` any registered family is accepted.
+
+        Returns
+        -------
+        FeedbackModel
+            A fitted model of the family recorded in the file.
 
         Raises
         ------
-        ValueError
-            Naming the file, for an unreadable/truncated file, an unknown
-            format version, or the wrong family.
+        DataError
+            Naming the file (a ``ValueError``): not a regular file, unreadable / truncated /
+            not a model file, damaged (checksum), unknown format version, unknown or
+            unexpected family, or missing, ill-shaped or non-finite tensors.
+        FileNotFoundError
+            If ``path`` does not exist.
         """
-        from .io import load_model
+        payload = read_model_file(path)
+        family = payload.get("family")
+        known = FeedbackModel._by_family
+        if not isinstance(family, str) or family not in known:
+            raise DataError(path, f"unknown model family; known: {sorted(known)}",
+                            field="family", value=family)
+        model_cls = known[family]
+        if cls is not FeedbackModel and model_cls is not cls and not issubclass(model_cls, cls):
+            raise DataError(path, f"holds family {family!r} ({model_cls.__name__}), expected "
+                                  f"{cls.family!r} ({cls.__name__})", field="family")
+        check_finite_tensors(path, payload)
+        try:
+            return model_cls._from_payload(path, payload)
+        except DataError:
+            raise
+        except (KeyError, TypeError, ValueError, RuntimeError, AttributeError) as exc:
+            raise DataError(path, f"malformed {family!r} model file: {type(exc).__name__}: "
+                                  f"{exc}") from None
 
-        return load_model(path, expected=None if cls is FeedbackModel else cls)
+    @classmethod
+    def _from_payload(cls, path: str | os.PathLike[str],
+                      payload: Mapping[str, Any]) -> FeedbackModel:
+        """A fitted model of this class from a checked file payload (see :meth:`load`)."""
+        n_in, n_out = model_dims(path, payload)
+        nz = Normalizer.from_state(payload["normalizer"])
+        for name in ("x_std", "c_scale"):
+            a = np.asarray(getattr(nz, name))
+            if not np.all(a > 0):
+                raise DataError(path, "must be > 0 everywhere (a scale)",
+                                field=f"normalizer/{name}", value=float(a.min()))
+        if not nz.u_scale > 0:
+            raise DataError(path, "must be > 0 (a scale)", field="normalizer/u_scale",
+                            value=nz.u_scale)
+        model = cls.from_config(config_from_file(payload["config"]))
+        model._n_inputs = n_in
+        model._n_outputs = n_out
+        model._normalizer = nz
+        model._set_state(payload["state"])
+        for k, v in payload.get("meta", {}).items():
+            if k in cls._meta_attrs:
+                setattr(model, k, v)
+        hist = payload.get("history")
+        model.history = None if hist is None else TrainingHistory.from_dict(hist)
+        model._fast = model._build_fast()
+        return model
 
     def score(self, data: SupervisedSet) -> np.ndarray:
         """NMSE per output dimension of :meth:`predict` on ``data``, shape (M,)."""
@@ -392,266 +494,13 @@ class FeedbackModel(abc.ABC):
             raise ValueError(f"data: expected a SupervisedSet, got {type(data).__name__}")
         return nmse(self.predict(data.dS, data.p, data.u), data.C)
 
-# ------------------------------------------------------------ torch-trained base
+
+def save_model(model: FeedbackModel, path: str | os.PathLike[str]) -> None:
+    """Write ``model`` to ``path``: :meth:`FeedbackModel.save`."""
+    model.save(path)
 
 
-def _nmse_torch(y: torch.Tensor, t: torch.Tensor, var: np.ndarray) -> np.ndarray:
-    """NMSE per column in normalised space (equals the de-normalised NMSE: affine-invariant)."""
-    mse = ((y.double() - t.double()) ** 2).mean(dim=0).numpy()
-    out = np.empty_like(mse)
-    pos = var > 0
-    out[pos] = mse[pos] / var[pos]
-    out[~pos] = np.where(mse[~pos] == 0.0, 0.0, np.inf)
-    return out
-
-
-class TorchFeedbackModel(FeedbackModel):
-    """Base of the gradient-trained families (PMNN, FFNN).
-
-    Subclasses implement ``_init_params`` (every tensor with a leading M
-    axis, one slice per output network) and a functional ``_forward``.
-
-    Parameters
-    ----------
-    config : dict
-        The subclass's architecture kwargs (see :class:`FeedbackModel`).
-    training : TrainingConfig, optional
-        RMSProp training knobs; default :attr:`default_training`. The
-        validation NMSE of every output dimension drives early stopping and
-        ``patience`` counts evaluations without a new best in any of them.
-    seed, num_threads
-        See :class:`FeedbackModel`.
-    """
-
-    default_training: ClassVar[TrainingConfig | None] = TrainingConfig()
-    supports_warm_start: ClassVar[bool] = True
-
-    def __init__(self, config: dict[str, Any], *, training: TrainingConfig | None,
-                 seed: int, num_threads: int | None) -> None:
-        self.training = resolve_training(training, self.default_training)
-        super().__init__(dict(config, **self.training.as_dict()), seed=seed,
-                         num_threads=num_threads)
-        self._params: dict[str, torch.Tensor] | None = None
-
-    # ------------------------------------------------------------- subclass API
-    @abc.abstractmethod
-    def _init_params(self, n_in: int, n_out: int,
-                     gen: torch.Generator) -> dict[str, torch.Tensor]:
-        """float32 initial parameters, each with leading axis M = n_out."""
-
-    @abc.abstractmethod
-    def _forward(self, params: Mapping[str, torch.Tensor], x: torch.Tensor,
-                 phase: torch.Tensor, gen: torch.Generator | None) -> torch.Tensor:
-        """Normalised output (n, M) from normalised inputs ``x`` (n, D_in) and the
-        phase features ``phase`` of :meth:`_phase` (in the dtype of ``params``).
-
-        ``gen`` is None at inference (no dropout) and the training generator
-        otherwise.
-        """
-
-    def _phase(self, p: torch.Tensor, u_n: torch.Tensor) -> torch.Tensor:
-        """Per-sample phase features, computed once per data set (they do not depend on
-        the weights): G for PMNN (eq. CouplingTermPhaseModulator), none (n, 0) here."""
-        return p.new_zeros((p.shape[0], 0))
-
-    def _net_inputs(self) -> int:
-        """Width of the network input (``D``, or more when extra columns are appended)."""
-        return self._dims()[0]
-
-    def _dropout(self, h: torch.Tensor, gen: torch.Generator | None) -> torch.Tensor:
-        """Inverted dropout at the training rate (:func:`feedback_models.training.dropout`)."""
-        return dropout(h, self.training.dropout, gen)
-
-    @staticmethod
-    def _uniform(shape: tuple[int, ...], fan_in: int, gen: torch.Generator) -> torch.Tensor:
-        """torch.nn.Linear's initial scale (:func:`feedback_models.training.uniform_init`)."""
-        return uniform_init(shape, fan_in, gen)
-
-    # ----------------------------------------------------------------- training
-    def _tensors(self, data: SupervisedSet) -> tuple[torch.Tensor, ...]:
-        nz = self._normalizer
-        assert nz is not None
-        x = nz.norm_x(self._inputs(data.dS, data.p, data.u))
-        f64 = lambda a: torch.from_numpy(np.array(a, dtype=np.float64))  # noqa: E731
-        # Phase features in float64, then float32 like everything the optimiser sees.
-        g = self._phase(f64(data.p), f64(nz.norm_u(data.u))).to(torch.float32).contiguous()
-        return f64(x).to(torch.float32), g, f64(nz.norm_c(data.C)).to(torch.float32)
-
-    def _fit(self, train: SupervisedSet, val: SupervisedSet,
-             monitor: Monitor | None) -> TrainingHistory:
-        return self._train(train, val, monitor, init=None)
-
-    def _fit_warm(self, train: SupervisedSet, val: SupervisedSet,
-                  monitor: Monitor | None) -> TrainingHistory:
-        prev_params, prev_fast = self._get_state(), self._fast
-        self._fast = None
-        try:
-            hist = self._train(train, val, monitor, init=prev_params)
-        except BaseException:
-            self._params, self._fast = prev_params, prev_fast
-            raise
-        self._fast = self._build_fast()
-        return hist
-
-    def _train(self, train: SupervisedSet, val: SupervisedSet, monitor: Monitor | None, *,
-               init: Mapping[str, torch.Tensor] | None) -> TrainingHistory:
-        """The RMSProp fit from ``init`` (a warm start) or from :meth:`_init_params`.
-
-        The generator is seeded with ``self.seed`` either way; a warm start draws
-        no initialisation from it.
-        """
-        gen = torch.Generator().manual_seed(self.seed)
-        xt, gt, yt = self._tensors(train)
-        xv, gv, yv = self._tensors(val)
-        var_t = yt.double().var(dim=0, unbiased=False).numpy()
-        var_v = yv.double().var(dim=0, unbiased=False).numpy()
-        M = train.n_outputs
-        start = init if init is not None else self._init_params(xt.shape[1], M, gen)
-        params = {k: v.detach().to(torch.float32).clone().requires_grad_(True)
-                  for k, v in start.items()}
-        for k, v in params.items():
-            if v.shape[0] != M:
-                raise RuntimeError(f"parameter {k}: leading axis must be M={M}, got {v.shape}")
-        self._params = params
-        hist = TrainingHistory()
-        best = {k: v.detach().clone() for k, v in params.items()}
-        best_val = np.full(M, np.inf)
-        best_step = np.zeros(M, dtype=np.int64)
-        min_delta = self.training.min_delta
-
-        def evaluate(step: int) -> tuple[bool, bool]:
-            nonlocal best_val
-            with torch.no_grad():
-                tr = _nmse_torch(self._forward(params, xt, gt, None), yt, var_t)
-                va = _nmse_torch(self._forward(params, xv, gv, None), yv, var_v)
-            improved = va < best_val - min_delta
-            if improved.any():
-                idx = torch.from_numpy(improved)
-                with torch.no_grad():
-                    for k, v in params.items():
-                        best[k][idx] = v.detach()[idx]
-                best_val = np.where(improved, va, best_val)
-                best_step[improved] = step
-            hist.steps.append(step)
-            hist.train_nmse.append(tr)
-            hist.val_nmse.append(va)
-            stop = monitor is not None and bool(monitor(self, EvalRecord(step, tr, va, improved)))
-            return bool(improved.any()), stop
-
-        def batch_loss(rows: torch.Tensor) -> torch.Tensor:
-            y = self._forward(params, xt[rows], gt[rows], gen)
-            return ((y - yt[rows]) ** 2).mean(dim=0).sum()
-
-        stop_reason = train_rmsprop(params, self.training, n=xt.shape[0], gen=gen,
-                                    batch_loss=batch_loss, evaluate=evaluate)
-        # Restore the best weights (per output network).
-        self._params = {k: v.detach().clone() for k, v in best.items()}
-        hist.best_step = best_step
-        hist.best_val_nmse = best_val
-        hist.stop_reason = stop_reason
-        return hist
-
-    # --------------------------------------------------------------- prediction
-    def _params64(self) -> dict[str, torch.Tensor]:
-        assert self._params is not None
-        return {k: v.detach().to(torch.float64) for k, v in self._params.items()}
-
-    def _predict_raw(self, dS: np.ndarray, p: np.ndarray, u: np.ndarray,
-                     chunk: int = 65536) -> np.ndarray:
-        nz = self._require_fitted()
-        if self._params is None:
-            raise RuntimeError(f"{type(self).__name__}: no weights; call fit() or load()")
-        params = self._params64()
-        # np.array copies: inputs may be read-only views (torch warns on those).
-        x = torch.from_numpy(np.array(nz.norm_x(self._inputs(dS, p, u)), dtype=np.float64))
-        g = self._phase(torch.from_numpy(np.array(p, dtype=np.float64)),
-                        torch.from_numpy(np.array(nz.norm_u(u), dtype=np.float64)))
-        out = []
-        with torch.no_grad():
-            for s in range(0, max(x.shape[0], 1), chunk):
-                out.append(self._forward(params, x[s:s + chunk], g[s:s + chunk], None))
-        y = torch.cat(out).numpy() if out else np.zeros((0, self._dims()[1]))
-        return nz.denorm_c(y)
-
-    # ------------------------------------------------------------- weights API
-    def get_weights(self) -> dict[str, np.ndarray]:
-        """float64 copies of the learned parameters (names and shapes: class docstring).
-
-        Every array has a leading axis M: slice ``[m]`` is output network m.
-        """
-        if self._params is None:
-            raise RuntimeError(f"{type(self).__name__}: call fit() or load() first")
-        return {k: v.detach().double().numpy().copy() for k, v in self._params.items()}
-
-    def set_weights(self, weights: Mapping[str, np.ndarray]) -> None:
-        """Replace the learned parameters (same names and shapes as :meth:`get_weights`).
-
-        Stored as float32, like trained weights; the fast inference cache is
-        rebuilt. Meant for analysis and tests (e.g. random weights).
-        """
-        self._require_fitted()
-        self._set_state({k: torch.as_tensor(np.asarray(v)) for k, v in weights.items()})
-        self._fast = self._build_fast()
-
-    def init_from(self, other: TorchFeedbackModel) -> TorchFeedbackModel:
-        """Take over the weights, normaliser and dimensions of a fitted model.
-
-        For a warm start with other training knobs or another seed:
-        ``PMNN(hidden=..., training=cfg, seed=s).init_from(base)`` followed by
-        ``fit(train, val, warm_start=True)``. ``other`` is left unchanged.
-
-        Parameters
-        ----------
-        other : TorchFeedbackModel
-            A fitted model of the same class and architecture (every
-            :attr:`config` entry except the training knobs, ``seed`` and
-            ``num_threads`` equal).
-
-        Returns
-        -------
-        TorchFeedbackModel
-            ``self``, now fitted (it predicts exactly what ``other`` predicts).
-
-        Raises
-        ------
-        ValueError
-            If ``other`` is of another class or architecture, or unfitted.
-        """
-        if type(other) is not type(self):
-            raise ValueError(f"init_from: got {type(other).__name__}; allowed: "
-                             f"{type(self).__name__}")
-        if not other.is_fitted or other._params is None:
-            raise ValueError("init_from: the source model is not fitted")
-        free = {*TRAINING_FIELDS, "seed", "num_threads"}
-        mine = {k: v for k, v in self._config.items() if k not in free}
-        theirs = {k: v for k, v in other._config.items() if k not in free}
-        differ = sorted(k for k in mine.keys() | theirs.keys()
-                        if k not in mine or k not in theirs
-                        or not np.array_equal(np.asarray(mine[k]), np.asarray(theirs[k])))
-        if differ:
-            raise ValueError(f"init_from: the architectures differ in {differ}")
-        self._n_inputs, self._n_outputs = other._n_inputs, other._n_outputs
-        self._normalizer = other._normalizer
-        self._set_state(other._get_state())
-        self._fast = self._build_fast()
-        self.history = None
-        return self
-
-    # ----------------------------------------------------------------- state
-    def _get_state(self) -> dict[str, torch.Tensor]:
-        assert self._params is not None
-        return {k: v.detach().clone().contiguous() for k, v in self._params.items()}
-
-    def _set_state(self, state: Mapping[str, torch.Tensor]) -> None:
-        ref = self._init_params(self._net_inputs(), self._dims()[1],
-                                torch.Generator().manual_seed(0))
-        params = {}
-        for k, v in ref.items():
-            if k not in state:
-                raise ValueError(f"missing tensor {k!r}")
-            t = state[k]
-            if not isinstance(t, torch.Tensor) or tuple(t.shape) != tuple(v.shape):
-                raise ValueError(f"tensor {k!r}: expected shape {tuple(v.shape)}, got "
-                                 f"{getattr(t, 'shape', type(t).__name__)}")
-            params[k] = t.detach().to(torch.float32).clone()
-        self._params = params
+def load_model(path: str | os.PathLike[str],
+               expected: type[FeedbackModel] | None = None) -> FeedbackModel:
+    """Load a model file of any family, or of ``expected``: :meth:`FeedbackModel.load`."""
+    return (expected or FeedbackModel).load(path)

@@ -25,6 +25,7 @@ __all__ = [
     "default_kernels",
     "phase_kernels",
     "phase_kernels_np",
+    "resolve_kernels",
 ]
 
 
@@ -32,8 +33,8 @@ def default_kernels(n_phase: int) -> tuple[np.ndarray, np.ndarray]:
     """Centres and widths of the DMP's own basis, ``CanonicalSystem(n_basis=n_phase)``.
 
     Imported lazily: ``asm_envs`` must stay importable without torch, and
-    ``feedback_models`` should not pay for the DMP import unless the default
-    kernels are actually needed.
+    ``import feedback_models`` should not pay for the DMP import (scipy.signal and
+    numba, about 2 s cold) unless the default kernels are actually needed.
 
     Parameters
     ----------
@@ -99,6 +100,38 @@ def check_kernels(
     if not (np.all(np.isfinite(h)) and np.all(h > 0)):
         raise ValueError(f"widths: must be finite and > 0, got min {h.min()!r}")
     return c, h
+
+
+def resolve_kernels(
+    centers: np.ndarray | None, widths: np.ndarray | None, n_phase: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """The kernels a model uses: the DMP's own by default, else the given ones, checked.
+
+    The one place that implements "centres and widths: give both or neither" for every
+    phase-modulated model (PMNN, the RBF families, :class:`PhaseKernelLayer`).
+
+    Parameters
+    ----------
+    centers, widths : array_like, shape (n_phase,), or None
+        ``c_i`` and ``h_i``; both None selects :func:`default_kernels`.
+    n_phase : int
+        Number of kernels N.
+
+    Returns
+    -------
+    centers, widths : ndarray, shape (N,)
+        float64 copies.
+
+    Raises
+    ------
+    ValueError
+        If exactly one of them is given, or they fail :func:`check_kernels`.
+    """
+    if centers is None and widths is None:
+        return default_kernels(n_phase)
+    if centers is None or widths is None:
+        raise ValueError("centers, widths: give both or neither")
+    return check_kernels(centers, widths, n_phase=n_phase)
 
 
 def phase_kernels(
@@ -170,12 +203,7 @@ class PhaseKernelLayer(torch.nn.Module):
         n_phase: int = 25,
     ) -> None:
         super().__init__()
-        if centers is None and widths is None:
-            c, h = default_kernels(n_phase)
-        elif centers is None or widths is None:
-            raise ValueError("centers and widths: give both or neither")
-        else:
-            c, h = check_kernels(centers, widths, n_phase=n_phase)
+        c, h = resolve_kernels(centers, widths, n_phase)
         self.register_buffer("centers", torch.from_numpy(c))
         self.register_buffer("widths", torch.from_numpy(h))
 

@@ -25,8 +25,8 @@ import torch
 
 from asm_envs._checks import check_int, check_layers
 
-from .model import TorchFeedbackModel
-from .phase import check_kernels, default_kernels, phase_kernels
+from .phase import phase_kernels, resolve_kernels
+from .torch_model import TorchFeedbackModel, hidden_one
 from .training import TrainingConfig
 
 __all__ = ["PMNN"]
@@ -80,12 +80,7 @@ class PMNN(TorchFeedbackModel):
     ) -> None:
         self.hidden = check_layers("hidden", hidden)
         self.n_phase = check_int("n_phase", n_phase, 1)
-        if centers is None and widths is None:
-            c, h = default_kernels(self.n_phase)
-        elif centers is None or widths is None:
-            raise ValueError("centers, widths: give both or neither")
-        else:
-            c, h = check_kernels(centers, widths, n_phase=self.n_phase)
+        c, h = resolve_kernels(centers, widths, self.n_phase)
         self.centers, self.widths = c, h
         self._c_t = torch.from_numpy(c)
         self._h_t = torch.from_numpy(h)
@@ -99,11 +94,7 @@ class PMNN(TorchFeedbackModel):
                      gen: torch.Generator) -> dict[str, torch.Tensor]:
         M, N = n_out, self.n_phase
         params: dict[str, torch.Tensor] = {}
-        prev = n_in
-        for i, width in enumerate(self.hidden):
-            params[f"W{i}"] = self._uniform((M, width, prev), prev, gen)
-            params[f"b{i}"] = self._uniform((M, width), prev, gen)
-            prev = width
+        prev = self._init_hidden(params, n_in, M, gen)
         params["Wm"] = self._uniform((M, N, prev), prev, gen)
         params["bm"] = self._uniform((M, N), prev, gen)
         params["w"] = self._uniform((M, N), N, gen)
@@ -119,12 +110,7 @@ class PMNN(TorchFeedbackModel):
         x, G = x.to(dt), phase.to(dt)
         # Layout (M, n, features): batched matmuls over the M networks. This is
         # ~20 % faster than einsum at batch 128 (fewer permutes in backward).
-        h = x  # (n, D), shared by all M networks
-        for i in range(len(self.hidden)):
-            W, b = params[f"W{i}"], params[f"b{i}"]
-            # (n, D) @ (M, D, H) broadcasts to (M, n, H); later (M, n, K) @ (M, K, H).
-            h = self._dropout(torch.tanh(torch.matmul(h, W.transpose(1, 2)) + b[:, None, :]),
-                              gen)
+        h = self._hidden(params, x, gen, drop_last=True)
         a = torch.matmul(h, params["Wm"].transpose(1, 2)) + params["bm"][:, None, :]  # (M,n,N)
         m = G * a  # eq. phase_modulation_layer
         return (m * params["w"][:, None, :]).sum(dim=-1).T  # C = w^T m, no output bias; (n, M)
@@ -134,33 +120,21 @@ class PMNN(TorchFeedbackModel):
         nz = self._require_fitted()
         P = {k: v.detach().double().numpy().copy()
              for k, v in self._fitted(self._params).items()}
-        layers = []
-        for i in range(len(self.hidden)):
-            layers.append([P[f"W{i}"], P[f"b{i}"]])
+        # The input normalisation goes into the first affine map: the first hidden layer,
+        # or, without one, the phase-modulated layer (W (x - mu)/s + b = (W/s) x + ...).
+        layers = self._fast_hidden(P)
         Wm, bm = P["Wm"], P["bm"]
-        # Fold the input normalisation into the first affine map:
-        # W (x - mu)/s + b = (W/s) x + (b - (W/s) mu).
-        first = layers[0] if layers else None
-        if first is not None:
-            W = first[0] / nz.x_std
-            first[0], first[1] = W, first[1] - W @ nz.x_mean
-        else:
+        if not layers:
             W = Wm / nz.x_std
             Wm, bm = W, bm - W @ nz.x_mean
         # Fold 1/u_scale and the output scale into w (G is linear in u, C = c_scale * y).
         w = P["w"] * (nz.c_scale / nz.u_scale)[:, None]
-        return {"layers": [(np.ascontiguousarray(W), np.ascontiguousarray(b))
-                           for W, b in layers],
-                "Wm": np.ascontiguousarray(Wm), "bm": bm, "w": w,
+        return {"layers": layers, "Wm": np.ascontiguousarray(Wm), "bm": bm, "w": w,
                 "c": self.centers, "h": self.widths}
 
     def _predict_one_fast(self, fast: dict[str, Any], x: np.ndarray, p: float,
                           u: float) -> np.ndarray:
-        h = x
-        for i, (W, b) in enumerate(fast["layers"]):
-            # First layer: (M,H,D) @ (D,) -> (M,H); later: batched (M,H,K) @ (M,K,1).
-            z = W @ h if i == 0 else (W @ h[:, :, None])[:, :, 0]
-            h = np.tanh(z + b)
+        h = hidden_one(fast["layers"], x)
         if fast["layers"]:
             a = (fast["Wm"] @ h[:, :, None])[:, :, 0] + fast["bm"]
         else:

@@ -42,7 +42,7 @@ from asm_envs._checks import check_finite, check_int, check_layers, fail
 from .data import EvalRecord, SupervisedSet, TrainingHistory
 from .metrics import nmse
 from .model import FeedbackModel, Monitor
-from .phase import check_kernels, default_kernels, phase_kernels_np
+from .phase import phase_kernels_np, resolve_kernels
 from .training import TrainingConfig, dropout, resolve_training, train_rmsprop, uniform_init
 
 __all__ = [
@@ -188,12 +188,7 @@ class _PhaseLinearModel(FeedbackModel):
         self.variance = check_finite("variance", variance, low=0.0, high=1.0, low_open=True)
         self.ridge = _check_ridge(ridge)
         self.n_phase = check_int("n_phase", n_phase, 1)
-        if centers is None and widths is None:
-            c, h = default_kernels(self.n_phase)
-        elif centers is None or widths is None:
-            raise ValueError("centers, widths: give both or neither")
-        else:
-            c, h = check_kernels(centers, widths, n_phase=self.n_phase)
+        c, h = resolve_kernels(centers, widths, self.n_phase)
         self.centers, self.widths = c, h
         super().__init__(dict(config, variance=self.variance, ridge=self.ridge,
                               n_phase=self.n_phase, centers=c, widths=h),

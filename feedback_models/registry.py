@@ -4,9 +4,11 @@
 use (``pmnn_100``, ``ffnn``, ...), each a model class with fixed architecture
 kwargs; :func:`make_model` builds one with a given
 :class:`~feedback_models.training.TrainingConfig` and seed. The model files name
-a *class* (``family`` attribute: ``pmnn``, ``ffnn``, ``pca_rbf``, ``ae_rbf``);
-:func:`model_class` resolves it from the same table, so a class is known to the
-loader exactly when a family uses it. Nothing registers itself on import.
+a *class* (``family`` attribute: ``pmnn``, ``ffnn``, ``pca_rbf``, ``ae_rbf``); each
+class registers itself under that name when it is defined, and the loader
+(:meth:`FeedbackModel.load <feedback_models.model.FeedbackModel.load>`) looks it up
+there (:meth:`FeedbackModel.family_classes`). :func:`model_class` resolves a name
+among the classes this table uses.
 """
 
 from __future__ import annotations

@@ -54,3 +54,39 @@ def test_fallback_path_batch_equals_loop(monkeypatch, fitted_dmps):
     np.testing.assert_allclose(bp.y[0], sp.y, atol=1e-12)
     np.testing.assert_allclose(np.linalg.norm(bq.Q, axis=-1), 1.0, atol=1e-14)
     np.testing.assert_allclose(np.linalg.norm(sq.Q, axis=-1), 1.0, atol=1e-14)
+
+
+def test_each_step_has_one_definition_compiled_or_not():
+    """pos_step / quat_step and their gains: the compiled twin (what the numba kernels
+    call) computes bit for bit what the Python one computes, also on numpy arrays."""
+    rng = np.random.default_rng(4)
+    y, v, g, f = rng.normal(size=(4, 50))
+    kab, kat, it2 = _accel.pos_gains(25.0, 6.25, 2.6)
+    assert (kab, kat, it2) == _accel.pos_gains_py(25.0, 6.25, 2.6)
+    dt = 1 / 300
+    arrays = _accel.pos_step_py(y, v, g, f, kab, kat, it2, dt)
+    for i in range(y.size):
+        one = _accel.pos_step(y[i], v[i], g[i], f[i], kab, kat, it2, dt)
+        assert one == tuple(float(a[i]) for a in arrays)
+    assert _accel.quat_gains(25.0, 6.25, 3.69) == _accel.quat_gains_py(25.0, 6.25, 3.69)
+    q = quat_from_rotvec(rng.normal(size=3) * 0.3)
+    qg = quat_from_rotvec(rng.normal(size=3) * 0.3)
+    args = (*q, *rng.normal(size=3), *qg, *rng.normal(size=3),
+            *_accel.quat_gains_py(25.0, 6.25, 3.69), dt)
+    assert _accel.quat_step(*args) == _accel.quat_step_py(*args)
+
+
+def test_callable_and_array_couplings_take_the_same_steps(fitted_dmps):
+    """The callable-coupling loops (single and batched) and the array paths integrate
+    the same discrete system, through the one pos_step."""
+    dmp, _, dt = fitted_dmps
+    rng = np.random.default_rng(5)
+    C = rng.normal(size=(650, 3)) * 0.05
+    by_array = dmp.rollout(650, dt, coupling=C)
+    by_callable = dmp.rollout(650, dt, coupling=lambda state, phase: C[phase.k])
+    np.testing.assert_allclose(by_callable.y, by_array.y, atol=1e-13)
+    np.testing.assert_allclose(by_callable.ddy, by_array.ddy, atol=1e-9)
+    batched = rollout_batch(dmp, 650, dt, tau=np.full(2, dmp.tau),
+                            coupling=lambda state, phase: np.broadcast_to(C[phase.k], (2, 3)))
+    np.testing.assert_array_equal(batched.y[0], batched.y[1])
+    np.testing.assert_allclose(batched.y[0], by_callable.y, atol=1e-13)

@@ -130,3 +130,13 @@ def test_sensor_trace_any_dimension():
     assert r.y.shape == (T, 38)
     rmse = np.sqrt(np.mean((r.y - traces) ** 2, axis=0))
     assert np.all(rmse < 0.01 * np.ptp(traces, axis=0))
+
+
+def test_fit_is_fit_weights_on_the_forcing_targets():
+    """The shared regression (DMPBase.fit_weights) is what fit runs on its targets."""
+    y, dt = demo()
+    y2 = y[:800] * 0.9
+    fitted = DMP(3).fit([y, y2], dt)
+    by_hand = DMP(3)
+    by_hand.fit_weights([by_hand.forcing_target(y, dt), by_hand.forcing_target(y2, dt)], dt)
+    np.testing.assert_array_equal(by_hand.weights, fitted.weights)

@@ -212,3 +212,44 @@ def test_save_is_atomic(tmp_path, monkeypatch):
 def test_unfitted_model_cannot_be_saved(tmp_path):
     with pytest.raises(RuntimeError, match="fit"):
         FAMILIES["pmnn"]().save(tmp_path / "x.pt")
+
+
+def test_each_family_class_registers_under_its_id(monkeypatch):
+    """The loader's class lookup lives with the classes: a class that names its own
+    ``family`` registers on definition; abstract bases and plain subclasses do not."""
+    assert {k: v.__name__ for k, v in FeedbackModel.family_classes().items()} == {
+        "pmnn": "PMNN", "ffnn": "FFNN", "pca_rbf": "PCARBF", "ae_rbf": "AutoencoderRBF"}
+    monkeypatch.setattr(FeedbackModel, "_by_family", dict(FeedbackModel._by_family))
+
+    class Tweaked(PMNN):  # inherits "pmnn": PMNN files still load as PMNN
+        pass
+
+    assert FeedbackModel.family_classes()["pmnn"] is PMNN
+
+    class Toy(PCARBF):
+        family = "toy_rbf"
+
+    assert FeedbackModel.family_classes()["toy_rbf"] is Toy
+    with pytest.raises(TypeError, match="'pmnn'.*already the id of"):
+        type("Impostor", (PMNN,), {"family": "pmnn"})
+    assert FeedbackModel.family_classes()["pmnn"] is PMNN
+
+
+def test_a_registered_family_round_trips_through_the_generic_loader(tmp_path, monkeypatch):
+    monkeypatch.setattr(FeedbackModel, "_by_family", dict(FeedbackModel._by_family))
+
+    class Toy(PCARBF):
+        family = "toy_rbf"
+
+    rng = np.random.default_rng(0)
+    data = random_set(200, rng, D=5, M=1)
+    model = Toy(centers=C25, widths=H25)
+    model.fit(data, data)
+    model.save(tmp_path / "toy.pt")
+    again = FeedbackModel.load(tmp_path / "toy.pt")
+    assert type(again) is Toy
+    dS, p, u = data.dS[:10], data.p[:10], data.u[:10]
+    np.testing.assert_array_equal(again.predict(dS, p, u), model.predict(dS, p, u))
+    with pytest.raises(DataError, match="holds family 'toy_rbf'.*expected 'ae_rbf'"):
+        AutoencoderRBF.load(tmp_path / "toy.pt")
+    assert type(PCARBF.load(tmp_path / "toy.pt")) is Toy  # a subclass of the expected one

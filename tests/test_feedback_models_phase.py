@@ -11,7 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from feedback_models import PhaseKernelLayer, phase_kernels, phase_kernels_np
-from feedback_models.phase import check_kernels
+from feedback_models.phase import check_kernels, default_kernels, resolve_kernels
 
 C25, H25 = make_kernels(25)
 
@@ -101,3 +101,18 @@ def test_g_equals_dmp_canonical_system_phase_kernels():
     ref = np.asarray(cs.phase_kernels(p, u), dtype=np.float64)
     ours = model.phase_kernels(p, u)
     np.testing.assert_allclose(ours, ref.reshape(ours.shape), rtol=1e-9, atol=1e-12)
+
+
+def test_resolve_kernels_gives_both_or_neither():
+    """The one check every phase-modulated model runs on its centres and widths."""
+    c, h = resolve_kernels(None, None, 25)
+    d = default_kernels(25)
+    np.testing.assert_array_equal(c, d[0])
+    np.testing.assert_array_equal(h, d[1])
+    c, h = resolve_kernels(C25, H25, 25)
+    np.testing.assert_array_equal(c, C25)
+    for half in ((C25, None), (None, H25)):
+        with pytest.raises(ValueError, match="give both or neither"):
+            resolve_kernels(*half, 25)
+    with pytest.raises(ValueError, match="n_phase=24"):
+        resolve_kernels(C25, H25, 24)

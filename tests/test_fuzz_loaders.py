@@ -33,8 +33,7 @@ from asm_envs.calibration.real_trial import load_real_trial as _load_real_trial
 from asm_envs.datasets.hdf5 import load_dataset, write_dataset
 from asm_envs.errors import AsmEnvsError
 from asm_envs.safe_io import array_sha256
-from asm_envs.skills import load_default_skill
-from asm_envs.skills.io import load_skill, save_skill
+from asm_envs.skills import SkillMemory, load_default_skill
 
 N_FLIPS = 40
 TIME_LIMIT_S = 5.0
@@ -229,7 +228,7 @@ def _resaved(good: Path, dst: Path, *, sign: bool = True, **changes: Any) -> Pat
 
 def test_skill_loader(tmp_path):
     good = tmp_path / "good.npz"
-    save_skill(load_default_skill(), good)
+    load_default_skill().save(good)
     t = tmp_path
     with open(t / "object_array.npz", "wb") as f:
         np.savez(f, format=np.array("asm_envs.skill_memory"),
@@ -250,9 +249,9 @@ def test_skill_loader(tmp_path):
         t / "object_array.npz",
         t / "huge_header.npz",
     ]
-    counts = _check_all(tmp_path, load_skill, _skill_print, good, extra)
+    counts = _check_all(tmp_path, SkillMemory.load, _skill_print, good, extra)
     for path in extra:
-        assert _run_case(load_skill, path, "", _skill_print) == "rejected", path.name
+        assert _run_case(SkillMemory.load, path, "", _skill_print) == "rejected", path.name
     assert counts["rejected"] > counts["loaded"]
 
 
@@ -261,7 +260,7 @@ def test_a_crafted_skill_cannot_exhaust_memory_through_the_env(tmp_path):
     import gymnasium as gym
 
     good = tmp_path / "good.npz"
-    save_skill(load_default_skill(), good)
+    load_default_skill().save(good)
     bad = _resaved(good, tmp_path / "x.npz", p3_n_steps=np.array(3 * 10**9))
     t0 = time.monotonic()
     with pytest.raises(AsmEnvsError, match=r"x\.npz: p3_n_steps: is out of range"):

@@ -1,15 +1,26 @@
-"""The import graph of ``asm_envs``: each folder is one floor and imports only run down.
+"""The import graph of the project: floors, no circles, no import hidden in a function.
 
-Every module of the package is parsed (``ast``, nothing is imported) and every import in
-it -- at module level, inside functions, under ``if TYPE_CHECKING:`` -- is checked against
-the floor order below (the one ``docs/architecture.md``, section "Floors", describes).
-A module may import modules of its own floor or of a lower one, never of a higher one,
-and the package never imports the torch side (``feedback_models``, ``baselines``, torch).
+Every module is parsed (``ast``, nothing is imported). Three rules:
+
+* **Floors.** Each folder of ``asm_envs`` is one floor, and every import -- at module
+  level, inside functions, under ``if TYPE_CHECKING:`` -- runs down the order below (the
+  one ``docs/architecture.md``, section "Floors", describes); the package never imports
+  the torch side (``feedback_models``, ``baselines``, torch). The distributions
+  themselves are floors too: ``asm_envs`` < ``feedback_models`` < ``baselines``.
+* **No circle.** Over every module of the three distributions, the graph of all their
+  imports of each other (module level, in functions and type-only ones) has no cycle.
+* **No import hidden in a function.** A module of the two libraries, ``asm_envs`` and
+  ``feedback_models``, imports another project module inside a function only if
+  :data:`LAZY_IMPORTS` lists the pair with its reason; that is how a circle used to be
+  dodged. (Third-party imports in functions -- torch, matplotlib, numba, ray, ... -- are
+  not checked; ``baselines``, the top floor, imports its heavy methods lazily and is
+  held to the circle rule only.)
 """
 
 from __future__ import annotations
 
 import ast
+from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
@@ -172,3 +183,230 @@ def test_top_level_floors_import_only_down():
                     bad.append(f"{path.relative_to(root)}:{line} imports {name}, a higher "
                                f"floor than {top}")
     assert not bad, "\n".join(bad)
+
+
+# ----------------------------------------------------------------- circles and lazy imports
+#: The distributions whose modules may import each other; a module's name is its path.
+PROJECT: tuple[str, ...] = TOP_FLOORS
+#: The libraries held to the no-import-in-a-function rule.
+LIBRARIES: tuple[str, ...] = ("asm_envs", "feedback_models")
+
+#: The allowed imports of a project module inside a function, ``(importer, imported):
+#: reason``. None of them closes a circle (the circle test covers them too); each is lazy
+#: because it is costly or optional and used on one path only.
+LAZY_IMPORTS: dict[tuple[str, str], str] = {
+    ("asm_envs.evaluation", "asm_envs.envs.policies"):
+        "keeps `import asm_envs.evaluation` (worker processes, result records) free of the "
+        "MuJoCo env stack; only the built-in policies need it",
+    ("asm_envs.envs.scraping", "asm_envs.envs.policies"):
+        "the oracle lead-in only; policies imports nothing of the package",
+    ("asm_envs.envs.scraping", "asm_envs.envs.tactile_panel"):
+        "the tactile render panel only, on its first frame",
+    ("asm_envs.envs.scraping", "asm_envs.envs._window"):
+        "render_mode='human' only: it needs glfw and a display",
+    ("feedback_models.phase", "asm_envs.dmp"):
+        "the default phase kernels only: the DMP core pulls in scipy.signal and numba "
+        "(about 2 s cold), which `import feedback_models` does not need otherwise",
+}
+
+
+class ImportSite:
+    """One import statement's project targets: where it is and whether it runs in a function."""
+
+    def __init__(self, targets: list[str], line: int, kind: str) -> None:
+        self.targets = targets
+        self.line = line
+        self.kind = kind  # "module", "function" or "type" (under if TYPE_CHECKING)
+
+
+def _project_modules(root: Path, tops: tuple[str, ...] = PROJECT) -> dict[str, Path]:
+    out = {}
+    for top in tops:
+        for path in sorted((root / top).rglob("*.py")):
+            parts = list(path.relative_to(root).with_suffix("").parts)
+            if parts[-1] == "__init__":
+                parts.pop()
+            out[".".join(parts)] = path
+    return out
+
+
+def _is_type_checking(node: ast.If) -> bool:
+    t = node.test
+    return ((isinstance(t, ast.Name) and t.id == "TYPE_CHECKING")
+            or (isinstance(t, ast.Attribute) and t.attr == "TYPE_CHECKING"))
+
+
+def _known(name: str, modules: dict[str, Path] | set[str]) -> str | None:
+    """The longest prefix of ``name`` that is a known module (``a.b.f`` -> ``a.b``)."""
+    while name and name not in modules:
+        name = name.rpartition(".")[0]
+    return name or None
+
+
+def import_sites(module: str, path: Path, modules: dict[str, Path] | set[str]
+                 ) -> Iterator[ImportSite]:
+    """Every import of ``module`` (at ``path``) that names a module in ``modules``.
+
+    ``from pkg import name`` counts as an import of ``pkg.name`` when that is a module
+    (Python imports the submodule, not the package's attribute), else of ``pkg``.
+    """
+    is_package = path.name == "__init__.py"
+
+    def targets(node: ast.Import | ast.ImportFrom) -> list[str]:
+        if isinstance(node, ast.Import):
+            names = [a.name for a in node.names]
+        else:
+            if node.level:
+                base = module.split(".")
+                if not is_package:
+                    base = base[:-1]
+                base = base[:len(base) - (node.level - 1)]
+                target = ".".join(base + ([node.module] if node.module else []))
+            else:
+                target = node.module or ""
+            subs = [f"{target}.{a.name}" for a in node.names]
+            names = [sub if sub in modules else target for sub in subs]
+        found = {_known(n, modules) for n in names}
+        return sorted(t for t in found if t is not None and t != module)
+
+    def visit(node: ast.AST, kind: str) -> Iterator[ImportSite]:
+        for child in ast.iter_child_nodes(node):
+            k = kind
+            if isinstance(child, ast.FunctionDef | ast.AsyncFunctionDef | ast.Lambda):
+                k = "function"
+            elif isinstance(child, ast.If) and kind == "module" and _is_type_checking(child):
+                k = "type"
+            if isinstance(child, ast.Import | ast.ImportFrom):
+                found = targets(child)
+                if found:
+                    yield ImportSite(found, child.lineno, k)
+            yield from visit(child, k)
+
+    yield from visit(ast.parse(path.read_text(encoding="utf-8"), str(path)), "module")
+
+
+def import_cycles(modules: dict[str, Path]) -> list[list[str]]:
+    """The circles of the import graph (strongly connected components, Tarjan), each as
+    its modules in import order."""
+    graph = {m: sorted({t for site in import_sites(m, p, modules) for t in site.targets})
+             for m, p in modules.items()}
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    on_stack: set[str] = set()
+    cycles: list[list[str]] = []
+
+    def strong(v: str) -> None:
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        on_stack.add(v)
+        for w in graph[v]:
+            if w not in index:
+                strong(w)
+                low[v] = min(low[v], low[w])
+            elif w in on_stack:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            comp = []
+            while True:
+                w = stack.pop()
+                on_stack.discard(w)
+                comp.append(w)
+                if w == v:
+                    break
+            if len(comp) > 1:
+                cycles.append(comp[::-1])
+
+    for v in graph:
+        if v not in index:
+            strong(v)
+    return cycles
+
+
+def lazy_import_violations(importers: dict[str, Path], known: dict[str, Path] | set[str],
+                           allowed: dict[tuple[str, str], str]) -> list[str]:
+    """Imports, inside a function, of a ``known`` module that ``allowed`` does not list."""
+    bad = []
+    for module, path in importers.items():
+        for site in import_sites(module, path, known):
+            if site.kind != "function":
+                continue
+            for target in site.targets:
+                if (module, target) not in allowed:
+                    bad.append(f"{module}:{site.line} imports {target} inside a function; "
+                               "import it at module level (break the circle, if that is why "
+                               "it is here) or list it in LAZY_IMPORTS with its reason")
+    return bad
+
+
+def _root() -> Path:
+    return PACKAGE_DIR.parent
+
+
+def test_the_project_import_graph_has_no_circle():
+    modules = _project_modules(_root())
+    cycles = import_cycles(modules)
+    assert not cycles, "import circles:\n" + "\n".join(" -> ".join(c + c[:1]) for c in cycles)
+
+
+def test_no_library_module_imports_a_project_module_inside_a_function():
+    modules = _project_modules(_root())
+    libraries = {m: p for m, p in modules.items() if m.split(".")[0] in LIBRARIES}
+    bad = lazy_import_violations(libraries, modules, LAZY_IMPORTS)
+    assert not bad, "\n".join(bad)
+
+
+def test_every_listed_lazy_import_still_exists():
+    modules = _project_modules(_root())
+    present = {(m, t) for m, p in modules.items() for site in import_sites(m, p, modules)
+               if site.kind == "function" for t in site.targets}
+    stale = sorted(set(LAZY_IMPORTS) - present)
+    assert not stale, f"LAZY_IMPORTS lists imports that are gone; remove them: {stale}"
+
+
+KNOWN = {"asm_envs.skills.memory", "asm_envs.skills.io", "asm_envs.skills.plan",
+         "asm_envs.dmp", "asm_envs.dmp.batch"}
+
+
+@pytest.mark.parametrize("code, target", [
+    ("def save(self):\n    from asm_envs.skills.io import write_skill_file",
+     "asm_envs.skills.io"),
+    ("def f():\n    from . import plan", "asm_envs.skills.plan"),
+    ("class A:\n    def load(cls):\n        import asm_envs.dmp.batch", "asm_envs.dmp.batch"),
+    ("def f():\n    from asm_envs.dmp import DMP", "asm_envs.dmp"),
+    ("g = lambda: __import__('x')\nh = lambda: [__import__('y')]\n"
+     "def f():\n    def g():\n        from asm_envs.dmp.batch import rollout_batch",
+     "asm_envs.dmp.batch"),
+])
+def test_the_checker_catches_an_import_inside_a_function(tmp_path, code, target):
+    fake = tmp_path / "memory.py"
+    fake.write_text(code + "\n", encoding="utf-8")
+    # the snippet stands in for asm_envs/skills/memory.py
+    importer = {"asm_envs.skills.memory": fake}
+    bad = lazy_import_violations(importer, KNOWN, {})
+    assert len(bad) == 1 and f"imports {target} inside a function" in bad[0], bad
+    assert not lazy_import_violations(importer, KNOWN,
+                                      {("asm_envs.skills.memory", target): "a reason"})
+
+
+def test_module_level_and_third_party_imports_are_not_lazy_ones(tmp_path):
+    fake = tmp_path / "memory.py"
+    fake.write_text("from asm_envs.skills.io import read_skill_file\n"
+                    "def plot():\n    import matplotlib\n    import torch\n",
+                    encoding="utf-8")
+    assert not lazy_import_violations({"asm_envs.skills.memory": fake}, KNOWN, {})
+
+
+def test_the_checker_catches_a_circle_through_a_function(tmp_path):
+    a = tmp_path / "a.py"
+    b = tmp_path / "b.py"
+    a.write_text("from pkg.b import g\n", encoding="utf-8")
+    b.write_text("def g():\n    from pkg.a import f\n", encoding="utf-8")
+    assert import_cycles({"pkg.a": a, "pkg.b": b}) == [["pkg.a", "pkg.b"]]
+    b.write_text("from typing import TYPE_CHECKING\nif TYPE_CHECKING:\n    from pkg import a\n",
+                 encoding="utf-8")
+    init = tmp_path / "__init__.py"
+    init.write_text("", encoding="utf-8")
+    assert import_cycles({"pkg": init, "pkg.a": a, "pkg.b": b}) == [["pkg.a", "pkg.b"]]
+    b.write_text("def g():\n    pass\n", encoding="utf-8")
+    assert import_cycles({"pkg.a": a, "pkg.b": b}) == []

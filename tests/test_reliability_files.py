@@ -23,7 +23,7 @@ from asm_envs.atomic import atomic_write_text, remove_stale_temps
 from asm_envs.datasets.hdf5 import DatasetError, load_dataset, write_dataset
 from asm_envs.errors import AsmEnvsError, DataError, OutputLockedError
 from asm_envs.output_lock import output_lock
-from asm_envs.skills.io import load_skill
+from asm_envs.skills import SkillMemory
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -106,6 +106,8 @@ def test_a_second_writer_fails_at_once_naming_the_holder(held_lock, load_script,
     ("benchmark_models", ["--synthetic", "--quick"]),
     ("soak", ["--episodes", "1"]),
     ("calibrate_tactile", ["--dataset", "missing.h5"]),
+    ("train_rl", ["--method", "cmaes", "--tilt", "12", "--episodes", "1"]),
+    ("benchmark_rl", ["--preset", "smoke", "--methods", "cmaes", "--no-speed"]),
 ])
 def test_every_writing_script_refuses_a_locked_out_dir(held_lock, load_script, capsys,
                                                         script, args):
@@ -244,7 +246,7 @@ def test_empty_and_special_files_are_clear_errors(tmp_path):
     empty = tmp_path / "empty.npz"
     empty.write_bytes(b"")
     with pytest.raises(DataError, match=r"empty\.npz: is not a readable zip archive"):
-        load_skill(empty)
+        SkillMemory.load(empty)
     fifo = tmp_path / "fifo.h5"
     os.mkfifo(fifo)
     with pytest.raises(DatasetError, match=r"fifo\.h5: is a FIFO"):

@@ -167,6 +167,19 @@ def test_save_load_round_trip(fitted, tmp_path):
         assert all(n.endswith(".npy") for n in z.namelist())
 
 
+def test_the_file_layer_reads_plain_arrays(default, tmp_path):
+    """skills.io knows arrays, not skills: what it reads back is to_arrays()."""
+    from asm_envs.skills.io import read_skill_file
+
+    default.save(tmp_path / "s.npz")
+    arrays = read_skill_file(tmp_path / "s.npz")
+    mine = default.to_arrays()
+    assert sorted(arrays) == sorted(mine)
+    for k in mine:
+        np.testing.assert_array_equal(arrays[k], mine[k])
+    assert all(isinstance(a, np.ndarray) for a in arrays.values())
+
+
 def test_digest_changes_with_content(default):
     d0 = default.digest()
     default.primitives[0].pos.weights[0, 0] += 1e-9

@@ -14,7 +14,9 @@ CanonicalSystem
     Phase p(t), u(t) and the shared kernels (:mod:`.canonical`).
 DMP, QuaternionDMP
     Position / sensor-trace and orientation DMPs with fit, rollout,
-    forcing_target and coupling_target.
+    forcing_target and coupling_target (:mod:`.dmp`, :mod:`.quaternion_dmp`); what
+    they share is in :mod:`.base`, their records in :mod:`.records`, the goal
+    system's closed forms in :mod:`.goal`.
 rollout_batch, batch_forcing
     Batched rollouts over a leading batch axis (:mod:`.batch`).
 segment_zero_velocity
@@ -31,10 +33,17 @@ Design choices (details in each module's docstring)
   differences, so extraction inverts a rollout exactly (up to rounding).
 * Goal evolution: discrete closed forms (state independent); g_0 by the
   Nemec & Ude rule, ``g_0 = y_0`` for a start at rest.
+* One step, one definition: :func:`._accel.pos_step` and :func:`._accel.quat_step`
+  (each with a plain-Python twin) are the Euler steps every time-stepped path calls,
+  the skill stepper included.
 * Speed: position rollouts are an IIR filter (scipy.signal.lfilter); the
   quaternion loop runs in Python complex scalars. If numba is importable the
   time loops and the batched basis evaluation use compiled kernels
   (:mod:`._accel`, disable with ``ASM_ENVS_DMP_NUMBA=0``); numba is optional.
+
+Inside the package the modules import only downwards: ``so3``, ``_validate``,
+``_accel``, ``canonical``, ``records``, ``goal``, then ``batch`` (which works on any
+:class:`.batch.BatchDMP`), ``base``, and the two DMP classes on top.
 """
 
 from .batch import batch_forcing, rollout_batch

@@ -1,4 +1,4 @@
-"""Optional numba kernels for the time loops (pure-numpy fallback elsewhere).
+"""The one definition of each DMP step, and the optional numba kernels built on them.
 
 numba is *not* a dependency. When it is importable the rollouts use these
 compiled kernels; set the environment variable ``ASM_ENVS_DMP_NUMBA=0`` to
@@ -6,6 +6,15 @@ force the numpy/Python fallback (the test suite runs both). The kernels
 implement exactly the same discrete equations as the fallback paths (explicit
 Euler, eq. QuatIntegration, shortest-arc log with the same series branches),
 in real arithmetic, so results agree to rounding.
+
+The steps themselves are written once, here: :func:`pos_step` (the position / sensor
+transformation system with explicit Euler) and :func:`quat_step` (eq.
+OriDMPTransformationSystem with eq. QuatIntegration), with their gains from
+:func:`pos_gains` and :func:`quat_gains`. Each comes as a plain-Python function
+(``*_py``), which also runs elementwise on numpy arrays, and as its compiled twin
+(the same function under ``numba.njit``, or the plain one without numba), which the
+compiled kernels here and in :mod:`asm_envs.skills._kernel` call. A compiled kernel
+must call the compiled twin: numba cannot call a plain-Python function.
 """
 
 from __future__ import annotations
@@ -25,7 +34,8 @@ except ImportError:  # pragma: no cover
     numba = None  # type: ignore[assignment]
     _HAVE_NUMBA = False
 
-__all__ = ["enabled", "forcing_rows", "pos_rollout_batch", "quat_rollout", "quat_step",
+__all__ = ["enabled", "forcing_rows", "pos_gains", "pos_gains_py", "pos_rollout_batch",
+           "pos_step", "pos_step_py", "quat_gains", "quat_gains_py", "quat_rollout", "quat_step",
            "quat_step_py"]
 
 
@@ -40,13 +50,68 @@ def _jit(fn):
     return fn
 
 
+def _pos_gains(alpha, beta, tau):  # pragma: no cover - also compiled
+    """Gains ``(a b / tau^2, a tau / tau^2, 1 / tau^2)`` of :func:`_pos_step` for time constant
+    ``tau`` [s]; ``tau`` may be a float or an array (one gain per trajectory)."""
+    it2 = 1.0 / (tau * tau)
+    return alpha * beta * it2, alpha * tau * it2, it2
+
+
+def _pos_step(y, v, g, f, kab, kat, it2, dt):  # pragma: no cover - also compiled
+    """One explicit-Euler step of the position / sensor transformation system.
+
+    ``tau^2 ddy = a (b (g - y) - tau dy) + f`` (:mod:`asm_envs.dmp.dmp`), with the
+    gains of :func:`_pos_gains` folded in, then ``y <- y + dt dy``, ``dy <- dy + dt ddy``.
+    The single definition that every position path uses: the DMP core's callable and
+    batched rollouts, its compiled batch kernel and the skill stepper (compiled or not).
+
+    Parameters
+    ----------
+    y, v : float or ndarray
+        Position (units of y) and velocity (per s) before the step.
+    g : float or ndarray
+        Evolving goal at this step (units of y).
+    f : float or ndarray
+        Forcing term plus coupling term (units of y, like ``tau^2 ddy``).
+    kab, kat, it2 : float or ndarray
+        ``a b / tau^2``, ``a tau / tau^2`` [1/s], ``1 / tau^2`` [1/s^2] (:func:`_pos_gains`).
+    dt : float
+        Step [s].
+
+    Returns
+    -------
+    tuple
+        Next ``y``, next ``dy`` and the acceleration of this step ``ddy`` [per s^2].
+        Scalars in, scalars out; arrays broadcast elementwise.
+    """
+    a = kab * (g - y) - kat * v + f * it2
+    return y + dt * v, v + dt * a, a
+
+
+def _quat_gains(alpha, beta, tau):  # pragma: no cover - also compiled
+    """Gains ``(2 a b / tau^2, a / tau, 1 / tau^2)`` of :func:`_quat_step` (the 2 of
+    ``2 log(.)`` folded in) for time constant ``tau`` [s]."""
+    it2 = 1.0 / (tau * tau)
+    return 2.0 * alpha * beta * it2, alpha / tau, it2
+
+
+#: Plain-Python and compiled (when numba is importable) versions of the position step.
+pos_gains_py = _pos_gains
+pos_step_py = _pos_step
+pos_gains = _jit(_pos_gains)
+pos_step = _jit(_pos_step)
+quat_gains_py = _quat_gains
+quat_gains = _jit(_quat_gains)
+
+
 def _quat_step(qw, qx, qy, qz, wx, wy, wz, gw, gx, gy, gz, fx, fy, fz, kab2, kat, it2,
                dt):  # pragma: no cover - also compiled
     """One explicit step of eq. OriDMPTransformationSystem with eq. QuatIntegration.
 
     The single definition of the orientation step that the DMP core's compiled rollout and
     the skill stepper (compiled or not) all use. ``f`` is the forcing term plus the
-    coupling term; ``kab2 = 2 a b / tau^2``, ``kat = a / tau``, ``it2 = 1 / tau^2``.
+    coupling term; ``kab2 = 2 a b / tau^2``, ``kat = a / tau``, ``it2 = 1 / tau^2``
+    (:func:`_quat_gains`).
     Returns the next ``Q`` (4, renormalised), the next ``omega`` (3) and the angular
     acceleration of this step (3), as one flat tuple.
     """
@@ -97,11 +162,9 @@ def _quat_one(q0, w0, qG, K, th0, logrho, f, C, dt, tau, alpha, beta, Q, W, A,
               QGout):  # pragma: no cover - compiled
     """One trajectory. The goal is the closed form of the discrete goal system,
     ``Qg_k = cos(h_k) QG + sin(h_k) K``, ``h_k = th0 rho^k / 2``, ``K = [0, -n] o QG``
-    (see ``batch._quat_goal_pairs``); F = f + C is summed on the fly."""
+    (:func:`asm_envs.dmp.goal.goal_axis_form`); F = f + C is summed on the fly."""
     n = f.shape[0]
-    it2 = 1.0 / (tau * tau)
-    kab2 = 2.0 * alpha * beta * it2
-    kat = alpha / tau
+    kab2, kat, it2 = quat_gains(alpha, beta, tau)
     qw, qx, qy, qz = q0[0], q0[1], q0[2], q0[3]
     wx = w0[0]
     wy = w0[1]
@@ -171,26 +234,22 @@ def quat_rollout(q0: np.ndarray, w0: np.ndarray, qG: np.ndarray, K: np.ndarray,
 def _pos_batch(y0, g0, G, logrho, f, C, taus, dt, alpha, beta, Y, V, A,
                Gout):  # pragma: no cover - compiled
     B, n, D = f.shape
-    ab = alpha * beta
     y = np.empty(D)
     v = np.empty(D)
     for b in range(B):
-        tau = taus[b]
-        it2 = 1.0 / (tau * tau)
+        kab, kat, it2 = pos_gains(alpha, beta, taus[b])
         for d in range(D):
             y[d] = y0[b, d]
             v[d] = 0.0
         for k in range(n):
-            decay = math.exp(logrho[b] * k)  # rho^k, as in dmp.goal_trajectory
+            decay = math.exp(logrho[b] * k)  # rho^k, as in goal.goal_trajectory
             for d in range(D):
                 g = G[b, d] + (g0[b, d] - G[b, d]) * decay
                 Gout[b, k, d] = g
                 Y[b, k, d] = y[d]
                 V[b, k, d] = v[d]
-                a = (ab * (g - y[d]) - alpha * tau * v[d] + f[b, k, d] + C[b, k, d]) * it2
-                A[b, k, d] = a
-                y[d] = y[d] + dt * v[d]
-                v[d] = v[d] + dt * a
+                y[d], v[d], A[b, k, d] = pos_step(y[d], v[d], g, f[b, k, d] + C[b, k, d], kab,
+                                                  kat, it2, dt)
 
 
 def pos_rollout_batch(y0: np.ndarray, g0: np.ndarray, G: np.ndarray, logrho: np.ndarray,

@@ -16,24 +16,53 @@ instead (:mod:`asm_envs.dmp._accel`), with identical equations.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 
 from . import _accel
 from ._validate import check_step, finite_array, int_at_least, positive_float
-from .dmp import DMP, DMPState, DMPTrajectory, Phase, goal_trajectory
-from .quaternion_dmp import QuaternionDMP, QuaternionState, QuaternionTrajectory
-from .so3 import quat_conj, quat_log, quat_mul
+from .canonical import CanonicalSystem
+from .goal import goal_axis_form, goal_trajectory
+from .records import DMPState, DMPTrajectory, Phase, QuaternionState, QuaternionTrajectory
 
-__all__ = ["rollout_batch", "batch_forcing"]
+__all__ = ["BatchDMP", "rollout_batch", "batch_forcing"]
+
+
+class BatchDMP(Protocol):
+    """What a batched rollout reads of a DMP.
+
+    :class:`~asm_envs.dmp.DMP` and :class:`~asm_envs.dmp.QuaternionDMP` (through
+    :class:`~asm_envs.dmp.base.DMPBase`) have it. This module sits below them (their
+    ``rollout_batch`` methods call it), so it names what it needs instead of importing
+    the classes.
+    """
+
+    cs: CanonicalSystem
+    weights: np.ndarray
+    alpha: float
+    beta: float
+    alpha_g: float
+    tau: float
+    dt: float
+    n_dims: int
+    goal: np.ndarray
+
+    @property
+    def is_quaternion(self) -> bool: ...
+
+    @property
+    def start(self) -> np.ndarray: ...
+
+    def check_rows(self, name: str, rows: np.ndarray) -> np.ndarray: ...
+
 
 # Rows of the (samples x N) basis matrix evaluated at once; keeps the
 # temporaries in cache (measured fastest around 2k rows on this machine).
 _CHUNK = 2048
 
 
-def batch_forcing(dmp: DMP | QuaternionDMP | Sequence[DMP | QuaternionDMP],
+def batch_forcing(dmp: BatchDMP | Sequence[BatchDMP],
                   taus: np.ndarray, n_steps: int, dt: float
                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Phase and forcing for B time constants on ``t_k = k dt``.
@@ -48,8 +77,8 @@ def batch_forcing(dmp: DMP | QuaternionDMP | Sequence[DMP | QuaternionDMP],
     -------
     p, u : (B, T); f : (B, T, sum of D)
     """
-    dmps: list[DMP | QuaternionDMP] = (list(dmp) if isinstance(dmp, (list, tuple))
-                                       else [dmp])  # type: ignore[list-item]
+    dmps: list[BatchDMP] = (list(dmp) if isinstance(dmp, (list, tuple))
+                            else [dmp])  # type: ignore[list-item]
     cs = dmps[0].cs
     for other in dmps[1:]:
         if not np.array_equal(other.cs.centers, cs.centers) or not np.array_equal(
@@ -128,7 +157,7 @@ def _coupling_arr(coupling: Any, B: int, n: int, D: int) -> np.ndarray:
     return C
 
 
-def rollout_batch(dmp: DMP | QuaternionDMP, n_steps: int | None = None,
+def rollout_batch(dmp: BatchDMP, n_steps: int | None = None,
                   dt: float | None = None, *, starts: np.ndarray | None = None,
                   goals: np.ndarray | None = None, tau: np.ndarray | float | None = None,
                   coupling: np.ndarray | Callable[..., np.ndarray] | None = None,
@@ -160,7 +189,7 @@ def rollout_batch(dmp: DMP | QuaternionDMP, n_steps: int | None = None,
         Fields with a leading batch axis: (B, T, ...); ``t`` is (T,).
         Trajectories start at rest with the evolving goal at the start.
     """
-    quat = isinstance(dmp, QuaternionDMP)
+    quat = dmp.is_quaternion
     D = 4 if quat else dmp.n_dims
     B = batch_size
     for arr in (starts, goals):
@@ -173,15 +202,12 @@ def rollout_batch(dmp: DMP | QuaternionDMP, n_steps: int | None = None,
          else int_at_least("n_steps", n_steps, 2))
     for tb in np.unique(taus):
         check_step(dt, float(tb), dmp.alpha, dmp.alpha_g)
-    base_s = dmp.Q0 if isinstance(dmp, QuaternionDMP) else dmp.y0
-    base_g = dmp.goal
-    S = np.broadcast_to(base_s, (B, D)) if starts is None else finite_array(
+    S = np.broadcast_to(dmp.start, (B, D)) if starts is None else finite_array(
         "starts", starts, shape=(B, D))
-    G = np.broadcast_to(base_g, (B, D)) if goals is None else finite_array(
+    G = np.broadcast_to(dmp.goal, (B, D)) if goals is None else finite_array(
         "goals", goals, shape=(B, D))
-    if isinstance(dmp, QuaternionDMP):
-        S = dmp._quats("starts", S, seq=False) if S.ndim == 1 else _unit_rows("starts", S, dmp)
-        G = _unit_rows("goals", G, dmp)
+    S = dmp.check_rows("starts", S)  # unit quaternions for a QuaternionDMP
+    G = dmp.check_rows("goals", G)
     if phase_forcing is None:
         p, u, f = batch_forcing(dmp, taus, n, dt)
     else:
@@ -193,18 +219,12 @@ def rollout_batch(dmp: DMP | QuaternionDMP, n_steps: int | None = None,
                              f"{np.shape(f)}")
     t = np.arange(n) * dt
     C = None if callable(coupling) else _coupling_arr(coupling, B, n, 3 if quat else D)
-    if isinstance(dmp, QuaternionDMP):
+    if quat:
         return _quat_batch(dmp, S, G, taus, t, p, u, f, C, coupling, dt)
     return _pos_batch(dmp, S, G, taus, t, p, u, f, C, coupling, dt)
 
 
-def _unit_rows(name: str, Q: np.ndarray, dmp: QuaternionDMP) -> np.ndarray:
-    from ._validate import unit_quaternions
-
-    return unit_quaternions(name, Q, tol=dmp.quat_tol)
-
-
-def _pos_batch(dmp: DMP, S: np.ndarray, G: np.ndarray, taus: np.ndarray, t: np.ndarray,
+def _pos_batch(dmp: BatchDMP, S: np.ndarray, G: np.ndarray, taus: np.ndarray, t: np.ndarray,
                p: np.ndarray, u: np.ndarray, f: np.ndarray, C: np.ndarray | None,
                coupling: Any, dt: float) -> DMPTrajectory:
     B, D = S.shape
@@ -212,9 +232,7 @@ def _pos_batch(dmp: DMP, S: np.ndarray, G: np.ndarray, taus: np.ndarray, t: np.n
     a, b = dmp.alpha, dmp.beta
     if callable(coupling):
         g = goal_trajectory(S.copy(), G, n, dt, taus, dmp.alpha_g)  # g0 = y0 (at rest)
-        y, v, Ct = _pos_batch_loop(dmp, S, g, f, p, u, taus, dt, coupling)
-        tau_c = taus[:, None, None]
-        acc = (a * (b * (g - y) - tau_c * v) + f + Ct) / tau_c**2
+        y, v, acc, Ct = _pos_batch_loop(dmp, S, g, f, p, u, taus, dt, coupling)
         return DMPTrajectory(t=t, y=y, dy=v, ddy=acc, g=g, p=p, u=u, f=f, C=Ct)
     if _accel.enabled():
         # C is returned as passed (no copy); zeros are calloc'ed lazily
@@ -270,16 +288,20 @@ def _pos_batch(dmp: DMP, S: np.ndarray, G: np.ndarray, taus: np.ndarray, t: np.n
                          g=g.transpose(tr), p=p, u=u, f=f, C=Ct)
 
 
-def _pos_batch_loop(dmp: DMP, S: np.ndarray, g: np.ndarray, f: np.ndarray, p: np.ndarray,
-                    u: np.ndarray, taus: np.ndarray, dt: float, coupling: Any
-                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Euler steps with a state-dependent coupling callable (batched)."""
+def _pos_batch_loop(dmp: BatchDMP, S: np.ndarray, g: np.ndarray, f: np.ndarray,
+                    p: np.ndarray, u: np.ndarray, taus: np.ndarray, dt: float, coupling: Any
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Euler steps with a state-dependent coupling callable (batched): ``y, dy, ddy, C``.
+
+    Each step is :func:`asm_envs.dmp._accel.pos_step_py` on (B, D) arrays, with one
+    set of gains per trajectory.
+    """
     B, D = S.shape
     n = g.shape[1]
-    a, b = dmp.alpha, dmp.beta
-    tau_c = taus[:, None]
+    kab, kat, it2 = _accel.pos_gains_py(dmp.alpha, dmp.beta, taus[:, None])
     y = np.empty((B, n, D))
     v = np.empty((B, n, D))
+    acc = np.empty((B, n, D))
     Ct = np.empty((B, n, D))
     yk = S.copy()
     vk = np.zeros((B, D))
@@ -292,30 +314,17 @@ def _pos_batch_loop(dmp: DMP, S: np.ndarray, g: np.ndarray, f: np.ndarray, p: np
             raise ValueError(f"coupling must return a finite array of shape ({B}, {D}), "
                              f"got shape {ck.shape} at step {k}")
         Ct[:, k] = ck
-        ak = (a * (b * (g[:, k] - yk) - tau_c * vk) + f[:, k] + ck) / tau_c**2
-        yk = yk + dt * vk
-        vk = vk + dt * ak
-    return y, v, Ct
+        yk, vk, acc[:, k] = _accel.pos_step_py(yk, vk, g[:, k], f[:, k] + ck, kab, kat, it2, dt)
+    return y, v, acc, Ct
 
 
 def _pair_to_quat(qa: np.ndarray, qb: np.ndarray) -> np.ndarray:
     return np.stack([qa.real, qa.imag, qb.real, qb.imag], axis=-1)
 
 
-def _goal_axis_form(Qg0: np.ndarray, QG: np.ndarray, dt: float, taus: np.ndarray,
-                    alpha_g: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """(QG, K, th0, rho) of the closed-form goal ``Qg_k = cos(h_k) QG + sin(h_k) K``."""
-    QG = np.ascontiguousarray(QG, dtype=np.float64)
-    e0 = 2.0 * quat_log(quat_mul(QG, quat_conj(Qg0)))  # (B, 3)
-    th0 = np.linalg.norm(e0, axis=1)
-    axis = e0 / np.where(th0 > 0.0, th0, 1.0)[:, None]
-    K = quat_mul(np.concatenate([np.zeros((axis.shape[0], 1)), -axis], axis=1), QG)
-    return QG, K, th0, 1.0 - alpha_g * dt / taus
-
-
 def _quat_goal_pairs(Qg0: np.ndarray, QG: np.ndarray, n: int, dt: float, taus: np.ndarray,
                      alpha_g: float) -> np.ndarray:
-    """Goal trajectories (closed form of :func:`quat_goal_trajectory`) as complex
+    """Goal trajectories (closed form of :func:`.goal.quat_goal_trajectory`) as complex
     pairs, (T, B, 2) complex, whose float64 view is (T, B, 4) = (w, x, y, z).
 
     The goal rotates about the fixed axis n of e_0, so only the angle decays:
@@ -323,7 +332,7 @@ def _quat_goal_pairs(Qg0: np.ndarray, QG: np.ndarray, n: int, dt: float, taus: n
     product is linear in (cos h_k, sin h_k):
     ``Qg_k = cos(h_k) QG + sin(h_k) K`` with ``K = [0, -n] o QG`` per trajectory.
     """
-    QG, K, th0, rho = _goal_axis_form(Qg0, QG, dt, taus, alpha_g)
+    QG, K, th0, rho = goal_axis_form(Qg0, QG, dt, taus, alpha_g)
     half = 0.5 * th0 * np.exp(np.log(rho) * np.arange(n)[:, None])  # (T, B)
     QGc = np.ascontiguousarray(QG).view(np.complex128)  # (B, 2)
     Kc = np.ascontiguousarray(K).view(np.complex128)
@@ -332,7 +341,7 @@ def _quat_goal_pairs(Qg0: np.ndarray, QG: np.ndarray, n: int, dt: float, taus: n
     return out
 
 
-def _quat_batch(dmp: QuaternionDMP, S: np.ndarray, G: np.ndarray, taus: np.ndarray,
+def _quat_batch(dmp: BatchDMP, S: np.ndarray, G: np.ndarray, taus: np.ndarray,
                 t: np.ndarray, p: np.ndarray, u: np.ndarray, f: np.ndarray,
                 C: np.ndarray | None, coupling: Any, dt: float) -> QuaternionTrajectory:
     """Batched Euler loop; same arithmetic as ``quaternion_dmp._integrate_scalar``.
@@ -347,7 +356,7 @@ def _quat_batch(dmp: QuaternionDMP, S: np.ndarray, G: np.ndarray, taus: np.ndarr
     cb = callable(coupling)
     if not cb and _accel.enabled():
         Ct = np.zeros((B, n, 3)) if C is None else C
-        QG, K, th0, rho = _goal_axis_form(S, G, dt, taus, dmp.alpha_g)
+        QG, K, th0, rho = goal_axis_form(S, G, dt, taus, dmp.alpha_g)
         Q, w, dw, Qg = _accel.quat_rollout(S, np.zeros((B, 3)), QG, K, th0, np.log(rho), f,
                                            Ct, taus, dt, a, b)
         return QuaternionTrajectory(t=t, Q=Q, omega=w, domega=dw, Qg=Qg, p=p, u=u, f=f, C=Ct)

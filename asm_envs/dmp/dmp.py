@@ -32,71 +32,31 @@ velocity and acceleration when primitives are chained. ``g`` then converges to
 
 Without a state-dependent coupling callable the rollout is a linear
 recurrence and is evaluated with :func:`scipy.signal.lfilter` (C loop), with
-the whole forcing trajectory precomputed by one basis-matrix product.
+the whole forcing trajectory precomputed by one basis-matrix product. With one,
+each step is :func:`asm_envs.dmp._accel.pos_step_py`, the project's one definition
+of the Euler step. What this DMP shares with the quaternion DMP (fitting, target
+extraction, the rollout set-up) is in :mod:`asm_envs.dmp.base`.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
-from dataclasses import dataclass
-from typing import Any, NamedTuple
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 from scipy.signal import lfilter
 
-from ._validate import (
-    check_step,
-    demo_list,
-    finite_array,
-    int_at_least,
-    nonneg_float,
-    per_demo_dt,
-    positive_float,
-)
+from . import _accel
+from ._validate import check_step, demo_list, finite_array, int_at_least
+from .base import DMPBase, StateNames, ridge_solve
 from .canonical import CanonicalSystem
+from .goal import goal_trajectory, moving_goal_trajectory
+from .records import DMPState, DMPTrajectory, Phase
 
-__all__ = ["DMP", "DMPTrajectory", "DMPState", "Phase", "euler_derivatives"]
-
-
-class DMPState(NamedTuple):
-    """State passed to a coupling callable: position y, velocity dy, goal g."""
-
-    y: np.ndarray
-    dy: np.ndarray
-    g: np.ndarray
-
-
-class Phase(NamedTuple):
-    """Phase passed to a coupling callable: step index k, phase p, velocity u."""
-
-    k: int
-    p: float | np.ndarray
-    u: float | np.ndarray
-
-
-@dataclass(frozen=True)
-class DMPTrajectory:
-    """Result of :meth:`DMP.rollout`; arrays have time on axis 0 (or 1 if batched).
-
-    Attributes
-    ----------
-    t : (T,) time, s
-    y, dy, ddy : (T, D) position, velocity, acceleration (units of y, per s, per s^2)
-    g : (T, D) evolving goal
-    p, u : (T,) phase and phase velocity
-    f : (T, D) forcing term
-    C : (T, D) coupling term that was applied
-    """
-
-    t: np.ndarray
-    y: np.ndarray
-    dy: np.ndarray
-    ddy: np.ndarray
-    g: np.ndarray
-    p: np.ndarray
-    u: np.ndarray
-    f: np.ndarray
-    C: np.ndarray
+# goal_trajectory, moving_goal_trajectory and ridge_solve are re-exported: they were
+# defined here before the goal system and the shared base got their own modules.
+__all__ = ["DMP", "DMPTrajectory", "DMPState", "Phase", "euler_derivatives",
+           "goal_trajectory", "moving_goal_trajectory", "ridge_solve"]
 
 
 def euler_derivatives(y: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
@@ -123,32 +83,7 @@ def euler_derivatives(y: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]
     return v, a
 
 
-def goal_trajectory(g0: np.ndarray, goal: np.ndarray, n_steps: int, dt: float,
-                    tau: float | np.ndarray, alpha_g: float) -> np.ndarray:
-    """Discrete goal evolution ``g_k = G + (g_0 - G) rho^k``, rho = 1 - a_g dt / tau.
-
-    Shapes: g0, goal (..., D) -> (..., n_steps, D); tau may be (...,).
-    """
-    tau_arr = np.asarray(tau, dtype=np.float64)
-    rho = 1.0 - alpha_g * dt / tau_arr
-    decay = np.exp(np.log(rho)[..., None] * np.arange(n_steps))  # (..., T)
-    return goal[..., None, :] + (g0 - goal)[..., None, :] * decay[..., None]
-
-
-def moving_goal_trajectory(g0: np.ndarray, goals: np.ndarray, dt: float, tau: float,
-                           alpha_g: float) -> np.ndarray:
-    """Euler goal evolution ``g_{k+1} = g_k + dt a_g / tau (G_k - g_k)`` for a
-    time-varying steady-state goal ``goals`` (T, D); a first-order IIR filter."""
-    rho = 1.0 - alpha_g * dt / tau
-    g = np.empty_like(goals)
-    g[0] = g0
-    if goals.shape[0] > 1:
-        g[1:], _ = lfilter([1.0 - rho], [1.0, -rho], goals[:-1], axis=0,
-                           zi=(rho * np.asarray(g0))[None, :])
-    return g
-
-
-class DMP:
+class DMP(DMPBase):
     """Discrete DMP for positions or sensor traces (any dimension D).
 
     Parameters
@@ -184,25 +119,26 @@ class DMP:
         Default time constant (mean demo duration, s) and sample period (s).
     """
 
+    seq_name = "y"
+    state_names = StateNames("y0", "dy0", "ddy0", "g0")
+
     def __init__(self, n_dims: int = 3, *, n_basis: int = 25, alpha: float = 25.0,
                  beta: float | None = None, alpha_g: float | None = None,
                  alpha_u: float = 25.0, width_scale: float = 0.55, ridge: float = 1e-10,
                  canonical: CanonicalSystem | None = None) -> None:
         self.n_dims = int_at_least("n_dims", n_dims, 1)
-        self.alpha = positive_float("alpha", alpha)
-        self.beta = self.alpha / 4.0 if beta is None else positive_float("beta", beta)
-        self.alpha_g = self.alpha / 2.0 if alpha_g is None else positive_float("alpha_g", alpha_g)
-        self.ridge = nonneg_float("ridge", ridge)
-        self.cs = canonical if canonical is not None else CanonicalSystem(
-            n_basis=n_basis, alpha_u=alpha_u, width_scale=width_scale)
-        self.weights = np.zeros((self.cs.n_basis, self.n_dims))
+        super().__init__(n_basis=n_basis, alpha=alpha, beta=beta, alpha_g=alpha_g,
+                         alpha_u=alpha_u, width_scale=width_scale, ridge=ridge,
+                         canonical=canonical)
         self.y0 = np.zeros(self.n_dims)
         self.goal = np.zeros(self.n_dims)
-        self.tau = 1.0
-        self.dt = 0.01
-        self.fitted = False
 
     # ------------------------------------------------------------ helpers
+    @property
+    def start(self) -> np.ndarray:
+        """Default start ``y0``."""
+        return self.y0
+
     def initial_goal(self, y0: np.ndarray, tau: float, dy0: np.ndarray | None = None,
                      ddy0: np.ndarray | None = None) -> np.ndarray:
         """Goal-evolution start g_0 (Nemec & Ude): reproduces the initial acceleration."""
@@ -212,12 +148,6 @@ class DMP:
         if ddy0 is not None:
             g0 = g0 + np.asarray(ddy0) * (tau * tau / (self.alpha * self.beta))
         return g0
-
-    def forcing(self, n_steps: int, dt: float, tau: float | None = None) -> np.ndarray:
-        """Forcing term f along ``t_k = k dt`` (eq. DMPForcingTerm), shape (T, D)."""
-        tau = self.tau if tau is None else positive_float("tau", tau)
-        _, p, u = self.cs.rollout(n_steps, dt, tau)
-        return self.cs.forcing(p, u, self.weights)
 
     def _residual(self, y: np.ndarray, dt: float, tau: float, goal: np.ndarray | None,
                   g0: np.ndarray | None, dy: np.ndarray | None, ddy: np.ndarray | None
@@ -239,7 +169,7 @@ class DMP:
         g = goal_trajectory(g0, goal, y.shape[0], dt, tau, self.alpha_g)
         return tau * tau * ddy - self.alpha * (self.beta * (g - y) - tau * dy)
 
-    def _check_traj(self, name: str, y: Any) -> np.ndarray:
+    def _check_seq(self, name: str, y: Any) -> np.ndarray:
         y = finite_array(name, y)
         if y.ndim == 1 and self.n_dims == 1:
             y = y[:, None]
@@ -248,6 +178,23 @@ class DMP:
         if y.shape[0] < 3:
             raise ValueError(f"{name} must have at least 3 samples, got {y.shape[0]}")
         return y
+
+    def _check_point(self, name: str, x: Any) -> np.ndarray:
+        return finite_array(name, x, shape=(self.n_dims,))
+
+    def _check_goal(self, goal: Any, n_steps: int) -> np.ndarray:
+        D = self.n_dims
+        goal = self.goal if goal is None else finite_array("goal", goal)
+        if goal.shape not in ((D,), (n_steps, D)):
+            raise ValueError(f"goal must have shape ({D},) or ({n_steps}, {D}), got {goal.shape}")
+        return goal
+
+    def _demos(self, demos: Any) -> list[np.ndarray]:
+        return demo_list("demos", demos, width=self.n_dims)
+
+    def _set_endpoints(self, demos: list[np.ndarray]) -> None:
+        self.y0 = np.mean([y[0] for y in demos], axis=0)
+        self.goal = np.mean([y[-1] for y in demos], axis=0)
 
     # ------------------------------------------------------------ learning
     def forcing_target(self, y: np.ndarray, dt: float, *, tau: float | None = None,
@@ -264,44 +211,7 @@ class DMP:
         tau : duration, s; default ``(T - 1) dt``. goal : G; default ``y[-1]``.
         g0 : initial evolving goal; default from the Nemec & Ude rule.
         """
-        y = self._check_traj("y", y)
-        dt = positive_float("dt", dt)
-        tau = (y.shape[0] - 1) * dt if tau is None else positive_float("tau", tau)
-        return self._residual(y, dt, tau, goal, g0, None, None)
-
-    def fit(self, demos: np.ndarray | Sequence[np.ndarray], dt: float | Sequence[float]
-            ) -> DMP:
-        """Fit the weights to one or several demos (of possibly different durations).
-
-        Each demo gets ``tau = (T - 1) dt``, its own start, goal ``G = y[-1]`` and
-        g_0; all forcing targets are regressed together by ridge least squares on
-        the features ``psi_i / sum_j psi_j * u``.
-
-        Parameters
-        ----------
-        demos : (T, D) array or sequence of (T_j, D) arrays
-        dt : float or sequence of floats, sample period(s), s
-
-        Returns
-        -------
-        self
-        """
-        ys = demo_list("demos", demos, width=self.n_dims)
-        dts = per_demo_dt("dt", dt, len(ys))
-        feats, targets, taus = [], [], []
-        for y, h in zip(ys, dts, strict=True):
-            tau = (y.shape[0] - 1) * h
-            taus.append(tau)
-            targets.append(self._residual(y, h, tau, None, None, None, None))
-            _, p, u = self.cs.rollout(y.shape[0], h, tau)
-            feats.append(self.cs.phase_kernels(p, u))
-        self.weights = ridge_solve(np.concatenate(feats), np.concatenate(targets), self.ridge)
-        self.y0 = np.mean([y[0] for y in ys], axis=0)
-        self.goal = np.mean([y[-1] for y in ys], axis=0)
-        self.tau = float(np.mean(taus))
-        self.dt = float(dts[0])
-        self.fitted = True
-        return self
+        return self._forcing_target(y, dt, tau, goal, g0)
 
     def coupling_target(self, y: np.ndarray, dt: float, *, tau: float | None = None,
                         goal: np.ndarray | None = None, g0: np.ndarray | None = None,
@@ -315,12 +225,7 @@ class DMP:
         Nemec & Ude rule from the demo's first samples, ``dy``/``ddy`` by
         Euler-consistent differences (pass them to use measured derivatives).
         """
-        y = self._check_traj("y", y)
-        dt = positive_float("dt", dt)
-        tau = self.tau if tau is None else positive_float("tau", tau)
-        goal = self.goal if goal is None else goal
-        res = self._residual(y, dt, tau, goal, g0, dy, ddy)
-        return res - self.forcing(y.shape[0], dt, tau)
+        return self._coupling_target(y, dt, tau, goal, g0, dy, ddy)
 
     # ------------------------------------------------------------ rollout
     def rollout(self, n_steps: int | None = None, dt: float | None = None, *,
@@ -351,43 +256,31 @@ class DMP:
         -------
         DMPTrajectory
         """
-        tau = self.tau if tau is None else positive_float("tau", tau)
-        dt = self.dt if dt is None else positive_float("dt", dt)
-        n_steps = int(round(tau / dt)) + 1 if n_steps is None else int_at_least(
-            "n_steps", n_steps, 2)
-        check_step(dt, tau, self.alpha, self.alpha_g)
-        D = self.n_dims
-        y0 = self.y0 if y0 is None else finite_array("y0", y0, shape=(D,))
-        goal = self.goal if goal is None else finite_array("goal", goal)
-        if goal.shape not in ((D,), (n_steps, D)):
-            raise ValueError(f"goal must have shape ({D},) or ({n_steps}, {D}), got {goal.shape}")
-        v0 = np.zeros(D) if dy0 is None else finite_array("dy0", dy0, shape=(D,))
-        if ddy0 is not None:
-            ddy0 = finite_array("ddy0", ddy0, shape=(D,))
-        g0 = self.initial_goal(y0, tau, v0, ddy0) if g0 is None else finite_array(
-            "g0", g0, shape=(D,))
-        t, p, u = self.cs.rollout(n_steps, dt, tau)
-        f = self.cs.forcing(p, u, self.weights)
-        if goal.ndim == 2:
-            g = moving_goal_trajectory(g0, goal, dt, tau, self.alpha_g)
+        s = self._setup(n_steps, dt, tau, y0, goal, dy0, ddy0, g0)
+        n, dt, tau, f = s.n_steps, s.dt, s.tau, s.f
+        if s.goal.ndim == 2:
+            g = moving_goal_trajectory(s.goal0, s.goal, dt, tau, self.alpha_g)
         else:
-            g = goal_trajectory(g0, goal, n_steps, dt, tau, self.alpha_g)
-        a, b = self.alpha, self.beta
+            g = goal_trajectory(s.goal0, s.goal, n, dt, tau, self.alpha_g)
         if callable(coupling):
-            y, v, C = self._rollout_loop(y0, v0, g, f, p, u, dt, tau, coupling)
-        else:
-            C = np.zeros((n_steps, D)) if coupling is None else finite_array(
-                "coupling", coupling, shape=(n_steps, D))
-            y = self._rollout_linear(y0, v0, g, f + C, dt, tau)
-            v = np.empty_like(y)
-            v[:-1] = np.diff(y, axis=0) / dt
+            y, v, acc, C = self._rollout_loop(s.start, s.velocity, g, f, s.p, s.u, dt, tau,
+                                              coupling)
+            return DMPTrajectory(t=s.t, y=y, dy=v, ddy=acc, g=g, p=s.p, u=s.u, f=f, C=C)
+        a, b = self.alpha, self.beta
+        C = np.zeros((n, self.n_dims)) if coupling is None else finite_array(
+            "coupling", coupling, shape=(n, self.n_dims))
+        y = self._rollout_linear(s.start, s.velocity, g, f + C, dt, tau)
+        v = np.empty_like(y)
+        v[:-1] = np.diff(y, axis=0) / dt
+        # The whole trajectory at once (the linear filter has no per-step acceleration);
+        # kept in this form, not pos_step's, because the skill's plan chains primitives
+        # through ddy[-1] and its numbers must not move.
         acc = (a * (b * (g - y) - tau * v) + f + C) / (tau * tau)
-        if not callable(coupling):
-            # The last velocity has no future sample; it follows from the
-            # Euler step out of sample T-2.
-            v[-1] = v[-2] + dt * acc[-2]
-            acc[-1] = (a * (b * (g[-1] - y[-1]) - tau * v[-1]) + f[-1] + C[-1]) / (tau * tau)
-        return DMPTrajectory(t=t, y=y, dy=v, ddy=acc, g=g, p=p, u=u, f=f, C=C)
+        # The last velocity has no future sample; it follows from the
+        # Euler step out of sample T-2.
+        v[-1] = v[-2] + dt * acc[-2]
+        acc[-1] = (a * (b * (g[-1] - y[-1]) - tau * v[-1]) + f[-1] + C[-1]) / (tau * tau)
+        return DMPTrajectory(t=s.t, y=y, dy=v, ddy=acc, g=g, p=s.p, u=s.u, f=f, C=C)
 
     def _rollout_linear(self, y0: np.ndarray, v0: np.ndarray, g: np.ndarray,
                         F: np.ndarray, dt: float, tau: float) -> np.ndarray:
@@ -418,15 +311,19 @@ class DMP:
     def _rollout_loop(self, y0: np.ndarray, v0: np.ndarray, g: np.ndarray, f: np.ndarray,
                       p: np.ndarray, u: np.ndarray, dt: float, tau: float,
                       coupling: Callable[[DMPState, Phase], np.ndarray]
-                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Time-stepped Euler rollout for a state-dependent coupling callable."""
-        a, b = self.alpha, self.beta
+                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Time-stepped Euler rollout for a state-dependent coupling callable.
+
+        Each step is :func:`asm_envs.dmp._accel.pos_step_py` on (D,) arrays. Returns
+        ``y, dy, ddy, C``, each (T, D).
+        """
         n, D = g.shape
         y = np.empty((n, D))
         v = np.empty((n, D))
+        acc = np.empty((n, D))
         C = np.empty((n, D))
+        kab, kat, it2 = _accel.pos_gains_py(self.alpha, self.beta, tau)
         yk, vk = y0.copy(), v0.copy()
-        inv_tau2 = 1.0 / (tau * tau)
         for k in range(n):
             y[k], v[k] = yk, vk
             ck = np.asarray(coupling(DMPState(yk.copy(), vk.copy(), g[k]),
@@ -435,28 +332,9 @@ class DMP:
                 raise ValueError(f"coupling must return a finite array of shape ({D},), got "
                                  f"{ck!r} at step {k}")
             C[k] = ck
-            acc = (a * (b * (g[k] - yk) - tau * vk) + f[k] + ck) * inv_tau2
-            yk = yk + dt * vk
-            vk = vk + dt * acc
-        return y, v, C
-
-    def rollout_batch(self, *args: Any, **kwargs: Any):  # noqa: ANN201 - see batch.py
-        """Batched rollout; see :func:`asm_envs.dmp.batch.rollout_batch`."""
-        from .batch import rollout_batch
-
-        return rollout_batch(self, *args, **kwargs)
+            yk, vk, acc[k] = _accel.pos_step_py(yk, vk, g[k], f[k] + ck, kab, kat, it2, dt)
+        return y, v, acc, C
 
     def __repr__(self) -> str:
         return (f"DMP(n_dims={self.n_dims}, n_basis={self.cs.n_basis}, alpha={self.alpha}, "
                 f"beta={self.beta}, alpha_g={self.alpha_g}, fitted={self.fitted})")
-
-
-def ridge_solve(X: np.ndarray, Y: np.ndarray, ridge: float) -> np.ndarray:
-    """Ridge least squares ``argmin |X W - Y|^2 + lam |W|^2`` via the normal equations.
-
-    ``lam = ridge * mean(diag(X^T X))`` so the regulariser is scale free.
-    """
-    A = X.T @ X
-    lam = ridge * float(np.mean(np.diag(A))) if A.size else 0.0
-    A[np.diag_indices_from(A)] += lam
-    return np.linalg.solve(A, X.T @ Y)

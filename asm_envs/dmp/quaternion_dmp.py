@@ -18,6 +18,10 @@ form ``Qg_k = exp(-e_k / 2) o QG`` with ``e_k = rho^k e_0``,
 Goal initialisation (Nemec & Ude): ``2 log(Qg_0 o Q_0^*) = (tau^2 domega_0
 + a tau omega_0) / (a b)``, i.e. ``Qg_0 = Q_0`` for a start at rest.
 
+What this DMP shares with the position DMP (fitting, target extraction, the rollout
+set-up) is in :mod:`asm_envs.dmp.base`; the goal system's closed form in
+:mod:`asm_envs.dmp.goal`.
+
 Speed: the single rollout runs in plain Python complex arithmetic. A unit
 quaternion ``w + x i + y j + z k`` is held as the complex pair
 ``(w + x i, y + z i)`` (Cayley-Dickson), for which
@@ -28,61 +32,23 @@ quaternion product costs 6 complex operations instead of 28 float ones.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
-from dataclasses import dataclass
-from typing import Any, NamedTuple
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
 from . import _accel
-from ._validate import (
-    check_step,
-    demo_list,
-    finite_array,
-    int_at_least,
-    nonneg_float,
-    per_demo_dt,
-    positive_float,
-    unit_quaternions,
-)
+from ._validate import check_step, demo_list, finite_array, positive_float, unit_quaternions
+from .base import DMPBase, StateNames
 from .canonical import CanonicalSystem
-from .dmp import Phase, ridge_solve
+from .goal import goal_axis_form, quat_goal_trajectory
+from .records import Phase, QuaternionState, QuaternionTrajectory
 from .so3 import quat_conj, quat_exp, quat_fix_sign_flips, quat_log, quat_mul
 
-__all__ = ["QuaternionDMP", "QuaternionTrajectory", "QuaternionState"]
-
-
-class QuaternionState(NamedTuple):
-    """State passed to a coupling callable: Q (4,), omega (3,), Qg (4,)."""
-
-    Q: np.ndarray
-    omega: np.ndarray
-    Qg: np.ndarray
-
-
-@dataclass(frozen=True)
-class QuaternionTrajectory:
-    """Result of :meth:`QuaternionDMP.rollout`.
-
-    Attributes
-    ----------
-    t : (T,) time, s
-    Q : (T, 4) orientation (w, x, y, z), w >= 0 not enforced (continuous sequence)
-    omega, domega : (T, 3) world-frame angular velocity (rad/s) and acceleration (rad/s^2)
-    Qg : (T, 4) evolving goal
-    p, u : (T,) phase and phase velocity
-    f, C : (T, 3) forcing and applied coupling terms
-    """
-
-    t: np.ndarray
-    Q: np.ndarray
-    omega: np.ndarray
-    domega: np.ndarray
-    Qg: np.ndarray
-    p: np.ndarray
-    u: np.ndarray
-    f: np.ndarray
-    C: np.ndarray
+# quat_goal_trajectory is re-exported: it was defined here before the goal system got its
+# own module.
+__all__ = ["QuaternionDMP", "QuaternionTrajectory", "QuaternionState", "quat_euler_derivatives",
+           "quat_goal_trajectory"]
 
 
 def quat_euler_derivatives(Q: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
@@ -101,26 +67,7 @@ def quat_euler_derivatives(Q: np.ndarray, dt: float) -> tuple[np.ndarray, np.nda
     return w, a
 
 
-def quat_goal_trajectory(Qg0: np.ndarray, QG: np.ndarray, n_steps: int, dt: float,
-                         tau: np.ndarray | float, alpha_g: float) -> np.ndarray:
-    """Closed form of the Euler-discretised eq. OriDMPGoalEvolSystem, (..., T, 4).
-
-    The goal rotates about the fixed axis n of ``e_0 = 2 log(QG o Qg_0^*)``,
-    so only the angle decays: ``Qg_k = [cos(th_k/2), -sin(th_k/2) n] o QG``
-    with ``th_k = rho^k |e_0|``.
-    """
-    tau = np.asarray(tau, dtype=np.float64)
-    rho = 1.0 - alpha_g * dt / tau
-    e0 = 2.0 * quat_log(quat_mul(QG, quat_conj(Qg0)))  # (..., 3)
-    th0 = np.linalg.norm(e0, axis=-1)
-    axis = e0 / np.where(th0 > 0.0, th0, 1.0)[..., None]
-    half = (0.5 * th0)[..., None] * np.exp(np.log(rho)[..., None] * np.arange(n_steps))
-    s = -np.sin(half)
-    E = np.concatenate([np.cos(half)[..., None], s[..., None] * axis[..., None, :]], axis=-1)
-    return quat_mul(E, QG[..., None, :])
-
-
-class QuaternionDMP:
+class QuaternionDMP(DMPBase):
     """Quaternion DMP for orientations (w, x, y, z).
 
     Parameters are those of :class:`asm_envs.dmp.DMP` (without ``n_dims``):
@@ -137,24 +84,20 @@ class QuaternionDMP:
     """
 
     n_dims = 3
+    is_quaternion = True
+    seq_name = "Q"
+    state_names = StateNames("Q0", "omega0", "domega0", "Qg0")
 
     def __init__(self, *, n_basis: int = 25, alpha: float = 25.0, beta: float | None = None,
                  alpha_g: float | None = None, alpha_u: float = 25.0,
                  width_scale: float = 0.55, ridge: float = 1e-10,
                  canonical: CanonicalSystem | None = None, quat_tol: float = 1e-3) -> None:
-        self.alpha = positive_float("alpha", alpha)
-        self.beta = self.alpha / 4.0 if beta is None else positive_float("beta", beta)
-        self.alpha_g = self.alpha / 2.0 if alpha_g is None else positive_float("alpha_g", alpha_g)
-        self.ridge = nonneg_float("ridge", ridge)
+        super().__init__(n_basis=n_basis, alpha=alpha, beta=beta, alpha_g=alpha_g,
+                         alpha_u=alpha_u, width_scale=width_scale, ridge=ridge,
+                         canonical=canonical)
         self.quat_tol = positive_float("quat_tol", quat_tol)
-        self.cs = canonical if canonical is not None else CanonicalSystem(
-            n_basis=n_basis, alpha_u=alpha_u, width_scale=width_scale)
-        self.weights = np.zeros((self.cs.n_basis, 3))
         self.Q0 = np.array([1.0, 0.0, 0.0, 0.0])
         self.goal = np.array([1.0, 0.0, 0.0, 0.0])
-        self.tau = 1.0
-        self.dt = 0.01
-        self.fitted = False
 
     # ------------------------------------------------------------ helpers
     def _quats(self, name: str, Q: Any, *, seq: bool) -> np.ndarray:
@@ -169,6 +112,11 @@ class QuaternionDMP:
             raise ValueError(f"{name} must have shape (4,), got {Q.shape}")
         return Q
 
+    @property
+    def start(self) -> np.ndarray:
+        """Default start ``Q0``."""
+        return self.Q0
+
     def initial_goal(self, Q0: np.ndarray, tau: float, omega0: np.ndarray | None = None,
                      domega0: np.ndarray | None = None) -> np.ndarray:
         """Qg_0 reproducing the initial angular acceleration with f = 0 (Nemec & Ude)."""
@@ -178,12 +126,6 @@ class QuaternionDMP:
         if domega0 is not None:
             e = e + np.asarray(domega0) * (tau * tau / (self.alpha * self.beta))
         return quat_mul(quat_exp(0.5 * e), Q0)
-
-    def forcing(self, n_steps: int, dt: float, tau: float | None = None) -> np.ndarray:
-        """Forcing term f along ``t_k = k dt``, shape (T, 3)."""
-        tau = self.tau if tau is None else positive_float("tau", tau)
-        _, p, u = self.cs.rollout(n_steps, dt, tau)
-        return self.cs.forcing(p, u, self.weights)
 
     def _residual(self, Q: np.ndarray, dt: float, tau: float, goal: np.ndarray | None,
                   Qg0: np.ndarray | None, omega: np.ndarray | None,
@@ -203,6 +145,27 @@ class QuaternionDMP:
         e = 2.0 * quat_log(quat_mul(Qg, quat_conj(Q)))
         return tau * tau * domega - self.alpha * (self.beta * e - tau * omega)
 
+    def _check_seq(self, name: str, Q: Any) -> np.ndarray:
+        return self._quats(name, Q, seq=True)
+
+    def _check_point(self, name: str, Q: Any) -> np.ndarray:
+        return self._quats(name, Q, seq=False)
+
+    def _check_goal(self, goal: Any, n_steps: int) -> np.ndarray:
+        return self.goal if goal is None else self._quats("goal", goal, seq=False)
+
+    def _demos(self, demos: Any) -> list[np.ndarray]:
+        qs = demo_list("demos", demos, width=4)
+        return [self._quats(f"demos[{i}]", q, seq=True) for i, q in enumerate(qs)]
+
+    def _set_endpoints(self, demos: list[np.ndarray]) -> None:
+        self.Q0 = _quat_mean([q[0] for q in demos])
+        self.goal = _quat_mean([q[-1] for q in demos])
+
+    def check_rows(self, name: str, rows: np.ndarray) -> np.ndarray:
+        """Unit quaternions (B, 4), normalised (within ``quat_tol``)."""
+        return unit_quaternions(name, rows, tol=self.quat_tol)
+
     # ------------------------------------------------------------ learning
     def forcing_target(self, Q: np.ndarray, dt: float, *, tau: float | None = None,
                        goal: np.ndarray | None = None, Qg0: np.ndarray | None = None
@@ -212,32 +175,7 @@ class QuaternionDMP:
         Sign flips in ``Q`` are repaired first. Defaults: ``tau = (T-1) dt``,
         ``goal = Q[-1]``, Qg_0 by the Nemec & Ude rule.
         """
-        Q = self._quats("Q", Q, seq=True)
-        dt = positive_float("dt", dt)
-        tau = (Q.shape[0] - 1) * dt if tau is None else positive_float("tau", tau)
-        return self._residual(Q, dt, tau, goal, Qg0, None, None)
-
-    def fit(self, demos: np.ndarray | Sequence[np.ndarray], dt: float | Sequence[float]
-            ) -> QuaternionDMP:
-        """Fit to one or several orientation demos (T_j, 4), possibly of different
-        durations; ``tau = (T_j - 1) dt`` each; all targets regressed together."""
-        qs = demo_list("demos", demos, width=4)
-        qs = [self._quats(f"demos[{i}]", q, seq=True) for i, q in enumerate(qs)]
-        dts = per_demo_dt("dt", dt, len(qs))
-        feats, targets, taus = [], [], []
-        for q, h in zip(qs, dts, strict=True):
-            tau = (q.shape[0] - 1) * h
-            taus.append(tau)
-            targets.append(self._residual(q, h, tau, None, None, None, None))
-            _, p, u = self.cs.rollout(q.shape[0], h, tau)
-            feats.append(self.cs.phase_kernels(p, u))
-        self.weights = ridge_solve(np.concatenate(feats), np.concatenate(targets), self.ridge)
-        self.Q0 = _quat_mean([q[0] for q in qs])
-        self.goal = _quat_mean([q[-1] for q in qs])
-        self.tau = float(np.mean(taus))
-        self.dt = float(dts[0])
-        self.fitted = True
-        return self
+        return self._forcing_target(Q, dt, tau, goal, Qg0)
 
     def coupling_target(self, Q: np.ndarray, dt: float, *, tau: float | None = None,
                         goal: np.ndarray | None = None, Qg0: np.ndarray | None = None,
@@ -249,12 +187,7 @@ class QuaternionDMP:
         the DMP's tau and goal, Qg_0 by the Nemec & Ude rule, Euler-consistent
         omega/domega from ``Q`` (pass measured ones to override).
         """
-        Q = self._quats("Q", Q, seq=True)
-        dt = positive_float("dt", dt)
-        tau = self.tau if tau is None else positive_float("tau", tau)
-        goal = self.goal if goal is None else goal
-        res = self._residual(Q, dt, tau, goal, Qg0, omega, domega)
-        return res - self.forcing(Q.shape[0], dt, tau)
+        return self._coupling_target(Q, dt, tau, goal, Qg0, omega, domega)
 
     # ------------------------------------------------------------ rollout
     def rollout(self, n_steps: int | None = None, dt: float | None = None, *,
@@ -269,45 +202,25 @@ class QuaternionDMP:
         ``omega0`` rad/s, ``domega0`` rad/s^2, ``Qg0``); ``coupling`` is None, an
         array (n_steps, 3) or a callable ``(QuaternionState, Phase) -> (3,)``.
         """
-        tau = self.tau if tau is None else positive_float("tau", tau)
-        dt = self.dt if dt is None else positive_float("dt", dt)
-        n_steps = int(round(tau / dt)) + 1 if n_steps is None else int_at_least(
-            "n_steps", n_steps, 2)
-        check_step(dt, tau, self.alpha, self.alpha_g)
-        Q0 = self.Q0 if Q0 is None else self._quats("Q0", Q0, seq=False)
-        goal = self.goal if goal is None else self._quats("goal", goal, seq=False)
-        w0 = np.zeros(3) if omega0 is None else finite_array("omega0", omega0, shape=(3,))
-        if domega0 is not None:
-            domega0 = finite_array("domega0", domega0, shape=(3,))
-        Qg0 = (self.initial_goal(Q0, tau, w0, domega0) if Qg0 is None
-               else self._quats("Qg0", Qg0, seq=False))
-        t, p, u = self.cs.rollout(n_steps, dt, tau)
-        f = self.cs.forcing(p, u, self.weights)
-        Qg = quat_goal_trajectory(Qg0, goal, n_steps, dt, tau, self.alpha_g)
+        s = self._setup(n_steps, dt, tau, Q0, goal, omega0, domega0, Qg0)
+        n, dt, tau, f, p, u = s.n_steps, s.dt, s.tau, s.f, s.p, s.u
+        Qg = quat_goal_trajectory(s.goal0, s.goal, n, dt, tau, self.alpha_g)
         if callable(coupling):
             C = None
         else:
-            C = np.zeros((n_steps, 3)) if coupling is None else finite_array(
-                "coupling", coupling, shape=(n_steps, 3))
+            C = np.zeros((n, 3)) if coupling is None else finite_array(
+                "coupling", coupling, shape=(n, 3))
         if C is not None and _accel.enabled():
-            from .batch import _goal_axis_form
-
-            QG, K, th0, rho = _goal_axis_form(Qg0[None], goal[None], dt, np.array([tau]),
-                                              self.alpha_g)
-            Qb, wb, dwb, _ = _accel.quat_rollout(Q0[None], w0[None], QG, K, th0, np.log(rho),
-                                                 f[None], C[None], np.array([tau]), dt,
-                                                 self.alpha, self.beta)
+            QG, K, th0, rho = goal_axis_form(s.goal0[None], s.goal[None], dt, np.array([tau]),
+                                             self.alpha_g)
+            Qb, wb, dwb, _ = _accel.quat_rollout(s.start[None], s.velocity[None], QG, K, th0,
+                                                 np.log(rho), f[None], C[None], np.array([tau]),
+                                                 dt, self.alpha, self.beta)
             Q, w, dw = Qb[0], wb[0], dwb[0]
         else:
-            Q, w, dw, C = _integrate_scalar(Q0, w0, Qg, f, C, coupling, p, u, dt, tau,
-                                            self.alpha, self.beta)
-        return QuaternionTrajectory(t=t, Q=Q, omega=w, domega=dw, Qg=Qg, p=p, u=u, f=f, C=C)
-
-    def rollout_batch(self, *args: Any, **kwargs: Any):  # noqa: ANN201 - see batch.py
-        """Batched rollout; see :func:`asm_envs.dmp.batch.rollout_batch`."""
-        from .batch import rollout_batch
-
-        return rollout_batch(self, *args, **kwargs)
+            Q, w, dw, C = _integrate_scalar(s.start, s.velocity, Qg, f, C, coupling, p, u, dt,
+                                            tau, self.alpha, self.beta)
+        return QuaternionTrajectory(t=s.t, Q=Q, omega=w, domega=dw, Qg=Qg, p=p, u=u, f=f, C=C)
 
     def __repr__(self) -> str:
         return (f"QuaternionDMP(n_basis={self.cs.n_basis}, alpha={self.alpha}, "
@@ -337,13 +250,11 @@ def _integrate_scalar(Q0: np.ndarray, w0: np.ndarray, Qg: np.ndarray, f: np.ndar
         return _integrate_scalar_cb(Q0, w0, Qg, f, coupling, p, u, dt, tau, alpha, beta)
     assert C is not None  # a non-callable coupling was materialised by the caller
     atan2, sin, cos, hypot = math.atan2, math.sin, math.cos, math.hypot
-    it2 = 1.0 / (tau * tau)
+    kab2, kat, it2 = _accel.quat_gains_py(alpha, beta, tau)  # the 2 of 2 log(.) in kab2
     F = f + C
     steps = zip((Qg[:, 0] + 1j * Qg[:, 1]).tolist(), (Qg[:, 2] + 1j * Qg[:, 3]).tolist(),
                 (F[:, 0] * it2).tolist(), ((F[:, 1] + 1j * F[:, 2]) * it2).tolist(),
                 strict=True)
-    kab2 = 2.0 * alpha * beta * it2  # includes the 2 of 2 log(.)
-    kat = alpha / tau
     h = 0.5 * dt
     qa = complex(Q0[0], Q0[1])
     qb = complex(Q0[2], Q0[3])
@@ -404,9 +315,7 @@ def _integrate_scalar_cb(Q0: np.ndarray, w0: np.ndarray, Qg: np.ndarray, f: np.n
     """
     step = _accel.quat_step_py
     n = Qg.shape[0]
-    it2 = 1.0 / (tau * tau)
-    kab2 = 2.0 * alpha * beta * it2  # includes the 2 of 2 log(.)
-    kat = alpha / tau
+    kab2, kat, it2 = _accel.quat_gains_py(alpha, beta, tau)
     qw, qx, qy, qz = (float(v) for v in Q0)
     wx, wy, wz = (float(v) for v in w0)
     goals = Qg.tolist()

@@ -1,20 +1,22 @@
 """Optional numba kernel of one :class:`~asm_envs.skills.SkillStepper` control step.
 
-The orientation step is the DMP core's own :func:`asm_envs.dmp._accel.quat_step`, so the
-stepper, compiled or not, and the core's rollouts share one definition of it. numba is
-optional: without it, or with ``ASM_ENVS_DMP_NUMBA=0`` (the DMP core's switch), the
-stepper runs in Python floats.
+Both steps are the DMP core's own: :func:`asm_envs.dmp._accel.pos_step` for the position
+and :func:`asm_envs.dmp._accel.quat_step` for the orientation, so the stepper, compiled
+or not, and the core's rollouts share one definition of each. numba is optional:
+without it, or with ``ASM_ENVS_DMP_NUMBA=0`` (the DMP core's switch), the stepper runs
+in Python floats (the same steps' ``*_py`` twins).
 One call costs about 0.6 us against about 5 us for the Python path.
 
 State layout ``s`` (13,): ``y (3), Q (4, w first), dy (3), omega (3)``, so ``s[:7]`` is
 the desired pose. Table row ``tab[k]`` (13,): evolving goal ``g (3)``, position forcing
 ``f (3)``, evolving goal ``Qg (4)``, orientation forcing ``f (3)``. ``gains``: position
-``a b / tau^2, a / tau, 1 / tau^2``, orientation ``2 a b / tau^2, a / tau, 1 / tau^2``.
+``a b / tau^2, a tau / tau^2, 1 / tau^2`` (:func:`asm_envs.dmp._accel.pos_gains`),
+orientation ``2 a b / tau^2, a / tau, 1 / tau^2`` (:func:`asm_envs.dmp._accel.quat_gains`).
 """
 
 from __future__ import annotations
 
-from asm_envs.dmp._accel import _HAVE_NUMBA, enabled, numba, quat_step
+from asm_envs.dmp._accel import _HAVE_NUMBA, enabled, numba, pos_step, quat_step
 
 __all__ = ["advance", "enabled"]
 # ``enabled`` is the DMP core's own switch (one definition, one environment variable:
@@ -23,22 +25,11 @@ __all__ = ["advance", "enabled"]
 
 def _advance(s, acc, tab, k, gains, c0, c1, c2, c3, c4, c5, dt):  # pragma: no cover
     t = tab[k]
-    # ---- position: explicit Euler
+    # ---- position: explicit Euler, one call per dimension
     kab, kat, it2 = gains[0], gains[1], gains[2]
-    y0, y1, y2 = s[0], s[1], s[2]
-    v0, v1, v2 = s[7], s[8], s[9]
-    a0 = kab * (t[0] - y0) - kat * v0 + (t[3] + c0) * it2
-    a1 = kab * (t[1] - y1) - kat * v1 + (t[4] + c1) * it2
-    a2 = kab * (t[2] - y2) - kat * v2 + (t[5] + c2) * it2
-    s[0] = y0 + dt * v0
-    s[1] = y1 + dt * v1
-    s[2] = y2 + dt * v2
-    s[7] = v0 + dt * a0
-    s[8] = v1 + dt * a1
-    s[9] = v2 + dt * a2
-    acc[0] = a0
-    acc[1] = a1
-    acc[2] = a2
+    s[0], s[7], acc[0] = pos_step(s[0], s[7], t[0], t[3] + c0, kab, kat, it2, dt)
+    s[1], s[8], acc[1] = pos_step(s[1], s[8], t[1], t[4] + c1, kab, kat, it2, dt)
+    s[2], s[9], acc[2] = pos_step(s[2], s[9], t[2], t[5] + c2, kab, kat, it2, dt)
     # ---- orientation: eq. OriDMPTransformationSystem + eq. QuatIntegration
     qw, qx, qy, qz = s[3], s[4], s[5], s[6]
     wx, wy, wz = s[10], s[11], s[12]

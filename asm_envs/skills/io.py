@@ -1,5 +1,11 @@
 """Skill files: a small versioned ``.npz`` (``allow_pickle=False``), written atomically.
 
+This module is the file-format layer under :class:`~asm_envs.skills.SkillMemory`: it
+reads and writes *named arrays* and knows nothing of the skill classes, which turn
+themselves into arrays and back (:meth:`SkillMemory.to_arrays`,
+:meth:`SkillMemory.from_arrays`; :meth:`SkillMemory.save` / :meth:`SkillMemory.load`
+go through here).
+
 Layout (format ``asm_envs.skill_memory``, version 2): scalar arrays ``format``,
 ``version``, ``dt``, ``tactile_dt``, ``n_basis``, ``alpha``, ``alpha_u``,
 ``width_scale``, ``metadata_json``; per primitive ``i`` in 1..3 the arrays
@@ -26,13 +32,12 @@ import numpy as np
 
 from asm_envs.atomic import atomic_path
 from asm_envs.constants import N_TACTILE_CHANNELS
-from asm_envs.dmp import DMP, CanonicalSystem, QuaternionDMP
 from asm_envs.errors import DataError
 from asm_envs.safe_io import array_sha256, read_npz, verify_checksums
-from asm_envs.skills.memory import N_PRIMITIVES, PrimitiveSkill, SkillMemory
+from asm_envs.skills.plan import N_PRIMITIVES
 
 __all__ = ["FORMAT", "FORMAT_VERSION", "MAX_BASIS", "MAX_PRIMITIVE_STEPS", "content_digest",
-           "load_skill", "save_skill", "skill_to_arrays"]
+           "read_skill_file", "write_skill_file"]
 
 FORMAT = "asm_envs.skill_memory"
 FORMAT_VERSION = 2
@@ -43,37 +48,6 @@ MAX_PRIMITIVE_STEPS = 180_000
 #: Most kernels of the canonical system (the paper uses 25).
 MAX_BASIS = 1000
 _CHECKSUMS = "checksums_json"
-
-
-def skill_to_arrays(skill: SkillMemory) -> dict[str, np.ndarray]:
-    """All the content of a skill as named float64 / int64 / str arrays."""
-    p0 = skill.primitives[0]
-    cs = p0.canonical
-    out: dict[str, np.ndarray] = {
-        "format": np.array(FORMAT),
-        "version": np.array(FORMAT_VERSION, dtype=np.int64),
-        "dt": np.array(skill.dt),
-        "tactile_dt": np.array(skill.tactile_dt),
-        "n_basis": np.array(cs.n_basis, dtype=np.int64),
-        "alpha": np.array(p0.pos.alpha),
-        "alpha_u": np.array(cs.alpha_u),
-        "width_scale": np.array(cs.width_scale),
-        "metadata_json": np.array(json.dumps(skill.metadata, sort_keys=True)),
-    }
-    for i, prim in enumerate(skill.primitives, start=1):
-        out[f"p{i}_n_steps"] = np.array(prim.n_steps, dtype=np.int64)
-        out[f"p{i}_pos_weights"] = np.asarray(prim.pos.weights, dtype=np.float64)
-        out[f"p{i}_pos_y0"] = np.asarray(prim.pos.y0, dtype=np.float64)
-        out[f"p{i}_pos_goal"] = np.asarray(prim.pos.goal, dtype=np.float64)
-        out[f"p{i}_quat_weights"] = np.asarray(prim.quat.weights, dtype=np.float64)
-        out[f"p{i}_quat_Q0"] = np.asarray(prim.quat.Q0, dtype=np.float64)
-        out[f"p{i}_quat_goal"] = np.asarray(prim.quat.goal, dtype=np.float64)
-        if prim.sensor is not None:
-            out[f"p{i}_sensor_weights"] = np.asarray(prim.sensor.weights, dtype=np.float64)
-            out[f"p{i}_sensor_y0"] = np.asarray(prim.sensor.y0, dtype=np.float64)
-            out[f"p{i}_sensor_goal"] = np.asarray(prim.sensor.goal, dtype=np.float64)
-            out[f"p{i}_sensor_g0"] = np.asarray(prim.sensor_g0, dtype=np.float64)
-    return out
 
 
 def content_digest(arrays: dict[str, np.ndarray]) -> str:
@@ -92,9 +66,22 @@ def content_digest(arrays: dict[str, np.ndarray]) -> str:
     return h.hexdigest()
 
 
-def save_skill(skill: SkillMemory, path: str | os.PathLike) -> None:
-    """Write ``skill`` to ``path`` (an ``.npz``), atomically (temp file + ``os.replace``)."""
-    arrays = skill_to_arrays(skill)
+def write_skill_file(path: str | os.PathLike, content: dict[str, np.ndarray]) -> None:
+    """Write a skill's named arrays to ``path`` (an ``.npz``), atomically.
+
+    Parameters
+    ----------
+    path : path-like
+        Destination; written through a temp file and ``os.replace``.
+    content : dict of str to ndarray
+        The skill's arrays (:meth:`SkillMemory.to_arrays`), without ``format`` and
+        ``version``, which this function adds, and the checksums, which it computes.
+    """
+    arrays: dict[str, np.ndarray] = {
+        "format": np.array(FORMAT),
+        "version": np.array(FORMAT_VERSION, dtype=np.int64),
+        **content,
+    }
     arrays[_CHECKSUMS] = np.array(json.dumps(
         {k: array_sha256(v) for k, v in arrays.items()}, sort_keys=True))
     with atomic_path(path) as tmp, open(tmp, "wb") as f:
@@ -160,8 +147,16 @@ class _Fields:
         return q
 
 
-def load_skill(path: str | os.PathLike) -> SkillMemory:
-    """Read a skill file written by :func:`save_skill`, validating every field.
+def read_skill_file(path: str | os.PathLike) -> dict[str, np.ndarray]:
+    """Read a skill file written by :func:`write_skill_file`, validating every field.
+
+    Returns
+    -------
+    dict of str to ndarray
+        The content arrays (the layout in the module docstring, without ``format``,
+        ``version`` and the checksums), each checked for its dtype, shape, range and
+        finiteness; ``metadata_json`` holds a JSON object. Scalars are 0-d arrays,
+        matrices float64 copies.
 
     Raises
     ------
@@ -193,55 +188,44 @@ def load_skill(path: str | os.PathLike) -> SkillMemory:
         verify_checksums(path, {k: v for k, v in z.arrays.items() if k != _CHECKSUMS},
                          checksums)
     else:
+        # stacklevel 3: the caller of SkillMemory.load
         warnings.warn(f"{path}: skill file version 1 carries no checksums, so damage cannot "
                       "be detected; re-save it (SkillMemory.save) to upgrade", UserWarning,
                       stacklevel=3)
+    out: dict[str, np.ndarray] = {}
     dt = z.number("dt", 0.0, 0.1)
     tactile_dt = z.number("tactile_dt", 0.0, 1.0)
     ratio = tactile_dt / dt
     if abs(ratio - round(ratio)) > 1e-6 or round(ratio) < 1:
         raise DataError(path, f"must be a whole multiple of dt={dt}", field="tactile_dt",
                         value=tactile_dt)
-    alpha = z.number("alpha", 0.0, 1e4)
+    out["dt"], out["tactile_dt"] = np.array(dt), np.array(tactile_dt)
+    out["alpha"] = np.array(z.number("alpha", 0.0, 1e4))
     n_basis = z.integer("n_basis", 2, MAX_BASIS)
+    out["n_basis"] = np.array(n_basis, dtype=np.int64)
+    out["alpha_u"] = np.array(z.number("alpha_u", 0.0, 1e4))
+    out["width_scale"] = np.array(z.number("width_scale", 0.0, 1e3))
+    text = z.text("metadata_json")
     try:
-        cs = CanonicalSystem(n_basis=n_basis, alpha_u=z.number("alpha_u", 0.0, 1e4),
-                             width_scale=z.number("width_scale", 0.0, 1e3))
-    except ValueError as exc:
-        raise DataError(path, f"canonical system rejected: {exc}") from None
-    try:
-        metadata = json.loads(z.text("metadata_json"))
+        metadata = json.loads(text)
     except json.JSONDecodeError as exc:
         raise DataError(path, f"is not valid JSON: {exc}", field="metadata_json") from None
     if not isinstance(metadata, dict):
         raise DataError(path, f"is a JSON {type(metadata).__name__}; expected an object",
                         field="metadata_json")
-    prims = []
+    out["metadata_json"] = np.array(text)
     for i in range(1, N_PRIMITIVES + 1):
-        n = z.integer(f"p{i}_n_steps", 2, MAX_PRIMITIVE_STEPS)
-        tau = n * dt
-        pos = DMP(3, alpha=alpha, canonical=cs)
-        _set(pos, z, f"p{i}_pos", tau, dt, 3)
-        quat = QuaternionDMP(alpha=alpha, canonical=cs)
-        quat.weights = z.matrix(f"p{i}_quat_weights", (n_basis, 3))
-        quat.Q0 = z.quaternion(f"p{i}_quat_Q0")
-        quat.goal = z.quaternion(f"p{i}_quat_goal")
-        quat.tau, quat.dt, quat.fitted = tau, dt, True
-        sensor = sensor_g0 = None
+        out[f"p{i}_n_steps"] = np.array(z.integer(f"p{i}_n_steps", 2, MAX_PRIMITIVE_STEPS),
+                                        dtype=np.int64)
+        for name, shape in (("pos_weights", (n_basis, 3)), ("pos_y0", (3,)),
+                            ("pos_goal", (3,)), ("quat_weights", (n_basis, 3))):
+            out[f"p{i}_{name}"] = z.matrix(f"p{i}_{name}", shape)
+        out[f"p{i}_quat_Q0"] = z.quaternion(f"p{i}_quat_Q0")
+        out[f"p{i}_quat_goal"] = z.quaternion(f"p{i}_quat_goal")
         if f"p{i}_sensor_weights" in z.arrays:
-            sensor = DMP(N_TACTILE_CHANNELS, alpha=alpha, canonical=cs)
-            _set(sensor, z, f"p{i}_sensor", tau, tactile_dt, N_TACTILE_CHANNELS)
-            sensor_g0 = z.matrix(f"p{i}_sensor_g0", (N_TACTILE_CHANNELS,))
-        prims.append(PrimitiveSkill(pos=pos, quat=quat, sensor=sensor, n_steps=n,
-                                    sensor_g0=sensor_g0))
-    try:
-        return SkillMemory(prims, dt, tactile_dt, metadata)
-    except ValueError as exc:
-        raise DataError(path, f"is inconsistent: {exc}") from None
-
-
-def _set(dmp: DMP, z: _Fields, prefix: str, tau: float, dt: float, d: int) -> None:
-    dmp.weights = z.matrix(f"{prefix}_weights", (dmp.cs.n_basis, d))
-    dmp.y0 = z.matrix(f"{prefix}_y0", (d,))
-    dmp.goal = z.matrix(f"{prefix}_goal", (d,))
-    dmp.tau, dmp.dt, dmp.fitted = tau, dt, True
+            for name, shape in (("sensor_weights", (n_basis, N_TACTILE_CHANNELS)),
+                                ("sensor_y0", (N_TACTILE_CHANNELS,)),
+                                ("sensor_goal", (N_TACTILE_CHANNELS,)),
+                                ("sensor_g0", (N_TACTILE_CHANNELS,))):
+                out[f"p{i}_{name}"] = z.matrix(f"p{i}_{name}", shape)
+    return out

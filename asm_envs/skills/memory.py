@@ -50,20 +50,23 @@ All unrolls have the same length, so the fit is to their mean trace.
 
 from __future__ import annotations
 
+import json
 import math
-from collections.abc import Sequence
+import os
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
 from asm_envs.constants import N_TACTILE_CHANNELS
 from asm_envs.dmp import DMP, CanonicalSystem, QuaternionDMP
-from asm_envs.dmp.dmp import ridge_solve
-from asm_envs.skills.plan import Plan
+from asm_envs.dmp.base import ridge_solve
+from asm_envs.errors import DataError
+from asm_envs.skills.io import content_digest, read_skill_file, write_skill_file
+from asm_envs.skills.plan import N_PRIMITIVES, Plan
 
 __all__ = ["N_PRIMITIVES", "PrimitiveSkill", "SkillMemory"]
 
-N_PRIMITIVES = 3
 _DIMS = ("orientation", "position")
 
 
@@ -369,18 +372,94 @@ class SkillMemory:
         return prim.pos.coupling_target(pose[:, :3], self.dt, tau=prim.tau)
 
     # ------------------------------------------------------------------ files
-    def save(self, path) -> None:
-        """Write the skill to a versioned ``.npz`` file (atomically, no pickle)."""
-        from asm_envs.skills.io import save_skill
+    def to_arrays(self) -> dict[str, np.ndarray]:
+        """All the content of the skill as named float64 / int64 / str arrays.
 
-        save_skill(self, path)
+        The layout of a skill file (:mod:`asm_envs.skills.io`) without its ``format``,
+        ``version`` and checksums: what :meth:`save` writes and :meth:`digest` hashes.
+        """
+        p0 = self.primitives[0]
+        cs = p0.canonical
+        out: dict[str, np.ndarray] = {
+            "dt": np.array(self.dt),
+            "tactile_dt": np.array(self.tactile_dt),
+            "n_basis": np.array(cs.n_basis, dtype=np.int64),
+            "alpha": np.array(p0.pos.alpha),
+            "alpha_u": np.array(cs.alpha_u),
+            "width_scale": np.array(cs.width_scale),
+            "metadata_json": np.array(json.dumps(self.metadata, sort_keys=True)),
+        }
+        for i, prim in enumerate(self.primitives, start=1):
+            out[f"p{i}_n_steps"] = np.array(prim.n_steps, dtype=np.int64)
+            out[f"p{i}_pos_weights"] = np.asarray(prim.pos.weights, dtype=np.float64)
+            out[f"p{i}_pos_y0"] = np.asarray(prim.pos.y0, dtype=np.float64)
+            out[f"p{i}_pos_goal"] = np.asarray(prim.pos.goal, dtype=np.float64)
+            out[f"p{i}_quat_weights"] = np.asarray(prim.quat.weights, dtype=np.float64)
+            out[f"p{i}_quat_Q0"] = np.asarray(prim.quat.Q0, dtype=np.float64)
+            out[f"p{i}_quat_goal"] = np.asarray(prim.quat.goal, dtype=np.float64)
+            if prim.sensor is not None:
+                out[f"p{i}_sensor_weights"] = np.asarray(prim.sensor.weights, dtype=np.float64)
+                out[f"p{i}_sensor_y0"] = np.asarray(prim.sensor.y0, dtype=np.float64)
+                out[f"p{i}_sensor_goal"] = np.asarray(prim.sensor.goal, dtype=np.float64)
+                out[f"p{i}_sensor_g0"] = np.asarray(prim.sensor_g0, dtype=np.float64)
+        return out
 
     @classmethod
-    def load(cls, path) -> SkillMemory:
-        """Read a skill written by :meth:`save`; unknown versions raise ValueError."""
-        from asm_envs.skills.io import load_skill
+    def _from_arrays(cls, arrays: Mapping[str, np.ndarray],
+                     source: str | os.PathLike) -> SkillMemory:
+        """The skill held by validated arrays (:func:`~asm_envs.skills.io.read_skill_file`).
 
-        return load_skill(path)
+        ``source`` names the file in a :class:`~asm_envs.errors.DataError`.
+        """
+        dt = float(arrays["dt"])
+        tactile_dt = float(arrays["tactile_dt"])
+        alpha = float(arrays["alpha"])
+        try:
+            cs = CanonicalSystem(n_basis=int(arrays["n_basis"]),
+                                 alpha_u=float(arrays["alpha_u"]),
+                                 width_scale=float(arrays["width_scale"]))
+        except ValueError as exc:
+            raise DataError(source, f"canonical system rejected: {exc}") from None
+        prims = []
+        for i in range(1, N_PRIMITIVES + 1):
+            n = int(arrays[f"p{i}_n_steps"])
+            tau = n * dt
+            pos = _loaded_dmp(DMP(3, alpha=alpha, canonical=cs), arrays, f"p{i}_pos", tau, dt)
+            quat = QuaternionDMP(alpha=alpha, canonical=cs)
+            quat.weights = arrays[f"p{i}_quat_weights"]
+            quat.Q0 = arrays[f"p{i}_quat_Q0"]
+            quat.goal = arrays[f"p{i}_quat_goal"]
+            quat.tau, quat.dt, quat.fitted = tau, dt, True
+            sensor = sensor_g0 = None
+            if f"p{i}_sensor_weights" in arrays:
+                sensor = _loaded_dmp(DMP(N_TACTILE_CHANNELS, alpha=alpha, canonical=cs),
+                                     arrays, f"p{i}_sensor", tau, tactile_dt)
+                sensor_g0 = arrays[f"p{i}_sensor_g0"]
+            prims.append(PrimitiveSkill(pos=pos, quat=quat, sensor=sensor, n_steps=n,
+                                        sensor_g0=sensor_g0))
+        try:
+            return cls(prims, dt, tactile_dt, json.loads(str(arrays["metadata_json"])))
+        except ValueError as exc:
+            raise DataError(source, f"is inconsistent: {exc}") from None
+
+    def save(self, path: str | os.PathLike) -> None:
+        """Write the skill to a versioned ``.npz`` file (atomically, no pickle).
+
+        The format is :mod:`asm_envs.skills.io`'s; the arrays are :meth:`to_arrays`.
+        """
+        write_skill_file(path, self.to_arrays())
+
+    @classmethod
+    def load(cls, path: str | os.PathLike) -> SkillMemory:
+        """Read a skill written by :meth:`save`, validating every field.
+
+        Raises
+        ------
+        DataError
+            If the file is not a valid skill file (see
+            :func:`~asm_envs.skills.io.read_skill_file`); a ``ValueError``.
+        """
+        return cls._from_arrays(read_skill_file(path), path)
 
     def digest(self) -> str:
         """sha256 (hex) of the skill's content: the arrays, names and dtypes.
@@ -388,11 +467,7 @@ class SkillMemory:
         Neither zip bytes nor the container's ``format``/``version`` enter it, so the digest
         names the skill, whatever file format version it was saved in.
         """
-        from asm_envs.skills.io import content_digest, skill_to_arrays
-
-        arrays = skill_to_arrays(self)
-        return content_digest({k: v for k, v in arrays.items()
-                               if k not in ("format", "version")})
+        return content_digest(self.to_arrays())
 
     def __repr__(self) -> str:
         taus = ", ".join(f"{p.tau:.2f}" for p in self.primitives)
@@ -428,18 +503,27 @@ def _fit_from_rest(dmp: DMP | QuaternionDMP, demos: list[np.ndarray], dt: float)
     of the Nemec & Ude rule on the demo's first finite differences that ``fit`` uses, so
     that the fitted forcing term is the one the rest start needs. Otherwise as ``fit``
     (``tau = (T - 1) dt`` per demo, goal ``G = y[-1]``, one ridge regression over all
-    demos); ``y0``, ``goal`` and ``tau`` set by ``fit`` are kept.
+    demos, :meth:`~asm_envs.dmp.base.DMPBase.fit_weights`); ``y0``, ``goal`` and ``tau``
+    set by ``fit`` are kept.
     """
-    feats, targets = [], []
+    targets = []
     for y in demos:
         tau = (y.shape[0] - 1) * dt
         if isinstance(dmp, QuaternionDMP):
             targets.append(dmp.forcing_target(y, dt, tau=tau, Qg0=y[0]))
         else:
             targets.append(dmp.forcing_target(y, dt, tau=tau, g0=y[0]))
-        _, p, u = dmp.cs.rollout(y.shape[0], dt, tau)
-        feats.append(dmp.cs.phase_kernels(p, u))
-    dmp.weights = ridge_solve(np.concatenate(feats), np.concatenate(targets), dmp.ridge)
+    dmp.fit_weights(targets, dt)
+
+
+def _loaded_dmp(dmp: DMP, arrays: Mapping[str, np.ndarray], prefix: str, tau: float,
+                dt: float) -> DMP:
+    """``dmp`` with the weights, start and goal stored under ``prefix``, marked fitted."""
+    dmp.weights = arrays[f"{prefix}_weights"]
+    dmp.y0 = arrays[f"{prefix}_y0"]
+    dmp.goal = arrays[f"{prefix}_goal"]
+    dmp.tau, dmp.dt, dmp.fitted = tau, dt, True
+    return dmp
 
 
 def _fit_sensor_dmp(traces: list[np.ndarray], cs: CanonicalSystem, dt: float, tau: float,

@@ -17,7 +17,11 @@ import numpy as np
 
 from asm_envs._checks import check_shape, require
 
-__all__ = ["Plan", "PlanLike"]
+__all__ = ["N_PRIMITIVES", "Plan", "PlanLike"]
+
+#: Movement primitives of the scraping skill: down to contact, rotate to flat contact,
+#: scrape. A plan's two boundaries split it into these three; a skill file stores three.
+N_PRIMITIVES = 3
 
 
 class PlanLike(Protocol):

@@ -7,10 +7,12 @@ exactly the core's discretisation (see :mod:`asm_envs.dmp.dmp` and
 :mod:`asm_envs.dmp.quaternion_dmp`):
 
 * position: explicit Euler, ``y <- y + dt dy``, ``dy <- dy + dt ddy`` with
-  ``tau^2 ddy = a (b (g - y) - tau dy) + f + C``;
+  ``tau^2 ddy = a (b (g - y) - tau dy) + f + C`` (the core's
+  :func:`~asm_envs.dmp._accel.pos_step`);
 * orientation: ``tau^2 domega = a (b 2 log(Qg o Q^*) - tau omega) + f + C``
   (shortest arc, series near the identity), ``Q <- exp(omega dt / 2) o Q``
-  renormalised (eq. QuatIntegration), ``omega <- omega + dt domega``;
+  renormalised (eq. QuatIntegration), ``omega <- omega + dt domega`` (the core's
+  :func:`~asm_envs.dmp._accel.quat_step`);
 * phase, forcing term and goal trajectories are the core's closed forms,
   evaluated once per primitive start (they do not depend on the coupling);
 * primitives are chained as in :meth:`SkillMemory.plan`: primitive ``i + 1``
@@ -31,9 +33,8 @@ from __future__ import annotations
 import numpy as np
 
 from asm_envs.dmp import quat_conj, quat_log, quat_mul
-from asm_envs.dmp._accel import quat_step_py
-from asm_envs.dmp.dmp import goal_trajectory
-from asm_envs.dmp.quaternion_dmp import quat_goal_trajectory
+from asm_envs.dmp._accel import pos_gains_py, pos_step_py, quat_gains_py, quat_step_py
+from asm_envs.dmp.goal import goal_trajectory, quat_goal_trajectory
 from asm_envs.skills import _kernel
 from asm_envs.skills.memory import N_PRIMITIVES, SkillMemory
 
@@ -130,12 +131,9 @@ class SkillStepper:
         self._g, self._qg, self._fp, self._fq = g.tolist(), qg.tolist(), fp.tolist(), fq.tolist()
         if self.compiled:
             self._tab = np.ascontiguousarray(np.concatenate([g, fp, qg, fq], axis=1))
-        a, b = prim.pos.alpha, prim.pos.beta
-        aq, bq = prim.quat.alpha, prim.quat.beta
-        it2 = 1.0 / (tau * tau)
         # Gains premultiplied by 1/tau^2 (the core divides the sum by tau^2).
-        self._pos_gains = (a * b * it2, a * tau * it2, it2)
-        self._rot_gains = (2.0 * aq * bq * it2, aq / tau, it2)
+        self._pos_gains = pos_gains_py(prim.pos.alpha, prim.pos.beta, tau)
+        self._rot_gains = quat_gains_py(prim.quat.alpha, prim.quat.beta, tau)
         self._gains = np.array(self._pos_gains + self._rot_gains)
         self.primitive = primitive
         self.n_steps = n
@@ -219,17 +217,17 @@ class SkillStepper:
     def _advance_python(self, k: int, dt: float, c0: float, c1: float, c2: float, c3: float,
                         c4: float, c5: float) -> None:
         """One step in Python floats: the same arithmetic as :func:`_kernel.advance`."""
-        # ---- position: explicit Euler
+        # ---- position: explicit Euler, one call per dimension
         y0, y1, y2 = self._y
         v0, v1, v2 = self._v
         g = self._g[k]
         f = self._fp[k]
         kab, kat, it2 = self._pos_gains
-        a0 = kab * (g[0] - y0) - kat * v0 + (f[0] + c0) * it2
-        a1 = kab * (g[1] - y1) - kat * v1 + (f[1] + c1) * it2
-        a2 = kab * (g[2] - y2) - kat * v2 + (f[2] + c2) * it2
-        self._y = [y0 + dt * v0, y1 + dt * v1, y2 + dt * v2]
-        self._v = [v0 + dt * a0, v1 + dt * a1, v2 + dt * a2]
+        y0, v0, a0 = pos_step_py(y0, v0, g[0], f[0] + c0, kab, kat, it2, dt)
+        y1, v1, a1 = pos_step_py(y1, v1, g[1], f[1] + c1, kab, kat, it2, dt)
+        y2, v2, a2 = pos_step_py(y2, v2, g[2], f[2] + c2, kab, kat, it2, dt)
+        self._y = [y0, y1, y2]
+        self._v = [v0, v1, v2]
         # ---- orientation: eq. OriDMPTransformationSystem + eq. QuatIntegration
         qw, qx, qy, qz = self._q
         wx, wy, wz = self._w
@@ -250,7 +248,11 @@ class SkillStepper:
         y, v, q, w = self._lists()
         g, f = self._g[k], self._fp[k]
         kab, kat, it2 = self._pos_gains
-        ap = [kab * (g[i] - y[i]) - kat * v[i] + (f[i] + c[i]) * it2 for i in range(3)]
+        ap = [pos_step_py(y[i], v[i], g[i], f[i] + c[i], kab, kat, it2, self.dt)[2]
+              for i in range(3)]
+        # The orientation part evaluates the transformation system in numpy, not through
+        # quat_step: the hand-over acceleration seeds the next primitive's goal, and the
+        # closed-loop numbers are pinned to this arithmetic.
         qa = np.array(q)
         qg = np.array(self._qg[k])
         e = 2.0 * quat_log(quat_mul(qg, quat_conj(qa)))

@@ -26,10 +26,10 @@ from asm_envs.parallel import Job as ParallelJob
 from asm_envs.parallel import run_jobs as parallel_run_jobs
 
 from ..data import SupervisedSet
-from ..model import TorchFeedbackModel
 from ..pmnn import PMNN
 from ..rbf import PCARBF, AutoencoderRBF
 from ..registry import FAMILIES, FAMILY_IDS
+from ..torch_model import TorchFeedbackModel
 from .protocol import (
     REFERENCE_FAMILY,
     SPLITS,
