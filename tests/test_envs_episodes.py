@@ -12,6 +12,9 @@ from asm_envs.envs import NominalPolicy, OraclePolicy, make_policy
 from asm_envs.sim import ScrapingSim
 
 MAIN = "asm_envs/TiltBoardScraping-v0"
+#: How far the env's execution of the nominal plan may differ from the plan run directly
+#: [m]: 3x the 6.5e-6 m measured under the other-machine switches (docs/cross_machine.md).
+POSE_AGREEMENT_M = 2e-5
 ALL_KEYS = {"roll_misalignment_deg", "paint_removed", "flat_contact", "tilt_deg", "pitch_deg",
             "primitive", "is_success", "reward_paint", "reward_flat_contact",
             "reward_misalignment", "reward_action", "sim_unstable", "action_clipped",
@@ -106,7 +109,12 @@ def test_nominal_policy_executes_exactly_the_skill_plan(env):
         u.sim.reset = orig
     demo = run_episode(ScrapingSim(), u.skill.plan(), roll_deg=4.0, seed=seeds[0])
     every = u.sim.tactile_every
-    np.testing.assert_allclose(np.array(poses), demo.pose[::every][:len(poses)], atol=1e-6)
+    # Two computations of one plan (the env's online stepper, the precomputed plan) agree
+    # to the last bits, which contact then amplifies: by < 1e-6 m on one CPU, by 6.5e-6 m
+    # under OpenBLAS's Prescott kernels (docs/cross_machine.md: a corrected demo drifts by
+    # 6.2e-6 m across machines). A real mismatch (a step off, a wrong primitive) is mm.
+    np.testing.assert_allclose(np.array(poses), demo.pose[::every][:len(poses)],
+                               atol=POSE_AGREEMENT_M)
     ref = demo.tactile[:len(tac)]
     diff = np.abs(np.array(tac, dtype=np.int64) - ref)
     span = np.median(ref.max(axis=0) - ref.min(axis=0))  # a typical channel's swing

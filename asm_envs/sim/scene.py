@@ -150,6 +150,9 @@ class SceneConfig:
     adapter_half: tuple[float, float, float] = (0.008, 0.006, 0.015)  # half sizes [m]
     adapter_center_z: float = 0.055  # above the TCP [m]
     tool_mass: float = 0.2  # adapter + blade [kg]
+    # Blade (and so the tool's mass below the grasp) off the adapter's centre along the pinch
+    # axis, toward finger 1 when positive [m]: an asymmetric grasp (issue 21's ablation).
+    blade_offset: float = 0.0
     blade_mass_fraction: float = 0.6  # metal scraper below the grasp, light printed adapter
     # Fingers / skin
     pad_n_along: int = 5
@@ -194,6 +197,10 @@ class SceneConfig:
                            ("tool_mass", 100.0), ("pad_radius", 0.01), ("finger_mass", 10.0),
                            ("finger_kp", 1e6), ("grip_force", 1e3), ("impratio", 1e4)):
             check_finite(name, getattr(self, name), low=0.0, high=high, low_open=True)
+        # within the adapter: the blade must stay between the fingers
+        check_finite("blade_offset", self.blade_offset,
+                     low=-self.adapter_half[PINCH_AXES.index(self.pinch_axis)],
+                     high=self.adapter_half[PINCH_AXES.index(self.pinch_axis)])
         for name, high in (("board_friction", 10.0), ("edge_friction", 10.0),
                            ("pad_friction", 10.0), ("edge_armature", 1.0),
                            ("finger_damping", 1e4)):
@@ -427,10 +434,12 @@ def build_spec(config: SceneConfig | None = None) -> mujoco.MjSpec:
     bh = cfg.blade_height
     blade_z0 = cfg.edge_radius
     blade_top = cfg.adapter_center_z - az
+    off = [0.0, 0.0]  # (x, y) of the blade in the tool frame: along the pinch axis only
+    off[pinch] = cfg.blade_offset
     tool.add_geom(
         name="blade", type=mujoco.mjtGeom.mjGEOM_BOX,
         size=[0.5 * cfg.edge_width, 0.5 * cfg.blade_thickness, 0.5 * (blade_top - blade_z0)],
-        pos=[0, 0, 0.5 * (blade_top + blade_z0)], rgba=[0.7, 0.72, 0.75, 1],
+        pos=[off[0], off[1], 0.5 * (blade_top + blade_z0)], rgba=[0.7, 0.72, 0.75, 1],
         contype=0, conaffinity=0, mass=cfg.blade_mass_fraction * cfg.tool_mass,
     )
     del bh
@@ -438,7 +447,7 @@ def build_spec(config: SceneConfig | None = None) -> mujoco.MjSpec:
     for k, x in enumerate(np.linspace(-half, half, cfg.n_edge)):
         # Each edge segment flexes on its own spring (a "bristle" of the blade's edge):
         # a slide along the blade axis with stiffness edge_stiffness, critically damped.
-        seg = tool.add_body(name=f"edge{k}", pos=[float(x), 0.0, 0.0])
+        seg = tool.add_body(name=f"edge{k}", pos=[float(x) + off[0], off[1], 0.0])
         seg.mass = cfg.edge_mass
         seg.inertia = [1e-9, 1e-9, 1e-9]
         seg.explicitinertial = True

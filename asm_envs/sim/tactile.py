@@ -198,6 +198,15 @@ class TactileConfig:
         electrode whose normal lies along the skin's rotational drag at one skin radius
         from the contact centre. 19990: a 2.5 deg board twists the tool by about 1 mN m,
         which gives the real trial's deviation of some 20 counts RMS.
+    torsion_about : {"patch_centre", "pressure_centre"}
+        The point about which the contact moment counts as torsion. ``"patch_centre"``
+        (the default, as calibrated): the fixed centre of the pad patch, so a shear
+        force whose line runs off that centre (the tool's weight carried by one pad row
+        more than the other) also counts as twist. ``"pressure_centre"``: the centre of
+        the pads' normal forces at each sample, so a shear force acting where the skin
+        is pressed drags the skin and only a true moment about the contact twists it
+        (issue 21's ablation: the fixed centre turns the weight in the grasp into
+        several mN m of "torsion" in free air).
     baseline_counts : (float, float)
         Range of the per-electrode resting values [counts]; the electrode's whole range
         (``-G (1 + kappa) / kappa`` to ``+G (1 + kappa)`` about rest) must fit the ADC.
@@ -233,6 +242,7 @@ class TactileConfig:
     noise_std_counts: float = 0.362
     drift_std_counts: float = 0.487
     drift_time_constant_s: float = 60.0
+    torsion_about: str = "patch_centre"
 
     def __post_init__(self) -> None:
         # NaN fails every comparison and inf passes "> 0": check_finite rejects both.
@@ -242,6 +252,9 @@ class TactileConfig:
         check_finite("normal_gain", self.normal_gain, low=0.0, high=1e6)
         check_finite("shear_gain", self.shear_gain, low=-1e6, high=1e6)
         check_finite("torsion_gain", self.torsion_gain, low=-1e8, high=1e8)
+        if self.torsion_about not in TORSION_CENTRES:
+            raise fail("torsion_about", self.torsion_about, str(TORSION_CENTRES),
+                       problem="is not supported")
         check_finite("film_counts", self.film_counts, low=0.0, high=float(MAX_COUNT),
                      low_open=True)
         check_finite("divider_ratio", self.divider_ratio, low=0.0, high=1e3, low_open=True)
@@ -272,6 +285,10 @@ class TactileConfig:
     def response_range(self) -> tuple[float, float]:
         """Largest rise and deepest fall of the film response [counts], both >= 0."""
         return film_response_range(self.film_counts, self.divider_ratio)
+
+
+#: Allowed :attr:`TactileConfig.torsion_about`.
+TORSION_CENTRES = ("patch_centre", "pressure_centre")
 
 
 def film_response_range(film_counts: float, divider_ratio: float) -> tuple[float, float]:
@@ -368,6 +385,9 @@ class BioTacArray:
         centre = pos.mean(axis=1)
         #: Centre of each finger's pad patch, sensor frame [m], (n_fingers, 3).
         self.contact_centres = centre
+        #: Skin points of the pads in each sensor frame [m], (n_fingers, n_pads, 3).
+        self.pad_positions = np.ascontiguousarray(pos)
+        self._about_pressure = cfg.torsion_about == "pressure_centre"
         lever = e_pos[None, :, :] - centre[:, None, :]
         field_dir = np.cross(face[:, None, :], lever) / _SKIN_RADIUS_M
         self._torsion_kernel = cfg.torsion_gain * np.einsum("fki,ki->fk", field_dir, e_nrm)
@@ -419,6 +439,38 @@ class BioTacArray:
         about_centre = tau - np.cross(self.contact_centres, f)
         return np.einsum("...fi,fi->...f", about_centre, self.face_normals)
 
+    def torque_about_pressure_centre(self, pad_normal_forces: np.ndarray,
+                                     shear_forces: np.ndarray, contact_torques: np.ndarray
+                                     ) -> np.ndarray:
+        """The contact torque shifted so that :meth:`torsion` takes it about the pressure centre.
+
+        :meth:`torsion` returns ``(tau - c x f) . n_f`` about the fixed patch centre
+        ``c``; with ``tau' = tau - (p - c) x f``, where ``p`` is the centre of the pads'
+        normal forces, it returns ``(tau - p x f) . n_f``. A finger without pad load keeps
+        ``p = c``.
+
+        Parameters
+        ----------
+        pad_normal_forces : ndarray, shape (..., n_fingers, n_pads)
+            Normal force on each pad [N].
+        shear_forces : ndarray, shape (..., n_fingers, 3)
+            Total contact force on each fingertip, sensor frame [N].
+        contact_torques : ndarray, shape (..., n_fingers, 3)
+            Contact torque about each sensor origin, sensor frame [N m].
+
+        Returns
+        -------
+        ndarray, shape (..., n_fingers, 3)
+        """
+        f = np.asarray(pad_normal_forces, dtype=np.float64)
+        load = f.sum(axis=-1, keepdims=True)  # (..., n_fingers, 1)
+        safe = np.where(load > 0.0, load, 1.0)
+        weighted = np.einsum("...fp,fpi->...fi", f, self.pad_positions) / safe
+        centre = np.where(load > 0.0, weighted, self.contact_centres)
+        shift = centre - self.contact_centres
+        return np.asarray(contact_torques, dtype=np.float64) - np.cross(
+            shift, np.asarray(shear_forces, dtype=np.float64))
+
     def response(self, pad_normal_forces: np.ndarray, shear_forces: np.ndarray,
                  contact_torques: np.ndarray | None = None) -> np.ndarray:
         """Noise-free saturated electrode response ``delta`` [counts], before electronics.
@@ -439,6 +491,8 @@ class BioTacArray:
         """
         f = np.asarray(pad_normal_forces, dtype=np.float64)
         t = np.asarray(shear_forces, dtype=np.float64)
+        if contact_torques is not None and self._about_pressure:
+            contact_torques = self.torque_about_pressure_centre(f, t, contact_torques)
         drive = (np.einsum("...fp,fpk->...fk", f, self._pressure_kernel)
                  + np.einsum("...fi,fik->...fk", t, self._shear_kernel))
         if contact_torques is not None:
@@ -498,6 +552,9 @@ class BioTacArray:
             return
         if self._rng is None:
             raise RuntimeError("BioTacArray.sample called before reset(rng)")
+        if self._about_pressure:
+            contact_torques = self.torque_about_pressure_centre(
+                pad_normal_forces, shear_forces, contact_torques)
         # The same draw as sample_sequence's standard_normal((1, 2, n_fingers, 19)): the
         # generator fills the buffer in C order, drift innovations first, then the noise.
         self._rng.standard_normal(out=self._z)

@@ -1,0 +1,89 @@
+"""The physics knobs of issue 21's ablation: an asymmetric grasp and where torsion is taken.
+
+Both are off by default, so every shipped number stays as it is; these tests check that
+each does what its docstring says.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import mujoco
+import numpy as np
+import pytest
+
+from asm_envs.errors import ConfigError
+from asm_envs.sim.scene import SceneConfig, build_spec, pad_layout
+from asm_envs.sim.tactile import BioTacArray, TactileConfig
+
+
+def _edge_positions(cfg: SceneConfig) -> np.ndarray:
+    model = build_spec(cfg).compile()
+    return np.array([model.body_pos[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY,
+                                                      f"edge{k}")] for k in range(cfg.n_edge)])
+
+
+def test_blade_offset_moves_the_blade_along_the_pinch_axis_only():
+    base = SceneConfig()
+    moved = dataclasses.replace(base, blade_offset=-0.004)
+    d = _edge_positions(moved) - _edge_positions(base)
+    np.testing.assert_allclose(d, np.tile([0.0, -0.004, 0.0], (base.n_edge, 1)), atol=1e-15)
+    # the default builds the same model as before the knob existed: no offset anywhere
+    assert np.all(_edge_positions(base)[:, 1] == 0.0)
+
+
+@pytest.mark.parametrize("offset", [0.0061, -0.007, float("nan")])
+def test_a_blade_outside_the_adapter_is_refused(offset):
+    with pytest.raises(ConfigError, match="blade_offset"):
+        SceneConfig(blade_offset=offset)
+
+
+def _array(about: str, compiled: bool = False) -> BioTacArray:
+    pos, nrm = pad_layout(SceneConfig())
+    return BioTacArray(pos, nrm, TactileConfig(torsion_about=about), compiled=compiled)
+
+
+def test_torsion_about_the_pressure_centre_ignores_a_shear_acting_where_the_skin_is_pressed():
+    arr = _array("pressure_centre")
+    n_pads = arr.n_pads
+    f = np.zeros((2, n_pads))
+    f[:, 0] = 3.0  # all load on one corner pad: the pressure centre is that pad
+    shear = np.tile([0.8, 0.3, 3.0], (2, 1))
+    # the torque of that force about the sensor origin, were it applied at the pad
+    tau = np.cross(arr.pad_positions[:, 0], shear)
+    assert np.allclose(arr.torsion(shear, arr.torque_about_pressure_centre(f, shear, tau)), 0.0,
+                       atol=1e-15)
+    # about the patch centre, the same load counts as a twist
+    assert np.all(np.abs(_array("patch_centre").torsion(shear, tau)) > 1e-4)
+
+
+def test_a_pure_moment_is_torsion_about_either_centre():
+    arrs = [_array("patch_centre"), _array("pressure_centre")]
+    f = np.zeros((2, arrs[0].n_pads))
+    f[:, :] = 0.5  # uniform load: the pressure centre is the patch centre
+    shear = np.zeros((2, 3))
+    tau = arrs[0].face_normals * 2e-3  # 2 mN m about each face normal
+    a, b = (x.response(f[None], shear[None], tau[None]) for x in arrs)
+    np.testing.assert_allclose(a, b, atol=1e-12)
+
+
+def test_the_compiled_and_numpy_paths_agree_about_the_pressure_centre():
+    pytest.importorskip("numba")
+    outs = []
+    for compiled in (False, True):
+        arr = _array("pressure_centre", compiled=compiled)
+        arr.reset(np.random.default_rng(5))
+        r = np.random.default_rng(1)
+        seq = []
+        for _ in range(20):
+            f = r.uniform(0.0, 1.0, (2, arr.n_pads))
+            t = r.normal(0.0, 0.5, (2, 3))
+            q = r.normal(0.0, 2e-3, (2, 3))
+            seq.append(arr.sample(f, t, q).copy())
+        outs.append(np.array(seq))
+    np.testing.assert_array_equal(outs[0], outs[1])
+
+
+def test_a_bad_torsion_centre_is_refused():
+    with pytest.raises(ConfigError, match="torsion_about"):
+        TactileConfig(torsion_about="centroid")
