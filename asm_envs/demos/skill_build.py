@@ -25,7 +25,8 @@ _UNROLL_STREAM = 1_000
 
 
 def unroll_plan(skill: SkillMemory, n_unrolls: int, seed: int, *, sim: ScrapingSim | None = None,
-                roll_deg: float = 0.0, progress: bool = False) -> list[Demo]:
+                roll_deg: float = 0.0, progress: bool = False,
+                roll_compliance: bool = False) -> list[Demo]:
     """Execute the skill's nominal plan ``n_unrolls`` times with the z force control on.
 
     Parameters
@@ -41,12 +42,17 @@ def unroll_plan(skill: SkillMemory, n_unrolls: int, seed: int, *, sim: ScrapingS
         Board roll [deg].
     progress : bool
         Show a tqdm bar.
+    roll_compliance : bool
+        Run the roll-torque loop at 0 N m as well, as the corrected demos do. Off by
+        default, as on the robot: the paper's nominal unrolls ran without it, so
+        ``S_expected`` and the corrected demos differ in protocol (issue 21's ablation
+        switches that difference off with True).
 
     Returns
     -------
     list of Demo
-        Recorded as ``mode="nominal"``: force control from primitive 2, no roll
-        compliance, no teacher.
+        Recorded as ``mode="nominal"``: force control from primitive 2, roll compliance
+        only if ``roll_compliance``, no teacher.
     """
     require("n_unrolls", n_unrolls,
             not isinstance(n_unrolls, bool) and int(n_unrolls) == n_unrolls and n_unrolls >= 1,
@@ -58,7 +64,8 @@ def unroll_plan(skill: SkillMemory, n_unrolls: int, seed: int, *, sim: ScrapingS
                   unit="unroll"):
         ss = np.random.SeedSequence([int(seed), _UNROLL_STREAM, k])
         ep_seed = int(ss.generate_state(1, dtype=np.uint32)[0])
-        demo = run_episode(sim, plan, roll_deg=roll_deg, seed=ep_seed, trial=k, mode="nominal")
+        demo = run_episode(sim, plan, roll_deg=roll_deg, seed=ep_seed, trial=k, mode="nominal",
+                           roll_compliance=roll_compliance)
         if demo.sim_unstable:
             raise RuntimeError(f"unroll {k} (seed {ep_seed}) went numerically unstable")
         out.append(demo)
@@ -67,7 +74,8 @@ def unroll_plan(skill: SkillMemory, n_unrolls: int, seed: int, *, sim: ScrapingS
 
 def build_skill(seed: int = 0, n_demos: int = 15, progress: bool = True,
                 sim: ScrapingSim | None = None,
-                *, n_unrolls: int | None = None, n_basis: int = 25) -> SkillMemory:
+                *, n_unrolls: int | None = None, n_basis: int = 25,
+                unroll_roll_compliance: bool = False) -> SkillMemory:
     """Run pipeline steps 1-4 and return the fitted skill.
 
     1. ``n_demos`` nominal demos at 0 deg (:func:`asm_envs.demos.collect_demos`);
@@ -90,6 +98,8 @@ def build_skill(seed: int = 0, n_demos: int = 15, progress: bool = True,
         Expected-trace unrolls (default ``n_demos``).
     n_basis : int
         Basis functions per DMP.
+    unroll_roll_compliance : bool
+        The expected-trace unrolls run the roll-torque loop too (see :func:`unroll_plan`).
     """
     sim = sim if sim is not None else ScrapingSim()
     demos = collect_demos((0.0,), n_demos=n_demos, seed=seed, mode="nominal",
@@ -100,6 +110,7 @@ def build_skill(seed: int = 0, n_demos: int = 15, progress: bool = True,
     skill = SkillMemory.fit(demos, n_basis=n_basis,
                             metadata={"seed": int(seed), "n_demos": int(n_demos)})
     n_unrolls = n_demos if n_unrolls is None else n_unrolls
-    unrolls = unroll_plan(skill, n_unrolls, seed, sim=sim, progress=progress)
+    unrolls = unroll_plan(skill, n_unrolls, seed, sim=sim, progress=progress,
+                          roll_compliance=unroll_roll_compliance)
     skill.fit_expected_traces(unrolls)
     return skill

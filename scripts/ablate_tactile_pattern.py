@@ -1,0 +1,272 @@
+#!/usr/bin/env python
+"""Ablation of the mechanisms behind the real robot's tactile pattern (issue 21, item 1).
+
+On the robot one lateral electrode, RF6, rises and carries most of the deviation, and it
+is several times its mirror image LF16. This script asks which physical mechanisms of the
+simulation produce that pattern: it runs the scene with all candidate mechanisms on
+(--base), then with each switched off in turn, and measures the electrode pattern against
+both real trials (asm_envs.calibration.pattern).
+
+Mechanisms (each row switches one off):
+
+* ``asymmetric grasp``: the blade sits --offset-mm off the adapter's centre along the pinch
+  axis (SceneConfig.blade_offset), so the tool's weight, seen sideways once the hand rolls
+  to the board, loads one finger more than the other; off = a centred blade;
+* ``low edge friction``: the blade edge slides on the glossy board with
+  --edge-friction (SceneConfig.edge_friction); off = the calibrated 0.3, at which the edge
+  sticks laterally while the force loop presses it down in primitive 2 and the tool is
+  twisted in the grasp before the stroke;
+* ``shear term``, ``torsion term``: the electrode model's shear and torsion drives
+  (TactileConfig.shear_gain, torsion_gain); off = 0;
+* ``protocol``: the corrected demos run the roll-torque loop at 0 N m and the nominal
+  unrolls that define S_expected do not, as on the robot; off = the unrolls run it too.
+
+Per variant: a small skill (--demos nominal demos, as many unrolls) under that variant
+gives S_expected; --trials corrected demos at each real trial's tilt (+2.5 and about +6.25
+deg) give dS. Reported per tilt and primitive: the cosine of the mean-dS pattern with the
+real trial at that tilt, the strongest electrode and its mean, RF6's power share, RF6 / LF16
+and the RMS of dS. The tilt reaches the sensor only through contact physics: no variant
+reads it.
+
+This is a diagnosis, not a calibration: nothing is fitted here, and the knobs of the base
+row are the values the ablation was run at (docs/tactile_pattern.md).
+
+Outputs in --out: results.json, table.md (also printed) and ablation.png.
+
+Examples
+--------
+  python scripts/ablate_tactile_pattern.py --out runs/ablation
+  python scripts/ablate_tactile_pattern.py --out /tmp/abl --rows base --trials 1 --demos 2
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import shlex
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+#: Row id -> (label, what is switched off).
+ROWS: dict[str, tuple[str, str]] = {
+    "base": ("all mechanisms on", "-"),
+    "no_asymmetry": ("centred blade", "asymmetric grasp"),
+    "no_low_friction": ("edge friction 0.3", "low edge friction"),
+    "no_shear": ("shear_gain = 0", "shear term"),
+    "no_torsion": ("torsion_gain = 0", "torsion term"),
+    "no_protocol": ("unrolls with the roll-torque loop", "protocol difference"),
+    "calibrated": ("today's defaults", "asymmetric grasp and low edge friction"),
+}
+
+
+def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
+    """Parse the command line (see the module docstring)."""
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
+                                epilog=__doc__.split("\n\n", 1)[1],
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--out", type=Path, default=Path("runs/ablation"),
+                   help="output directory (default runs/ablation)")
+    p.add_argument("--rows", nargs="+", default=list(ROWS), choices=list(ROWS),
+                   metavar="ROW", help=f"rows to run (default all: {', '.join(ROWS)})")
+    p.add_argument("--offset-mm", type=float, default=-5.0,
+                   help="blade offset along the pinch axis of the base row [mm] "
+                        "(negative: toward finger 0 = RF; default -5, within +-6)")
+    p.add_argument("--edge-friction", type=float, default=0.05,
+                   help="edge-board friction of the base row (default 0.05)")
+    p.add_argument("--demos", type=int, default=3,
+                   help="nominal demos (and unrolls) of each variant's skill (default 3)")
+    p.add_argument("--trials", type=int, default=2,
+                   help="corrected demos per tilt and variant (default 2)")
+    p.add_argument("--seed", type=int, default=0, help="seed (default 0)")
+    p.add_argument("--no-figures", action="store_true", help="write no PNG")
+    p.add_argument("--no-progress", action="store_true", help="hide the progress bar")
+    a = p.parse_args(argv)
+    if not -6.0 <= a.offset_mm <= 6.0:
+        p.error(f"--offset-mm={a.offset_mm} is out of range; allowed: [-6, 6] (the adapter)")
+    if not 0.0 <= a.edge_friction <= 10.0:
+        p.error(f"--edge-friction={a.edge_friction} is out of range; allowed: [0, 10]")
+    for name in ("demos", "trials"):
+        if getattr(a, name) < 1:
+            p.error(f"--{name}={getattr(a, name)} is out of range; allowed: >= 1")
+    return a
+
+
+def variant(row: str, args: argparse.Namespace) -> tuple[Any, bool]:
+    """The SimConfig of a row and whether its unrolls run the roll-torque loop."""
+    from asm_envs.sim.scene import SceneConfig
+    from asm_envs.sim.simulator import SimConfig
+    from asm_envs.sim.tactile import TactileConfig
+
+    scene = {"blade_offset": args.offset_mm * 1e-3, "edge_friction": args.edge_friction}
+    tact: dict[str, float] = {}
+    if row == "no_asymmetry":
+        scene["blade_offset"] = 0.0
+    elif row == "no_low_friction":
+        scene["edge_friction"] = SceneConfig().edge_friction
+    elif row == "no_shear":
+        tact["shear_gain"] = 0.0
+    elif row == "no_torsion":
+        tact["torsion_gain"] = 0.0
+    elif row == "calibrated":
+        scene = {}
+    cfg = SimConfig(scene=dataclasses.replace(SceneConfig(), **scene),
+                    tactile=dataclasses.replace(TactileConfig(), **tact))
+    return cfg, row == "no_protocol"
+
+
+def real_patterns() -> dict[float, dict[str, Any]]:
+    """Per real trial tilt [deg]: its recording's dS per primitive, in the sim's order."""
+    from asm_envs.calibration import CHANNEL_NAMES, SIM_CHANNEL_NAMES
+    from asm_envs.calibration.dataset_stats import real_recording
+    from asm_envs.calibration.pattern import align_channels
+    from asm_envs.calibration.real_trial import (
+        DEFAULT_TRIAL_ROLL_DEG,
+        HAND208_ROLL_DEG,
+        HAND208_TRIAL_PATH,
+        load_real_trial,
+    )
+
+    out = {}
+    for tilt, path in ((DEFAULT_TRIAL_ROLL_DEG, None), (HAND208_ROLL_DEG, HAND208_TRIAL_PATH)):
+        rec = real_recording(load_real_trial(path))
+        out[float(tilt)] = {p: align_channels(rec.dS[p], CHANNEL_NAMES, SIM_CHANNEL_NAMES)
+                            for p in (2, 3)}
+    return out
+
+
+def measure(row: str, args: argparse.Namespace, real: dict[float, dict[int, np.ndarray]]
+            ) -> dict[str, Any]:
+    """The pattern statistics of one row at every real trial's tilt."""
+    from asm_envs.calibration import SIM_CHANNEL_NAMES
+    from asm_envs.calibration.pattern import mean_ds_pattern, pattern_cosine, pattern_statistics
+    from asm_envs.datasets.pairs import extract_pairs
+    from asm_envs.demos import build_skill
+    from asm_envs.demos.collect import collect_demo
+    from asm_envs.sim.simulator import ScrapingSim
+
+    cfg, proto = variant(row, args)
+    skill = build_skill(seed=args.seed, n_demos=args.demos, progress=False, sim=ScrapingSim(cfg),
+                        unroll_roll_compliance=proto)
+    res: dict[str, Any] = {}
+    for tilt, rds in real.items():
+        ds: dict[int, list[np.ndarray]] = {2: [], 3: []}
+        for k in range(args.trials):
+            demo = collect_demo(tilt, k, seed=args.seed, mode="corrected", plan=skill.plan(),
+                                sim=ScrapingSim(cfg))
+            pairs = extract_pairs(demo, skill)
+            for p in ds:
+                ds[p].append(pairs[p].dS)
+        st = pattern_statistics(ds, names=SIM_CHANNEL_NAMES)
+        per = {}
+        for p in (2, 3):
+            s = st["primitives"][p]
+            per[str(p)] = {
+                "cosine": pattern_cosine(np.asarray(s["pattern"]), mean_ds_pattern(rds[p])),
+                "strongest": s["strongest"]["name"], "strongest_mean": s["strongest"]["mean"],
+                "rf6_share": s["electrode"]["power_share"], "rf6": s["electrode"]["mean"],
+                "lf16": s["mirror"]["mean"], "ratio": s["ratio"], "rms": s["rms"],
+                "pattern": s["pattern"]}
+        res[f"{tilt:g}"] = per
+    return res
+
+
+def format_table(doc: dict[str, Any]) -> str:
+    """One line per row, tilt and primitive."""
+    head = ("| row | switched off | tilt [deg] | prim | cosine with real | strongest | "
+            "RF6 share | RF6 / LF16 | RMS [counts] (real) |")
+    lines = [head, "|" + "---|" * (head.count("|") - 1)]
+    for row, res in doc["rows"].items():
+        for tilt, per in res.items():
+            for p, s in per.items():
+                ratio = "-" if s["ratio"] is None else f"{s['ratio']:.2f}"
+                lines.append(
+                    f"| {ROWS[row][0]} | {ROWS[row][1]} | {tilt} | {p} | {s['cosine']:+.2f} | "
+                    f"{s['strongest']} {s['strongest_mean']:+.0f} | {s['rf6_share']:.2f} | "
+                    f"{ratio} ({s['rf6']:+.0f} / {s['lf16']:+.0f}) | {s['rms']:.1f} "
+                    f"({doc['real_rms'][tilt][p]:.1f}) |")
+    return "\n".join(lines)
+
+
+def plot(out: Path, doc: dict[str, Any], real: dict[float, dict[int, np.ndarray]]) -> str:
+    """The mean-dS patterns per electrode: real vs the base row vs today's defaults."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from asm_envs.calibration import SIM_CHANNEL_NAMES
+    from asm_envs.calibration.pattern import mean_ds_pattern
+
+    tilts = list(real)
+    fig, axes = plt.subplots(len(tilts), 2, figsize=(14, 3.2 * len(tilts)), squeeze=False)
+    x = np.arange(len(SIM_CHANNEL_NAMES))
+    for i, tilt in enumerate(tilts):
+        for j, p in enumerate((2, 3)):
+            ax = axes[i][j]
+            ref = mean_ds_pattern(real[tilt][p])
+            ax.bar(x - 0.27, ref, 0.27, label="real", color="k")
+            for k, (row, color) in enumerate((("base", "tab:red"), ("calibrated", "tab:blue"))):
+                if row in doc["rows"]:
+                    sim = doc["rows"][row][f"{tilt:g}"][str(p)]["pattern"]
+                    ax.bar(x + 0.27 * k, sim, 0.27, label=ROWS[row][0], color=color)
+            ax.set_title(f"{tilt:g} deg, primitive {p}: mean dS per electrode")
+            ax.set_xticks(x, SIM_CHANNEL_NAMES, rotation=90, fontsize=6)
+            ax.axhline(0, color="0.6", lw=0.5)
+            ax.set_ylabel("counts")
+            if i == 0 and j == 0:
+                ax.legend(fontsize=8)
+    fig.tight_layout()
+    path = out / "ablation.png"
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return str(path)
+
+
+def run(args: argparse.Namespace, argv: list[str] | None) -> int:
+    """Run the rows and write the outputs."""
+    from tqdm.auto import tqdm
+
+    from asm_envs.atomic import atomic_write_json
+
+    t0 = time.perf_counter()
+    args.out.mkdir(parents=True, exist_ok=True)
+    real = real_patterns()
+    doc: dict[str, Any] = {
+        "command": shlex.join([Path(sys.argv[0]).name,
+                               *(argv if argv is not None else sys.argv[1:])]),
+        "offset_mm": args.offset_mm, "edge_friction": args.edge_friction,
+        "demos": args.demos, "trials": args.trials, "seed": args.seed,
+        "real_rms": {f"{t:g}": {str(p): float(np.sqrt(np.mean(v[p] ** 2))) for p in (2, 3)}
+                     for t, v in real.items()},
+        "rows": {},
+    }
+    for row in tqdm(args.rows, desc="ablation rows", disable=args.no_progress):
+        doc["rows"][row] = measure(row, args, real)
+    files = {"results": str(args.out / "results.json"), "table": str(args.out / "table.md")}
+    if not args.no_figures:
+        files["figure"] = plot(args.out, doc, real)
+    doc["files"] = files
+    doc["wall_time_s"] = time.perf_counter() - t0
+    table = format_table(doc)
+    (args.out / "table.md").write_text(table + "\n")
+    atomic_write_json(args.out / "results.json", json.loads(json.dumps(doc, default=float)))
+    print(table)
+    print("wrote", *files.values(), sep="\n  ")
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point (see the module docstring)."""
+    args = parse_args(argv)
+    from asm_envs.output_lock import run_locked
+
+    return run_locked(args.out, lambda: run(args, argv))
+
+
+if __name__ == "__main__":
+    sys.exit(main())
