@@ -78,6 +78,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                         "(negative: toward finger 0 = RF; default -5, within +-6)")
     p.add_argument("--edge-friction", type=float, default=0.05,
                    help="edge-board friction of the base row (default 0.05)")
+    p.add_argument("--set", action="append", default=[], metavar="GROUP.FIELD=VALUE",
+                   help="override a numeric knob in every row, e.g. tactile.normal_gain=120 "
+                        "or scene.grip_force=4 (GROUP: scene or tactile; repeatable)")
     p.add_argument("--demos", type=int, default=3,
                    help="nominal demos (and unrolls) of each variant's skill (default 3)")
     p.add_argument("--trials", type=int, default=2,
@@ -93,6 +96,16 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     for name in ("demos", "trials"):
         if getattr(a, name) < 1:
             p.error(f"--{name}={getattr(a, name)} is out of range; allowed: >= 1")
+    a.overrides = {}
+    for item in a.set:
+        key, _, value = item.partition("=")
+        group, _, field = key.partition(".")
+        try:
+            a.overrides[(group, field)] = float(value)
+        except ValueError:
+            p.error(f"--set {item!r} is out of range; allowed: GROUP.FIELD=NUMBER")
+        if group not in ("scene", "tactile") or not field:
+            p.error(f"--set {item!r} is out of range; allowed: scene.FIELD or tactile.FIELD")
     return a
 
 
@@ -104,6 +117,8 @@ def variant(row: str, args: argparse.Namespace) -> tuple[Any, bool]:
 
     scene = {"blade_offset": args.offset_mm * 1e-3, "edge_friction": args.edge_friction}
     tact: dict[str, float] = {}
+    extra = {g: {f: v for (gg, f), v in args.overrides.items() if gg == g}
+             for g in ("scene", "tactile")}
     if row == "no_asymmetry":
         scene["blade_offset"] = 0.0
     elif row == "no_low_friction":
@@ -114,8 +129,12 @@ def variant(row: str, args: argparse.Namespace) -> tuple[Any, bool]:
         tact["torsion_gain"] = 0.0
     elif row == "calibrated":
         scene = {}
-    cfg = SimConfig(scene=dataclasses.replace(SceneConfig(), **scene),
-                    tactile=dataclasses.replace(TactileConfig(), **tact))
+    try:
+        cfg = SimConfig(scene=dataclasses.replace(SceneConfig(), **{**extra["scene"], **scene}),
+                        tactile=dataclasses.replace(TactileConfig(),
+                                                    **{**extra["tactile"], **tact}))
+    except TypeError as exc:  # an unknown field name
+        raise SystemExit(f"error: --set: {exc}") from None
     return cfg, row == "no_protocol"
 
 
@@ -143,7 +162,12 @@ def measure(row: str, args: argparse.Namespace, real: dict[float, dict[int, np.n
             ) -> dict[str, Any]:
     """The pattern statistics of one row at every real trial's tilt."""
     from asm_envs.calibration import SIM_CHANNEL_NAMES
-    from asm_envs.calibration.pattern import mean_ds_pattern, pattern_cosine, pattern_statistics
+    from asm_envs.calibration.pattern import (
+        mean_ds_pattern,
+        pattern_cosine,
+        pattern_statistics,
+        pinned_fractions,
+    )
     from asm_envs.datasets.pairs import extract_pairs
     from asm_envs.demos import build_skill
     from asm_envs.demos.collect import collect_demo
@@ -155,13 +179,19 @@ def measure(row: str, args: argparse.Namespace, real: dict[float, dict[int, np.n
     res: dict[str, Any] = {}
     for tilt, rds in real.items():
         ds: dict[int, list[np.ndarray]] = {2: [], 3: []}
+        above_rest: list[np.ndarray] = []  # primitives 2-3, counts above each resting value
         for k in range(args.trials):
+            sim = ScrapingSim(cfg)
             demo = collect_demo(tilt, k, seed=args.seed, mode="corrected", plan=skill.plan(),
-                                sim=ScrapingSim(cfg))
+                                sim=sim)
             pairs = extract_pairs(demo, skill)
             for p in ds:
                 ds[p].append(pairs[p].dS)
+            b1 = int(demo.segments[1]) // sim.tactile_every
+            above_rest.append(demo.tactile[b1:].astype(np.float64)
+                              - sim.tactile_model.baseline.reshape(-1))
         st = pattern_statistics(ds, names=SIM_CHANNEL_NAMES)
+        pinned = pinned_fractions(above_rest, cfg.tactile.response_range)
         per = {}
         for p in (2, 3):
             s = st["primitives"][p]
@@ -171,6 +201,9 @@ def measure(row: str, args: argparse.Namespace, real: dict[float, dict[int, np.n
                 "rf6_share": s["electrode"]["power_share"], "rf6": s["electrode"]["mean"],
                 "lf16": s["mirror"]["mean"], "ratio": s["ratio"], "rms": s["rms"],
                 "pattern": s["pattern"]}
+        per["pinned"] = {"max": float(pinned.max()),
+                         "n_over_0.1": int(np.sum(pinned > 0.1)),
+                         "n_over_0.9": int(np.sum(pinned > 0.9))}
         res[f"{tilt:g}"] = per
     return res
 
@@ -183,12 +216,21 @@ def format_table(doc: dict[str, Any]) -> str:
     for row, res in doc["rows"].items():
         for tilt, per in res.items():
             for p, s in per.items():
+                if p == "pinned":
+                    continue
                 ratio = "-" if s["ratio"] is None else f"{s['ratio']:.2f}"
                 lines.append(
                     f"| {ROWS[row][0]} | {ROWS[row][1]} | {tilt} | {p} | {s['cosine']:+.2f} | "
                     f"{s['strongest']} {s['strongest_mean']:+.0f} | {s['rf6_share']:.2f} | "
                     f"{ratio} ({s['rf6']:+.0f} / {s['lf16']:+.0f}) | {s['rms']:.1f} "
                     f"({doc['real_rms'][tilt][p]:.1f}) |")
+    lines += ["", "| row | tilt [deg] | channels pinned > 10 % / > 90 % of primitives 2-3 "
+              "| largest pinned fraction |", "|---|---|---|---|"]
+    for row, res in doc["rows"].items():
+        for tilt, per in res.items():
+            pn = per["pinned"]
+            lines.append(f"| {ROWS[row][0]} | {tilt} | {pn['n_over_0.1']} / {pn['n_over_0.9']} "
+                         f"| {pn['max']:.2f} |")
     return "\n".join(lines)
 
 
@@ -240,6 +282,7 @@ def run(args: argparse.Namespace, argv: list[str] | None) -> int:
         "command": shlex.join([Path(sys.argv[0]).name,
                                *(argv if argv is not None else sys.argv[1:])]),
         "offset_mm": args.offset_mm, "edge_friction": args.edge_friction,
+        "overrides": {f"{g}.{f}": v for (g, f), v in args.overrides.items()},
         "demos": args.demos, "trials": args.trials, "seed": args.seed,
         "real_rms": {f"{t:g}": {str(p): float(np.sqrt(np.mean(v[p] ** 2))) for p in (2, 3)}
                      for t, v in real.items()},

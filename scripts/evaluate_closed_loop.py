@@ -7,7 +7,9 @@ written by scripts/run_pipeline.py), and compares with the nominal plan (no coup
 the privileged oracle. Writes OUT/results.json, OUT/table.md, one PNG per trained setting
 in the layout of the paper's robot figure (coupling term on top, one electrode's deviation
 below: demos, demo mean +- 1 std, nominal and adapted unrolls), the inference latency, and,
-with rendering available, OUT/side_by_side_10deg.gif. The episodes run through
+with rendering available, OUT/side_by_side_10deg.gif (and .mp4 with imageio-ffmpeg):
+nominal, adapted and oracle side by side, each with its contact view, electrode map of
+dS and overlay, in real time. The episodes run through
 asm_envs.evaluation (feedback_models.closed_loop.bundle_factory loads the bundles).
 
 Examples
@@ -23,8 +25,12 @@ import os
 import sys
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from asm_envs.envs.side_by_side import VideoFiles
 
 TRAINED = (2.5, 5.0, 7.5, 10.0)
 UNSEEN = (1.25, 6.25, 8.75, 12.0, -5.0)
@@ -48,7 +54,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--unseen-tilts", type=float, nargs="*", default=list(UNSEEN),
                    metavar="DEG", help="unseen tilts (default: 1.25 6.25 8.75 12 -5)")
     p.add_argument("--workers", type=int, default=2, help="worker processes (default: 2)")
-    p.add_argument("--no-video", action="store_true", help="skip the side-by-side GIF")
+    p.add_argument("--no-video", action="store_true", help="skip the side-by-side GIF and MP4")
     p.add_argument("--no-progress", action="store_true", help="hide progress bars")
     args = p.parse_args(argv)
     for flag, path in (("--model", args.model), ("--ffnn", args.ffnn), ("--dataset", args.dataset)):
@@ -141,40 +147,102 @@ def plot_traces(results, dataset_path: Path | None, tilts, out: Path) -> list[Pa
     return paths
 
 
-def side_by_side_video(model_dir: Path, out: Path, tilt: float = 10.0, every: int = 4,
-                       env_kwargs: dict | None = None) -> Path:
-    """GIF of the nominal (left) and adapted (right) runs at ``tilt``, every ``every`` steps.
+#: The side-by-side video's columns, left to right: policy name (as evaluated), title,
+#: what it is, and its colour in the trace figures (plot_traces).
+VIDEO_COLUMNS = (
+    ("nominal", "nominal", "the skill's plan, no coupling term", (44, 160, 44)),
+    ("pmnn", "PMNN-adapted", "coupling term from dS by the learned PMNN", (214, 39, 40)),
+    ("oracle", "oracle", "coupling term from the true tilt (privileged)", (127, 127, 127)),
+)
 
-    ``env_kwargs`` go to ``gym.make`` (e.g. ``{"skill": path}``, the skill the policy was
-    trained on); they may override the frame size (320 x 240 px by default).
+
+def side_by_side_video(model_dir: Path, out: Path, tilt: float = 10.0, every: int = 5,
+                       env_kwargs: dict | None = None, *, fps: float = 20.0,
+                       mp4: bool = True, seed: int = 0, still_at: float | None = 0.9
+                       ) -> VideoFiles:
+    """GIF, MP4 and PNG of the nominal, PMNN-adapted and oracle runs at ``tilt``, side by side.
+
+    Each column is one episode (``seed``, board roll ``tilt``) under its title bar, with
+    the env's render panels ``("contact", "tactile")`` stacked: the contact camera along
+    the stroke above both BioTacs' electrode maps coloured by ``dS`` and the overlay strip
+    (primitive, phase, coupling term, roll misalignment, paint removed); see
+    :mod:`asm_envs.envs.side_by_side`. A frame is taken every ``every`` env steps and
+    played at ``fps``: the env runs at 100 Hz, so the defaults (every 5th step at 20 fps)
+    are real time; the caption line says the speed. A column whose episode ends first holds
+    its last frame; the last frame is held 1.5 s before the GIF loops. A PNG of one frame
+    (``still_at``) goes with them, in full colour, for a document to show.
+
+    Parameters
+    ----------
+    model_dir : Path
+        Coupling-policy bundle of the PMNN (the adapted policy).
+    out : Path
+        Output folder: ``side_by_side_{tilt:g}deg.gif``, ``.mp4`` and ``.png``.
+    tilt : float
+        Board roll [deg].
+    every : int
+        Env steps per frame, >= 1.
+    env_kwargs : dict, optional
+        Passed to ``gym.make`` (e.g. ``{"skill": path}``, the skill the policy was trained
+        on); they may override the panel size (``width``, ``height``: 400 x 300 px by
+        default, so three columns are 1200 px wide) and ``render_panels``.
+    fps : float
+        Frame rate of the video [frames/s].
+    mp4 : bool
+        Also write the MP4 when imageio-ffmpeg is installed (else ``mp4_skipped`` says
+        why there is none).
+    seed : int
+        Reset seed of the three episodes.
+    still_at : float or None
+        Where in the video the PNG's frame is, as a fraction of its length in [0, 1]
+        (default 0.9: late in the stroke, where the paint left on the board shows each
+        policy's result); None writes no PNG.
+
+    Returns
+    -------
+    asm_envs.envs.side_by_side.VideoFiles
+        The GIF, the MP4 (or why not), the PNG, the frame count and the playback speed.
     """
     import gymnasium as gym
-    import imageio.v2 as imageio
 
     import asm_envs  # noqa: F401
+    from asm_envs.envs import side_by_side as sbs
     from asm_envs.evaluation import builtin, rollout_policy
     from feedback_models.closed_loop import bundle_factory
 
-    factories = {"nominal": builtin("nominal"), "pmnn": bundle_factory(model_dir)}
-    kwargs = {"render_mode": "rgb_array", "width": 320, "height": 240, **(env_kwargs or {})}
-    frames = {}
-    for name, factory in factories.items():
+    # the arguments' checks before minutes of rendering
+    sbs.playback_speed(every, fps, 100.0)
+    if still_at is not None and not 0.0 <= still_at <= 1.0:
+        raise ValueError(f"still_at={still_at!r} is out of range; allowed: [0, 1]")
+    factories = {"nominal": builtin("nominal"), "pmnn": bundle_factory(model_dir),
+                 "oracle": builtin("oracle")}
+    kwargs = {"render_mode": "rgb_array", "width": 400, "height": 300,
+              "render_panels": sbs.COLUMN_PANELS, **(env_kwargs or {})}
+    stores: dict[str, sbs.FrameStore] = {}
+    env_hz = 100.0
+    for name, _, _, _ in VIDEO_COLUMNS:
         env = gym.make("asm_envs/TiltBoardScraping-v0", **kwargs)
-        shots = frames[name] = []
+        env_hz = 1.0 / env.unwrapped.dt
+        n_panels = len(env.unwrapped.render_panels)
+        store = stores[name] = sbs.FrameStore()
 
-        def grab(k: int, done: bool, env=env, shots=shots) -> None:
+        def grab(k: int, done: bool, env=env, store=store, n_panels=n_panels) -> None:
             if k % every == 0 or done:
-                shots.append(env.render())
+                store.append(sbs.stack_panels(env.render(), n_panels))
 
         try:
-            rollout_policy(env, factory(env), tilt_deg=tilt, seed=0, name=name, on_step=grab)
+            rollout_policy(env, factories[name](env), tilt_deg=tilt, seed=seed, name=name,
+                           on_step=grab)
         finally:
             env.close()
-    n = min(len(frames["nominal"]), len(frames["pmnn"]))
-    joined = [np.hstack([frames["nominal"][i], frames["pmnn"][i]]) for i in range(n)]
-    path = out / f"side_by_side_{tilt:g}deg.gif"
-    imageio.mimsave(path, joined, duration=every / 100.0, loop=0)
-    return path
+    timing = sbs.timing_text(every, fps, env_hz)
+    caption = (f"board roll {tilt:g} deg, seed {seed}  |  {timing}  |  per column: contact "
+               f"camera along the stroke; dS of both BioTacs [counts], saturated ringed")
+    return sbs.write_side_by_side(
+        [stores[c[0]] for c in VIDEO_COLUMNS], out / f"side_by_side_{tilt:g}deg",
+        titles=[c[1] for c in VIDEO_COLUMNS], subtitles=[c[2] for c in VIDEO_COLUMNS],
+        accents=[c[3] for c in VIDEO_COLUMNS], caption=caption, fps=fps, timing=timing,
+        mp4=mp4, still_at=still_at)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -210,19 +278,22 @@ def _run(args: argparse.Namespace, argv: list[str] | None) -> int:
     print(f"policy latency at batch 1: median {latency['median_us']:.1f} us "
           f"(p90 {latency['p90_us']:.1f} us)")
     figures = plot_traces(results, args.dataset, args.trained_tilts, args.out)
-    video = None
+    video = video_mp4 = None
     if not args.no_video:
         try:
-            video = str(side_by_side_video(args.model, args.out))
+            files = side_by_side_video(args.model, args.out)
         except Exception as exc:  # rendering is optional: say why it was skipped
             print(f"video skipped: {type(exc).__name__}: {exc}", file=sys.stderr)
+        else:
+            video, video_mp4 = str(files.gif), files.mp4 and str(files.mp4)
+            print(files.describe())
     doc = {
         "command": " ".join(
             [Path(sys.argv[0]).name, *(argv if argv is not None else sys.argv[1:])]),
         "policies": policies, "trained_tilts_deg": args.trained_tilts,
         "unseen_tilts_deg": args.unseen_tilts, "seeds": args.seeds, "wall_time_s": wall,
         "summary": summary, "latency": latency, "figures": [str(f) for f in figures],
-        "video": video,
+        "video": video, "video_mp4": video_mp4,
         "episodes": [{k: getattr(r, k) for k in ("policy", "tilt_deg", "seed",
                                                  "misalignment_p3_mean_deg",
                                                  "misalignment_p3_max_deg", "flat_contact",

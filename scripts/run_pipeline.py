@@ -10,7 +10,10 @@
 5. PMNN-100 trained on all demos, per primitive 2 and 3;
 6. closed-loop evaluation: nominal vs PMNN-adapted vs oracle at trained and unseen tilts;
 7. the closed-loop figures at 10 deg: coupling term and one electrode's deviation against
-   the demos, and a GIF of the nominal (left) against the adapted (right) run.
+   the demos, and a video of the nominal, PMNN-adapted and oracle runs side by side, each
+   labelled, with its contact view, both fingertips' electrode maps of dS and the overlay
+   (coupling term, roll misalignment, paint removed), in real time: a GIF, and an MP4
+   when imageio-ffmpeg is installed (the viz extra).
 
 It ends with a summary: the NMSE table, the nominal-vs-adapted table and the paths of the
 figures. Every stage writes under --out; rerunning resumes the dataset collection where it
@@ -20,12 +23,14 @@ stopped. Files:
   OUT/benchmark/nmse_and_dominant_features.png   the paper's NMSE figure (one family)
   OUT/calibration/calibration.png                real vs simulated tactile statistics
   OUT/traces_10deg.png                           closed-loop traces with the demos
-  OUT/side_by_side_10deg.gif                     nominal vs adapted (not with --quick)
+  OUT/side_by_side_10deg.gif                     nominal | adapted | oracle (not with --quick)
+  OUT/side_by_side_10deg.mp4                     the same as H.264 (with imageio-ffmpeg)
+  OUT/side_by_side_10deg.png                     one frame of it, in full colour
 
---no-figures skips stages 3 and 7 and the NMSE figure. --quick skips the GIF (rendering
-two full episodes costs more than the rest of the figures together); the PNGs are cheap
-and are still written. A figure whose stage fails (e.g. no headless GL for the GIF) is
-skipped with a note; the tables are still written.
+--no-figures skips stages 3 and 7 and the NMSE figure. --quick skips the GIF and MP4
+(rendering three full episodes costs more than the rest of the figures together); the
+PNGs are cheap and are still written. A figure whose stage fails (e.g. no headless GL for
+the GIF) is skipped with a note; the tables are still written.
 
 Examples
 --------
@@ -59,9 +64,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--quick", action="store_true",
                    help="smoke run: 5 nominal demos, 4 demos per setting, 3 folds, short "
                         "training, 2 seeds per tilt; the PNG figures are still written, the "
-                        "side-by-side GIF is skipped")
+                        "side-by-side GIF and MP4 are skipped")
     p.add_argument("--no-figures", action="store_true",
-                   help="write no figures (no calibration, NMSE, trace or GIF)")
+                   help="write no figures (no calibration, NMSE, trace, GIF or MP4)")
     p.add_argument("--workers", type=int, default=2, help="worker processes (default: 2)")
     p.add_argument("--no-progress", action="store_true", help="hide progress bars")
     args = p.parse_args(argv)
@@ -138,6 +143,7 @@ def _run(args: argparse.Namespace) -> int:
     timings: dict[str, float] = {}
     figures: list[Path] = []
     skipped: dict[str, str] = {}
+    video = None  # the side-by-side video's files, once written
 
     def stage(title: str) -> None:
         print(f"[{next(stage_no)}/{n_stages}] {title}", flush=True)
@@ -226,14 +232,20 @@ def _run(args: argparse.Namespace) -> int:
         figures.extend(evaluate_script.plot_traces(results, dataset_path, [FIGURE_TILT], out))
         if quick:
             skipped["side_by_side_gif"] = "--quick"
-            note("side-by-side GIF skipped in --quick (it renders two full episodes)")
+            note("side-by-side GIF skipped in --quick (it renders three full episodes)")
         else:
             try:
-                figures.append(evaluate_script.side_by_side_video(
-                    policy_dir, out, tilt=FIGURE_TILT, env_kwargs={"skill": str(skill_path)}))
+                video = evaluate_script.side_by_side_video(
+                    policy_dir, out, tilt=FIGURE_TILT, env_kwargs={"skill": str(skill_path)})
             except Exception as exc:  # rendering is optional: say why it was skipped
                 skipped["side_by_side_gif"] = f"{type(exc).__name__}: {exc}"
                 note(f"side-by-side GIF skipped: {type(exc).__name__}: {exc}")
+            else:
+                figures.extend(video.paths)
+                print(video.describe(), flush=True)
+                if video.mp4 is None:
+                    skipped["side_by_side_mp4"] = video.mp4_skipped or "not written"
+                    note(f"side-by-side MP4 skipped: {video.mp4_skipped}")
         timings["figures_s"] = time.perf_counter() - t0
 
     from feedback_models.bench import format_tables
@@ -250,7 +262,10 @@ def _run(args: argparse.Namespace) -> int:
     if figures:
         print("\n== Figures ==")
         for f in figures:
-            print(f"  {f}")
+            # the videos say how they play: real time, or a stated speed-up
+            extra = (f"  ({video.timing})" if video is not None and f in (video.gif, video.mp4)
+                     else "")
+            print(f"  {f}{extra}")
     total = sum(timings.values())
     print(f"\nwrote {out / 'summary.json'}; stages took {total:.0f} s: "
           + ", ".join(f"{k[:-2]} {v:.0f} s" for k, v in timings.items()))

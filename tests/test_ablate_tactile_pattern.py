@@ -24,7 +24,9 @@ def test_one_row_reports_the_pattern_at_both_real_tilts(tmp_path):
     row = doc["rows"]["no_torsion"]
     assert set(row) == {"2.5", "6.25"}
     for per in row.values():
-        for s in per.values():
+        assert 0.0 <= per["pinned"]["max"] <= 1.0
+        for p in ("2", "3"):
+            s = per[p]
             assert -1.0 <= s["cosine"] <= 1.0 and 0.0 <= s["rf6_share"] <= 1.0
             assert len(s["pattern"]) == 38
     # the real RMS is the one the issue quotes for the second trial (75.9 / 125.2 counts)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import os
 import subprocess
@@ -44,24 +45,93 @@ def test_evaluate_closed_loop_writes_tables_figures_and_latency(tmp_path, fitted
     assert "| pmnn | 10 |" in (out / "table.md").read_text()
 
 
-def test_side_by_side_video_takes_env_kwargs(tmp_path, fitted_model, load_script):
-    import imageio.v2 as imageio
+def _blue(img: np.ndarray) -> int:
+    """Pixels of the blue paint colour (as in test_render_panels.py)."""
+    r, g, b = (img[..., i].astype(int) for i in range(3))
+    return int(np.count_nonzero((b > 120) & (b > r + 60) & (b > g + 30)))
+
+
+def _gif_frames(path: Path) -> list[np.ndarray]:
+    """The decoded RGB frames of a GIF."""
+    from PIL import Image
+
+    frames = []
+    with Image.open(path) as im:
+        for k in range(im.n_frames):
+            im.seek(k)
+            frames.append(np.asarray(im.convert("RGB")))
+    return frames
+
+
+def test_side_by_side_video_labels_three_columns(tmp_path, fitted_model, load_script,
+                                                 gl_context):
+    # The video of make demo (issue 24): nominal, PMNN-adapted and oracle side by side at
+    # the default size, each column a title bar over the contact view and tactile panel.
+    from asm_envs.envs import side_by_side as sbs
 
     env = gym.make("asm_envs/TiltBoardScraping-v0")
-    try:
-        env.reset(seed=0)
-        env.unwrapped.sim.render(width=64, height=48)
-    except Exception as exc:  # no GL context on this machine
-        pytest.skip(f"offscreen rendering unavailable: {exc}")
     model = fitted_model()
     bundle = CouplingPolicy({2: model, 3: model}, env).save(tmp_path / "bundle")
     env.close()
     script = load_script("evaluate_closed_loop")
-    path = script.side_by_side_video(bundle, tmp_path, tilt=5.0, every=200,
-                                     env_kwargs={"width": 64, "height": 48})
-    assert path == tmp_path / "side_by_side_5deg.gif"
-    frames = imageio.mimread(path)
-    assert len(frames) >= 5 and frames[0].shape[:2] == (48, 128)  # two 64 x 48 views
+    # every 200th step: a handful of frames of full episodes, at 40x real time
+    files = script.side_by_side_video(bundle, tmp_path, tilt=10.0, every=200)
+    assert files.gif == tmp_path / "side_by_side_10deg.gif"
+    assert files.timing.startswith("40x real time: every 200th step of the 100 Hz env")
+    frames = _gif_frames(files.gif)
+    assert len(frames) == files.frames and files.frames >= 5  # ~985 steps: 0, 200, ..., end
+    th, ch = sbs.TITLE_HEIGHT, sbs.CAPTION_HEIGHT
+    height, width = frames[0].shape[:2]
+    assert width >= 960 and width == 3 * 400
+    assert height == th + 2 * 300 + ch  # contact view above the tactile panel
+    titles = [c[1] for c in script.VIDEO_COLUMNS]
+    assert titles == ["nominal", "PMNN-adapted", "oracle"]
+    last = frames[-1].astype(int)
+    for k, (_, title, subtitle, accent) in enumerate(script.VIDEO_COLUMNS):
+        bar = last[:th, 400 * k + 1:400 * (k + 1) - 1]
+        own = sbs.title_bar(title, 400, th, subtitle=subtitle, accent=accent)[:, 1:-1]
+        others = [sbs.title_bar(t, 400, th, subtitle=s, accent=a)[:, 1:-1]
+                  for j, (_, t, s, a) in enumerate(script.VIDEO_COLUMNS) if j != k]
+        # labelled (not a blank bar of its background colour, the corner's), and with its
+        # own label: nearer its bar than the other columns' bars
+        assert np.abs(bar[6:] - bar[-1, 0]).mean() > 3.0  # below the accent stripe
+        err = np.abs(bar - own).mean()
+        assert err < 2.0 and all(err < np.abs(bar - o).mean() for o in others)
+    # the frames move; the oracle scrapes the paint off, the nominal plan leaves a stripe
+    assert any((f != frames[0]).any() for f in frames[1:])
+    contact = slice(th, th + 300)
+    first, end = frames[0][contact], frames[-1][contact]
+    assert _blue(end[:, 800:]) < 0.2 * _blue(first[:, 800:])
+    assert _blue(end[:, :400]) > _blue(end[:, 800:])
+    if importlib.util.find_spec("imageio_ffmpeg") is not None:
+        import imageio.v2 as imageio
+
+        assert files.mp4 == tmp_path / "side_by_side_10deg.mp4"
+        with imageio.get_reader(files.mp4) as reader:
+            assert reader.get_data(0).shape == (height, width, 3)
+            assert reader.count_frames() >= files.frames
+    else:
+        assert files.mp4 is None and "imageio-ffmpeg" in files.mp4_skipped
+    assert files.still == tmp_path / "side_by_side_10deg.png" and files.still.stat().st_size
+
+
+def test_side_by_side_video_takes_env_kwargs(tmp_path, fitted_model, load_script,
+                                             gl_context):
+    env = gym.make("asm_envs/TiltBoardScraping-v0")
+    model = fitted_model()
+    bundle = CouplingPolicy({2: model, 3: model}, env).save(tmp_path / "bundle")
+    env.close()
+    script = load_script("evaluate_closed_loop")
+    # the smallest panels the tactile panel fits; the scene in place of the contact view
+    files = script.side_by_side_video(bundle, tmp_path, tilt=5.0, every=300, mp4=False,
+                                      still_at=None,
+                                      env_kwargs={"width": 96, "height": 96,
+                                                  "render_panels": ("scene", "tactile")})
+    assert files.paths == [tmp_path / "side_by_side_5deg.gif"]
+    frames = _gif_frames(files.gif)
+    assert len(frames) >= 4 and frames[0].shape[:2] == (48 + 2 * 96 + 24, 3 * 96)
+    with pytest.raises(ValueError, match="still_at"):
+        script.side_by_side_video(bundle, tmp_path, still_at=2.0)
 
 
 def test_bad_arguments_are_rejected(tmp_path):

@@ -65,7 +65,8 @@ def test_quick_pipeline_runs_end_to_end(tmp_path):
         assert_image(f)
         assert str(f) in res.stdout
     assert "side_by_side_gif" in doc["figures_skipped"]
-    assert not (out / "side_by_side_10deg.gif").exists()
+    for suffix in (".gif", ".mp4", ".png"):  # the video and its still: none in --quick
+        assert not (out / f"side_by_side_10deg{suffix}").exists()
 
 
 def test_missing_script_is_none_and_figures_can_be_turned_off(load_script):
