@@ -26,18 +26,16 @@ from gymnasium.envs.registration import register, registry
 __version__ = "0.1.0"
 
 _STEP_ENV = "asm_envs.envs.scraping:TiltBoardScrapingEnv"
-ENV_IDS = (
-    "asm_envs/TiltBoardScraping-v0",
-    "asm_envs/TiltBoardScrapingPrim2-v0",
-    "asm_envs/TiltBoardScrapingPrim3-v0",
-    "asm_envs/TiltBoardScrapingEpisodic-v0",
-)
-_ENTRY = {
-    ENV_IDS[0]: (_STEP_ENV, {}),
-    ENV_IDS[1]: (_STEP_ENV, {"episode_primitives": (2,)}),
-    ENV_IDS[2]: (_STEP_ENV, {"episode_primitives": (3,)}),
-    ENV_IDS[3]: ("asm_envs.envs.episodic:TiltBoardScrapingEpisodicEnv", {}),
+#: Every env id: its entry point (a string, so nothing loads before ``gym.make``) and the
+#: constructor kwargs that make the variant. One row per variant.
+_ENTRY: dict[str, tuple[str, dict]] = {
+    "asm_envs/TiltBoardScraping-v0": (_STEP_ENV, {}),
+    "asm_envs/TiltBoardScrapingPrim2-v0": (_STEP_ENV, {"episode_primitives": (2,)}),
+    "asm_envs/TiltBoardScrapingPrim3-v0": (_STEP_ENV, {"episode_primitives": (3,)}),
+    "asm_envs/TiltBoardScrapingEpisodic-v0": (
+        "asm_envs.envs.episodic:TiltBoardScrapingEpisodicEnv", {}),
 }
+ENV_IDS = tuple(_ENTRY)
 
 
 def _register_all() -> None:

@@ -7,8 +7,10 @@ our own PI2 (:mod:`baselines.pi2`), and every trained run is evaluated by
 
 Modules
 -------
-registry      the methods (``METHODS``, :func:`get_method`)
-config        the hyperparameters (``hyperparams.yml``, RL Zoo format) and the presets
+registry      the methods (``METHODS``, :func:`get_method`, :func:`register_method`): one
+              row each, with its hyperparameters and its budget in every preset
+config        the presets, and the hyperparameters with ``hyperparams.yml`` (RL Zoo format)
+              as their override file
 common        run context, env construction, learning-curve evaluation, checkpoints
 pi2           PI-BB and per-time-step PI2 updates, relative-entropy temperature
 episodic      CMA-ES and PI-BB per tilt on the episodic env; the kernel-weights policy

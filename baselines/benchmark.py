@@ -160,7 +160,7 @@ def run_unit(*, unit: Unit, preset: Preset, root: Path, pmnn: Path | None,
     progress : bool
         Progress bars inside the unit.
     hyperparams : Path or None
-        Another hyperparameter YAML.
+        An RL-Zoo-format override file (:func:`baselines.config.load_hyperparams`).
 
     Returns
     -------
@@ -207,7 +207,7 @@ def run_benchmark(preset: Preset, out: str | Path, *, methods: list[str] | None 
         cores go to the units. The numbers do not depend on either.
     progress : bool
     hyperparams : Path, optional
-        Another hyperparameter YAML.
+        An RL-Zoo-format override file (:func:`baselines.config.load_hyperparams`).
     backend : {"serial", "process", "ray"}
         Where the units run (:func:`asm_envs.parallel.run_jobs`).
     ray_address : str, optional

@@ -1,15 +1,18 @@
-"""Hyperparameters (one RL-Zoo-format YAML file) and the benchmark presets.
+"""Hyperparameters (the rows, with an RL-Zoo-format override file) and the benchmark presets.
 
-``hyperparams.yml`` has one top-level key per method with RL Zoo's fields: ``env_id``,
-``n_timesteps`` (the default budget), ``policy``, ``policy_kwargs`` and the algorithm's
-constructor kwargs; method-specific knobs that are not SB3 kwargs sit under ``method``.
+Every method's hyperparameters and budgets are in its :class:`~baselines.registry.Method`
+row. ``hyperparams.yml`` (or any file passed as ``--hyperparams``) overrides them in RL
+Zoo's format: one top-level key per method, with RL Zoo's fields (``env_id``,
+``n_timesteps``, ``policy``, ``policy_kwargs`` and the algorithm's constructor kwargs;
+method-specific knobs under ``method``), merged over the row's (:func:`merge`). The shipped
+file overrides nothing.
 """
 
 from __future__ import annotations
 
 import copy
 import os
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -17,23 +20,61 @@ import yaml
 
 from asm_envs._checks import fail
 
+from .registry import METHODS, get_method
+
 __all__ = ["DEFAULT_HYPERPARAMS", "PRESETS", "Preset", "check_sac_kwargs", "get_preset",
-           "load_hyperparams"]
+           "load_hyperparams", "read_overrides"]
 
 DEFAULT_HYPERPARAMS = Path(__file__).resolve().parent / "hyperparams.yml"
 #: Keys of a method's entry that are not SB3 constructor kwargs.
 META_KEYS = ("env_id", "n_timesteps", "policy", "method")
 
 
+def read_overrides(path: str | os.PathLike | None = None) -> dict[str, dict[str, Any]]:
+    """The entries of an RL-Zoo-format override file, by method.
+
+    Parameters
+    ----------
+    path : path-like, optional
+        The YAML file; default :data:`DEFAULT_HYPERPARAMS`. An empty file overrides
+        nothing.
+
+    Returns
+    -------
+    dict
+        Method name -> the hyperparameters it overrides.
+
+    Raises
+    ------
+    ValueError
+        If the file is missing, is not YAML, is not a mapping of method -> mapping, or
+        names a method that is not registered.
+    """
+    p = Path(path) if path is not None else DEFAULT_HYPERPARAMS
+    if not p.is_file():
+        raise ValueError(f"hyperparams={str(p)!r}: no such file")
+    try:
+        doc = yaml.safe_load(p.read_text(encoding="utf-8"))
+    except yaml.YAMLError as exc:
+        raise ValueError(f"{p}: not valid YAML ({exc})") from None
+    doc = {} if doc is None else doc
+    if not isinstance(doc, dict) or not all(isinstance(v, dict) for v in doc.values()):
+        raise ValueError(f"{p}: expected a mapping of method -> hyperparameters")
+    unknown = sorted(set(doc) - set(METHODS))
+    if unknown:
+        raise ValueError(f"{p}: {unknown} are not methods; allowed: {tuple(METHODS)}")
+    return doc
+
+
 def load_hyperparams(method: str, path: str | os.PathLike | None = None) -> dict[str, Any]:
-    """The entry of ``method`` in the hyperparameter file.
+    """The hyperparameters of ``method``: its row's, with the override file's entry merged in.
 
     Parameters
     ----------
     method : str
-        Method name (a key of the file).
+        A registered method.
     path : path-like, optional
-        The YAML file; default :data:`DEFAULT_HYPERPARAMS`.
+        The override file (:func:`read_overrides`); default :data:`DEFAULT_HYPERPARAMS`.
 
     Returns
     -------
@@ -44,22 +85,10 @@ def load_hyperparams(method: str, path: str | os.PathLike | None = None) -> dict
     Raises
     ------
     ValueError
-        If the file is missing or malformed, or has no entry for ``method``.
+        If ``method`` is not registered, or the file is missing or malformed.
     """
-    p = Path(path) if path is not None else DEFAULT_HYPERPARAMS
-    if not p.is_file():
-        raise ValueError(f"hyperparams={str(p)!r}: no such file")
-    try:
-        doc = yaml.safe_load(p.read_text(encoding="utf-8"))
-    except yaml.YAMLError as exc:
-        raise ValueError(f"{p}: not valid YAML ({exc})") from None
-    if not isinstance(doc, dict):
-        raise ValueError(f"{p}: expected a mapping of method -> hyperparameters")
-    if method not in doc:
-        raise ValueError(f"method={method!r} has no entry in {p}; allowed: {sorted(doc)}")
-    entry = copy.deepcopy(doc[method])
-    if not isinstance(entry, dict) or "env_id" not in entry or "n_timesteps" not in entry:
-        raise ValueError(f"{p}: entry {method!r} needs at least env_id and n_timesteps")
+    row = get_method(method)
+    entry = merge(dict(row.hyperparams), read_overrides(path).get(method))
     entry.setdefault("method", {})
     entry.setdefault("policy_kwargs", {})
     return entry
@@ -101,6 +130,11 @@ def check_sac_kwargs(method: str, kwargs: dict[str, Any]) -> None:
 class Preset:
     """One benchmark size.
 
+    The methods' budgets and preset hyperparameters are in their rows
+    (:attr:`Method.budgets <baselines.registry.Method.budgets>`,
+    :attr:`~baselines.registry.Method.preset_hyperparams`, keyed by the preset's name);
+    :attr:`budgets` and :attr:`overrides` collect them.
+
     Attributes
     ----------
     name : str
@@ -114,8 +148,6 @@ class Preset:
         Novel tilts of the fine-tuning methods [deg].
     episodic_tilts : tuple of float
         Tilts at which the per-tilt methods (CMA-ES, PI-BB) are run [deg].
-    budgets : dict of str to int
-        Env episodes per run (per tilt for the per-tilt methods).
     curve_points : int
         Evaluations along each learning curve (plus the start for the fine-tuners).
     curve_tilts : tuple of float
@@ -123,8 +155,6 @@ class Preset:
         methods use their own tilt).
     curve_seeds : int
         Evaluation episodes per curve point and tilt.
-    overrides : dict of str to dict
-        Per method, hyperparameters replacing the YAML's (e.g. a smaller ``n_steps``).
     demo_demos_per_setting : int
         Demos per setting when the demo dataset has to be collected.
     demo_pmnn_steps : int
@@ -140,14 +170,25 @@ class Preset:
     unseen_tilts: tuple[float, ...]
     finetune_tilts: tuple[float, ...]
     episodic_tilts: tuple[float, ...]
-    budgets: dict[str, int]
     curve_points: int
     curve_tilts: tuple[float, ...]
     curve_seeds: int
-    overrides: dict[str, dict[str, Any]] = field(default_factory=dict)
     demo_demos_per_setting: int = 15
     demo_pmnn_steps: int = 4000
     speed_steps: int = 2048
+
+    @property
+    def budgets(self) -> dict[str, int]:
+        """Env episodes per run, by method (the registered rows that give this preset one;
+        the others run their ``n_timesteps``)."""
+        return {m.name: m.budgets[self.name] for m in METHODS.values()
+                if self.name in m.budgets}
+
+    @property
+    def overrides(self) -> dict[str, dict[str, Any]]:
+        """Per method, this preset's hyperparameters, merged over the method's own."""
+        return {m.name: copy.deepcopy(dict(m.preset_hyperparams[self.name]))
+                for m in METHODS.values() if self.name in m.preset_hyperparams}
 
 
 TRAINED = (2.5, 5.0, 7.5, 10.0)
@@ -157,41 +198,23 @@ PRESETS: dict[str, Preset] = {
     "smoke": Preset(
         name="smoke", seeds=1, eval_seeds=1, trained_tilts=(5.0,), unseen_tilts=(12.0,),
         finetune_tilts=(12.0,), episodic_tilts=(12.0,),
-        budgets={"ppo": 1, "sac": 1, "ppo_prim3": 1, "sac_prim3": 1, "cmaes": 2, "pi2": 2,
-                 "pmnn": 0, "ppo_pmnn": 1, "residual_sac": 1, "pi2_retrain": 4},
         curve_points=1, curve_tilts=(12.0,), curve_seeds=1,
-        # SAC: a few gradient steps at the end of its one episode (not one per step)
-        overrides={"sac": {"learning_starts": 900}, "sac_prim3": {"learning_starts": 300},
-                   "ppo": {"n_epochs": 1}, "ppo_prim3": {"n_steps": 356, "n_epochs": 1},
-                   "cmaes": {"method": {"popsize": 2}},
-                   "pi2": {"method": {"samples": 2}},
-                   "ppo_pmnn": {"method": {"critic_warmup_rollouts": 0}},
-                   "residual_sac": {"learning_starts": 900,
-                                    "method": {"prefill_episodes": 1}},
-                   "pi2_retrain": {"method": {"iterations": 1, "samples": 2,
-                                              "improved_rollouts": 1, "retrain_steps": 20}}},
         demo_demos_per_setting=1, demo_pmnn_steps=200, speed_steps=256),
     # Sized for a shared 2-core machine: while it was measured the machine ran at load ~10
-    # and each of our single-threaded processes got 10-20 % of a core. So every budget is
-    # far below the issue's: the fine-tuners (at 12 and -5 deg) get 24
-    # (PPO), 4 + 2 prefill (residual SAC, one gradient step per env step) and 41
-    # (pi2_retrain: one iteration of the YAML's, the authors', 38 samples) episodes
+    # and each of our single-threaded processes got 10-20 % of a core. So every budget (in
+    # the methods' rows) is far below the issue's: the fine-tuners (at 12 and -5 deg) get
+    # 24 (PPO), 4 + 2 prefill (residual SAC, one gradient step per env step) and 41
+    # (pi2_retrain: one iteration of the row's, the authors', 38 samples) episodes
     # instead of ~100; the from-scratch budgets are tokens (the table says "> budget").
     # `full` has the issue's budgets and both novel tilts.
     "standard": Preset(
         name="standard", seeds=3, eval_seeds=1, trained_tilts=TRAINED, unseen_tilts=UNSEEN,
         finetune_tilts=(12.0, -5.0), episodic_tilts=(10.0, 12.0),
-        budgets={"ppo": 10, "sac": 3, "ppo_prim3": 15, "sac_prim3": 6, "cmaes": 8,
-                 "pi2": 8, "pmnn": 0, "ppo_pmnn": 24, "residual_sac": 4,
-                 "pi2_retrain": 41},
         curve_points=5, curve_tilts=(6.25, 12.0), curve_seeds=1,
         speed_steps=2048),
     "full": Preset(
         name="full", seeds=10, eval_seeds=3, trained_tilts=TRAINED, unseen_tilts=UNSEEN,
         finetune_tilts=(12.0, -5.0), episodic_tilts=TRAINED + UNSEEN,
-        budgets={"ppo": 200, "sac": 50, "ppo_prim3": 300, "sac_prim3": 80, "cmaes": 200,
-                 "pi2": 200, "pmnn": 0, "ppo_pmnn": 100, "residual_sac": 100,
-                 "pi2_retrain": 300},
         curve_points=10, curve_tilts=UNSEEN, curve_seeds=2, speed_steps=8192),
 }
 

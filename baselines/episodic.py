@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from asm_envs.envs.policies import KernelWeightsPolicy
+from asm_envs.envs.task import task_of
 from asm_envs.errors import DataError
 
 from .common import (
@@ -45,7 +46,8 @@ class KernelWeightsFactory:
     weights: tuple[float, ...]
 
     def __call__(self, env: Any) -> KernelWeightsPolicy:
-        return KernelWeightsPolicy(np.asarray(self.weights), env)
+        # the policy only converts units: it needs the env's task, not the env
+        return KernelWeightsPolicy(np.asarray(self.weights), task_of(env))
 
 
 class _Randn:

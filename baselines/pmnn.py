@@ -12,6 +12,7 @@
   from the bundle, for the PPO actor.
 * :func:`warm_start_copy` prepares a PMNN for retraining from another's weights and
   normaliser (``feedback_models``' ``init_from`` + ``fit(..., warm_start=True)``).
+* :func:`train_reference` is the ``pmnn`` method: the bundle itself, 0 env episodes.
 """
 
 from __future__ import annotations
@@ -25,11 +26,15 @@ import numpy as np
 import torch
 from torch import nn
 
+from feedback_models.closed_loop import bundle_factory
 from feedback_models.pmnn import PMNN
 from feedback_models.policy import CouplingPolicy
 from feedback_models.training import TrainingConfig
 
-__all__ = ["PMNNHead", "ensure_demo_pmnn", "load_pmnns", "warm_start_copy"]
+from .common import RunContext, TrainOutput
+
+__all__ = ["PMNNHead", "ensure_demo_pmnn", "load_pmnns", "train_reference",
+           "warm_start_copy"]
 
 N_CHANNELS = 38
 
@@ -48,6 +53,12 @@ def load_pmnns(bundle: str | os.PathLike) -> dict[int, PMNN]:
             raise ValueError(f"{bundle}: primitive {prim} holds {type(m).__name__} with "
                              f"{m.n_outputs} outputs; allowed: a 1-output (roll) PMNN")
     return models  # type: ignore[return-value]
+
+
+def train_reference(ctx: RunContext) -> TrainOutput:
+    """The ``pmnn`` method: the demo PMNN bundle as it is, after 0 env episodes."""
+    return TrainOutput(factory=bundle_factory(ctx.require_pmnn()), env_id=ctx.env_id,
+                       episodes=0, steps=0)
 
 
 def ensure_demo_pmnn(cache_dir: str | os.PathLike, *, dataset: str | os.PathLike | None = None,

@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 
 from asm_envs.constants import ROLL_AXIS
+from asm_envs.envs.task import ScrapingTask, task_of
 from feedback_models.closed_loop import bundle_factory
 from feedback_models.data import SupervisedSet
 from feedback_models.policy import CouplingPolicy
@@ -105,16 +106,16 @@ def fit_kernel_weights(kp: KernelWeightsPolicy, obs: np.ndarray, action: np.ndar
     return np.clip(w, -1.0, 1.0)
 
 
-def _pairs(env: Any, roll: dict[str, np.ndarray], prim: int) -> SupervisedSet | None:
-    base = env.unwrapped
+def _pairs(task: ScrapingTask, roll: dict[str, np.ndarray], prim: int
+           ) -> SupervisedSet | None:
     sel = roll["prim"] == prim
     if not sel.any():
         return None
-    dec = [base.decode_observation(o.astype(np.float32)) for o in roll["obs"][sel]]
+    dec = [task.decode_observation(o.astype(np.float32)) for o in roll["obs"][sel]]
     ds = np.stack([d[0] for d in dec])
     p = np.array([d[1] for d in dec])
     u = np.array([d[2] for d in dec])
-    c = roll["action"][sel] * base.orientation_scale  # the roll coupling term applied [rad]
+    c = roll["action"][sel] * task.orientation_scale  # the roll coupling term applied [rad]
     return SupervisedSet(ds, p, u, c[:, None])
 
 
@@ -162,6 +163,7 @@ def train_pi2_retrain(ctx: RunContext) -> TrainOutput:
     iterations = max(1, min(int(knobs.get("iterations", 4)), budget // per_iter))
     sigma, kl = float(knobs.get("sigma", 0.1)), float(knobs.get("kl_bound", 1.0))
     env = make_step_env(ctx.env_id, tilt_deg=tilt)
+    task = task_of(env)  # the unit conversions of the policies and the pairs
     ckpt = ctx.out_dir / "checkpoint.npz"  # arrays, JSON, generator state: no pickle
     state = load_checkpoint(ckpt) if ctx.resume else None
     if state is None:
@@ -178,10 +180,10 @@ def train_pi2_retrain(ctx: RunContext) -> TrainOutput:
               disable=not ctx.progress, desc=f"pi2_retrain {tilt:g} deg") as bar:
         while state["iteration"] < iterations:
             it = state["iteration"]
-            policy = CouplingPolicy.load(state["bundle"], env)
+            policy = CouplingPolicy.load(state["bundle"], task)
             roll = record_rollout(env, policy, tilt_deg=tilt, seed=int(rng.integers(2**31)))
             n_ep, n_st = 1, len(roll["action"])
-            kp = KernelWeightsPolicy(None, env)
+            kp = KernelWeightsPolicy(None, task)
             w = fit_kernel_weights(kp, roll["obs"], roll["action"])
             cost0 = -float(roll["reward"].sum())
             bar.update(1)
@@ -189,7 +191,7 @@ def train_pi2_retrain(ctx: RunContext) -> TrainOutput:
                 eps = rng.standard_normal((samples, w.size)) * sigma
                 costs, acts = [], []
                 for e in eps:
-                    r = record_rollout(env, KernelWeightsPolicy(w + e, env), tilt_deg=tilt,
+                    r = record_rollout(env, KernelWeightsPolicy(w + e, task), tilt_deg=tilt,
                                        seed=int(rng.integers(2**31)))
                     costs.append(-r["reward"])
                     acts.append(_activations(kp, r["obs"]))
@@ -206,19 +208,19 @@ def train_pi2_retrain(ctx: RunContext) -> TrainOutput:
             pairs: dict[int, list] = {2: [], 3: []}
             costs_imp = []
             for _ in range(improved):
-                r = record_rollout(env, KernelWeightsPolicy(w, env), tilt_deg=tilt,
+                r = record_rollout(env, KernelWeightsPolicy(w, task), tilt_deg=tilt,
                                    seed=int(rng.integers(2**31)))
                 costs_imp.append(-float(r["reward"].sum()))
                 n_ep, n_st = n_ep + 1, n_st + len(r["reward"])
                 bar.update(1)
                 for prim in pairs:
-                    pairs[prim].append(_pairs(env, r, prim))
+                    pairs[prim].append(_pairs(task, r, prim))
             models = load_pmnns(state["bundle"])
             new = {prim: _retrain(models, demos, pairs[prim], prim, knobs, rng,
                                   seed=int(ctx.seed) * 100 + it * 10 + prim)
                    if prim in models else None for prim in pairs}
             new = {k: v for k, v in new.items() if v is not None}
-            out = CouplingPolicy(new, env).save(ctx.out_dir / f"iter{it + 1}" / "bundle")
+            out = CouplingPolicy(new, task).save(ctx.out_dir / f"iter{it + 1}" / "bundle")
             state["bundle"] = str(out)
             state["episodes"] += n_ep
             state["steps"] += n_st

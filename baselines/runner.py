@@ -13,6 +13,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from asm_envs._checks import fail
 from asm_envs.atomic import atomic_write_json
 from asm_envs.errors import DataError
 from asm_envs.evaluation import evaluate
@@ -20,7 +21,7 @@ from asm_envs.safe_io import read_json_file
 
 from .common import RunContext, SB3Factory, TrainOutput, eval_seeds_for, set_torch_threads
 from .config import load_hyperparams, merge
-from .registry import get_method
+from .registry import METHODS, get_method, resolve
 
 __all__ = ["RUN_FORMAT", "evaluate_output", "factory_from_json", "factory_to_json",
            "load_run", "make_context", "save_run", "train_and_evaluate"]
@@ -31,14 +32,20 @@ RUN_VERSION = 1
 
 
 def _factory_classes() -> dict[str, type]:
-    """Every factory a method returns, by the kind recorded in a run record."""
+    """Every factory a method returns, by the kind recorded in a run record: the shared
+    ones, and those the methods' rows name (:attr:`Method.factories
+    <baselines.registry.Method.factories>`, imported here)."""
     from feedback_models.closed_loop import BundleFactory
 
-    from .episodic import KernelWeightsFactory
-    from .residual_sac import ResidualFactory
-
-    return {"sb3": SB3Factory, "residual_sac": ResidualFactory,
-            "kernel_weights": KernelWeightsFactory, "bundle": BundleFactory}
+    classes: dict[str, type] = {"sb3": SB3Factory, "bundle": BundleFactory}
+    for method in METHODS.values():
+        for kind, path in method.factories.items():
+            cls = resolve(path)
+            if classes.setdefault(kind, cls) is not cls:
+                raise fail(f"{method.name}.factories[{kind!r}]", path,
+                           f"{classes[kind].__name__}, the class other rows give it",
+                           problem="names another class")
+    return classes
 
 
 def factory_to_json(factory: Any) -> dict[str, Any]:
@@ -49,8 +56,6 @@ def factory_to_json(factory: Any) -> dict[str, Any]:
     asm_envs.errors.ConfigError
         If it is not one of the factories the methods return.
     """
-    from asm_envs._checks import fail
-
     for kind, cls in _factory_classes().items():
         if type(factory) is cls:
             fields = {f.name: getattr(factory, f.name) for f in dataclasses.fields(cls)}

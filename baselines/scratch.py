@@ -12,7 +12,7 @@ from .common import RunContext, SB3Factory, TrainOutput, make_step_env, sb3_clas
 from .config import check_sac_kwargs, sb3_kwargs
 from .sb3_run import run_sb3, save_sb3, tb_dir
 
-__all__ = ["train_scratch"]
+__all__ = ["train_ppo", "train_sac", "train_scratch"]
 
 
 def train_scratch(ctx: RunContext, algo: str) -> TrainOutput:
@@ -48,3 +48,13 @@ def train_scratch(ctx: RunContext, algo: str) -> TrainOutput:
     return TrainOutput(factory=SB3Factory(str(path), algo), env_id=ctx.env_id,
                        episodes=state["episodes_total"], steps=state["steps"],
                        curve=state["curve"], extra={"train_wall_s": state["train_wall_s"]})
+
+
+def train_ppo(ctx: RunContext) -> TrainOutput:
+    """:func:`train_scratch` with SB3 PPO (the ``ppo`` and ``ppo_prim3`` methods)."""
+    return train_scratch(ctx, "ppo")
+
+
+def train_sac(ctx: RunContext) -> TrainOutput:
+    """:func:`train_scratch` with SB3 SAC (the ``sac`` and ``sac_prim3`` methods)."""
+    return train_scratch(ctx, "sac")

@@ -12,8 +12,9 @@ via Phase-Modulated Neural Networks". Families, all with the same interface
 * :class:`AutoencoderRBF` -- autoencoder features + the same layer.
 
 The torch-trained networks (PMNN, FFNN and the autoencoder) share one
-:class:`TrainingConfig`. :mod:`feedback_models.registry` lists the configured
-families (``pmnn_100``, ``ffnn``, ...; :func:`make_model`), and
+:class:`TrainingConfig`. :mod:`feedback_models.registry` is the one registry of the
+configured families (``pmnn_100``, ``ffnn``, ...; :func:`make_model`,
+:func:`register_family`): each row holds what differs per family, and
 :mod:`feedback_models.bench` runs the paper's leave-one-demo-out benchmark over them.
 
 Model files: :mod:`feedback_models.io` is the file format (plain dicts of tensors);
@@ -38,13 +39,12 @@ from .phase import PhaseKernelLayer, default_kernels, phase_kernels, phase_kerne
 from .pmnn import PMNN
 from .policy import CouplingPolicy
 from .rbf import PCARBF, AutoencoderRBF, fit_pca
-from .registry import FAMILIES, FAMILY_IDS, Family, make_model
+from .registry import FAMILIES, Family, family_ids, make_model, register_family
 from .torch_model import TorchFeedbackModel
 from .training import TrainingConfig
 
 __all__ = [
     "FAMILIES",
-    "FAMILY_IDS",
     "FFNN",
     "FORMAT_VERSION",
     "PCARBF",
@@ -62,6 +62,7 @@ __all__ = [
     "TrainingConfig",
     "TrainingHistory",
     "default_kernels",
+    "family_ids",
     "fit_pca",
     "load_model",
     "make_model",
@@ -69,5 +70,6 @@ __all__ = [
     "nmse",
     "phase_kernels",
     "phase_kernels_np",
+    "register_family",
     "save_model",
 ]

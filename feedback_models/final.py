@@ -35,7 +35,7 @@ def fit_final_models(
     dataset : FeedbackDataset
         A corrected dataset (:func:`asm_envs.datasets.load_dataset`).
     family : str
-        Family id (:data:`feedback_models.registry.FAMILY_IDS`).
+        Family id (one of :data:`feedback_models.registry.FAMILIES`).
     prims : sequence of int
         Primitives to fit (the coupled ones).
     seed : int

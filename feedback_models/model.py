@@ -488,6 +488,14 @@ class FeedbackModel(abc.ABC):
         model._fast = model._build_fast()
         return model
 
+    def phase_feature_weights(self) -> np.ndarray | None:
+        """Per phase kernel, the weight of each hidden feature, shape (M, n_phase, H).
+
+        What the benchmark's figure "nmse_and_dominant_features" ranks; None for a
+        family without phase-modulated hidden features (PMNN overrides it).
+        """
+        return None
+
     def score(self, data: SupervisedSet) -> np.ndarray:
         """NMSE per output dimension of :meth:`predict` on ``data``, shape (M,)."""
         if not isinstance(data, SupervisedSet):

@@ -64,16 +64,19 @@ class CouplingPolicy:
     """
 
     def __init__(self, models: Mapping[int, FeedbackModel], env) -> None:
-        base = env.unwrapped
-        if not callable(getattr(base, "decode_observation", None)):
+        base = getattr(env, "unwrapped", env)
+        # the env's ScrapingTask converts the units (or ``env`` is a task itself)
+        task = getattr(base, "task", base)
+        if not callable(getattr(task, "decode_observation", None)):
             raise ValueError(f"env={base!r} has no decode_observation; CouplingPolicy needs a "
-                             "TiltBoardScraping env")
+                             "TiltBoardScraping env or its ScrapingTask")
         bad = [k for k in models if k not in (1, 2, 3)]
         if bad:
             raise ValueError(f"models has primitives {bad}; allowed: 1, 2, 3")
         self.models = dict(models)
         self.env = base
-        self._zero = np.zeros(base.action_space.shape, dtype=np.float32)
+        self.task = task
+        self._zero = np.zeros(task.action_space.shape, dtype=np.float32)
         for prim, model in self.models.items():
             if model.n_outputs not in (1, 3):
                 raise ValueError(
@@ -83,7 +86,7 @@ class CouplingPolicy:
 
     def coupling(self, obs: np.ndarray | dict) -> tuple[int, np.ndarray]:
         """The primitive and the 6-D coupling ``[pos (m), rot (rad)]`` for one observation."""
-        dS, p, u, prim = self.env.decode_observation(obs)
+        dS, p, u, prim = self.task.decode_observation(obs)
         c = np.zeros(6)
         model = self.models.get(prim)
         if model is None:
@@ -100,7 +103,7 @@ class CouplingPolicy:
         prim, c = self.coupling(obs)
         if prim not in self.models:
             return self._zero.copy()
-        return np.clip(self.env.action_from_coupling(c), -1.0, 1.0)
+        return np.clip(self.task.action_from_coupling(c), -1.0, 1.0)
 
     # ------------------------------------------------------------------ files
     def save(self, directory: str | os.PathLike) -> Path:

@@ -308,6 +308,13 @@ class _PhaseLinearModel(FeedbackModel):
         self._require_fitted()
         return phase_linear_features(self._G(p, u), self._latent(dS))
 
+    def encoder_info(self) -> dict[str, Any]:
+        """JSON-friendly details of the fitted encoder, recorded per benchmark job.
+
+        Empty for PCA (its dimension is ``n_components``); the autoencoder adds its own.
+        """
+        return {}
+
     def phase_linear_weights(self) -> tuple[np.ndarray, np.ndarray]:
         """``W`` (M, N, k) and ``b`` (M, N) of the phase-modulated linear layer
         (acting on the standardised latent code)."""
@@ -579,6 +586,12 @@ class AutoencoderRBF(_PhaseLinearModel):
         return {"pca_dimension": self.pca_dimension,
                 "autoencoder": {"steps": steps, "train_mse": tr_hist, "val_mse": va_hist,
                                 "best_step": best_step, "stop_reason": reason}}
+
+    def encoder_info(self) -> dict[str, Any]:
+        """The PCA dimension the latent size follows, and the autoencoder's restored step."""
+        hist = self._fitted(self.history)
+        return {"pca_dimension": int(self._fitted(self.pca_dimension)),
+                "ae_best_step": int(hist.extra["autoencoder"]["best_step"])}
 
     def _encode(self, x_n: np.ndarray) -> np.ndarray:
         P = {k: v.double() for k, v in self._fitted(self._ae).items()}

@@ -347,7 +347,7 @@ def rl_unit_times(run_dirs: Sequence[Path], preset_name: str = "full") -> dict[s
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     """Parse the command line (see the module docstring)."""
-    from feedback_models.registry import FAMILY_IDS
+    from feedback_models.registry import family_ids
 
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
                                 epilog=__doc__.split("\n\n", 1)[1],
@@ -360,7 +360,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--synthetic", action="store_true",
                    help="use a SYNTHETIC dataset written to OUT (4 settings x 15 demos, "
                         "as benchmark_models.py --synthetic) instead of --dataset")
-    p.add_argument("--families", nargs="+", default=list(FAMILY_IDS), choices=FAMILY_IDS,
+    p.add_argument("--families", nargs="+", default=list(family_ids()), choices=family_ids(),
                    metavar="ID", help="families of the measured jobs (default: all)")
     p.add_argument("--primitives", nargs="+", type=int, default=[2], choices=[2, 3],
                    metavar="I", help="primitives of the measured jobs (default: 2)")
@@ -423,7 +423,7 @@ def _run(args: argparse.Namespace, argv: list[str] | None) -> int:
         write_synthetic_dataset,
     )
     from feedback_models.bench.jobs import run_benchmark_jobs
-    from feedback_models.registry import FAMILY_IDS
+    from feedback_models.registry import family_ids
 
     out: Path = args.out
     work = out / "work"
@@ -447,7 +447,7 @@ def _run(args: argparse.Namespace, argv: list[str] | None) -> int:
     progress = not args.no_progress
 
     # The serial share of the full benchmark, and its job list.
-    share = full_benchmark_serial_share(dataset, FAMILY_IDS, (2, 3), args.seed, budget)
+    share = full_benchmark_serial_share(dataset, family_ids(), (2, 3), args.seed, budget)
     ds = load_dataset(dataset)
     folds = list(range(min(args.folds, ds.n_folds)))
     jobs = build_jobs(ds, args.families, args.primitives, folds, args.seed, budget)

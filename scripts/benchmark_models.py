@@ -81,7 +81,7 @@ from pathlib import Path
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     """Parse the command line (see the module docstring)."""
     from asm_envs.parallel import add_backend_arguments, check_backend_arguments
-    from feedback_models.registry import FAMILY_IDS
+    from feedback_models.registry import family_ids
 
     p = argparse.ArgumentParser(
         description=__doc__.split("\n\n")[0],
@@ -101,8 +101,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                    help="ignore --dataset; write and use a SYNTHETIC dataset (4 settings x 15 "
                         "demos, phase-dependent ground truth) in OUT/synthetic_dataset.h5: a "
                         "smoke run without the simulator, not a result")
-    p.add_argument("--families", nargs="+", default=list(FAMILY_IDS), choices=FAMILY_IDS,
-                   metavar="ID", help="families to run (default: all): " + ", ".join(FAMILY_IDS))
+    p.add_argument("--families", nargs="+", default=list(family_ids()), choices=family_ids(),
+                   metavar="ID", help="families to run (default: all): " + ", ".join(family_ids()))
     p.add_argument("--primitives", nargs="+", type=int, default=[2, 3], choices=[1, 2, 3],
                    metavar="I", help="primitives (default: 2 3)")
     p.add_argument("--folds", type=int, default=None, metavar="N",

@@ -57,7 +57,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--cache", type=Path, default=Path("runs/baselines_cache"), metavar="DIR",
                    help="cache of the demo dataset and PMNN (default: runs/baselines_cache)")
     p.add_argument("--hyperparams", type=Path, default=None, metavar="YAML",
-                   help="hyperparameter file (default: baselines/hyperparams.yml)")
+                   help="RL-Zoo-format hyperparameter overrides, merged over each method's "
+                        "own (default: baselines/hyperparams.yml)")
     from asm_envs.parallel import add_backend_arguments, check_backend_arguments
 
     add_backend_arguments(p, workers_help="runs at once (serial: evaluation processes "

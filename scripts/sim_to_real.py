@@ -73,7 +73,7 @@ PLOTTED_ELECTRODE = "RF6"
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     """Parse the command line (see the module docstring)."""
     from asm_envs.datasets.real_pairs import FINGER_MAPS
-    from feedback_models.registry import FAMILY_IDS
+    from feedback_models.registry import family_ids
 
     p = argparse.ArgumentParser(
         description=__doc__.split("\n\n")[0],
@@ -90,9 +90,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                    help="fail instead of collecting a missing dataset")
     p.add_argument("--trial", type=Path, default=None, metavar="PATH",
                    help="real trial .npz (default: the package copy)")
-    p.add_argument("--families", nargs="+", default=list(FAMILY_IDS), choices=FAMILY_IDS,
+    p.add_argument("--families", nargs="+", default=list(family_ids()), choices=family_ids(),
                    metavar="ID", help="families to train (default: all): "
-                   + ", ".join(FAMILY_IDS))
+                   + ", ".join(family_ids()))
     p.add_argument("--finger-maps", nargs="+", default=list(FINGER_MAPS),
                    choices=list(FINGER_MAPS), metavar="MAP",
                    help="finger maps to report (default: both): " + ", ".join(FINGER_MAPS))

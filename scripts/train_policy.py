@@ -21,12 +21,12 @@ from pathlib import Path
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
-    from feedback_models.registry import FAMILY_IDS
+    from feedback_models.registry import family_ids
 
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
                                 epilog=__doc__.split("\n\n", 1)[1],
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--family", default="pmnn_100", choices=FAMILY_IDS,
+    p.add_argument("--family", default="pmnn_100", choices=family_ids(),
                    help="model family (default: pmnn_100)")
     p.add_argument("--dataset", type=Path, default=Path("runs/dataset/dataset.h5"),
                    metavar="PATH", help="corrected dataset (default: runs/dataset/dataset.h5)")

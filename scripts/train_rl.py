@@ -38,15 +38,16 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--seed", type=int, default=0, help="training seed (default: 0)")
     p.add_argument("--out", type=Path, required=True, metavar="DIR", help="run directory")
     p.add_argument("--episodes", type=int, default=None,
-                   help="env-episode budget (default: n_timesteps of the YAML)")
+                   help="env-episode budget (default: the method's n_timesteps)")
     p.add_argument("--tilt", type=float, default=None, metavar="DEG",
                    help="tilt of a per-tilt or fine-tuning method [deg]")
     p.add_argument("--pmnn", type=Path, default=None, metavar="DIR",
                    help="demo PMNN bundle (PMNN-based methods)")
     p.add_argument("--dataset", type=Path, default=None, metavar="PATH",
-                   help="demo dataset (pi2_retrain)")
+                   help="demo dataset (the methods that retrain on it: pi2_retrain)")
     p.add_argument("--hyperparams", type=Path, default=None, metavar="YAML",
-                   help="hyperparameter file (default: baselines/hyperparams.yml)")
+                   help="RL-Zoo-format hyperparameter overrides, merged over the method's "
+                        "own (default: baselines/hyperparams.yml)")
     p.add_argument("--eval-tilts", type=float, nargs="+", default=None, metavar="DEG",
                    help="evaluation tilts (default: 2.5 5 7.5 10 1.25 6.25 8.75 12 -5, or "
                         "--tilt)")
@@ -69,7 +70,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                        ("--hyperparams", args.hyperparams)):
         if path is not None and not path.exists():
             p.error(f"{flag} {path}: no such file or directory")
-    if args.method == "pi2_retrain" and args.dataset is None:
+    if m.needs_dataset and args.dataset is None:
         p.error("--method pi2_retrain needs --dataset PATH (the demos)")
     if args.eval_only and not (args.out / "run.json").is_file():
         p.error(f"--eval-only: {args.out} holds no finished run (no run.json)")

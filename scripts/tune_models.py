@@ -12,17 +12,15 @@ caveat: the validation rows of fold k come from the demos other folds hold out, 
 configuration tuned on several folds has seen (through the validation NMSE only) demos
 that the benchmark later holds out; use --folds 1 to tune on fold 0 alone.
 
-Search spaces (what the families offer):
-  PMNN-100 (pmnn_100), FFNN (ffnn, ffnn_phase): learning rate lr (log-uniform 1e-3 ..
-    3e-2), dropout (0 .. 0.6) and the hidden width (PMNN: one layer of 25, 50, 100 or 200;
-    FFNN: two layers, H and H/4, H in 50, 100, 200). pmnn_6 keeps its 6 hidden units (its
-    width is what defines it): lr and dropout. pmnn_0 has no hidden layer, so its dropout
-    does nothing: lr only.
-  PCA+RBF (pca_rbf): it trains nothing by gradient, so no lr, dropout or hidden size; its
-    knobs are the PCA variance kept (0.80 .. 0.999) and the number of phase kernels n_phase
-    (10 .. 40). Its ridge is already chosen by validation NMSE inside every fit.
-  Weight decay: the gradient-trained families also search RMSProp's L2 penalty
-    weight_decay (log-uniform 1e-6 .. 1e-2; the paper's default is 0, no decay).
+Search spaces (what the families offer): each family's row in feedback_models/registry.py
+holds its knobs (Family.search_space; the list below is read from it), and a family with
+none is not tunable. PMNN-100 and the FFNNs search the learning rate lr, RMSProp's L2
+penalty weight_decay (the paper's default is 0, no decay), dropout and the hidden width
+(PMNN: one layer; FFNN: two layers, H and H/4). pmnn_6 keeps its 6 hidden units (its width
+is what defines it); pmnn_0 has no hidden layer, so no dropout either. PCA+RBF trains
+nothing by gradient: it searches the PCA variance kept and the number of phase kernels
+n_phase (its ridge is already chosen by validation NMSE inside every fit). AE+RBF is not
+tuned (its autoencoder has its own training).
 
 The best configuration of every family goes to OUT/best_config.json, in the format
 `benchmark_models.py --config` reads ({"config_version": 1, "families": {...}} plus a
@@ -48,18 +46,36 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-#: Families with a search space (ae_rbf: its autoencoder has its own training; not tuned).
-TUNABLE = ("pmnn_100", "pmnn_6", "pmnn_0", "ffnn", "ffnn_phase", "pca_rbf")
 METRIC = "val_nmse"
+
+
+def tunable_families() -> tuple[str, ...]:
+    """The registered families with a search space, in table order."""
+    from feedback_models.registry import FAMILIES
+
+    return tuple(fid for fid, fam in FAMILIES.items() if fam.search_space)
+
+
+def describe_spaces() -> str:
+    """The search space of every tunable family, one line per knob (for --help)."""
+    from feedback_models.registry import get_family
+
+    lines = ["Search spaces, from feedback_models.registry:"]
+    for fid in tunable_families():
+        lines.append(f"  {fid}:")
+        lines += [f"    {knob.describe()}" for knob in get_family(fid).search_space]
+    return "\n".join(lines)
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     """Parse the command line (see the module docstring)."""
+    tunable = tunable_families()
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
-                                epilog=__doc__.split("\n\n", 1)[1],
+                                epilog=__doc__.split("\n\n", 1)[1] + "\n\n"
+                                + describe_spaces(),
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--family", nargs="+", required=True, choices=TUNABLE, metavar="ID",
-                   help="families to tune: " + ", ".join(TUNABLE))
+    p.add_argument("--family", nargs="+", required=True, choices=tunable, metavar="ID",
+                   help="families to tune: " + ", ".join(tunable))
     p.add_argument("--out", type=Path, default=Path("runs/tune"), metavar="DIR",
                    help="output directory (default: runs/tune)")
     p.add_argument("--dataset", type=Path, default=Path("runs/dataset/dataset.h5"),
@@ -99,46 +115,20 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
 
 
 def search_space(family: str) -> dict[str, Any]:
-    """The Ray Tune search space of ``family`` (see the module docstring)."""
+    """The Ray Tune search space of ``family``: its registry row's knobs."""
     from ray import tune
 
     from feedback_models.registry import get_family
 
-    fam = get_family(family)
-    if family == "pca_rbf":
-        return {"variance": tune.uniform(0.80, 0.999), "n_phase": tune.randint(10, 41)}
-    space: dict[str, Any] = {"lr": tune.loguniform(1e-3, 3e-2),
-                             "weight_decay": tune.loguniform(1e-6, 1e-2)}
-    if fam.kwargs.get("hidden"):
-        space["dropout"] = tune.uniform(0.0, 0.6)
-        if family == "pmnn_6":
-            pass
-        elif fam.model_class.family == "pmnn":
-            space["hidden"] = tune.choice([25, 50, 100, 200])
-        else:
-            space["hidden"] = tune.choice([50, 100, 200])
-    return space
+    return {knob.name: knob.domain(tune) for knob in get_family(family).search_space}
 
 
 def to_overrides(family: str, config: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
     """A trial's flat config as ``{"model": {...}, "training": {...}}`` overrides."""
     from feedback_models.registry import get_family
-    from feedback_models.training import TRAINING_FIELDS
+    from feedback_models.search_space import to_overrides as decode
 
-    model: dict[str, Any] = {}
-    training: dict[str, Any] = {}
-    for key, value in config.items():
-        if key == "hidden":
-            width = int(value)
-            is_pmnn = get_family(family).model_class.family == "pmnn"
-            model["hidden"] = (width,) if is_pmnn else (width, max(1, width // 4))
-        elif key in TRAINING_FIELDS:
-            training[key] = float(value)
-        elif key == "n_phase":
-            model[key] = int(value)
-        else:
-            model[key] = float(value)
-    return {"model": model, "training": training}
+    return decode(get_family(family).search_space, config)
 
 
 def tuning_sets(dataset: Path, prims: list[int], folds: list[int], seed: int

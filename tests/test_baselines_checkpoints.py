@@ -377,12 +377,8 @@ def _train_rl(out: Path, hp: Path, *extra: str) -> list[str]:
 def test_train_rl_killed_and_resumed_gives_the_same_run(tmp_path):
     import yaml
 
-    from baselines.config import DEFAULT_HYPERPARAMS
-
-    doc = yaml.safe_load(DEFAULT_HYPERPARAMS.read_text())
-    doc["cmaes"]["method"]["popsize"] = 2
-    hp = tmp_path / "hp.yml"
-    hp.write_text(yaml.safe_dump(doc))
+    hp = tmp_path / "hp.yml"  # an override file: merged over cmaes's row
+    hp.write_text(yaml.safe_dump({"cmaes": {"method": {"popsize": 2}}}))
     env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
     a, b = tmp_path / "a", tmp_path / "b"
     subprocess.run(_train_rl(a, hp), check=True, env=env, cwd=ROOT, capture_output=True)

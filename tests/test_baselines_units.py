@@ -246,7 +246,7 @@ def test_bad_names_give_clear_errors():
         get_method("dqn")
     with pytest.raises(ValueError, match="is not a preset; allowed"):
         get_preset("huge")
-    with pytest.raises(ValueError, match="has no entry"):
+    with pytest.raises(ValueError, match="is not a method; allowed"):
         load_hyperparams("dqn")
     with pytest.raises(ValueError, match="no such file"):
         load_hyperparams("ppo", "/nonexistent.yml")
@@ -257,6 +257,31 @@ def test_every_method_has_hyperparameters_and_a_budget_in_every_preset():
     from baselines.registry import METHODS
 
     for m in METHODS:
-        load_hyperparams(m)
+        hp = load_hyperparams(m)
+        assert {"env_id", "n_timesteps", "method", "policy_kwargs"} <= set(hp)
         for p in PRESETS.values():
             assert m in p.budgets, (p.name, m)
+
+
+def test_the_override_file_merges_over_the_rows(tmp_path):
+    """``hyperparams.yml`` (or ``--hyperparams``) is an RL-Zoo-format override file: an
+    entry is merged over the method's row (``method`` and ``policy_kwargs`` key by key),
+    the methods it does not name keep their rows, and the shipped file overrides nothing."""
+    from baselines.config import DEFAULT_HYPERPARAMS, load_hyperparams, read_overrides
+    from baselines.registry import get_method
+
+    assert read_overrides(DEFAULT_HYPERPARAMS) == {}
+    row = get_method("ppo").hyperparams
+    assert load_hyperparams("ppo") == {**row, "method": {}}
+    hp = tmp_path / "hp.yml"
+    hp.write_text("ppo:\n  learning_rate: 1.0e-4\n  policy_kwargs: {net_arch: [8]}\n"
+                  "cmaes:\n  method: {popsize: 2}\n")
+    ppo = load_hyperparams("ppo", hp)
+    assert ppo["learning_rate"] == 1e-4 and ppo["n_steps"] == row["n_steps"]
+    assert ppo["policy_kwargs"] == {"net_arch": [8], "log_std_init": -1.0}
+    assert load_hyperparams("cmaes", hp)["method"] == {"sigma0": 0.2, "popsize": 2}
+    assert load_hyperparams("sac", hp) == load_hyperparams("sac")
+    assert get_method("ppo").hyperparams["learning_rate"] == 3e-4  # the row is untouched
+    hp.write_text("dqn: {n_timesteps: 3}\n")
+    with pytest.raises(ValueError, match="not methods; allowed"):
+        load_hyperparams("ppo", hp)

@@ -35,7 +35,8 @@ from feedback_models.bench import (
     split_sizes,
     write_synthetic_dataset,
 )
-from feedback_models.registry import FAMILIES, FAMILY_IDS, get_family, model_classes
+from feedback_models.model import FeedbackModel
+from feedback_models.registry import FAMILIES, family_ids, get_family
 
 # ----------------------------------------------------------------------- folds
 
@@ -94,15 +95,18 @@ def test_folds_never_leak_and_partition_the_rows(tiny_dataset):
 
 
 def test_one_registry_builds_every_family_and_resolves_every_file_family():
-    """The family ids and the classes that model files name come from one table."""
-    assert FAMILY_IDS == ("pmnn_100", "pmnn_6", "pmnn_0", "ffnn", "ffnn_phase", "pca_rbf",
-                          "ae_rbf")
-    assert set(model_classes()) == {"pmnn", "ffnn", "pca_rbf", "ae_rbf"}
+    """The family ids come from one table, and every row's class is the one its model
+    files name (the class registry)."""
+    assert family_ids() == ("pmnn_100", "pmnn_6", "pmnn_0", "ffnn", "ffnn_phase", "pca_rbf",
+                            "ae_rbf")
+    classes = FeedbackModel.family_classes()
+    assert {f.model_class.family for f in FAMILIES.values()} == {"pmnn", "ffnn", "pca_rbf",
+                                                                 "ae_rbf"}
     for fid, fam in FAMILIES.items():
         model = make_model(fid, QUICK_BUDGET, seed=5)
         assert type(model) is fam.model_class and model.seed == 5
         assert model.num_threads == 1
-        assert model_classes()[model.family] is fam.model_class
+        assert classes[model.family] is fam.model_class
         for k, v in fam.kwargs.items():
             assert model.config[k] == v
         training = QUICK_BUDGET.training_for(fam)
@@ -180,8 +184,8 @@ def test_quick_run_writes_the_full_schema_with_finite_values(runs):
     d, doc = runs["honest"]
     assert doc["protocol"] == "honest" and doc["optimistic"] is False
     res = doc["results"]
-    assert set(res) == set(FAMILY_IDS)
-    for fam in FAMILY_IDS:
+    assert set(res) == set(family_ids())
+    for fam in family_ids():
         assert set(res[fam]) == {"2", "3"}
         for prim in ("2", "3"):
             assert set(res[fam][prim]) == set(SPLITS)
@@ -203,7 +207,7 @@ def test_quick_run_writes_the_full_schema_with_finite_values(runs):
         pca = doc["pca_dimensions"][prim]
         assert len(pca["per_fold"]) == 3 and 1 <= pca["mode"] <= 38 and pca["of"] == 38
     comps = doc["paired"]["comparisons"]
-    assert set(comps) == set(FAMILY_IDS) - {"pmnn_100"}
+    assert set(comps) == set(family_ids()) - {"pmnn_100"}
     for fam, per_prim in comps.items():
         for prim, c in per_prim.items():
             assert 0 <= c["wins"] <= c["n"] == 3 and 0 < c["p_value"] <= 1
@@ -250,7 +254,7 @@ def test_paper_protocol_is_optimistic_and_labelled(runs):
     by = honest["results_by_protocol"]
     assert by["honest"] == honest["results"]
     n_strict = 0
-    for fam in FAMILY_IDS:
+    for fam in family_ids():
         for prim in ("2", "3"):
             h = by["honest"][fam][prim]["gen"]["folds"]
             o = by["paper_optimistic"][fam][prim]["gen"]["folds"]

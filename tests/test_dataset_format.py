@@ -140,9 +140,14 @@ def test_missing_file_and_foreign_file(tmp_path):
 
 
 def test_bad_pairs_are_rejected():
-    with pytest.raises(ValueError, match="dS"):
-        PrimitivePairs(t=np.zeros(3), p=np.zeros(3), u=np.zeros(3), dS=np.zeros((3, 37)),
-                       C_target=np.zeros((3, 3)))
+    # dS takes the sensor's channel count (38 with the BioTacs), but one row per pair and
+    # at least one channel
+    for ds in (np.zeros((2, 38)), np.zeros((3, 0)), np.zeros(3)):
+        with pytest.raises(ValueError, match="dS"):
+            PrimitivePairs(t=np.zeros(3), p=np.zeros(3), u=np.zeros(3), dS=ds,
+                           C_target=np.zeros((3, 3)))
+    PrimitivePairs(t=np.zeros(3), p=np.zeros(3), u=np.zeros(3), dS=np.zeros((3, 4)),
+                   C_target=np.zeros((3, 3)))
     with pytest.raises(ValueError, match="C_target"):
         PrimitivePairs(t=np.zeros(2), p=np.zeros(2), u=np.zeros(2), dS=np.zeros((2, 38)),
                        C_target=np.full((2, 3), np.nan))

@@ -143,6 +143,13 @@ def test_actions_nan_raises_clipping_counted(env):
     assert info["action_clipped"] == 0 and info["action_clipped_total"] == 1
 
 
+def _same_info(x: dict, y: dict) -> None:
+    """Equal infos (``coupling`` and ``dS`` are arrays, so ``==`` cannot compare them)."""
+    assert x.keys() == y.keys()
+    for key in x:
+        np.testing.assert_array_equal(x[key], y[key])
+
+
 def test_seeded_determinism():
     a, b = gym.make(MAIN), gym.make(MAIN)
     rng = np.random.default_rng(0)
@@ -150,12 +157,13 @@ def test_seeded_determinism():
     oa, ia = a.reset(seed=11)
     ob, ib = b.reset(seed=11)
     np.testing.assert_array_equal(oa, ob)
-    assert ia == ib
+    _same_info(ia, ib)
     for act in acts:
         ra = a.step(act)
         rb = b.step(act)
         np.testing.assert_array_equal(ra[0], rb[0])
-        assert ra[1:] == rb[1:]
+        assert ra[1:4] == rb[1:4]
+        _same_info(ra[4], rb[4])
     oc, ic = b.reset(seed=12)
     assert ic["tilt_deg"] != ia["tilt_deg"]  # the tilt is drawn from the seed
     assert 0.0 <= ic["tilt_deg"] <= 10.0
@@ -201,7 +209,9 @@ def test_pickle_and_deepcopy_rebuild_from_the_kwargs(env_id, kwargs):
                 np.testing.assert_array_equal(obs[key], o_ref[key])
         else:
             np.testing.assert_array_equal(obs, o_ref)
-        assert info == i_ref
+        assert info.keys() == i_ref.keys()
+        for key in info:  # info["coupling"] and info["dS"] are arrays
+            np.testing.assert_array_equal(info[key], i_ref[key])
         clone.close()
     e.close()
 

@@ -32,9 +32,9 @@ PACKAGE_DIR = Path(__file__).resolve().parents[1] / PACKAGE
 #: top-level module); ``""`` is the package's own ``__init__`` (it registers the env ids as
 #: strings and imports nothing of the package).
 FLOORS: tuple[tuple[str, ...], ...] = (
-    # shared helpers and constants: checks, errors, atomic writes, safe reads, locks, and
-    # the execution layer (run_jobs: serial, process pool, Ray imported lazily)
-    ("", "_checks", "atomic", "constants", "errors", "safe_io", "output_lock", "parallel"),
+    # shared helpers and constants: checks, errors, atomic writes, safe reads, locks
+    ("", "_checks", "atomic", "constants", "errors", "safe_io", "output_lock"),
+    ("parallel",),  # the execution layer (run_jobs: serial, process pool, Ray imported lazily)
     ("dmp",),  # DMP core: canonical system, position and quaternion DMPs
     ("sim",),  # MuJoCo scene, controllers, tactile model, paint
     ("calibration",),  # real trial and tactile statistics (plain arrays)
@@ -195,14 +195,14 @@ LIBRARIES: tuple[str, ...] = ("asm_envs", "feedback_models")
 #: reason``. None of them closes a circle (the circle test covers them too); each is lazy
 #: because it is costly or optional and used on one path only.
 LAZY_IMPORTS: dict[tuple[str, str], str] = {
-    ("asm_envs.evaluation", "asm_envs.envs.policies"):
+    ("asm_envs.evaluation.policies", "asm_envs.envs.policies"):
         "keeps `import asm_envs.evaluation` (worker processes, result records) free of the "
         "MuJoCo env stack; only the built-in policies need it",
     ("asm_envs.envs.scraping", "asm_envs.envs.policies"):
-        "the oracle lead-in only; policies imports nothing of the package",
-    ("asm_envs.envs.scraping", "asm_envs.envs.tactile_panel"):
+        "the oracle lead-in only; policies imports only the task below scraping",
+    ("asm_envs.envs.rendering", "asm_envs.envs.tactile_panel"):
         "the tactile render panel only, on its first frame",
-    ("asm_envs.envs.scraping", "asm_envs.envs._window"):
+    ("asm_envs.envs.rendering", "asm_envs.envs._window"):
         "render_mode='human' only: it needs glfw and a display",
     ("feedback_models.phase", "asm_envs.dmp"):
         "the default phase kernels only: the DMP core pulls in scipy.signal and numba "

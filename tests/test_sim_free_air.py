@@ -19,16 +19,21 @@ from asm_envs.envs.scraping import FREE_AIR_MARGIN_STEPS
 from asm_envs.sim import ScrapingSim
 
 
+def _items(info: dict) -> list:
+    """The info's items, arrays (``coupling``, ``dS``) as bytes, so lists compare with ==."""
+    return sorted((k, v.tobytes() if isinstance(v, np.ndarray) else v) for k, v in info.items())
+
+
 def _trace(env, tilts, n_steps: int) -> list:
     """Everything an agent sees over a few resets and steps, as one flat list."""
     out: list = []
     for seed, (roll, pitch) in enumerate(tilts):
         obs, info = env.reset(seed=seed, options={"roll_deg": roll, "pitch_deg": pitch})
-        out += [obs.tobytes(), sorted(info.items()), env.unwrapped.sim.tactile.tobytes()]
+        out += [obs.tobytes(), _items(info), env.unwrapped.sim.tactile.tobytes()]
         rng = np.random.default_rng(seed)
         for _ in range(n_steps):
             obs, r, term, trunc, info = env.step(rng.uniform(-1.2, 1.2, 1))
-            out += [obs.tobytes(), float(r).hex(), term, trunc, sorted(info.items())]
+            out += [obs.tobytes(), float(r).hex(), term, trunc, _items(info)]
     return out
 
 

@@ -285,7 +285,8 @@ def plot_datacard(ds: FeedbackDataset, out_dir: str | Path, *,
     out_dir : path-like
         Where to write the PNGs.
     electrode : int
-        Channel (0-37) to plot in the sensor-trace figures.
+        Channel (0-37 with the BioTacs; below the dataset's channel count) to plot in the
+        sensor-trace figures.
 
     Returns
     -------
@@ -294,8 +295,8 @@ def plot_datacard(ds: FeedbackDataset, out_dir: str | Path, *,
         +- 1 std), ``ds_electrode.png`` (the electrode's dS vs time per setting) and
         ``coupling_vs_traces_prim2.png`` / ``_prim3.png`` (the paper's figure layout).
     """
-    require("electrode", electrode, 0 <= electrode < N_TACTILE_CHANNELS,
-            f"0..{N_TACTILE_CHANNELS - 1}")
+    n_channels = ds.demos[0].raw["tactile"].shape[1] if ds.demos else N_TACTILE_CHANNELS
+    require("electrode", electrode, 0 <= electrode < n_channels, f"0..{n_channels - 1}")
     import matplotlib
 
     matplotlib.use("Agg")

@@ -12,12 +12,15 @@ Layout (``format_version`` 2)::
                                 parameters, package version, sample rates, ...)
     /demos/<demo_id>     attrs: roll_deg, trial, setting_index, seed
                          attrs: has_pairs (False for nominal demos, which have no pairs)
-        raw/t_pose (n,)  raw/pose (n, 7)  raw/t_tactile (m,)  raw/tactile (m, 38) int
+        raw/t_pose (n,)  raw/pose (n, 7)  raw/t_tactile (m,)  raw/tactile (m, s) int
         raw/segments (4,) int: primitive boundaries [0, b1, b2, n] in pose samples
         raw/metrics (n, 6): paint removed, flat-contact fraction, roll misalignment [deg],
                     edge normal force [N], F/T z force [N], tool slip so far [mm] per
                     pose sample (METRIC_NAMES; version 1 has the first 5)
-        prim<i>/t (k,)  p (k,)  u (k,)  dS (k, 38)  C_target (k, 3)     for i in 1, 2, 3
+        prim<i>/t (k,)  p (k,)  u (k,)  dS (k, s)  C_target (k, 3)      for i in 1, 2, 3
+
+``s`` is the sensor's channel count (38 with the BioTacs; the simulator record in the
+metadata names the sensor): the same for every array of every demo of a file.
 
 Integrity (version 2): every non-empty array is stored chunked with HDF5's Fletcher-32
 filter, checked by the library on every read, and the root attribute ``attrs_sha256``
@@ -55,7 +58,7 @@ import numpy as np
 
 from asm_envs._checks import check_all_finite, check_shape
 from asm_envs.atomic import atomic_path
-from asm_envs.constants import ADC_MAX_COUNTS, N_TACTILE_CHANNELS, ROLL_AXIS, TILT_LIMIT_DEG
+from asm_envs.constants import ADC_MAX_COUNTS, ROLL_AXIS, TILT_LIMIT_DEG
 from asm_envs.demos.records import METRIC_NAMES
 from asm_envs.errors import DataError
 from asm_envs.safe_io import check_regular_file
@@ -70,17 +73,18 @@ _PRIM_FIELDS = ("t", "p", "u", "dS", "C_target")
 _RAW_FIELDS = ("t_pose", "pose", "t_tactile", "tactile", "segments", "metrics")
 _DEMO_ATTRS = ("roll_deg", "trial", "setting_index", "seed", "has_pairs")
 #: Schema of the stored arrays: (symbolic shape, dtype kinds). Symbols are per demo: n pose
-#: samples, m tactile samples, k pairs of a primitive.
+#: samples, m tactile samples, k pairs of a primitive, c metric columns; s tactile channels
+#: (the sensor's, one count for the whole file).
 _RAW_SCHEMA: dict[str, tuple[tuple[str | int, ...], str]] = {
     "t_pose": (("n",), "f"), "pose": (("n", 7), "f"), "t_tactile": (("m",), "f"),
-    "tactile": (("m", N_TACTILE_CHANNELS), "iu"), "segments": ((4,), "iu"),
+    "tactile": (("m", "s"), "iu"), "segments": ((4,), "iu"),
     "metrics": (("n", "c"), "f"),
 }
 #: Columns of ``raw/metrics`` per format version: version 1 predates ``tool_slip_mm``.
 _METRIC_COLUMNS = {1: (5,), 2: (len(METRIC_NAMES),)}
 _PRIM_SCHEMA: dict[str, tuple[tuple[str | int, ...], str]] = {
     "t": (("k",), "f"), "p": (("k",), "f"), "u": (("k",), "f"),
-    "dS": (("k", N_TACTILE_CHANNELS), "f"), "C_target": (("k", 3), "f"),
+    "dS": (("k", "s"), "f"), "C_target": (("k", 3), "f"),
 }
 
 
@@ -102,8 +106,9 @@ class PrimitivePairs:
         Time since the primitive's start [s].
     p, u : ndarray, shape (k,)
         Phase variable and phase velocity (eqs. 2ndOrderCanonicalSystemP1/P2).
-    dS : ndarray, shape (k, 38)
-        Sensor-trace deviation ``S_actual - S_expected`` [counts].
+    dS : ndarray, shape (k, s)
+        Sensor-trace deviation ``S_actual - S_expected`` [counts], ``s`` tactile channels
+        (38 with the BioTacs).
     C_target : ndarray, shape (k, 3)
         Target orientation coupling term (eq. OriDMPCouplingTermExtraction).
     """
@@ -116,8 +121,9 @@ class PrimitivePairs:
 
     def __post_init__(self) -> None:
         k = np.asarray(self.t).shape[0]
-        shapes = {"t": (k,), "p": (k,), "u": (k,), "dS": (k, N_TACTILE_CHANNELS),
-                  "C_target": (k, 3)}
+        # dS has the sensor's channels (38 with the BioTacs), at least one
+        s = max(1, np.shape(self.dS)[1]) if np.ndim(self.dS) == 2 else 1
+        shapes = {"t": (k,), "p": (k,), "u": (k,), "dS": (k, s), "C_target": (k, 3)}
         for name, shape in shapes.items():
             arr = np.asarray(getattr(self, name), dtype=np.float64)
             check_shape(name, arr, shape)
@@ -142,7 +148,7 @@ class DemoRecord:
     seed : int
         Seed of the demo's episode.
     raw : dict of str to ndarray
-        ``t_pose`` (n,), ``pose`` (n, 7), ``t_tactile`` (m,), ``tactile`` (m, 38),
+        ``t_pose`` (n,), ``pose`` (n, 7), ``t_tactile`` (m,), ``tactile`` (m, s),
         ``segments`` (4,) primitive boundaries in pose samples, ``metrics`` (n, 6) per
         pose sample (:data:`asm_envs.demos.records.METRIC_NAMES`).
     primitives : dict of int to PrimitivePairs
@@ -314,6 +320,8 @@ def _read_demo_group(r: _Reader, demos: h5py.Group, demo_id: str) -> DemoRecord:
         raw[name] = r.array(raw_group, name, f"{where}/raw/{name}", *_RAW_SCHEMA[name],
                             symbols)
     n, m = symbols["n"], symbols["m"]
+    if symbols["s"] < 1:
+        raise r.error(f"{where}/raw/tactile", "has no channels; expected the sensor's (>= 1)")
     if symbols["c"] not in _METRIC_COLUMNS[r.version]:
         raise r.error(f"{where}/raw/metrics", f"has {symbols['c']} columns; expected "
                       f"{_METRIC_COLUMNS[r.version]} in format version {r.version} "
@@ -337,7 +345,7 @@ def _read_demo_group(r: _Reader, demos: h5py.Group, demo_id: str) -> DemoRecord:
     prims = {}
     for i in PRIMITIVES if has_pairs else ():
         pg = r.child(group, f"prim{i}", f"{where}/prim{i}", h5py.Group)
-        psym: dict[str, int] = {}
+        psym: dict[str, int] = {"s": symbols["s"]}  # dS has the raw tactile's channels
         fields = {}
         for name in _PRIM_FIELDS:
             fields[name] = r.array(pg, name, f"{where}/prim{i}/{name}", *_PRIM_SCHEMA[name],
@@ -447,6 +455,10 @@ def read_demos(path: str | os.PathLike) -> list[DemoRecord]:
         demos_group = r.child(r.f, "demos", "/demos", h5py.Group)
         ids = list(demos_group)
         out = [_read_demo_group(r, demos_group, k) for k in ids]
+        channels = sorted({d.raw["tactile"].shape[1] for d in out})
+        if len(channels) > 1:
+            raise r.error("/demos", "mixes tactile channel counts; expected one sensor's",
+                          channels)
         if r.version >= 2:
             digest = r.attr(r.f, "attrs_sha256", "", "str")
             mine = _attrs_digest(r.metadata_json, {
@@ -501,7 +513,7 @@ class StackedPairs:
 
     Attributes
     ----------
-    dS : ndarray, shape (n, 38)
+    dS : ndarray, shape (n, s)
     p, u, t : ndarray, shape (n,)
     C : ndarray, shape (n, 3)
         ``C_target``; use column :data:`ROLL_AXIS` for the roll coupling term.

@@ -3,14 +3,16 @@
 Each corrected demo becomes one episode at the env's 100 Hz step rate:
 
 * observations come from the env's own observation function
-  (:meth:`TiltBoardScrapingEnv.observation_from_tactile`) applied to the demo's recorded
-  tactile counts, so they are exactly what the env would have shown the agent;
+  (:meth:`ScrapingTask.observation_from_tactile`, the env's task) applied to the demo's
+  recorded tactile counts, so they are exactly what the env would have shown the agent;
 * actions are the demo's ``C_target`` in the env's normalised action units
-  (:meth:`TiltBoardScrapingEnv.action_from_coupling`), zero in uncoupled primitives, and
+  (:meth:`ScrapingTask.action_from_coupling`), zero in uncoupled primitives, and
   clipped to the action space (the count of clipped entries is in the episode metadata);
-* rewards come from the env's reward function
-  (:meth:`TiltBoardScrapingEnv.reward_terms`) applied to the recorded contact and paint
-  metrics.
+* rewards come from the task's reward function (:meth:`ScrapingTask.reward_terms`)
+  applied to the recorded contact and paint metrics.
+
+The conversions need no simulator (:class:`~asm_envs.envs.task.ScrapingTask`); the env is
+made only for Minari's record of the environment.
 
 Minari stores datasets under ``$MINARI_DATASETS_PATH`` (default ``~/.minari/datasets``).
 """
@@ -25,20 +27,21 @@ import numpy as np
 
 from asm_envs.datasets.hdf5 import DemoRecord, load_dataset
 from asm_envs.demos.records import METRIC_NAMES
-from asm_envs.envs.scraping import TiltBoardScrapingEnv
+from asm_envs.envs.task import ScrapingTask, task_of
 from asm_envs.skills import SkillMemory
 
 ENV_ID = "asm_envs/TiltBoardScraping-v0"
 
 
-def demo_episode(env: TiltBoardScrapingEnv, demo: DemoRecord, tactile_every: int = 3
+def demo_episode(env: ScrapingTask | Any, demo: DemoRecord, tactile_every: int = 3
                  ) -> dict[str, Any]:
     """Observations (T+1), actions (T), rewards (T) of one demo in the env's units.
 
     Parameters
     ----------
-    env : TiltBoardScrapingEnv
-        The unwrapped env (flat observations) whose functions define the spaces.
+    env : ScrapingTask, or a TiltBoardScrapingEnv (or a wrapper of it)
+        The task (flat observations) whose functions define the spaces, or an env whose
+        task it is.
     demo : DemoRecord
         A corrected demo with supervised pairs.
     tactile_every : int
@@ -50,6 +53,7 @@ def demo_episode(env: TiltBoardScrapingEnv, demo: DemoRecord, tactile_every: int
         ``observations`` (T+1, 43) float32, ``actions`` (T, n) float32, ``rewards`` (T,),
         ``n_clipped`` (int).
     """
+    task = task_of(env)
     seg = np.asarray(demo.raw["segments"], dtype=np.int64)
     tactile = np.asarray(demo.raw["tactile"])
     metrics = np.asarray(demo.raw["metrics"])
@@ -59,18 +63,19 @@ def demo_episode(env: TiltBoardScrapingEnv, demo: DemoRecord, tactile_every: int
     start = seg[prim - 1]
     sample = (k - start) // tactile_every
     obs = np.stack([
-        env.observation_from_tactile(tactile[j], int(prim[j]), int(sample[j])) for j in range(m)
+        task.observation_from_tactile(tactile[j], int(prim[j]), int(sample[j]))
+        for j in range(m)
     ])
-    n_act = int(np.prod(env.action_space.shape or ()))  # a Box: its shape is never None
+    n_act = int(np.prod(task.action_space.shape or ()))  # a Box: its shape is never None
     actions = np.zeros((m - 1, n_act), dtype=np.float32)
     for i in (2, 3):
-        if i not in env.coupled_primitives:
+        if i not in task.coupled_primitives:
             continue
         pairs = demo.primitives[i]
         rows = np.flatnonzero(prim[: m - 1] == i)
         coupling = np.zeros((len(rows), 6))
         coupling[:, 3:] = pairs.C_target[sample[rows]]
-        actions[rows] = np.stack([env.action_from_coupling(c) for c in coupling])
+        actions[rows] = np.stack([task.action_from_coupling(c) for c in coupling])
     clipped = np.clip(actions, -1.0, 1.0)
     n_clipped = int(np.count_nonzero(clipped != actions))
     col = {name: METRIC_NAMES.index(name) for name in METRIC_NAMES}
@@ -78,7 +83,7 @@ def demo_episode(env: TiltBoardScrapingEnv, demo: DemoRecord, tactile_every: int
     after = np.minimum(k[1:], metrics.shape[0] - 1)
     paint = metrics[:, col["paint_removed"]]
     rewards = np.array([
-        sum(env.reward_terms(
+        sum(task.reward_terms(
             paint_delta=float(paint[after[j]] - paint[k[j]]),
             flat_contact=float(metrics[after[j], col["flat_contact_fraction"]]),
             misalignment_deg=float(metrics[after[j], col["misalignment_deg"]]),
@@ -116,19 +121,17 @@ def export_minari(dataset_path: str | Path, name: str, *, skill: SkillMemory | N
 
     ds = load_dataset(dataset_path)
     env = gym.make(ENV_ID, skill=skill)
-    base = env.unwrapped
-    if not isinstance(base, TiltBoardScrapingEnv):
-        raise TypeError(f"{ENV_ID} did not make a TiltBoardScrapingEnv: {type(base).__name__}")
+    task = task_of(env)
     digest = ds.metadata.get("skill_digest")
-    if digest is not None and digest != base.skill.digest():
+    if digest is not None and digest != task.skill.digest():
         raise ValueError(
             f"{dataset_path}: recorded with skill {digest[:12]}..., but the env runs skill "
-            f"{base.skill.digest()[:12]}...; pass the dataset's skill"
+            f"{task.skill.digest()[:12]}...; pass the dataset's skill"
         )
     buffers = []
     total_clipped = 0
     for idx, demo in enumerate(ds.demos):
-        ep = demo_episode(base, demo)
+        ep = demo_episode(task, demo)
         total_clipped += ep["n_clipped"]
         T = ep["actions"].shape[0]
         buffers.append(EpisodeBuffer(

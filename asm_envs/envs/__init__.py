@@ -7,6 +7,9 @@ TiltBoardScrapingEnv
     ``...Prim2-v0``, ``...Prim3-v0``).
 TiltBoardScrapingEpisodicEnv
     One-step episodic variant (``asm_envs/TiltBoardScrapingEpisodic-v0``).
+ScrapingTask, task_of
+    The task without MuJoCo: spaces, observation and action units, reward, success
+    (``env.unwrapped.task``; :func:`task_of` finds an env's).
 NominalPolicy, OraclePolicy, make_policy
     Reference policies.
 """
@@ -15,12 +18,15 @@ from asm_envs.envs.config import TiltDistribution
 from asm_envs.envs.episodic import TiltBoardScrapingEpisodicEnv  # noqa: F401
 from asm_envs.envs.policies import NominalPolicy, OraclePolicy, make_policy
 from asm_envs.envs.scraping import TiltBoardScrapingEnv
+from asm_envs.envs.task import ScrapingTask, task_of
 
 __all__ = [
     "NominalPolicy",
     "OraclePolicy",
+    "ScrapingTask",
     "TiltBoardScrapingEnv",
     "TiltBoardScrapingEpisodicEnv",
     "TiltDistribution",
     "make_policy",
+    "task_of",
 ]

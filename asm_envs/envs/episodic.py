@@ -121,7 +121,7 @@ class TiltBoardScrapingEpisodicEnv(gym.Env[Observation, Action], EzPickleWithSpe
 
         Returns
         -------
-        observation : ndarray of float32, shape (43,), or dict of ndarray
+        observation : ndarray of float32, shape (n + 5,), or dict of ndarray
             The inner env's first observation (before contact).
         info : dict
             The inner env's reset info.
@@ -148,7 +148,7 @@ class TiltBoardScrapingEpisodicEnv(gym.Env[Observation, Action], EzPickleWithSpe
         pol = self.policy(np.clip(np.asarray(action, dtype=np.float64), -1.0, 1.0))
         f32 = np.float32
         return {p: np.stack([pol.action_at(p, float(f32(ph)), float(f32(u)))
-                             for ph, u in zip(*self.inner._phase[p - 1], strict=True)])
+                             for ph, u in zip(*self.inner.task.phase[p - 1], strict=True)])
                 for p in self.prims}
 
     def step(self, action: npt.ArrayLike
@@ -162,7 +162,7 @@ class TiltBoardScrapingEpisodicEnv(gym.Env[Observation, Action], EzPickleWithSpe
 
         Returns
         -------
-        observation : ndarray of float32, shape (43,), or dict of ndarray
+        observation : ndarray of float32, shape (n + 5,), or dict of ndarray
             The inner env's final observation.
         reward : float
             The inner episode's return (0 if it is not finite).

@@ -1,8 +1,10 @@
 """Policies of the scraping envs: ``nominal``, ``oracle`` and open-loop kernel weights.
 
-All are callables ``policy(obs, info=None) -> action`` bound to one env. The
-oracle reads the env's privileged state (true tilt and misalignment), so it is
-an upper reference for the learned feedback models, not a deployable policy.
+All are callables ``policy(obs, info=None) -> action``. The oracle is bound to one env: it
+reads the env's privileged state (true tilt and misalignment), so it is an upper reference
+for the learned feedback models, not a deployable policy. The others only convert units,
+so they take the env's :class:`~asm_envs.envs.task.ScrapingTask` (or the env, whose task
+they use).
 :class:`KernelWeightsPolicy` is the open-loop coupling ``a = sum_i K_i(p) w_i`` that
 the episodic env applies inside its one step; both compute it through this one class,
 so that weights found on the episodic env score the same in the step-wise env.
@@ -11,8 +13,11 @@ so that weights found on the episodic env score the same in the step-wise env.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
+
+from asm_envs.envs.task import task_of
 
 __all__ = ["KernelWeightsPolicy", "NominalPolicy", "OraclePolicy", "make_policy"]
 
@@ -20,11 +25,12 @@ __all__ = ["KernelWeightsPolicy", "NominalPolicy", "OraclePolicy", "make_policy"
 class NominalPolicy:
     """Zero coupling: the nominal skill, unadapted (the paper's baseline)."""
 
-    def __init__(self, env) -> None:
-        self.env = env.unwrapped
+    def __init__(self, env: Any) -> None:
+        # any env (the episodic one too: zero weights) or a ScrapingTask: only the space
+        self.env = getattr(env, "unwrapped", env)
         self._zero = np.zeros(self.env.action_space.shape, dtype=np.float32)
 
-    def __call__(self, obs=None, info=None) -> np.ndarray:
+    def __call__(self, obs: Any = None, info: Any = None) -> np.ndarray:
         return self._zero.copy()
 
 
@@ -56,36 +62,38 @@ class OraclePolicy:
         Feedforward ramp-in time [s].
     """
 
-    def __init__(self, env, *, kp: float = 1.0, ki: float = 2.0, ramp_s: float = 0.3) -> None:
+    def __init__(self, env: Any, *, kp: float = 1.0, ki: float = 2.0, ramp_s: float = 0.3
+                 ) -> None:
         self.env = env.unwrapped
+        self.task = task_of(env)
         for name, v in (("kp", kp), ("ki", ki), ("ramp_s", ramp_s)):
             if not (math.isfinite(v) and v >= 0):
                 raise ValueError(f"{name}={v!r} is out of range; allowed: finite >= 0")
         self.kp, self.ki, self.ramp_s = float(kp), float(ki), float(ramp_s)
         self._episode = -1
-        self._zero = np.zeros(self.env.action_space.shape, dtype=np.float32)
+        self._zero = np.zeros(self.task.action_space.shape, dtype=np.float32)
 
     def reset(self) -> None:
         """Forget the integral (done automatically on a new episode)."""
         self._integral = 0.0
 
-    def __call__(self, obs=None, info=None) -> np.ndarray:
-        env = self.env
+    def __call__(self, obs: Any = None, info: Any = None) -> np.ndarray:
+        env, task = self.env, self.task
         if env.episode_id != self._episode:
             self._episode = env.episode_id
             self.reset()
         s = env.privileged_state()
         if not s["coupled"]:
             return self._zero.copy()
-        quat = env.skill.primitives[s["primitive"] - 1].quat
+        quat = task.skill.primitives[s["primitive"] - 1].quat
         ab = quat.alpha * quat.beta
         e = s["misalignment"]
         ramp = 1.0 if self.ramp_s == 0 else min(1.0, s["time_coupled"] / self.ramp_s)
         c = np.zeros(6)
         c[4] = ab * (ramp * s["roll"] - s["goal_offset"][1]
                      + self.kp * e + self.ki * self._integral)
-        self._integral += e * env.dt
-        return np.clip(env.action_from_coupling(c), -1.0, 1.0)
+        self._integral += e * task.dt
+        return np.clip(task.action_from_coupling(c), -1.0, 1.0)
 
 
 class KernelWeightsPolicy:
@@ -106,7 +114,8 @@ class KernelWeightsPolicy:
     weights : array_like, shape (n_prim * n_basis * n_dims,), or None
         Ordered (primitive, kernel, dim), as the episodic env's action; clipped to
         [-1, 1]. None is all zeros (the nominal plan).
-    env : TiltBoardScrapingEnv (or a wrapper of it)
+    env : ScrapingTask, or a TiltBoardScrapingEnv (or a wrapper of it)
+        Whose task supplies the kernels, the phase decoding and the coupled primitives.
     phase_velocity_modulated : bool, default False
         Use the PMNN kernels ``G_i / |u_min|`` instead of ``K_i``.
     primitives : sequence of int, optional
@@ -123,13 +132,13 @@ class KernelWeightsPolicy:
         The clipped weights per primitive.
     """
 
-    def __init__(self, weights, env, *, phase_velocity_modulated: bool = False,
-                 primitives=None) -> None:
-        base = env.unwrapped
+    def __init__(self, weights: Any, env: Any, *, phase_velocity_modulated: bool = False,
+                 primitives: Any = None) -> None:
+        base = self.task = task_of(env)
         if not isinstance(phase_velocity_modulated, bool):
             raise ValueError(f"phase_velocity_modulated={phase_velocity_modulated!r} is not "
                              "supported; allowed: True, False")
-        self.env = base
+        self.env = getattr(env, "unwrapped", env)
         self.phase_velocity_modulated = phase_velocity_modulated
         self.prims = tuple(p for p in (1, 2, 3) if p in base.coupled_primitives) \
             if primitives is None else tuple(int(p) for p in primitives)
@@ -144,20 +153,20 @@ class KernelWeightsPolicy:
             raise ValueError(f"weights has {w.size} entries; allowed: {n_w} "
                              f"({len(self.prims)} primitives x {self.n_basis} kernels x "
                              f"{self.n_dims} dims)")
-        w = np.clip(w, -1.0, 1.0).reshape(len(self.prims), self.n_basis, self.n_dims)
-        self.w = {p: np.ascontiguousarray(w[i]) for i, p in enumerate(self.prims)}
+        w3 = np.clip(w, -1.0, 1.0).reshape(len(self.prims), self.n_basis, self.n_dims)
+        self.w = {p: np.ascontiguousarray(w3[i]) for i, p in enumerate(self.prims)}
         self._inv_u = 1.0 / abs(base.u_min)
         self._zero = np.zeros(self.n_dims, dtype=np.float32)
 
     def kernels(self, primitive: int, p: float, u: float) -> np.ndarray:
         """The kernel activations (n_basis,) at phase ``p`` and phase velocity ``u``."""
-        canon = self.env.skill.primitives[primitive - 1].canonical
+        canon = self.task.skill.primitives[primitive - 1].canonical
         k = canon.normalized_basis(np.array([p], dtype=np.float64))[0]
         return k * (u * self._inv_u) if self.phase_velocity_modulated else k
 
-    def basis(self, obs) -> tuple[int, np.ndarray]:
+    def basis(self, obs: Any) -> tuple[int, np.ndarray]:
         """The primitive and its kernel activations (n_basis,) for an observation."""
-        _, p, u, prim = self.env.decode_observation(obs)
+        _, p, u, prim = self.task.decode_observation(obs)
         return prim, self.kernels(prim, p, u)
 
     def action_at(self, primitive: int, p: float, u: float) -> np.ndarray:
@@ -167,13 +176,13 @@ class KernelWeightsPolicy:
         a = self.kernels(primitive, p, u) @ self.w[primitive]
         return np.clip(a, -1.0, 1.0).astype(np.float32)
 
-    def __call__(self, obs, info=None) -> np.ndarray:
+    def __call__(self, obs: Any, info: Any = None) -> np.ndarray:
         """The action ``sum_i K_i(p) w_i`` for the observation (0 outside coupled prims)."""
-        _, p, u, prim = self.env.decode_observation(obs)
+        _, p, u, prim = self.task.decode_observation(obs)
         return self.action_at(prim, p, u)
 
 
-def make_policy(name: str, env, **kwargs):
+def make_policy(name: str, env: Any, **kwargs: Any) -> NominalPolicy | OraclePolicy:
     """``"nominal"`` or ``"oracle"`` reference policy for ``env``."""
     if name == "nominal":
         return NominalPolicy(env, **kwargs)

@@ -1,42 +1,51 @@
-"""``TiltBoardScraping``: run the learned scraping skill with agent-chosen DMP coupling terms."""
+"""``TiltBoardScraping``: run the learned scraping skill with agent-chosen DMP coupling terms.
+
+The env is a Gymnasium shell around two pieces: a :class:`~asm_envs.envs.task.ScrapingTask`
+(spaces, observation and action units, reward terms, success; no MuJoCo) and a
+:class:`~asm_envs.sim.ScrapingSim` (the physics and the tactile sensor). It owns the
+episode: the tilt draw, the lead-in (with the free-air prefix of
+:mod:`asm_envs.envs.free_air`), the online skill integration, the info, and rendering.
+"""
 
 from __future__ import annotations
 
-import importlib.util
 import math
-import os
-import sys
 from collections.abc import Mapping
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, TypeAlias
+from typing import Any
 
 import gymnasium as gym
-import mujoco
 import numpy as np
 import numpy.typing as npt
-from gymnasium import spaces
-from gymnasium.envs.registration import EnvSpec
-from gymnasium.utils import EzPickle
 
-from asm_envs._checks import check_int, fail, require
-from asm_envs.constants import ADC_MAX_COUNTS, N_TACTILE_CHANNELS, TILT_LIMIT_DEG
+from asm_envs._checks import fail, require
+from asm_envs.constants import TILT_LIMIT_DEG
 from asm_envs.envs.config import (
-    COUPLING_DIMS,
-    OBS_MODES,
     TiltDistribution,
     check_choice,
     check_finite,
-    check_primitives,
-    check_render_panels,
+)
+from asm_envs.envs.free_air import FREE_AIR_MARGIN_STEPS, probe_free_air_prefix
+from asm_envs.envs.pickling import EzPickleWithSpec
+from asm_envs.envs.rendering import PanelRendering, RenderFrame, check_render_args
+from asm_envs.envs.task import (
+    TACTILE_MAX_COUNTS,
+    TACTILE_SCALE_RANGE,
+    Action,
+    DictObservation,
+    FlatObservation,
+    Observation,
+    ScrapingTask,
+    load_skill,
+    u_min,
 )
 from asm_envs.sim.simulator import TOOL_LOST_SLIP_MM, FreeAirState, ScrapingSim, SimConfig
-from asm_envs.skills import SkillMemory, SkillStepper, load_default_skill
-
-if TYPE_CHECKING:
-    from asm_envs.envs._window import PanelWindow
+from asm_envs.skills import SkillMemory, SkillStepper
 
 __all__ = [
+    "FREE_AIR_MARGIN_STEPS",
     "TACTILE_MAX_COUNTS",
+    "TACTILE_SCALE_RANGE",
     "Action",
     "DictObservation",
     "EzPickleWithSpec",
@@ -47,79 +56,28 @@ __all__ = [
     "u_min",
 ]
 
-#: Largest 12-bit tactile reading [counts] (:data:`asm_envs.constants.ADC_MAX_COUNTS`).
-TACTILE_MAX_COUNTS = float(ADC_MAX_COUNTS)
-#: Allowed ``tactile_scale`` [counts per observation unit]: the float32 observation and its
-#: bounds ``+-2 (4095 + 1) / tactile_scale`` stay finite and far from float32's range.
-TACTILE_SCALE_RANGE = (1e-3, 1e6)
-
-#: ``obs_mode="flat"`` observation: ``(43,)`` float32.
-FlatObservation: TypeAlias = npt.NDArray[np.float32]
-#: ``obs_mode="dict"`` observation: key -> float32 array (see the env's docstring).
-DictObservation: TypeAlias = dict[str, npt.NDArray[np.float32]]
-#: Observation of either mode (the env's ``ObsType``).
-Observation: TypeAlias = FlatObservation | DictObservation
-#: Action of the action space (the env's ``ActType``); ``step`` accepts any array-like.
-Action: TypeAlias = npt.NDArray[np.float32]
-#: ``rgb_array`` frame: ``(height, n_panels * width, 3)`` uint8 (the panels side by side).
-RenderFrame: TypeAlias = npt.NDArray[np.uint8]
-
-
-def u_min(skill: SkillMemory) -> float:
-    """Smallest phase velocity ``-(a_u / 2) / e`` of the skill's canonical system."""
-    return -0.5 * skill.primitives[0].canonical.alpha_u / math.e
-
-
-class EzPickleWithSpec(EzPickle):
-    """:class:`gymnasium.utils.EzPickle` that also keeps the env's registration ``spec``.
-
-    Unpickling (and :func:`copy.deepcopy`) rebuilds the env from its constructor
-    arguments, so the MuJoCo state is not copied: reset the copy before stepping it.
-    ``gym.make`` sets ``spec`` after construction, which plain ``EzPickle`` would drop.
-    """
-
-    spec: EnvSpec | None
-
-    def __getstate__(self) -> dict[str, Any]:
-        """Constructor arguments and ``spec``."""
-        return {**super().__getstate__(), "spec": getattr(self, "spec", None)}
-
-    def __setstate__(self, d: dict[str, Any]) -> None:
-        """Rebuild from the constructor arguments, then restore ``spec``."""
-        super().__setstate__(d)
-        self.spec = d.get("spec")
-
-
-def _release_egl_context() -> None:
-    """Release the thread's current EGL context, if any.
-
-    MuJoCo's offscreen renderer (``MUJOCO_GL=egl``) leaves its context current, and
-    libglvnd refuses to make the window's GLX context current on top of it (and the
-    other way round); so the window releases the EGL context before each frame and
-    its own after it.
-    """
-    if "mujoco.egl" not in sys.modules:  # no EGL context was ever made
-        return
-    from OpenGL import EGL
-
-    if EGL.eglGetCurrentContext():
-        EGL.eglMakeCurrent(EGL.eglGetCurrentDisplay(), EGL.EGL_NO_SURFACE, EGL.EGL_NO_SURFACE,
-                           EGL.EGL_NO_CONTEXT)
 
 
 _LEAD_INS = ("nominal", "oracle")
-#: Env steps the cached free-air prefix of the lead-in stops before the earliest board
-#: contact of the probed extreme tilts (a margin for contacts between the probe's checks).
-FREE_AIR_MARGIN_STEPS = 10
 _INFO_KEYS = (
     "roll_misalignment_deg", "paint_removed", "flat_contact", "tilt_deg", "pitch_deg",
     "primitive", "is_success", "reward_paint", "reward_flat_contact", "reward_misalignment",
     "reward_action", "sim_unstable", "action_clipped", "action_clipped_total", "time",
-    "tool_slip_mm", "tool_lost",
+    "tool_slip_mm", "tool_lost", "coupling", "dS",
 )
 
 
-class TiltBoardScrapingEnv(gym.Env[Observation, Action], EzPickleWithSpec):
+class _FromTask:
+    """A read-only env attribute that is its task's (the env keeps the names it always had)."""
+
+    def __set_name__(self, owner: type, name: str) -> None:
+        self.name = name
+
+    def __get__(self, obj: Any, objtype: type | None = None) -> Any:
+        return self if obj is None else getattr(obj.task, self.name)
+
+
+class TiltBoardScrapingEnv(PanelRendering, gym.Env[Observation, Action], EzPickleWithSpec):
     """Scrape paint off a tilted board by coupling the nominal skill's DMPs.
 
     An episode executes the skill of :mod:`asm_envs.skills` (the nominal position
@@ -140,64 +98,33 @@ class TiltBoardScrapingEnv(gym.Env[Observation, Action], EzPickleWithSpec):
     Primitive boundaries fall on env steps (the skill rounds every ``tau`` to
     whole tactile periods).
 
-    Action space
-    ------------
-    ``Box(-1, 1, (n,), float32)``; the coupling term is ``C = action * scale``:
+    Spaces, reward and success
+    --------------------------
+    The env's :attr:`task` (:class:`~asm_envs.envs.task.ScrapingTask`, no MuJoCo) defines
+    them; its docstring has the tables. In short: the action is the normalised coupling
+    term, ``Box(-1, 1, (n_act,))`` (1 entry for ``coupling="roll"``: ``C = action *
+    orientation_scale`` rad about world y), clipped and counted (``info["action_clipped"]``;
+    NaN or inf raises ``ValueError``), without effect or cost in uncoupled primitives. The
+    flat observation is ``dS / tactile_scale`` (38 channels with the BioTacs; the sensor
+    of ``sim_config.tactile`` sets the count ``n``), the phase ``(p, u)`` and the one-hot
+    primitive: ``Box(float32, (n + 5,))``; ``obs_mode="dict"`` adds the raw counts, pose,
+    wrench and time. The dense reward pays the paint removed and flat contact and charges
+    the roll misalignment and the action; every term is in ``info``. ``info["is_success"]``
+    (separate from the reward, set on the last step): at least ``success_paint_fraction``
+    of the path scraped and a mean ``|misalignment|`` over primitive 3 within
+    ``success_misalignment_deg`` (an episode ending with primitive 2: its final one).
 
-    =================  ==  ====================================  ============================
-    coupling           n   entries                               scale of ``C`` per unit
-    =================  ==  ====================================  ============================
-    ``"roll"``         1   rotation about world y (stroke axis)  ``orientation_scale`` (rad)
-    ``"orientation"``  3   rotation about world x, y, z          ``orientation_scale`` (rad)
-    ``"pose"``         6   position x, y, z, then rotation       ``position_scale`` (m) x 3,
-                           about world x, y, z                   ``orientation_scale`` x 3
-    =================  ==  ====================================  ============================
+    The env's methods of the same names (:meth:`decode_observation`,
+    :meth:`action_from_coupling`, :meth:`coupling_from_action`, :meth:`reward_terms`,
+    :meth:`observation_from_tactile`) delegate to the task.
 
-    ``C`` has the units of ``tau^2`` times an acceleration: rad for rotations, m
-    for positions. A constant ``C`` holds the desired pose off the nominal one
-    by ``C / (a b) = C / 156.25`` in steady state, so the default
-    ``orientation_scale = 60`` rad lets ``|action| <= 1`` hold up to 22 deg of
-    roll correction (10 deg needs about 0.45). In uncoupled primitives the
-    action has no effect and no cost. Out-of-range actions are clipped and
-    counted (``info["action_clipped"]``); NaN or inf raises ``ValueError``.
-
-    Observation space (``obs_mode="flat"``)
-    ----------------------------------------
-    ``Box(float32, (43,))``:
-
-    =======  ============================================================  ===========
-    index    quantity                                                       range
-    =======  ============================================================  ===========
-    0-37     ``dS / tactile_scale``: electrode counts minus S_expected      +-8192/scale
-             at the current phase (finger 0's 19 first)
-    38       phase ``p`` (1 -> 0 over the current primitive)                [0, 1]
-    39       phase velocity ``u`` (0 -> min -> 0)                           [-a_u/2e, 0]
-    40-42    one-hot current primitive (1, 2, 3)                            {0, 1}
-    =======  ============================================================  ===========
-
-    ``p`` and ``u`` are the exact canonical-system values, unscaled, so a PMNN
-    can compute its phase kernels from them. ``obs_mode="dict"`` gives a
-    ``Dict`` with ``dS`` (38), ``phase`` (2: p, u), ``primitive`` (3, one-hot),
-    ``tactile`` (38 raw counts), ``pose`` (7: actual TCP ``x y z qw qx qy qz``,
-    m), ``wrench`` (6: F/T at the TCP, hand frame, N and N m) and ``time``
-    (1: s since the skill started), all float32.
-
-    Reward (dense; weights are kwargs; ``dt = 0.01`` s)
-    --------------------------------------------------
-    ``r = paint_reward_weight * (paint fraction removed during the step)
-    + flat_contact_reward_weight * flat_contact * dt
-    - misalignment_cost_weight * |roll misalignment in deg| * dt
-    - action_cost_weight * |action|^2 * dt``. The flat-contact and misalignment
-    terms count in primitives 2 and 3 (in contact); the action cost only in
-    coupled primitives. Every term is in ``info`` (``reward_paint``,
-    ``reward_flat_contact``, ``reward_misalignment``, ``reward_action``).
-
-    Success (``info["is_success"]``, separate from the reward, set on the last step)
-    ------------------------------------------------------------------------------
-    At least ``success_paint_fraction`` (0.9) of the path scraped and a mean
-    ``|roll misalignment|`` of at most ``success_misalignment_deg`` (1 deg) over
-    primitive 3. An episode that ends with primitive 2 succeeds when the final
-    misalignment is within ``success_misalignment_deg``.
+    Info
+    ----
+    Besides the metrics and reward terms, every ``info`` (reset's too) carries the
+    coupling term the step applied, ``info["coupling"]`` ((6,) float64, ``[pos x y z (m),
+    rot x y z (rad)]``, zero in uncoupled primitives; after a reset, the one the lead-in
+    left), and the observation's deviation in counts, ``info["dS"]`` ((n,) float64, what
+    :meth:`decode_observation` returns), so that no caller has to convert them again.
 
     Episode end
     -----------
@@ -233,29 +160,22 @@ class TiltBoardScrapingEnv(gym.Env[Observation, Action], EzPickleWithSpec):
         Board rolls of ``"discrete"`` [deg].
     pitch_range_deg : (float, float), default (0, 0)
         Board pitch, uniform [deg].
-    obs_mode : {"flat", "dict"}, default "flat"
-    tactile_scale : float, default 100
-        Counts per unit of the ``dS`` observation (the coupled primitives' ``dS``
-        spans about +-40 counts at 10 deg), in [1e-3, 1e6] (so the float32
-        observation and its bounds ``+-8192 / tactile_scale`` stay finite).
-    orientation_scale : float, default 60
-        Coupling term per unit action for rotations [rad], in ``(0, a b pi]``
-        (491 rad for the default skill, ``a b`` the smallest spring gain of the
-        skill's quaternion DMPs): one unit of action holds at most a half turn.
-    position_scale : float, default 1
-        Coupling term per unit action for positions [m] (6.4 mm steady offset), in
-        ``(0, 0.1 a b]`` (15.6 m for the default skill): at most 10 cm per unit.
     tool_lost_mm : float, default 20
         Slip of the tool in the grasp [mm] beyond which the episode is truncated
         with ``info["tool_lost"] = True``, in (0, 1000]
         (:data:`asm_envs.sim.simulator.TOOL_LOST_SLIP_MM`).
+    obs_mode, tactile_scale, orientation_scale, position_scale : optional
+        The task's observation mode and scales (:class:`~asm_envs.envs.task.ScrapingTask`:
+        ``"flat"``, 100 counts per unit, 60 rad and 1 m per unit action).
     paint_reward_weight, flat_contact_reward_weight : float, default 10, 1
     misalignment_cost_weight, action_cost_weight : float, default 0.2, 0.1
-    success_paint_fraction : float, default 0.9
-    success_misalignment_deg : float, default 1
+    success_paint_fraction, success_misalignment_deg : float, default 0.9, 1
+        The task's reward weights and success thresholds.
     sim_config : asm_envs.sim.SimConfig, optional
-        Simulator configuration (scene, tactile noise, controllers); its control and
-        tactile rates must be the skill's (300 Hz, every 3rd step).
+        Simulator configuration (scene, tactile sensor, controllers); its control and
+        tactile rates must be the skill's (300 Hz, every 3rd step), and its tactile
+        sensor (chosen by the type of ``sim_config.tactile``) the one the skill's
+        ``S_expected`` was fitted with (the same channel count).
     render_mode : {"rgb_array", "human"}, optional
     render_panels : tuple of {"scene", "contact", "tactile"}, default ("scene",)
         Panels of a rendered frame, left to right (see Rendering below); each is
@@ -268,31 +188,11 @@ class TiltBoardScrapingEnv(gym.Env[Observation, Action], EzPickleWithSpec):
 
     Rendering
     ---------
-    Nothing is drawn unless a frame is asked for: without a ``render_mode`` the env
-    never renders, and ``step`` does no panel work in ``rgb_array`` mode. A frame puts
-    the ``render_panels`` side by side:
-
-    * ``"scene"``: the ``camera`` view (:meth:`asm_envs.sim.ScrapingSim.render`,
-      offscreen, the remaining paint drawn).
-    * ``"contact"``: the scene's ``contact`` camera, close on the blade's edge and the
-      board, looking along the stroke (+y): a roll misalignment shows as the edge
-      tilting against the board, and a misaligned edge leaves a stripe of paint.
-    * ``"tactile"``: both BioTacs' 19 electrodes, LF and RF, coloured by ``dS``
-      [counts] with a colour bar, saturated electrodes ringed, above a strip with the
-      primitive and its phase, the coupling term applied [rad], the roll
-      misalignment [deg] and the paint removed
-      (:func:`asm_envs.envs.tactile_panel.draw_tactile_column`; needs Pillow, which
-      the ``viz`` extra brings).
-
-    ``rgb_array``: :meth:`render` returns the composed frame, ``(height,
-    len(render_panels) * width, 3)``; with the default ``("scene",)`` it is the
-    simulator's frame, as before. ``human``: one GLFW window (needs a display, e.g.
-    Xvfb), refreshed on every ``reset`` and ``step``, with the same panels: MuJoCo's
-    viewer (Gymnasium's :class:`~gymnasium.envs.mujoco.mujoco_rendering.WindowViewer`:
-    Tab cycles the scene panel's cameras, Space pauses, the mouse moves the camera)
-    renders the scene and contact views into their parts of the window, and the
-    tactile panel is drawn beside them with ``mjr_drawPixels``
-    (:class:`asm_envs.envs._window.PanelWindow`).
+    Nothing is drawn unless a frame is asked for. A frame puts the ``render_panels``
+    side by side: the ``camera`` view (``"scene"``), the contact camera along the stroke
+    (``"contact"``) and both BioTacs' electrode maps of ``dS`` with an overlay strip
+    (``"tactile"``, needs Pillow); ``rgb_array`` returns it, ``human`` shows it in one GLFW
+    window. See :class:`~asm_envs.envs.rendering.PanelRendering`.
 
     Pickling
     --------
@@ -318,6 +218,20 @@ class TiltBoardScrapingEnv(gym.Env[Observation, Action], EzPickleWithSpec):
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 100}
+
+    # the task's configuration, under the env's old attribute names
+    skill: SkillMemory = _FromTask()  # type: ignore[assignment]
+    episode_primitives: tuple[int, ...] = _FromTask()  # type: ignore[assignment]
+    coupled_primitives: tuple[int, ...] = _FromTask()  # type: ignore[assignment]
+    coupling: str = _FromTask()  # type: ignore[assignment]
+    obs_mode: str = _FromTask()  # type: ignore[assignment]
+    tactile_scale: float = _FromTask()  # type: ignore[assignment]
+    orientation_scale: float = _FromTask()  # type: ignore[assignment]
+    position_scale: float = _FromTask()  # type: ignore[assignment]
+    weights: dict[str, float] = _FromTask()  # type: ignore[assignment]
+    success_paint_fraction: float = _FromTask()  # type: ignore[assignment]
+    success_misalignment_deg: float = _FromTask()  # type: ignore[assignment]
+    u_min: float = _FromTask()  # type: ignore[assignment]
 
     def __init__(
         self,
@@ -366,54 +280,19 @@ class TiltBoardScrapingEnv(gym.Env[Observation, Action], EzPickleWithSpec):
             render_mode=render_mode, width=width, height=height, camera=camera,
             render_panels=render_panels,
         )
-        # ---- validation (before building anything)
-        check_choice("coupling", coupling, tuple(COUPLING_DIMS))
-        check_choice("obs_mode", obs_mode, OBS_MODES)
+        # ---- validation of the episode's own knobs (before building anything)
         check_choice("lead_in", lead_in, _LEAD_INS)
         if not isinstance(fast_lead_in, bool):
             raise fail("fast_lead_in", fast_lead_in, "True or False", problem="is not a bool")
-        if render_mode is not None:
-            check_choice("render_mode", render_mode, self.metadata["render_modes"])
-        panels = check_render_panels("render_panels", render_panels)
-        if render_mode is not None and "tactile" in panels \
-                and importlib.util.find_spec("PIL") is None:
-            raise ImportError("render_panels with 'tactile' needs Pillow: pip install "
-                              "'asm-envs[viz]' (or pip install pillow)")
-        ep = check_primitives("episode_primitives", episode_primitives)
-        require("episode_primitives", episode_primitives,
-                list(ep) == list(range(ep[0], ep[-1] + 1)),
-                "contiguous primitives, e.g. (1, 2, 3), (2,), (3,)")
-        self.episode_primitives = ep
-        self.coupled_primitives = check_primitives("coupled_primitives", coupled_primitives,
-                                                   allow_empty=True)
+        panels = check_render_args(render_mode, render_panels, width, height,
+                                   modes=self.metadata["render_modes"])
         self.tilt = TiltDistribution(tilt_distribution, roll_range_deg, settings_deg,
                                      pitch_range_deg)
-        self.tactile_scale = check_finite("tactile_scale", tactile_scale,
-                                          low=TACTILE_SCALE_RANGE[0], high=TACTILE_SCALE_RANGE[1])
         self.tool_lost_mm = check_finite("tool_lost_mm", tool_lost_mm, low=0.0, high=1000.0,
                                          low_open=True)
-        self.weights = {
-            name: check_finite(name, value, low=0.0)
-            for name, value in (("paint_reward_weight", paint_reward_weight),
-                                ("flat_contact_reward_weight", flat_contact_reward_weight),
-                                ("misalignment_cost_weight", misalignment_cost_weight),
-                                ("action_cost_weight", action_cost_weight))
-        }
-        self.success_paint_fraction = check_finite("success_paint_fraction",
-                                                   success_paint_fraction, low=0.0, high=1.0)
-        self.success_misalignment_deg = check_finite("success_misalignment_deg",
-                                                     success_misalignment_deg, low=0.0)
-        for name, v in (("width", width), ("height", height)):
-            check_int(name, v, 16, 8192)
-        if "tactile" in panels:  # the smallest panel its labels and strip fit in
-            for name, v, low in (("width", width, 64), ("height", height, 96)):
-                require(name, v, v >= low, f"integers in [{low}, 8192] with 'tactile' in "
-                        "render_panels")
         if sim_config is not None and not isinstance(sim_config, SimConfig):
             raise fail("sim_config", sim_config, "None or an asm_envs.sim.SimConfig",
                        problem="is not supported")
-        self.coupling = coupling
-        self.obs_mode = obs_mode
         self.lead_in = lead_in
         self.fast_lead_in = fast_lead_in
         # free-air prefix of the lead-in: probed at the first reset that needs it
@@ -423,25 +302,18 @@ class TiltBoardScrapingEnv(gym.Env[Observation, Action], EzPickleWithSpec):
         self.width, self.height, self.camera = int(width), int(height), str(camera)
         self.render_panels = panels
 
-        # ---- skill, integrator, simulator
-        if skill is None:
-            skill = load_default_skill()
-        elif isinstance(skill, (str, Path)):
-            skill = SkillMemory.load(skill)
-        elif not isinstance(skill, SkillMemory):
-            raise fail("skill", skill, "a SkillMemory, a skill file path or None",
-                       problem="is not supported")
-        if not skill.has_expected_traces:
-            raise fail("skill", skill, "a skill after fit_expected_traces (see "
-                       "asm_envs.demos.build_skill)", problem="has no expected tactile traces")
-        self.skill = skill
-        # The scales' bounds come from the skill's springs: C / (a b) is the steady offset.
-        ab_rot = min(p.quat.alpha * p.quat.beta for p in skill.primitives)
-        ab_pos = min(p.pos.alpha * p.pos.beta for p in skill.primitives)
-        self.orientation_scale = check_finite("orientation_scale", orientation_scale, low=0.0,
-                                              high=math.pi * ab_rot, low_open=True)
-        self.position_scale = check_finite("position_scale", position_scale, low=0.0,
-                                           high=0.1 * ab_pos, low_open=True)
+        # ---- the task (spaces, units, reward; checks its knobs), integrator, simulator
+        skill = load_skill(skill)
+        #: Spaces, observation and action units, reward terms and success (no MuJoCo).
+        self.task = task = ScrapingTask(
+            skill, episode_primitives=episode_primitives,
+            coupled_primitives=coupled_primitives, coupling=coupling, obs_mode=obs_mode,
+            tactile_scale=tactile_scale, orientation_scale=orientation_scale,
+            position_scale=position_scale, paint_reward_weight=paint_reward_weight,
+            flat_contact_reward_weight=flat_contact_reward_weight,
+            misalignment_cost_weight=misalignment_cost_weight,
+            action_cost_weight=action_cost_weight, success_paint_fraction=success_paint_fraction,
+            success_misalignment_deg=success_misalignment_deg)
         cfg = sim_config if sim_config is not None else SimConfig()
         hz = 1.0 / skill.dt
         require("sim_config.control_hz", cfg.control_hz, abs(cfg.control_hz - hz) <= 1e-9 * hz,
@@ -451,58 +323,21 @@ class TiltBoardScrapingEnv(gym.Env[Observation, Action], EzPickleWithSpec):
                 f"the skill's tactile rate {hz / skill.tactile_every:g} Hz")
         self.stepper = SkillStepper(skill)
         self.sim = ScrapingSim(sim_config)
-        self.substeps = skill.tactile_every
-        self.dt = skill.tactile_dt
+        n_sensor = self.sim.tactile_model.n_channels
+        require("sim_config.tactile", type(cfg.tactile).__name__, n_sensor == task.n_channels,
+                f"a sensor of the skill's {task.n_channels} channels (this one has "
+                f"{n_sensor}; fit the skill with it: asm_envs.demos.build_skill)")
+        self.substeps = task.substeps
+        self.dt = task.dt
         self.metadata = {**self.metadata, "render_fps": int(round(1.0 / self.dt))}
-
-        # per-primitive tables on the 100 Hz grid: S_expected, p, u
-        self._expected = [skill.expected_tactile(i) for i in (1, 2, 3)]
-        self._phase = []
-        for i, prim in enumerate(skill.primitives, start=1):
-            m = prim.n_steps // self.substeps + 1
-            p, u = skill.phase(i, np.arange(m) * self.dt)
-            self._phase.append((p.tolist(), u.tolist()))
-        self._dims = np.array(COUPLING_DIMS[coupling])
-        self._scales = np.where(self._dims < 3, self.position_scale, self.orientation_scale)
-        self._onehot = np.eye(3, dtype=np.float32)
-        self._dims_l, self._scales_l = self._dims.tolist(), self._scales.tolist()
-        self._n_act = len(self._dims)
-
-        # ---- spaces
-        n_act = len(self._dims)
-        self.action_space = spaces.Box(-1.0, 1.0, (n_act,), dtype=np.float32)
-        ds_lim = 2.0 * (TACTILE_MAX_COUNTS + 1.0) / self.tactile_scale
-        lo = min(float(e.min()) for e in self._expected)
-        hi = max(float(e.max()) for e in self._expected)
-        require("skill S_expected range", (round(lo), round(hi)),
-                lo >= -TACTILE_MAX_COUNTS and hi <= 2.0 * TACTILE_MAX_COUNTS,
-                f"within [-{TACTILE_MAX_COUNTS:.0f}, {2 * TACTILE_MAX_COUNTS:.0f}] counts")
-        self._inv_scale = 1.0 / self.tactile_scale
-        self._expected_scaled = [e * self._inv_scale for e in self._expected]
-        self.u_min = u_min(skill)
-        low = np.r_[np.full(N_TACTILE_CHANNELS, -ds_lim), 0.0, self.u_min - 1e-3, np.zeros(3)]
-        high = np.r_[np.full(N_TACTILE_CHANNELS, ds_lim), 1.0, 0.0, np.ones(3)]
-        flat = spaces.Box(low.astype(np.float32), high.astype(np.float32), dtype=np.float32)
-        if obs_mode == "flat":
-            self.observation_space = flat
-        else:
-            f32 = np.float32
-            dict_space: spaces.Space[Any] = spaces.Dict({
-                "dS": spaces.Box(-ds_lim, ds_lim, (N_TACTILE_CHANNELS,), dtype=f32),
-                "phase": spaces.Box(np.array([0.0, self.u_min - 1e-3], f32),
-                                    np.array([1.0, 0.0], f32), dtype=f32),
-                "primitive": spaces.Box(0.0, 1.0, (3,), dtype=f32),
-                "tactile": spaces.Box(0.0, TACTILE_MAX_COUNTS, (N_TACTILE_CHANNELS,), dtype=f32),
-                "pose": spaces.Box(np.array([-2, -2, -2, -1, -1, -1, -1], f32),
-                                   np.array([2, 2, 2, 1, 1, 1, 1], f32), dtype=f32),
-                "wrench": spaces.Box(-1e4, 1e4, (6,), dtype=f32),
-                "time": spaces.Box(0.0, 1e3, (1,), dtype=f32),
-            })
-            self.observation_space = dict_space
-        self._window: PanelWindow | None = None  # the human window, opened lazily
+        self.action_space = task.action_space
+        self.observation_space = task.observation_space
+        self._window = None  # the human window, opened lazily
         self._oracle = None
         self._tilt_deg = (0.0, 0.0)
         self._ended = True
+        #: The 6-D coupling term [m, rad] the last env step applied (info["coupling"]).
+        self._coupling = [0.0] * 6
         #: Counts resets, so stateful policies notice a new episode.
         self.episode_id = 0
 
@@ -521,7 +356,7 @@ class TiltBoardScrapingEnv(gym.Env[Observation, Action], EzPickleWithSpec):
 
         Returns
         -------
-        observation : ndarray of float32, shape (43,), or dict of ndarray
+        observation : ndarray of float32, shape (n + 5,), or dict of ndarray
             The first observation (see the class docstring).
         info : dict
             The step info keys with zero reward terms.
@@ -560,7 +395,8 @@ class TiltBoardScrapingEnv(gym.Env[Observation, Action], EzPickleWithSpec):
         self._mis_sum = 0.0
         self._mis_n = 0
         self._last_paint = 0.0
-        self._zero = np.zeros(len(self._dims))
+        self._coupling = [0.0] * 6
+        self._zero = np.zeros(self.task.n_act)
         # lead-in: run the primitives before the episode's first one
         if first > 1:
             policy = None
@@ -575,7 +411,7 @@ class TiltBoardScrapingEnv(gym.Env[Observation, Action], EzPickleWithSpec):
             self._last_paint = self.sim.paint_fraction
         obs = self._observation()
         info = self._info(reward_terms=(0.0, 0.0, 0.0, 0.0), n_clipped=0, primitive=first,
-                          success=False)
+                          success=False, obs=obs)
         if self.render_mode == "human":
             self.render()
         return obs, info
@@ -583,79 +419,23 @@ class TiltBoardScrapingEnv(gym.Env[Observation, Action], EzPickleWithSpec):
     def _free_air_prefix(self) -> FreeAirState | None:
         """The lead-in's free-air prefix, probed once; None where it does not apply.
 
-        Until the tool touches the board, nothing the physics computes depends on the
-        tilt (it only moves the board) or on the seed (it only drives the tactile noise),
-        and primitive 1, uncoupled, commands the same poses at every tilt. So the state
-        some steps before the first board contact is the same for every episode, up to
-        what :meth:`ScrapingSim.resume` recomputes.
-
-        The earliest contact over all tilts happens at a corner of the tilt box
-        ``[-20, 20]^2`` deg: the distance of a tool point ``q`` above the board's plane,
-        ``n(roll, pitch) . q = cos(pitch) (sin(roll) q_x + cos(roll) q_z) - sin(pitch)
-        q_y``, is concave in roll and in pitch over the box for a point above the board
-        near the pivot, so its minimum lies at a corner. The probe runs primitive 1 at
-        the four corners (two seeds), finds the first step with a board contact in any of
-        them, stops :data:`FREE_AIR_MARGIN_STEPS` earlier, and keeps the prefix only if
-        the four MuJoCo states there agree bit for bit.
+        See :func:`asm_envs.envs.free_air.probe_free_air_prefix`; it applies with
+        ``fast_lead_in`` and an uncoupled primitive 1.
         """
         if self._free_air_probed:
             return self._free_air
         self._free_air_probed = True
         if not self.fast_lead_in or 1 in self.coupled_primitives:
             return None
-        sim, st = self.sim, self.stepper
-        m = sim.model
-        board = np.flatnonzero(m.geom_bodyid == mujoco.mj_name2id(
-            m, mujoco.mjtObj.mjOBJ_BODY, "board"))
-        zero = [0.0] * self._n_act
-        lim = TILT_LIMIT_DEG
-        corners = [(-lim, -lim, 0), (lim, lim, 0), (-lim, lim, 1), (lim, -lim, 1)]
-        size = mujoco.mj_stateSize(m, mujoco.mjtState.mjSTATE_INTEGRATION)
-
-        def run(roll: float, pitch: float, seed: int, n: int | None) -> list[np.ndarray]:
-            """MuJoCo states after each env step of primitive 1: to the first board
-            contact (included), the end of primitive 1 or ``n`` steps; [] if unstable."""
-            sim.reset(roll_deg=roll, pitch_deg=pitch, seed=seed)
-            st.reset()
-            states: list[np.ndarray] = []
-            while st.primitive == 1 and not sim.sim_unstable and len(states) != n:
-                self._advance(zero)
-                state = np.empty(size)
-                mujoco.mj_getState(m, sim.data, state, mujoco.mjtState.mjSTATE_INTEGRATION)
-                states.append(state)
-                if n is None and np.isin(sim.data.contact.geom, board).any():
-                    return states
-            return [] if sim.sim_unstable else states
-
-        saved_log = sim.contact_log
-        try:
-            sim.contact_log = None
-            runs = [run(roll, pitch, seed, None) for roll, pitch, seed in corners]
-            if not all(runs):
-                return None  # unstable at a corner
-            cut = min(len(r) for r in runs) - FREE_AIR_MARGIN_STEPS
-            if cut < 1 or not all(np.array_equal(r[cut - 1], runs[0][cut - 1])
-                                  for r in runs[1:]):
-                return None
-            # the prefix itself, with the loads of its tactile samples
-            log: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
-            sim.contact_log = log
-            again = run(*corners[0], cut)
-            if len(again) != cut or not np.array_equal(again[-1], runs[0][cut - 1]):
-                return None
-            self._free_air = sim.free_air_state(log[1:])
-        finally:
-            sim.contact_log = saved_log
+        self._free_air = probe_free_air_prefix(self.sim, self.stepper, self._advance,
+                                               self.task.n_act)
         return self._free_air
 
     # ------------------------------------------------------------------ step
     def _advance(self, action: list[float]) -> int:
         """Run one env step (3 control steps) with a clipped action; returns its primitive."""
         prim = self.stepper.primitive
-        c = [0.0] * 6
-        if prim in self.coupled_primitives:
-            for d, a, s in zip(self._dims_l, action, self._scales_l, strict=True):
-                c[d] = a * s
+        c = self._coupling = self.task.coupling_term(action, prim)
         force = prim >= 2
         sim, st = self.sim, self.stepper
         for _ in range(self.substeps):
@@ -676,7 +456,7 @@ class TiltBoardScrapingEnv(gym.Env[Observation, Action], EzPickleWithSpec):
 
         Returns
         -------
-        observation : ndarray of float32, shape (43,), or dict of ndarray
+        observation : ndarray of float32, shape (n + 5,), or dict of ndarray
             The observation after the step.
         reward : float
             The dense reward (see the class docstring).
@@ -685,7 +465,8 @@ class TiltBoardScrapingEnv(gym.Env[Observation, Action], EzPickleWithSpec):
         truncated : bool
             The physics diverged (``info["sim_unstable"]``).
         info : dict
-            Metrics, reward terms, ``is_success`` and the clipping counts.
+            Metrics, reward terms, ``is_success``, the clipping counts, the coupling term
+            applied and the observation's ``dS`` in counts.
 
         Raises
         ------
@@ -696,21 +477,13 @@ class TiltBoardScrapingEnv(gym.Env[Observation, Action], EzPickleWithSpec):
         """
         if self._ended:
             raise RuntimeError("the episode has ended; call reset()")
-        vals = self._action_values(action)
-        clipped, n_clipped = [], 0
-        for v in vals:
-            if not math.isfinite(v):
-                raise fail("action", np.asarray(action), "finite values (no NaN or inf), "
-                           "clipped to [-1, 1]")
-            c = -1.0 if v < -1.0 else (1.0 if v > 1.0 else v)
-            n_clipped += c != v
-            clipped.append(c)
+        clipped, n_clipped = self.task.clip_action(action)
         self._clipped_total += n_clipped
         prim = self._advance(clipped)
-        sim = self.sim
+        sim, task = self.sim, self.task
         paint = sim.paint_fraction
         mis = sim.misalignment_deg
-        r_paint, r_flat, r_mis, r_act = self.reward_terms(
+        r_paint, r_flat, r_mis, r_act = task.reward_terms(
             paint - self._last_paint, sim.flat_contact_fraction, mis, clipped, prim)
         self._last_paint = paint
         if prim == 3:
@@ -721,138 +494,41 @@ class TiltBoardScrapingEnv(gym.Env[Observation, Action], EzPickleWithSpec):
         truncated = unstable or lost
         last = self.episode_primitives[-1]
         terminated = (not truncated) and (self.stepper.done or self.stepper.primitive > last)
-        success = False
-        if terminated:
-            if last == 3:
-                mean_mis = self._mis_sum / max(1, self._mis_n)
-                success = (paint >= self.success_paint_fraction
-                           and mean_mis <= self.success_misalignment_deg)
-            else:
-                success = abs(mis) <= self.success_misalignment_deg
+        success = terminated and task.is_success(paint, self._mis_sum, self._mis_n, mis)
         self._ended = terminated or truncated
         reward = r_paint + r_flat + r_mis + r_act
         obs = self._observation()
-        info = self._info((r_paint, r_flat, r_mis, r_act), n_clipped, prim, success)
+        info = self._info((r_paint, r_flat, r_mis, r_act), n_clipped, prim, success, obs)
         if self.render_mode == "human":
             self.render()
         return obs, float(reward), terminated, truncated, info
 
-    def _action_values(self, action: npt.ArrayLike) -> list[float]:
-        """The action's entries as Python floats, after its dtype and shape checks.
-
-        Numeric dtypes only (bool, integer, float: what ``Box.contains`` can cast to
-        float32); a string such as ``"0.5"`` is rejected, not parsed.
-        """
-        try:
-            a = np.asarray(action)
-        except (TypeError, ValueError):
-            raise fail("action", action, "numbers in [-1, 1]",
-                       problem="is not numeric") from None
-        if a.dtype.kind not in "biuf":
-            raise fail("action", action, "numbers (bool, int or float dtype) in [-1, 1]",
-                       problem="is not numeric")
-        # Python floats: for <= 6 entries this is several times cheaper than numpy calls.
-        vals = a.astype(np.float64).reshape(-1).tolist()
-        if len(vals) != self._n_act:
-            raise fail("action.shape", np.shape(action), str(self.action_space.shape))
-        return vals
-
     # ------------------------------------------------------------------ observation
-    def _obs_index(self) -> tuple[int, int]:
-        """(primitive, 100 Hz sample) the observation refers to."""
-        st = self.stepper
-        last = self.episode_primitives[-1]
-        if st.done or st.primitive > last:
-            p = min(last, 3)
-            return p, self.skill.primitives[p - 1].n_steps // self.substeps
-        return st.primitive, st.k // self.substeps
-
     def observation_from_tactile(self, tactile: np.ndarray, primitive: int, sample: int
                                  ) -> np.ndarray:
-        """The flat observation for given electrode counts at a point of the skill.
+        """The flat observation for given counts at a point of the skill.
 
-        The env's own observation function, exposed so that recorded demos can be put in
-        the env's observation space (the Minari export does this).
-
-        Parameters
-        ----------
-        tactile : ndarray, shape (38,)
-            Electrode counts.
-        primitive : {1, 2, 3}
-            Current primitive.
-        sample : int
-            100 Hz sample index since the primitive started (0 = its first step).
-
-        Returns
-        -------
-        ndarray of float32, shape (43,)
+        :meth:`ScrapingTask.observation_from_tactile` (the env's own observation function,
+        exposed so that recorded demos can be put in the env's observation space).
         """
-        check_choice("primitive", primitive, (1, 2, 3))
-        n = len(self._phase[primitive - 1][0])
-        check_int("sample", sample, 0, n - 1)
-        return self._flat_observation(np.asarray(tactile), primitive, sample)
-
-    def _flat_observation(self, tac: np.ndarray, prim: int, j: int) -> np.ndarray:
-        # tactile in [0, 4095] and S_expected within the checked table range keep dS
-        # inside the space bounds, so no per-step clip is needed
-        obs = np.empty(N_TACTILE_CHANNELS + 5, dtype=np.float32)
-        obs[:N_TACTILE_CHANNELS] = tac * self._inv_scale - self._expected_scaled[prim - 1][j]
-        obs[N_TACTILE_CHANNELS] = self._phase[prim - 1][0][j]
-        obs[N_TACTILE_CHANNELS + 1] = self._phase[prim - 1][1][j]
-        obs[N_TACTILE_CHANNELS + 2:] = self._onehot[prim - 1]
-        return obs
+        return self.task.observation_from_tactile(tactile, primitive, sample)
 
     def _observation(self) -> Observation:
-        prim, j = self._obs_index()
-        tac = self.sim.tactile
-        flat = self._flat_observation(tac, prim, j)
-        if self.obs_mode == "flat":
-            return flat
-        pose = np.nan_to_num(self.sim.pose, nan=0.0, posinf=2.0, neginf=-2.0)
-        pose[:3] = np.clip(pose[:3], -2.0, 2.0)
-        wrench = np.clip(np.nan_to_num(self.sim.wrench), -1e4, 1e4)
-        return {
-            "dS": flat[:N_TACTILE_CHANNELS].copy(),
-            "phase": flat[N_TACTILE_CHANNELS:N_TACTILE_CHANNELS + 2].copy(),
-            "primitive": self._onehot[prim - 1].copy(),
-            "tactile": tac.astype(np.float32),
-            "pose": pose.astype(np.float32),
-            "wrench": wrench.astype(np.float32),
-            "time": np.array([self.sim.time], dtype=np.float32),
-        }
+        task, sim = self.task, self.sim
+        prim, j = task.obs_index(self.stepper)
+        if task.obs_mode == "flat":
+            return task.flat_observation(sim.tactile, prim, j)
+        return task.dict_observation(sim.tactile, prim, j, pose=sim.pose, wrench=sim.wrench,
+                                     time=sim.time)
 
     def reward_terms(self, paint_delta: float, flat_contact: float, misalignment_deg: float,
-                     action, primitive: int) -> tuple[float, float, float, float]:
-        """The four reward terms of one step (see the class docstring), from its metrics.
+                     action: Any, primitive: int) -> tuple[float, float, float, float]:
+        """The four reward terms of one step (:meth:`ScrapingTask.reward_terms`)."""
+        return self.task.reward_terms(paint_delta, flat_contact, misalignment_deg, action,
+                                      primitive)
 
-        Parameters
-        ----------
-        paint_delta : float
-            Fraction of the path's paint removed during the step.
-        flat_contact : float
-            Flat-contact fraction of the edge after the step.
-        misalignment_deg : float
-            Roll misalignment of the blade after the step [deg].
-        action : sequence of float
-            The (clipped) action of the step.
-        primitive : int
-            The primitive the step ran in.
-
-        Returns
-        -------
-        (paint, flat_contact, misalignment, action) : tuple of float
-        """
-        w = self.weights
-        contact = primitive >= 2
-        r_paint = w["paint_reward_weight"] * paint_delta
-        r_flat = w["flat_contact_reward_weight"] * flat_contact * self.dt if contact else 0.0
-        r_mis = -w["misalignment_cost_weight"] * abs(misalignment_deg) * self.dt \
-            if contact else 0.0
-        r_act = -w["action_cost_weight"] * sum(float(c) * float(c) for c in action) * self.dt \
-            if primitive in self.coupled_primitives else 0.0
-        return r_paint, r_flat, r_mis, r_act
-
-    def _info(self, reward_terms, n_clipped: int, primitive: int, success: bool) -> dict:
+    def _info(self, reward_terms: tuple[float, float, float, float], n_clipped: int,
+              primitive: int, success: bool, obs: Observation) -> dict[str, Any]:
         sim = self.sim
         r_paint, r_flat, r_mis, r_act = reward_terms
         return {
@@ -873,6 +549,8 @@ class TiltBoardScrapingEnv(gym.Env[Observation, Action], EzPickleWithSpec):
             "time": float(sim.time),
             "tool_slip_mm": float(sim.tool_slip_mm),
             "tool_lost": bool(sim.tool_slip_mm > self.tool_lost_mm),
+            "coupling": np.array(self._coupling, dtype=np.float64),
+            "dS": self.task.ds_counts(obs),
         }
 
     # ------------------------------------------------------------------ privileged
@@ -905,146 +583,18 @@ class TiltBoardScrapingEnv(gym.Env[Observation, Action], EzPickleWithSpec):
             "coupled": prim in self.coupled_primitives and not st.done,
         }
 
-    def decode_observation(self, obs) -> tuple[np.ndarray, float, float, int]:
-        """``(dS [counts] (38,) float64, p, u, primitive)`` from a flat or dict observation.
+    def decode_observation(self, obs: Any) -> tuple[np.ndarray, float, float, int]:
+        """``(dS [counts] (n,) float64, p, u, primitive)``: the observation in the paper's units.
 
-        The inverse of the observation scaling, for feedback models that work in the
-        paper's units (e.g. a PMNN trained on ``dS`` in counts with its own phase kernels).
+        :meth:`ScrapingTask.decode_observation`.
         """
-        if isinstance(obs, dict):
-            ds, (p, u), onehot = obs["dS"], obs["phase"], obs["primitive"]
-        else:
-            obs = np.asarray(obs)
-            n = N_TACTILE_CHANNELS
-            ds, p, u, onehot = obs[:n], obs[n], obs[n + 1], obs[n + 2:]
-        return (np.asarray(ds, dtype=np.float64) * self.tactile_scale, float(p), float(u),
-                int(np.argmax(onehot)) + 1)
+        return self.task.decode_observation(obs)
 
-    def coupling_from_action(self, action: np.ndarray) -> np.ndarray:
+    def coupling_from_action(self, action: npt.ArrayLike) -> np.ndarray:
         """The 6-D coupling ``[pos x y z (m), rot x y z (rad)]`` an action applies."""
-        c = np.zeros(6)
-        c[self._dims] = np.clip(np.asarray(action, dtype=np.float64), -1, 1) * self._scales
-        return c
+        return self.task.coupling_from_action(action)
 
-    def action_from_coupling(self, coupling: np.ndarray) -> np.ndarray:
+    def action_from_coupling(self, coupling: npt.ArrayLike) -> np.ndarray:
         """Inverse of :meth:`coupling_from_action` for the coupled dims (float32, unclipped)."""
-        c = np.asarray(coupling, dtype=np.float64).reshape(6)
-        return (c[self._dims] / self._scales).astype(np.float32)
+        return self.task.action_from_coupling(coupling)
 
-    # ------------------------------------------------------------------ render
-    def render(self) -> RenderFrame | None:
-        """Return the current frame (``rgb_array``) or refresh the window (``human``).
-
-        Both show the ``render_panels`` side by side (see the class docstring, section
-        Rendering). ``human`` mode renders on every ``reset`` and ``step`` by itself.
-
-        Returns
-        -------
-        ndarray of uint8, shape (height, len(render_panels) * width, 3), or None
-            The frame in ``rgb_array`` mode; None in ``human`` mode, and (with a
-            warning) without a render mode.
-
-        Raises
-        ------
-        RuntimeError
-            In ``human`` mode on Linux without a display (``DISPLAY`` and
-            ``WAYLAND_DISPLAY`` unset).
-        ValueError
-            In ``human`` mode, if ``camera`` is not a camera of the scene.
-        """
-        if self.render_mode is None:
-            gym.logger.warn("render() called without a render_mode; pass render_mode="
-                            "'rgb_array' or 'human' to the constructor")
-            return None
-        if self.render_mode == "rgb_array":
-            return self._compose_frame()
-        self._render_window()
-        return None
-
-    def _compose_frame(self) -> RenderFrame:
-        """The ``rgb_array`` frame: each panel ``width`` x ``height``, left to right."""
-        w, h = self.width, self.height
-        frames = []
-        for panel in self.render_panels:
-            if panel == "tactile":
-                frames.append(self._tactile_image(w, h))
-            else:  # the same size for both cameras, so the simulator keeps one renderer
-                cam = self.camera if panel == "scene" else "contact"
-                frames.append(self.sim.render(camera=cam, width=w, height=h))
-        return frames[0] if len(frames) == 1 else np.concatenate(frames, axis=1)
-
-    def _applied_coupling(self) -> np.ndarray:
-        """The 6-D coupling ``[pos x y z (m), rot x y z (rad)]`` the skill's DMPs run with.
-
-        The stepper holds the last step's coupling term (zero-order hold, zero in an
-        uncoupled primitive and after a reset), which is what acts on the DMPs now.
-        """
-        return np.asarray(self.stepper._c_hold, dtype=np.float64)
-
-    def _tactile_image(self, width: int, height: int) -> RenderFrame:
-        """The ``"tactile"`` panel: electrode maps of the current ``dS``, with its strip."""
-        from asm_envs.envs.tactile_panel import draw_tactile_column, saturated_electrodes
-
-        prim, j = self._obs_index()
-        tac = self.sim.tactile
-        model = self.sim.tactile_model
-        c = self._applied_coupling()
-        return draw_tactile_column(
-            tac - self._expected[prim - 1][j],
-            saturated=saturated_electrodes(tac, model.baseline,
-                                           response_range=model.config.response_range),
-            primitive=prim, phase=self._phase[prim - 1][0][j],
-            coupling_rad=float(c[4]) if self.coupling == "roll" else c[3:6].tolist(),
-            misalignment_deg=float(self.sim.misalignment_deg),
-            paint_removed=float(self.sim.paint_fraction), time_s=float(self.sim.time),
-            width=width, height=height)
-
-    def _open_window(self) -> PanelWindow:
-        """The ``human`` window with the ``render_panels``, starting at ``camera``."""
-        if sys.platform.startswith("linux") and not (os.environ.get("DISPLAY")
-                                                     or os.environ.get("WAYLAND_DISPLAY")):
-            raise RuntimeError("render_mode='human' needs a display (DISPLAY or "
-                               "WAYLAND_DISPLAY is unset); use render_mode='rgb_array' "
-                               "headless")
-        from asm_envs.envs._window import PanelWindow
-
-        model = self.sim.model
-        cam = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, self.camera)
-        if cam < 0:
-            names = [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_CAMERA, i)
-                     for i in range(model.ncam)]
-            raise ValueError(f"camera={self.camera!r} is not supported; allowed: {names}")
-        self._board_body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "board")
-        n_paint = self.sim.paint.mask.size  # bound on the paint boxes (one per run of cells)
-        return PanelWindow(
-            model, self.sim.data, camera=cam, panels=self.render_panels, width=self.width,
-            height=self.height, max_geom=model.ngeom + n_paint + 1000,
-            contact_camera=mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, "contact"),
-            decorate=self._add_paint, tactile=self._tactile_image,
-        )
-
-    def _add_paint(self, scene: mujoco.MjvScene) -> None:
-        """Draw the remaining paint into a window's scene (it is not part of the model)."""
-        data = self.sim.data
-        self.sim.paint.add_to_scene(scene, data.xpos[self._board_body],
-                                    data.xmat[self._board_body])
-
-    def _render_window(self) -> None:
-        """Draw the current state, with the remaining paint, into the ``human`` window."""
-        import glfw
-
-        # before the window exists too: creating it makes its GLX context current
-        _release_egl_context()
-        if self._window is None:
-            self._window = self._open_window()
-        self._window.render()
-        # Free the thread for an offscreen (EGL) context; None detaches (GLFW's NULL).
-        glfw.make_context_current(None)  # type: ignore[arg-type]
-
-    def close(self) -> None:
-        """Close the ``human`` window (if open) and release the simulator's renderer."""
-        if self._window is not None:
-            self._window.close()
-            self._window = None
-        if getattr(self, "sim", None) is not None:
-            self.sim.close()

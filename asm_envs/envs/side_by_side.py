@@ -278,7 +278,7 @@ def caption_bar(text: str, width: int, height: int = CAPTION_HEIGHT) -> npt.NDAr
 
 @functools.lru_cache(maxsize=16)
 def _cached_title(title: str, width: int, height: int, subtitle: str,
-                  accent: tuple[int, ...] | None) -> npt.NDArray[np.uint8]:
+                  accent: tuple[int, int, int] | None) -> npt.NDArray[np.uint8]:
     """:func:`title_bar`, drawn once per video (every frame has the same bars)."""
     bar = title_bar(title, width, height, subtitle=subtitle, accent=accent)
     bar.flags.writeable = False  # shared between calls
@@ -584,6 +584,7 @@ def write_mp4(frames: Iterable[npt.ArrayLike], path: str | Path, *, fps: float,
                 writer.append_data(last)
                 n += 1
             require("frames", f"{n} frames", last is not None, ">= 1 frame")
+            assert last is not None  # for the type checker: require() raised otherwise
             for _ in range(hold):
                 writer.append_data(last)
         finally:

@@ -28,6 +28,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -50,7 +51,8 @@ from asm_envs.sim.scene import (
     pad_layout,
     set_board_tilt,
 )
-from asm_envs.sim.tactile import BioTacArray, TactileConfig
+from asm_envs.sim.sensor import TactileSensor, build_sensor, check_sensor_config
+from asm_envs.sim.tactile import TactileConfig
 
 _GRAVITY = 9.81
 #: Longest grasp settling :attr:`SimConfig.settle_time` accepts [s].
@@ -76,8 +78,11 @@ class SimConfig:
     ----------
     scene : SceneConfig
         Geometry and physics of the scene.
-    tactile : TactileConfig
-        Electrode model parameters.
+    tactile : TactileConfig or another registered sensor config
+        The tactile sensor, chosen by the config's type, and its parameters
+        (:mod:`asm_envs.sim.sensor`): a :class:`~asm_envs.sim.tactile.TactileConfig` is
+        the BioTac electrode model (38 channels), a
+        :class:`~asm_envs.sim.force_sensor.ForceSensorConfig` the 4 force channels.
     force : ForceControlConfig
         z force loop.
     roll : RollControlConfig
@@ -101,7 +106,7 @@ class SimConfig:
     """
 
     scene: SceneConfig = field(default_factory=SceneConfig)
-    tactile: TactileConfig = field(default_factory=TactileConfig)
+    tactile: Any = field(default_factory=TactileConfig)
     force: ForceControlConfig = field(default_factory=ForceControlConfig)
     roll: RollControlConfig = field(default_factory=RollControlConfig)
     control_hz: float = 300.0
@@ -113,12 +118,14 @@ class SimConfig:
     def __post_init__(self) -> None:
         # The sub-configs first: a dict in their place would fail later with an
         # AttributeError that names neither the field nor what it should be.
-        for name, kind in (("scene", SceneConfig), ("tactile", TactileConfig),
-                           ("force", ForceControlConfig), ("roll", RollControlConfig)):
+        for name, kind in (("scene", SceneConfig), ("force", ForceControlConfig),
+                           ("roll", RollControlConfig)):
             value = getattr(self, name)
             if not isinstance(value, kind):
                 raise fail(name, value, f"an asm_envs.sim.{kind.__name__}",
                            problem="is not supported")
+        # the sensor is chosen by the config's type: one registered with a builder
+        tactile = check_sensor_config("tactile", self.tactile)
         timestep = self.scene.timestep
         # 1 / control_hz is a whole number (>= 1) of physics steps: control_hz <= 1/timestep.
         check_finite("control_hz", self.control_hz, low=0.0, high=1.0 / timestep,
@@ -127,9 +134,9 @@ class SimConfig:
         require("control_hz", self.control_hz,
                 abs(ratio - round(ratio)) <= 1e-9 and round(ratio) >= 1,
                 f"1/(control_hz*timestep) a positive integer (timestep={timestep})")
-        tac = self.control_hz / self.tactile.rate_hz
+        tac = self.control_hz / tactile.rate_hz
         require("control_hz", self.control_hz, abs(tac - round(tac)) <= 1e-9 and round(tac) >= 1,
-                f"a multiple of the tactile rate {self.tactile.rate_hz}")
+                f"a multiple of the tactile rate {tactile.rate_hz}")
         # The grasp settles once per simulator in plain physics steps: bounded, so a
         # config cannot ask for an hour of settling.
         check_finite("settle_time", self.settle_time, low=0.0, high=MAX_SETTLE_TIME_S,
@@ -258,7 +265,7 @@ class ScrapingSim:
         for pose in plan:                       # (7,) x y z qw qx qy qz at 300 Hz
             sim.step(pose, force_control=True, roll_compliance=False)
             if sim.new_tactile:
-                counts = sim.tactile            # (38,) int32
+                counts = sim.tactile            # (n_channels,) int32, 38 for BioTacs
     """
 
     def __init__(self, config: SimConfig | None = None, *, compiled: bool | None = None
@@ -341,8 +348,9 @@ class ScrapingSim:
         self._z_ff = float(m.body_subtreemass[self._tool_id]) * _GRAVITY / scfg.hand_kp_lin
         self._home_l = self._home.tolist()
 
-        self.tactile_model = BioTacArray(pad_pos, pad_nrm, cfg.tactile, n_fingers=2,
-                                         compiled=self.compiled)
+        #: The tactile sensor ``cfg.tactile`` chose (:mod:`asm_envs.sim.sensor`).
+        self.tactile_model: TactileSensor = build_sensor(cfg.tactile, pad_pos, pad_nrm,
+                                                         n_fingers=2, compiled=self.compiled)
         half_path = 0.5 * cfg.paint_length
         self.geometry = Geometry(
             home_pos=self._home.copy(),
@@ -359,7 +367,7 @@ class ScrapingSim:
         self.roll_ctrl = PIRollTorqueController(cfg.roll, self.dt)
 
         # preallocated outputs
-        self._tactile = np.zeros(2 * 19, dtype=np.int32)
+        self._tactile = np.zeros(self.tactile_model.n_channels, dtype=np.int32)
         # cached views into MjData (its buffers never move), so the hot path does no lookups
         self._ctrl = d.ctrl
         if self._t_sl.start != self._f_sl.stop:
@@ -575,7 +583,8 @@ class ScrapingSim:
         self._shear[:] = state.shear
         self._finger_torque[:] = state.torque
         for pad, shear, torque in state.samples:
-            self.tactile_model.sample(pad, shear, torque, out=self._tactile)
+            # contiguous float64 copies of the simulator's own buffers (free_air_state)
+            self.tactile_model.sample_into(pad, shear, torque, self._tactile)
             if self.contact_log is not None:
                 self.contact_log.append((pad.copy(), shear.copy(), torque.copy()))
         self.step_count = state.n_steps
@@ -857,7 +866,10 @@ class ScrapingSim:
 
     @property
     def tactile(self) -> np.ndarray:
-        """Latest 100 Hz tactile sample, int32 (38,) counts (finger 0 first). A view."""
+        """Latest 100 Hz tactile sample, int32 (n_channels,) counts (finger 0 first). A view.
+
+        38 electrodes with the BioTac sensor; ``tactile_model.n_channels`` in general.
+        """
         return self._tactile
 
     @property

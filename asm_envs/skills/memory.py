@@ -58,7 +58,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from asm_envs.constants import N_TACTILE_CHANNELS
 from asm_envs.dmp import DMP, CanonicalSystem, QuaternionDMP
 from asm_envs.dmp.base import ridge_solve
 from asm_envs.errors import DataError
@@ -230,6 +229,8 @@ class SkillMemory:
         if not unrolls:
             raise ValueError("unrolls is empty; allowed: at least 1 unroll")
         starts = self.primitive_starts()
+        # the sensor's channels (38 with the BioTacs): the unrolls' tactile columns
+        n_ch = np.asarray(unrolls[0].tactile).shape[1]
         for k, d in enumerate(unrolls):
             if getattr(d, "sim_unstable", False):
                 raise ValueError(f"unrolls[{k}] is marked sim_unstable; discard it first")
@@ -245,7 +246,7 @@ class SkillMemory:
                 tr = np.asarray(d.tactile, dtype=np.float64)[j0:j0 + m]
                 t = np.asarray(d.t_tactile)[j0:j0 + m]
                 t_ref = (starts[i] + np.arange(m) * self.tactile_every) * self.dt
-                if tr.shape != (m, N_TACTILE_CHANNELS) or not np.allclose(t, t_ref, atol=1e-6):
+                if tr.shape != (m, n_ch) or not np.allclose(t, t_ref, atol=1e-6):
                     raise ValueError(f"unrolls[{k}] lacks the tactile samples of primitive "
                                      f"{i + 1} (need {m} samples from t={t_ref[0]:.4f} s at "
                                      f"{self.tactile_dt} s); was it cut short?")
@@ -432,7 +433,8 @@ class SkillMemory:
             quat.tau, quat.dt, quat.fitted = tau, dt, True
             sensor = sensor_g0 = None
             if f"p{i}_sensor_weights" in arrays:
-                sensor = _loaded_dmp(DMP(N_TACTILE_CHANNELS, alpha=alpha, canonical=cs),
+                n_ch = int(np.shape(arrays[f"p{i}_sensor_y0"])[0])
+                sensor = _loaded_dmp(DMP(n_ch, alpha=alpha, canonical=cs),
                                      arrays, f"p{i}_sensor", tau, tactile_dt)
                 sensor_g0 = arrays[f"p{i}_sensor_g0"]
             prims.append(PrimitiveSkill(pos=pos, quat=quat, sensor=sensor, n_steps=n,
@@ -544,8 +546,9 @@ def _fit_sensor_dmp(traces: list[np.ndarray], cs: CanonicalSystem, dt: float, ta
     m = traces[0].shape[0]
     mean = np.mean(traces, axis=0)
     y0, goal = mean[0], mean[-1]
-    base = DMP(N_TACTILE_CHANNELS, alpha=alpha, canonical=cs).rollout(
-        m, dt, y0=y0, goal=goal, tau=tau, g0=np.zeros(N_TACTILE_CHANNELS)).y
+    n_ch = mean.shape[1]
+    base = DMP(n_ch, alpha=alpha, canonical=cs).rollout(
+        m, dt, y0=y0, goal=goal, tau=tau, g0=np.zeros(n_ch)).y
     resp = DMP(1 + n_basis, alpha=alpha, canonical=cs)
     resp.weights = np.concatenate([np.zeros((n_basis, 1)), np.eye(n_basis)], axis=1)
     g0_unit = np.zeros(1 + n_basis)
@@ -556,7 +559,7 @@ def _fit_sensor_dmp(traces: list[np.ndarray], cs: CanonicalSystem, dt: float, ta
     norms = np.linalg.norm(R, axis=0)
     norms[norms == 0.0] = 1.0
     sol = ridge_solve(R / norms, mean - base, ridge) / norms[:, None]
-    dmp = DMP(N_TACTILE_CHANNELS, alpha=alpha, canonical=cs)
+    dmp = DMP(n_ch, alpha=alpha, canonical=cs)
     dmp.weights = sol[1:]
     dmp.y0 = y0.copy()
     dmp.goal = goal.copy()

@@ -26,20 +26,8 @@ from asm_envs.parallel import Job as ParallelJob
 from asm_envs.parallel import run_jobs as parallel_run_jobs
 
 from ..data import SupervisedSet
-from ..pmnn import PMNN
-from ..rbf import PCARBF, AutoencoderRBF
-from ..registry import FAMILIES, FAMILY_IDS
-from ..torch_model import TorchFeedbackModel
-from .protocol import (
-    REFERENCE_FAMILY,
-    SPLITS,
-    Budget,
-    GeneralizationTracker,
-    fold_rows,
-    job_seed,
-    make_model,
-    optimistic_ridge_path,
-)
+from ..registry import FAMILIES, get_family
+from .protocol import REFERENCE_FAMILY, Budget, fold_rows, job_seed, make_model
 
 __all__ = ["JOBS_DIR", "Job", "JobResult", "JobResultStore", "build_jobs", "job_key", "run_job",
            "run_benchmark_jobs"]
@@ -55,7 +43,7 @@ class Job:
     Attributes
     ----------
     family : str
-        Family id (:data:`feedback_models.registry.FAMILY_IDS`).
+        Family id (:data:`feedback_models.registry.FAMILIES`).
     prim : int
         Primitive.
     fold : int
@@ -115,7 +103,10 @@ class JobResult:
 def run_job(job: Job) -> JobResult:
     """Fit one model and score it on the four splits under both protocols.
 
-    Runs with one torch thread (the models get ``num_threads=1``).
+    The family's registry row says how (:attr:`Family.selector
+    <feedback_models.registry.Family.selector>`: which candidates of the fit the
+    optimistic protocol picks among, and what the job records). Runs with one torch
+    thread (the models get ``num_threads=1``).
 
     Parameters
     ----------
@@ -127,34 +118,17 @@ def run_job(job: Job) -> JobResult:
     """
     t0 = time.perf_counter()
     model = make_model(job.family, job.budget, job.seed, overrides=job.overrides)
-    info: dict[str, Any] = {"rows": {s: int(d.n) for s, d in job.sets.items()}}
-    if isinstance(model, TorchFeedbackModel):
-        tracker = GeneralizationTracker(job.sets)
-        hist = model.fit(job.sets["train"], job.sets["val"], monitor=tracker)
-        honest = {s: float(model.score(job.sets[s])[0]) for s in SPLITS}
-        opt = dict(tracker.best) if tracker.best is not None else dict(honest)
-        info.update(best_val_step=int(model._fitted(hist.best_step)[0]),
-                    optimistic_step=tracker.best_step, last_step=int(hist.steps[-1]),
-                    stop_reason=hist.stop_reason, n_evals=tracker.n_evals)
-    else:
-        if not isinstance(model, (PCARBF, AutoencoderRBF)):
-            raise TypeError(f"{job.family}: neither a torch family nor an RBF family "
-                            f"({type(model).__name__})")
-        hist = model.fit(job.sets["train"], job.sets["val"])
-        honest = {s: float(model.score(job.sets[s])[0]) for s in SPLITS}
-        opt, ridge_opt = optimistic_ridge_path(model, job.sets)
-        info.update(n_components=int(model._fitted(model.n_components)),
-                    ridge=float(hist.extra["ridge"][0]), optimistic_ridge=ridge_opt,
-                    stop_reason=hist.stop_reason)
-        if isinstance(model, AutoencoderRBF):
-            info.update(pca_dimension=int(model._fitted(model.pca_dimension)),
-                        ae_best_step=int(hist.extra["autoencoder"]["best_step"]))
+    picked = get_family(job.family).selector(model, job.sets)
+    info: dict[str, Any] = {"rows": {s: int(d.n) for s, d in job.sets.items()},
+                            **picked.info}
+    honest, opt = picked.honest, picked.optimistic
     if opt["gen"] > honest["gen"]:
         # Only reachable through rounding when both protocols pick the same candidate.
         opt = dict(honest)
     weights = None
-    if job.keep_weights and isinstance(model, PMNN):
-        weights = model.phase_feature_weights()[0]
+    if job.keep_weights:
+        w = model.phase_feature_weights()  # None for a family without phase features
+        weights = None if w is None else w[0]
     return JobResult(job.family, job.prim, job.fold, {"honest": honest,
                                                        "paper_optimistic": opt},
                      info, time.perf_counter() - t0, weights)
@@ -177,7 +151,7 @@ def build_jobs(dataset: Any, families: Sequence[str], prims: Sequence[int],
     dataset : FeedbackDataset
         From :func:`asm_envs.datasets.hdf5.load_dataset`.
     families : sequence of str
-        Subset of :data:`feedback_models.registry.FAMILY_IDS`.
+        Subset of :data:`feedback_models.registry.FAMILIES`.
     prims : sequence of int
         Primitives (2 and 3 in the paper).
     folds : sequence of int
@@ -206,8 +180,8 @@ def build_jobs(dataset: Any, families: Sequence[str], prims: Sequence[int],
                 jobs.append(Job(fam, int(prim), int(fold), s, budget, sets,
                                 keep_weights=(fam == REFERENCE_FAMILY and fold == folds[0]),
                                 overrides=dict(overrides.get(fam, {}))))
-    order = {f: i for i, f in enumerate(FAMILY_IDS)}
-    jobs.sort(key=lambda j: (-FAMILIES[j.family].cost, j.fold, j.prim, order[j.family]))
+    order = {f: i for i, f in enumerate(FAMILIES)}
+    jobs.sort(key=lambda j: (-get_family(j.family).cost, j.fold, j.prim, order[j.family]))
     return jobs
 
 
@@ -359,7 +333,7 @@ def run_benchmark_jobs(jobs: Sequence[Job], out_dir: str | Path, *,
     results = parallel_run_jobs(pjobs, backend, workers=workers, ray_address=ray_address,
                                 store=JobResultStore(keys), progress=progress,
                                 desc="benchmark (family, prim, fold)")
-    order = {f: i for i, f in enumerate(FAMILY_IDS)}
+    order = {f: i for i, f in enumerate(FAMILIES)}
     out_list: list[JobResult] = list(results)
     out_list.sort(key=lambda r: (order.get(r.family, 99), r.prim, r.fold))
     return out_list

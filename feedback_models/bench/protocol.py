@@ -26,7 +26,10 @@ Protocol
 Selection protocols
 -------------------
 Both are computed in every job, from the same training run
-(:func:`feedback_models.bench.jobs.run_job`).
+(:func:`feedback_models.bench.jobs.run_job`), by the selector of the family's registry
+row (:attr:`Family.selector <feedback_models.registry.Family.selector>`, in
+:mod:`feedback_models.selection`, where :class:`GeneralizationTracker` and
+:func:`optimistic_ridge_path` live; they are re-exported here).
 
 ``honest`` (default)
     The model is selected by validation NMSE: the early stopping in ``fit``
@@ -66,15 +69,14 @@ from asm_envs.atomic import atomic_write_json
 from asm_envs.errors import DataError
 from asm_envs.safe_io import read_json_file
 
-from ..data import EvalRecord, SupervisedSet
-from ..metrics import nmse
 from ..model import FeedbackModel
-from ..rbf import PCARBF, AutoencoderRBF
 from ..registry import Family, get_family
+from ..selection import GeneralizationTracker, optimistic_ridge_path
 from ..training import TRAINING_FIELDS, TrainingConfig
 
 __all__ = [
     "BENCH_PRIMITIVES",
+    "BUDGET_KNOBS",
     "CONFIG_VERSION",
     "DEFAULT_BUDGET",
     "PROTOCOLS",
@@ -165,12 +167,20 @@ class Budget:
         base = family.model_class.default_training
         if family.trains is None or base is None:
             return None
-        common = {"eval_every": self.eval_every, "patience": self.patience,
-                  "batch_size": self.batch_size}
-        if family.trains == "encoder":
-            return replace(base, max_steps=self.ae_max_steps, **common)
-        return replace(base, max_steps=self.max_steps, lr=self.lr, **common)
+        return replace(base, **{knob: getattr(self, attr)
+                                for knob, attr in BUDGET_KNOBS[family.trains].items()})
 
+
+BUDGET_KNOBS: Mapping[str, Mapping[str, str]] = {
+    "network": {"max_steps": "max_steps", "lr": "lr", "eval_every": "eval_every",
+                "patience": "patience", "batch_size": "batch_size"},
+    "encoder": {"max_steps": "ae_max_steps", "eval_every": "eval_every",
+                "patience": "patience", "batch_size": "batch_size"},
+}
+"""Per :attr:`Family.trains <feedback_models.registry.Family.trains>`, the
+:class:`~feedback_models.training.TrainingConfig` field each :class:`Budget` attribute
+sets: a coupling-term network takes the budget's steps and learning rate, an encoder
+(AE+RBF's autoencoder) its ``ae_max_steps`` and keeps its own learning rate."""
 
 DEFAULT_BUDGET = Budget()
 QUICK_BUDGET = Budget(max_steps=600, eval_every=50, patience=12, batch_size=128,
@@ -331,7 +341,7 @@ def make_model(family: str, budget: Budget, seed: int, *,
     Parameters
     ----------
     family : str
-        One of :data:`feedback_models.registry.FAMILY_IDS`.
+        A registered family id (:data:`feedback_models.registry.FAMILIES`).
     budget : Budget
         Training budget (:meth:`Budget.training_for`).
     seed : int
@@ -447,89 +457,3 @@ def fold_rows(demo_of_row: np.ndarray, held_out_demos: np.ndarray, seed: int,
     n_tr, n_va, _ = split_sizes(rest.size, fractions)
     perm = np.random.default_rng(seed).permutation(rest)
     return FoldRows(perm[:n_tr], perm[n_tr:n_tr + n_va], perm[n_tr + n_va:], gen)
-
-
-# ------------------------------------------------------------------- selection
-
-
-class GeneralizationTracker:
-    """``monitor`` that scores every split at each evaluation and keeps the lowest-gen one.
-
-    Parameters
-    ----------
-    sets : mapping of str to SupervisedSet
-        The four splits of :data:`SPLITS`.
-
-    Attributes
-    ----------
-    best : dict of str to float or None
-        NMSE per split at the evaluation of lowest generalization NMSE so far.
-    best_step : int
-        Its step (-1 before the first evaluation).
-    n_evals : int
-        Evaluations seen.
-    """
-
-    def __init__(self, sets: Mapping[str, SupervisedSet]) -> None:
-        self.sets = sets
-        self.best: dict[str, float] | None = None
-        self.best_step = -1
-        self.n_evals = 0
-
-    def __call__(self, model: FeedbackModel, record: EvalRecord) -> None:
-        """Score ``model`` on every split; never asks to stop."""
-        vals = {s: float(model.score(self.sets[s])[0]) for s in SPLITS}
-        self.n_evals += 1
-        if self.best is None or vals["gen"] < self.best["gen"]:
-            self.best, self.best_step = vals, record.step
-        return None
-
-
-def optimistic_ridge_path(model: PCARBF | AutoencoderRBF,
-                          sets: Mapping[str, SupervisedSet]) -> tuple[dict[str, float], float]:
-    """Refit the phase-modulated linear head with the ridge picked by generalization NMSE.
-
-    The encoder (PCA, or the trained autoencoder) of the fitted ``model`` is
-    kept, and so is the model's ridge grid and its scaling (relative to the
-    mean squared singular value of the training design matrix, see
-    :func:`feedback_models.rbf.fit_phase_linear_ridge`). The ridge path is
-    solved through one eigendecomposition of the Gram matrix ``F^T F``, about
-    ten times cheaper than the SVD for the ~20 000 x 900 design matrices of
-    the default dataset. NMSE is computed in the normalised output space,
-    which equals the de-normalised NMSE because the output normalisation is a
-    pure scaling.
-
-    Parameters
-    ----------
-    model : PCARBF or AutoencoderRBF
-        A fitted model.
-    sets : mapping of str to SupervisedSet
-        The four splits of :data:`SPLITS`.
-
-    Returns
-    -------
-    nmse : dict of str to float
-        Per split, at the selected ridge.
-    ridge : float
-        The selected relative ridge.
-    """
-    nz = model._require_fitted()
-    F = {s: model.design_matrix(d.dS, d.p, d.u) for s, d in sets.items()}
-    y = {s: nz.norm_c(d.C) for s, d in sets.items()}
-    Ftr = F["train"]
-    ev, V = np.linalg.eigh(Ftr.T @ Ftr)
-    ev = np.clip(ev, 0.0, None)  # s^2 of the SVD, up to rounding
-    energy = float(ev.sum()) / min(Ftr.shape)  # mean of s^2 over the singular values
-    scale = energy if energy > 0 else 1.0
-    proj = V.T @ (Ftr.T @ y["train"])  # (P, M)
-    best: tuple[float, float, np.ndarray] | None = None
-    for r in model.ridge:  # a handful of grid values, not a loop over samples
-        denom = ev + r * scale
-        inv = np.divide(1.0, denom, out=np.zeros_like(denom), where=denom > 0)
-        beta = V @ (proj * inv[:, None])
-        g = float(nmse(F["gen"] @ beta, y["gen"])[0])
-        if best is None or g < best[0]:
-            best = (g, float(r), beta)
-    assert best is not None
-    _, ridge, beta = best
-    return {s: float(nmse(F[s] @ beta, y[s])[0]) for s in SPLITS}, ridge

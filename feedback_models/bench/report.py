@@ -17,7 +17,7 @@ import numpy as np
 
 from asm_envs.atomic import atomic_path
 
-from ..registry import FAMILIES, FAMILY_IDS
+from ..registry import FAMILIES
 from .jobs import JobResult
 from .protocol import PROTOCOLS, REFERENCE_FAMILY, SPLITS
 
@@ -195,7 +195,7 @@ def format_tables(doc: Mapping[str, Any]) -> str:
               + (" (optimistic)" if proto != "honest" else ""), "",
               "| Family | " + " | ".join(f"Prim. {p}" for p in prims) + " |",
               "|---|" + "---|" * len(prims)]
-    for fam in FAMILY_IDS:
+    for fam in FAMILIES:
         if fam in res:
             lines.append(f"| {FAMILIES[fam].label} (`{fam}`) | " +
                          " | ".join(_pm(res[fam][p]["gen"]) if p in res[fam] else "-"
@@ -218,7 +218,7 @@ def format_tables(doc: Mapping[str, Any]) -> str:
                   "signed-rank test; Δ = mean(other − PMNN-100).", "",
                   "| vs | " + " | ".join(f"Prim. {p}: wins, p, Δ" for p in prims) + " |",
                   "|---|" + "---|" * len(prims)]
-        for fam in FAMILY_IDS:
+        for fam in FAMILIES:
             if fam in paired:
                 cells = []
                 for p in prims:

@@ -28,8 +28,8 @@ from asm_envs.parallel import DEFAULT_BACKEND
 from asm_envs.skills import load_default_skill
 
 from ..reference import tilt_phase_oracle
-from ..registry import FAMILY_IDS
-from .jobs import JOBS_DIR, build_jobs, run_benchmark_jobs
+from ..registry import FAMILIES, family_ids
+from .jobs import JOBS_DIR, JobResult, build_jobs, run_benchmark_jobs
 from .protocol import (
     BENCH_PRIMITIVES,
     DEFAULT_BUDGET,
@@ -115,8 +115,18 @@ def _mode(values: Sequence[int]) -> int:
     return min(v for v, n in c.items() if n == top)
 
 
+def _latent_dimensions(results: Sequence[JobResult], family: str) -> dict[str, list[int]]:
+    """Per primitive, the latent dimension (``info["n_components"]``) of each fold of
+    ``family``, in result order (empty if it did not run)."""
+    out: dict[str, list[int]] = {}
+    for r in results:
+        if r.family == family:
+            out.setdefault(str(r.prim), []).append(int(r.info["n_components"]))
+    return out
+
+
 def run_benchmark(dataset_path: Path, out_dir: Path, *,
-                  families: Sequence[str] = FAMILY_IDS,
+                  families: Sequence[str] | None = None,
                   prims: Sequence[int] = BENCH_PRIMITIVES,
                   n_folds: int | None = None, seed: int = 0,
                   budget: Budget = DEFAULT_BUDGET, workers: int = 2,
@@ -132,8 +142,9 @@ def run_benchmark(dataset_path: Path, out_dir: Path, *,
         Dataset file (:func:`asm_envs.datasets.load_dataset`).
     out_dir : Path
         Output directory.
-    families : sequence of str
-        Subset of :data:`feedback_models.registry.FAMILY_IDS`.
+    families : sequence of str, optional
+        Subset of the registered families (:data:`feedback_models.registry.FAMILIES`);
+        default all of them.
     prims : sequence of int
         Primitives to benchmark (default 2 and 3).
     n_folds : int, optional
@@ -170,10 +181,10 @@ def run_benchmark(dataset_path: Path, out_dir: Path, *,
         The ``results.json`` document.
     """
     t0 = time.perf_counter()
-    families = list(dict.fromkeys(families))
-    bad = [f for f in families if f not in FAMILY_IDS]
+    families = list(dict.fromkeys(family_ids() if families is None else families))
+    bad = [f for f in families if f not in FAMILIES]
     if bad or not families:
-        raise ValueError(f"families={families!r}: allowed ids are {FAMILY_IDS}")
+        raise ValueError(f"families={families!r}: allowed ids are {family_ids()}")
     prims = [int(p) for p in dict.fromkeys(prims)]
     for p in prims:
         if p not in (1, 2, 3):
@@ -201,14 +212,9 @@ def run_benchmark(dataset_path: Path, out_dir: Path, *,
     oracle = tilt_phase_oracle(ds, prims, folds)
     protocol = "paper_optimistic" if paper_protocol else "honest"
     table = by_proto[protocol]
-    pca: dict[str, Any] = {}
-    for r in results:
-        if r.family == "pca_rbf":
-            pca.setdefault(str(r.prim), []).append(int(r.info["n_components"]))
-    ae: dict[str, list[int]] = {}
-    for r in results:
-        if r.family == "ae_rbf":
-            ae.setdefault(str(r.prim), []).append(int(r.info["n_components"]))
+    # The paper reports the PCA dimension; the autoencoder's latent size follows it.
+    pca = _latent_dimensions(results, "pca_rbf")
+    ae = _latent_dimensions(results, "ae_rbf")
     n_in = int(ds.primitive(prims[0]).dS.shape[1])
     meta_json = json.dumps(ds.metadata, sort_keys=True)
     job_wall = [r.wall_s for r in results]
