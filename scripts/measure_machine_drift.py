@@ -56,6 +56,8 @@ from typing import Any
 
 import numpy as np
 
+from asm_envs.skills.drift import pose_difference
+
 #: Extra environment of each variant (on top of the caller's environment).
 VARIANTS: dict[str, dict[str, str]] = {
     "host": {},
@@ -184,13 +186,6 @@ def run_worker(args: argparse.Namespace) -> int:
 
 
 # ------------------------------------------------------------------ comparison
-def pose_drift(a: np.ndarray, b: np.ndarray) -> dict[str, float]:
-    """Max position [mm] and orientation [deg] difference (asm_envs.skills.drift)."""
-    from asm_envs.skills.drift import pose_difference
-
-    return pose_difference(a, b)
-
-
 def _rms(a: np.ndarray, b: np.ndarray) -> float:
     if a.shape != b.shape:
         return float("inf")
@@ -205,7 +200,7 @@ def _max_abs(a: np.ndarray, b: np.ndarray) -> float:
 
 def compare_skill(ref: dict[str, np.ndarray], other: dict[str, np.ndarray]) -> dict[str, Any]:
     """The drift of a skill's plan and expected traces (``skill_pose``, ``skill_tactile``)."""
-    return {**pose_drift(ref["skill_pose"], other["skill_pose"]),
+    return {**pose_difference(ref["skill_pose"], other["skill_pose"]),
             "pose_max_abs": _max_abs(ref["skill_pose"], other["skill_pose"]),
             "expected_tactile_counts": _max_abs(ref["skill_tactile"], other["skill_tactile"]),
             "expected_tactile_rms_counts": _rms(ref["skill_tactile"], other["skill_tactile"]),
@@ -217,7 +212,7 @@ def compare_skill(ref: dict[str, np.ndarray], other: dict[str, np.ndarray]) -> d
 def compare(ref: dict[str, np.ndarray], other: dict[str, np.ndarray]) -> dict[str, Any]:
     """The drift of ``other`` from ``ref`` in physical units, per quantity."""
     d: dict[str, Any] = {
-        "demo": {**pose_drift(ref["demo_pose"], other["demo_pose"]),
+        "demo": {**pose_difference(ref["demo_pose"], other["demo_pose"]),
                  "tactile_counts": _max_abs(ref["demo_tactile"], other["demo_tactile"]),
                  "tactile_rms_counts": _rms(ref["demo_tactile"], other["demo_tactile"]),
                  "paint_fraction": _max_abs(ref["demo_paint"], other["demo_paint"]),

@@ -78,7 +78,8 @@ class TiltBoardScrapingEpisodicEnv(gym.Env[Observation, Action], EzPickleWithSpe
     ---------------
     * v0: initial release (asm-envs 0.1). Since issue 20 the actions are computed
       from the observation's float32 phase, as a step-wise policy sees it, instead of
-      the float64 phase grid (returns change by about 1e-3 of the paint).
+      the float64 phase grid; contact amplifies the difference (measured: the paint
+      removed by one set of weights at 7.5 deg, seed 5, moved from 0.780 to 0.786).
     """
 
     metadata = TiltBoardScrapingEnv.metadata
@@ -145,7 +146,7 @@ class TiltBoardScrapingEpisodicEnv(gym.Env[Observation, Action], EzPickleWithSpe
         The actions :meth:`step` applies, at the phases the observations carry
         (float32), computed by the same :class:`KernelWeightsPolicy`.
         """
-        pol = self.policy(np.clip(np.asarray(action, dtype=np.float64), -1.0, 1.0))
+        pol = self.policy(action)  # the policy clips the weights, as step() does
         f32 = np.float32
         return {p: np.stack([pol.action_at(p, float(f32(ph)), float(f32(u)))
                              for ph, u in zip(*self.inner.task.phase[p - 1], strict=True)])
