@@ -285,3 +285,51 @@ def test_bad_pad_shapes_are_rejected():
         BioTacArray(pos, nrm[:-1])
     with pytest.raises(ValueError, match="n_across"):
         default_pad_layout(n_across=0)
+
+
+def test_finger_sensitivity_and_electrode_gain_scale_the_drive_like_the_load():
+    """The drive is linear in the loads, so scaling it per finger (or per electrode) equals
+    scaling that finger's pad forces, fingertip force and torque by the same factor."""
+    pos, nrm = default_pad_layout(5, 2, half_angle_deg=12.0)
+    rng = np.random.default_rng(3)
+    f, t, q = rng.uniform(0, 0.5, (2, len(pos))), rng.normal(size=(2, 3)) * 0.3, \
+        rng.normal(size=(2, 3)) * 1e-3
+    s = np.array([1.0, 0.3])
+    unequal = BioTacArray(pos, nrm, quiet(finger_sensitivity=(1.0, 0.3)))
+    matched = BioTacArray(pos, nrm, quiet())
+    np.testing.assert_allclose(unequal.response(f, t, q),
+                               matched.response(f * s[:, None], t * s[:, None], q * s[:, None]),
+                               rtol=1e-12, atol=1e-9)
+    # one electrode's gain: that channel equals the matched sensor under the scaled load, the
+    # others are untouched
+    gain = np.ones(2 * N_ELECTRODES)
+    gain[5] = 0.5
+    one = BioTacArray(pos, nrm, quiet(electrode_gain=tuple(gain)))
+    got, ref = one.response(f, t, q), matched.response(f, t, q)
+    half = matched.response(f * 0.5, t * 0.5, q * 0.5)
+    np.testing.assert_allclose(got[0, 5], half[0, 5], rtol=1e-12)
+    keep = np.ones((2, N_ELECTRODES), bool)
+    keep[0, 5] = False
+    np.testing.assert_allclose(got[keep], ref[keep], rtol=1e-12)
+    # the compiled sample applies the same kernels: counts agree with the numpy path
+    if unequal.compiled:
+        ref_arr = BioTacArray(pos, nrm, quiet(finger_sensitivity=(1.0, 0.3)), compiled=False)
+        for arr in (unequal, ref_arr):
+            arr.reset(np.random.default_rng(1))
+        np.testing.assert_array_equal(unequal.sample(f, t, q), ref_arr.sample(f, t, q))
+
+
+def test_baseline_offsets_shift_the_resting_values_and_must_fit_the_adc():
+    pos, nrm = default_pad_layout()
+    base = BioTacArray(pos, nrm, quiet())
+    off = np.linspace(-20.0, 20.0, 2 * N_ELECTRODES)
+    moved = BioTacArray(pos, nrm, quiet(baseline_offset_counts=tuple(off)))
+    np.testing.assert_allclose(moved.baseline, base.baseline + off.reshape(2, -1))
+    with pytest.raises(ValueError, match="baseline_offset_counts"):
+        BioTacArray(pos, nrm, quiet(baseline_offset_counts=(4000.0,) * (2 * N_ELECTRODES)))
+    with pytest.raises(ValueError, match="electrode_gain"):
+        BioTacArray(pos, nrm, quiet(electrode_gain=(1.0,) * 5))
+    for kw in ({"finger_sensitivity": (1.0, 0.0)}, {"finger_sensitivity": "ab"},
+               {"electrode_gain": (float("nan"),)}, {"baseline_offset_counts": ()}):
+        with pytest.raises(ValueError, match=next(iter(kw))):
+            TactileConfig(**kw)

@@ -226,6 +226,23 @@ class TactileConfig:
         dimensions.
     drift_time_constant_s : float
         Correlation time of the drift (Ornstein-Uhlenbeck) [s].
+    finger_sensitivity : tuple of float
+        Per finger (finger 0 first), the fraction of the contact drive (pressure, shear
+        and torsion) that reaches its electrodes' fluid film, dimensionless in (0, 10].
+        Unequal fingers: two BioTacs differ in skin thickness, wear and fluid fill, so the
+        same load moves one sensor's film more than the other's. ``(1.0, 1.0)`` is a
+        matched pair; the calibration fits it to the real trials' finger asymmetry
+        (RF6 against its mirror LF16, issue 21). A finger beyond the tuple's length
+        uses 1.0.
+    electrode_gain : tuple of float, optional
+        Per channel (finger-major, ``n_fingers * 19``), a further factor on the drive,
+        dimensionless in (0, 10]: the skin's local thickness over each electrode. None
+        (default) is 1 everywhere. Session randomisation draws it
+        (:mod:`asm_envs.sim.session`).
+    baseline_offset_counts : tuple of float, optional
+        Per channel, a shift of the resting value [counts] on top of the sensor's
+        baselines: a re-seated skin rests elsewhere. None (default) is no shift. It must
+        keep the electrode's range inside the ADC.
     """
 
     rate_hz: float = 100.0
@@ -243,6 +260,9 @@ class TactileConfig:
     drift_std_counts: float = 0.487
     drift_time_constant_s: float = 60.0
     torsion_about: str = "patch_centre"
+    finger_sensitivity: tuple[float, ...] = (1.0, 1.0)
+    electrode_gain: tuple[float, ...] | None = None
+    baseline_offset_counts: tuple[float, ...] | None = None
 
     def __post_init__(self) -> None:
         # NaN fails every comparison and inf passes "> 0": check_finite rejects both.
@@ -280,6 +300,21 @@ class TactileConfig:
         check_finite("drift_std_counts", self.drift_std_counts, low=0.0, high=float(MAX_COUNT))
         check_finite("drift_time_constant_s", self.drift_time_constant_s, low=0.0, high=1e6,
                      low_open=True)
+        for name in ("finger_sensitivity", "electrode_gain", "baseline_offset_counts"):
+            value = getattr(self, name)
+            if value is None:
+                continue
+            if isinstance(value, (str, bytes)) or not isinstance(value, (Sequence, np.ndarray)) \
+                    or len(value) == 0:
+                raise fail(name, value, "a non-empty sequence of numbers")
+            if name == "baseline_offset_counts":
+                vals = tuple(check_finite(f"{name}[{i}]", v, low=-float(MAX_COUNT),
+                                          high=float(MAX_COUNT)) for i, v in enumerate(value))
+            else:
+                vals = tuple(check_finite(f"{name}[{i}]", v, low=0.0, high=10.0, low_open=True)
+                             for i, v in enumerate(value))
+            # frozen dataclass: store a hashable tuple of floats whatever was passed
+            object.__setattr__(self, name, vals)
 
     @property
     def response_range(self) -> tuple[float, float]:
@@ -391,8 +426,25 @@ class BioTacArray:
         lever = e_pos[None, :, :] - centre[:, None, :]
         field_dir = np.cross(face[:, None, :], lever) / _SKIN_RADIUS_M
         self._torsion_kernel = cfg.torsion_gain * np.einsum("fki,ki->fk", field_dir, e_nrm)
+        # Unequal fingers and the skin over each electrode scale the whole drive (pressure,
+        # shear and torsion alike): they set how much of the load reaches the film.
+        sens = np.ones(n_fingers)
+        k = min(n_fingers, len(cfg.finger_sensitivity))
+        sens[:k] = cfg.finger_sensitivity[:k]
+        gain = sens[:, None] * self._channel_values(cfg.electrode_gain, "electrode_gain", 1.0)
+        self._pressure_kernel = self._pressure_kernel * gain[:, None, :]
+        self._shear_kernel = self._shear_kernel * gain[:, None, :]
+        self._torsion_kernel = self._torsion_kernel * gain
         baseline_rng = np.random.default_rng(np.random.SeedSequence([cfg.sensor_id, 19]))
         self.baseline = baseline_rng.uniform(*cfg.baseline_counts, size=(n_fingers, N_ELECTRODES))
+        if cfg.baseline_offset_counts is not None:
+            self.baseline = self.baseline + self._channel_values(
+                cfg.baseline_offset_counts, "baseline_offset_counts", 0.0)
+            top, bottom = cfg.response_range
+            if np.any(self.baseline < bottom) or np.any(self.baseline > MAX_COUNT - top):
+                raise ValueError(
+                    f"baseline_offset_counts moves a resting value outside [{bottom:.0f}, "
+                    f"{MAX_COUNT - top:.0f}] counts, where the electrode's range would clip")
         dt = 1.0 / cfg.rate_hz
         self._alpha = 1.0 - math.exp(-2.0 * math.pi * cfg.lowpass_hz * dt)
         self._drift_decay = math.exp(-dt / cfg.drift_time_constant_s)
@@ -411,6 +463,16 @@ class BioTacArray:
         self._film_args = (g, k, g * (1.0 + k) ** 2 / k, self._drift_decay,
                            self._drift_step, self._alpha, cfg.noise_std_counts,
                            float(MAX_COUNT))
+
+    def _channel_values(self, values: tuple[float, ...] | None, name: str, default: float
+                        ) -> np.ndarray:
+        """``values`` (one per channel, finger-major) as (n_fingers, 19); None -> ``default``."""
+        if values is None:
+            return np.full((self.n_fingers, N_ELECTRODES), default)
+        if len(values) != self.n_channels:
+            raise ValueError(f"TactileConfig.{name} has {len(values)} values; expected "
+                             f"{self.n_channels} (one per channel)")
+        return np.asarray(values, dtype=np.float64).reshape(self.n_fingers, N_ELECTRODES)
 
     def reset(self, rng: np.random.Generator) -> None:
         """Start a new episode: draw the drift state and clear the filter.
