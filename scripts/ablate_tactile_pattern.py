@@ -138,24 +138,11 @@ def variant(row: str, args: argparse.Namespace) -> tuple[Any, bool]:
     return cfg, row == "no_protocol"
 
 
-def real_patterns() -> dict[float, dict[str, Any]]:
+def real_patterns() -> dict[float, dict[int, np.ndarray]]:
     """Per real trial tilt [deg]: its recording's dS per primitive, in the sim's order."""
-    from asm_envs.calibration import CHANNEL_NAMES, SIM_CHANNEL_NAMES
-    from asm_envs.calibration.dataset_stats import real_recording
-    from asm_envs.calibration.pattern import align_channels
-    from asm_envs.calibration.real_trial import (
-        DEFAULT_TRIAL_ROLL_DEG,
-        HAND208_ROLL_DEG,
-        HAND208_TRIAL_PATH,
-        load_real_trial,
-    )
+    from asm_envs.calibration.dataset_stats import shipped_trials_in_sim_order
 
-    out = {}
-    for tilt, path in ((DEFAULT_TRIAL_ROLL_DEG, None), (HAND208_ROLL_DEG, HAND208_TRIAL_PATH)):
-        rec = real_recording(load_real_trial(path))
-        out[float(tilt)] = {p: align_channels(rec.dS[p], CHANNEL_NAMES, SIM_CHANNEL_NAMES)
-                            for p in (2, 3)}
-    return out
+    return {tilt: v["dS"] for tilt, v in shipped_trials_in_sim_order().items()}
 
 
 def measure(row: str, args: argparse.Namespace, real: dict[float, dict[int, np.ndarray]]

@@ -3,7 +3,17 @@
 
 This is calibration against a measurement: the distance is between the statistics table of
 the authors' real corrected demonstration (+2.5 deg) and that of simulated corrected demos
-at 2.5 deg (pooled PCA over every setting). No result of any learner enters it.
+at 2.5 deg (pooled PCA over the dataset's settings), plus, with ``--objective
+stats+pattern`` (the default), how far the simulated electrode pattern misses the targets
+of issue 21 (``asm_envs.calibration.pattern.PATTERN_TARGETS``) against BOTH real trials
+(+2.5 deg and about +6.25 deg): the cosine of the mean-dS pattern, RF6 strongest and
+rising with its power share, RF6 against LF16, the fluctuation share, the RMS at 6.25 deg,
+and no electrode pinned at its saturation at any recorded tilt within +-10 deg. The film
+law's largest rise must also exceed the largest rise above rest that a real electrode
+shows (a measured lower bound on the sensor's range). No result of any learner enters it.
+
+The physics of the recording is the default SimConfig's, with ``--set scene.FIELD=VALUE``
+overrides (e.g. the grasp: ``scene.blade_offset``); those are not fitted here.
 
 The physics is run once: every tactile sample of the simulated episodes logs the contact
 loads it came from (pad normal forces, fingertip forces and torques,
@@ -19,6 +29,7 @@ Examples
 --------
   python scripts/fit_tactile.py --out runs/fit_tactile
   python scripts/fit_tactile.py --out runs/fit_tactile --iterations 300 --demos 8
+  python scripts/fit_tactile.py --out /tmp/fit --objective stats --iterations 20
 """
 
 from __future__ import annotations
@@ -30,13 +41,25 @@ import json
 import math
 import sys
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from scipy.optimize import minimize
 from tqdm.auto import tqdm
 
 from asm_envs.atomic import atomic_write_json
-from asm_envs.calibration.dataset_stats import SIM_CHANNEL_NAMES, real_statistics
+from asm_envs.calibration.dataset_stats import (
+    SIM_CHANNEL_NAMES,
+    real_statistics,
+    shipped_trials_in_sim_order,
+)
+from asm_envs.calibration.pattern import (
+    PATTERN_TARGETS,
+    mean_ds_pattern,
+    pattern_cosine,
+    pattern_statistics,
+)
+from asm_envs.calibration.real_trial import DEFAULT_TRIAL_ROLL_DEG, HAND208_ROLL_DEG
 from asm_envs.calibration.tactile_stats import (
     BANDS,
     TactileRecording,
@@ -45,6 +68,8 @@ from asm_envs.calibration.tactile_stats import (
 )
 from asm_envs.demos import build_skill, collect_demos, unroll_plan
 from asm_envs.sim import ScrapingSim
+from asm_envs.sim.scene import SceneConfig
+from asm_envs.sim.simulator import SimConfig
 from asm_envs.sim.tactile import MAX_COUNT, BioTacArray, TactileConfig, film_response_range
 
 #: Knobs of TactileConfig that the fit moves, with their search bounds (physical ranges).
@@ -58,7 +83,14 @@ KNOBS: dict[str, tuple[float, float]] = {
     "lowpass_hz": (2.0, 50.0),
     "noise_std_counts": (0.05, 2.0),
     "drift_std_counts": (0.0, 2.0),
+    # finger 1 (LF) against finger 0 (RF): unequal fingers (TactileConfig.finger_sensitivity)
+    "lf_sensitivity": (0.1, 1.0),
 }
+#: Corrected settings of the dataset (the pooled PCA of the sign-blind statistics).
+DATASET_SETTINGS = (2.5, 5.0, 7.5, 10.0)
+#: Further settings of the recording: the second real trial's tilt, and negative tilts for
+#: the pinning target (no pinned electrode within +-10 deg).
+PATTERN_SETTINGS = (float(HAND208_ROLL_DEG), -5.0, -10.0)
 #: Spread of the resting counts over the electrodes of a sensor, at most [counts].
 BASELINE_SPREAD = 200.0
 
@@ -109,7 +141,7 @@ def simulated_statistics(config: TactileConfig, rec: dict, pad_pos: np.ndarray,
     cuts = {1: slice(0, b1), 2: slice(b1, b2), 3: slice(b2, None)}
     by_roll = {}
     for key, loads in rec.items():
-        if not isinstance(key, float):
+        if not isinstance(key, float) or key not in DATASET_SETTINGS:
             continue
         c = simulate_counts(arr, loads, 11)
         clipped.append(np.mean((c <= 0) | (c >= MAX_COUNT)))
@@ -120,6 +152,79 @@ def simulated_statistics(config: TactileConfig, rec: dict, pad_pos: np.ndarray,
     # an electrode at the ADC's limit carries no signal and no noise: the real trial has none
     stats["clipped_fraction"] = float(max(clipped))
     return stats
+
+
+def real_patterns() -> dict[float, dict[str, Any]]:
+    """Per real trial tilt [deg]: its dS per primitive (in the simulator's channel order),
+    its mean-dS pattern, its RMS and the largest rise of any electrode above rest [counts]."""
+    out = shipped_trials_in_sim_order()
+    for v in out.values():
+        v["pattern"] = {p: mean_ds_pattern(x) for p, x in v["dS"].items()}
+        v["rms"] = {p: float(np.sqrt(np.mean(x ** 2))) for p, x in v["dS"].items()}
+    return out
+
+
+def simulated_patterns(config: TactileConfig, rec: dict, pad_pos: np.ndarray,
+                       pad_nrm: np.ndarray, real: dict[float, dict[str, Any]]) -> dict:
+    """The pattern statistics of ``config`` on the recorded loads, at each real trial's tilt,
+    and the largest pinned fraction at every recorded tilt."""
+    arr = BioTacArray(pad_pos, pad_nrm, config, n_fingers=2)
+    expected = simulate_counts(arr, rec["nominal"], 7).mean(axis=0)
+    b1, b2 = rec["boundaries"]
+    rest = arr.baseline.reshape(-1)
+    out: dict[str, Any] = {"tilts": {}, "pinned": {}}
+    for key, loads in rec.items():
+        if not isinstance(key, float):
+            continue
+        c = simulate_counts(arr, loads, 11)
+        st = pattern_statistics({2: [x[b1:b2] - expected[b1:b2] for x in c],
+                                 3: [x[b2:] - expected[b2:] for x in c]},
+                                names=SIM_CHANNEL_NAMES, saturation=config.response_range,
+                                counts_by_prim={2: [x[b1:b2] - rest for x in c],
+                                                3: [x[b2:] - rest for x in c]})
+        out["pinned"][key] = st["pinned"]["max"]
+        if key in real:
+            for p in (2, 3):
+                s = st["primitives"][p]
+                s["cosine"] = pattern_cosine(np.asarray(s["pattern"]), real[key]["pattern"][p])
+            out["tilts"][key] = st
+    return out
+
+
+def pattern_penalty(sim: dict, real: dict[float, dict[str, Any]],
+                    targets: Any = PATTERN_TARGETS) -> float:
+    """How far the simulated pattern misses issue 21's targets (0 when every one is met).
+
+    Hinge terms: the cosine below its minimum (and, more gently, below the 0.85 at which
+    the two real trials agree), the strongest electrode not the target one or falling, its
+    power share below the minimum, RF6 / LF16 below the minimum (log), the fluctuation
+    share outside its band (log), the RMS at the second trial's tilt outside 0.5-2x the
+    real (log), and the largest pinned fraction above its maximum at any tilt.
+    """
+    d = 0.0
+    lo_fl, hi_fl = targets["fluctuation"]
+    lo_rms, hi_rms = targets["rms_ratio"]
+    for tilt, st in sim["tilts"].items():
+        for p in (2, 3):
+            s = st["primitives"][p]
+            d += 10.0 * max(0.0, targets["cosine_min"] - s["cosine"])
+            d += 2.0 * max(0.0, 0.85 - s["cosine"])
+            strongest = s["strongest"]
+            if strongest["name"] != targets["strongest"] \
+                    or np.sign(strongest["mean"]) != targets["strongest_sign"]:
+                d += 1.0
+            d += 5.0 * max(0.0, targets["electrode_share_min"] - s["electrode"]["power_share"])
+            ratio = s["ratio"] if s["ratio"] is not None and s["ratio"] > 0 else 1e-3
+            d += 2.0 * max(0.0, math.log(targets["asymmetry_min"] / ratio))
+            fl = s["fluctuation_share"]
+            if p in targets["fluctuation_primitives"] and fl is not None:
+                fl = max(fl, 1e-4)
+                d += 3.0 * (max(0.0, math.log(lo_fl / fl)) + max(0.0, math.log(fl / hi_fl)))
+            if tilt != float(DEFAULT_TRIAL_ROLL_DEG):  # the first trial's RMS: issue 10's band
+                r = max(s["rms"], 1e-3) / real[tilt]["rms"][p]
+                d += 2.0 * (max(0.0, math.log(lo_rms / r)) + max(0.0, math.log(r / hi_rms)))
+    d += 10.0 * sum(max(0.0, v - targets["pinned_max"]) for v in sim["pinned"].values())
+    return d
 
 
 def distance(sim_stats: dict, real_stats: dict) -> float:
@@ -149,7 +254,7 @@ def distance(sim_stats: dict, real_stats: dict) -> float:
 
 def _from_unit(u: np.ndarray) -> dict[str, float]:
     """Knob values from coordinates in [0, 1] (log-spaced for positive ranges)."""
-    values = {}
+    values: dict[str, Any] = {}
     for v, (name, (lo, hi)) in zip(np.clip(u, 0.0, 1.0), KNOBS.items(), strict=True):
         values[name] = float(lo * (hi / lo) ** v) if lo > 0 else float(lo + v * (hi - lo))
     return values
@@ -159,16 +264,29 @@ def _to_unit(config: TactileConfig) -> np.ndarray:
     """Coordinates in [0, 1] of ``config``'s knobs, clipped into the search box."""
     u = []
     for name, (lo, hi) in KNOBS.items():
-        v = min(max(float(getattr(config, name)), lo), hi)
+        v = min(max(float(_knob(config, name)), lo), hi)
         u.append(math.log(v / lo) / math.log(hi / lo) if lo > 0 else (v - lo) / (hi - lo))
     return np.array(u)
 
 
-def _to_config(u: np.ndarray, base: TactileConfig) -> TactileConfig:
+def _knob(config: TactileConfig, name: str) -> float:
+    """The value of knob ``name`` in ``config``."""
+    if name == "lf_sensitivity":
+        rf, lf = (tuple(config.finger_sensitivity) + (1.0, 1.0))[:2]
+        return lf / rf
+    return float(getattr(config, name))
+
+
+def _to_config(u: np.ndarray, base: TactileConfig, *, min_rise: float = 0.0) -> TactileConfig:
     values = _from_unit(u)
+    if "lf_sensitivity" in values:
+        values["finger_sensitivity"] = (1.0, values.pop("lf_sensitivity"))
     # rest the electrodes where their whole range fits the ADC (TactileConfig checks it);
-    # a range wider than the ADC is infeasible and raises ValueError
+    # a range wider than the ADC, or narrower than a real electrode's largest rise, is
+    # infeasible and raises ValueError
     top, bottom = film_response_range(values["film_counts"], values["divider_ratio"])
+    if top < min_rise:
+        raise ValueError(f"largest rise {top:.0f} < the real {min_rise:.0f} counts")
     hi = min(bottom + BASELINE_SPREAD, MAX_COUNT - top)
     values["baseline_counts"] = (bottom, max(bottom, hi))
     return dataclasses.replace(base, **values)
@@ -191,42 +309,97 @@ def main(argv: list[str] | None = None) -> int:
                     help="optimiser: CMA-ES (global, the cma package) or Nelder-Mead from the "
                          "current defaults (local); default: cma")
     ap.add_argument("--popsize", type=int, default=10, help="CMA-ES population (default: 10)")
+    ap.add_argument("--objective", choices=("stats", "stats+pattern"), default="stats+pattern",
+                    help="what the fit matches: issue 10's sign-blind statistics of the first "
+                         "real trial only, or also issue 21's pattern targets on both real "
+                         "trials (default: stats+pattern)")
+    ap.add_argument("--pattern-weight", type=float, default=1.0,
+                    help="weight of the pattern penalty against the statistics distance "
+                         "(default: 1)")
+    ap.add_argument("--start", type=Path, default=None, metavar="FIT_JSON",
+                    help="start from the knobs of an earlier fit.json instead of the "
+                         "TactileConfig defaults (a longer search in steps)")
+    ap.add_argument("--sigma", type=float, default=0.2,
+                    help="CMA-ES initial step in the unit box of the knobs (default: 0.2)")
+    ap.add_argument("--set", action="append", default=[], metavar="scene.FIELD=VALUE",
+                    help="override a numeric SceneConfig field for the recording, e.g. "
+                         "scene.blade_offset=-0.005 (repeatable; not fitted)")
     args = ap.parse_args(argv)
+    scene_overrides: dict[str, float] = {}
+    for item in args.set:
+        key, _, value = item.partition("=")
+        group, _, field = key.partition(".")
+        try:
+            scene_overrides[field] = float(value)
+        except ValueError:
+            ap.error(f"--set {item!r}: VALUE must be a number")
+        if group != "scene" or field not in {f.name for f in dataclasses.fields(SceneConfig)}:
+            ap.error(f"--set {item!r}: allowed: scene.FIELD=NUMBER with FIELD a SceneConfig "
+                     "field")
+    if not args.pattern_weight >= 0.0 or not math.isfinite(args.pattern_weight):
+        ap.error(f"--pattern-weight={args.pattern_weight} must be a finite number >= 0")
+    if not 0.0 < args.sigma <= 1.0:
+        ap.error(f"--sigma={args.sigma} must be in (0, 1]")
     for name in ("demos", "unrolls", "iterations", "popsize"):
         if getattr(args, name) < 1:
             ap.error(f"--{name} must be >= 1, got {getattr(args, name)}")
     args.out.mkdir(parents=True, exist_ok=True)
     real = real_statistics()
-    sim = ScrapingSim()
+    patterns = real_patterns() if args.objective == "stats+pattern" else {}
+    min_rise = max((v["largest_rise"] for v in patterns.values()), default=0.0)
+    base_cfg = SimConfig()
+    sim = ScrapingSim(dataclasses.replace(
+        base_cfg, scene=dataclasses.replace(base_cfg.scene, **scene_overrides)))
+    settings = DATASET_SETTINGS + (PATTERN_SETTINGS if patterns else ())
+    names = ("nominal", *settings)
     cache = args.out / "recording.npz"
     # the loads depend on the physics and the recording, not on the electrode model
     physics = hashlib.sha256(repr((sim.config.scene, sim.config.force, sim.config.roll,
-                                   sim.config.control_hz)).encode()).hexdigest()
+                                   sim.config.control_hz, settings)).encode()).hexdigest()
     key = np.array([args.demos, args.unrolls, args.seed, int(physics[:12], 16)])
     if cache.exists() and np.array_equal(np.load(cache)["key"], key.astype(np.int64)):
         # the physics does not depend on the electrode model: reuse its loads
         with np.load(cache) as z:
             rec = {"boundaries": tuple(int(b) for b in z["boundaries"])}
-            for name in ("nominal", 2.5, 5.0, 7.5, 10.0):
+            for name in names:
                 rec[name] = tuple(z[f"{name}_{i}"] for i in range(3))
     else:
-        rec = record(sim, settings=(2.5, 5.0, 7.5, 10.0), n_demos=args.demos,
+        rec = record(sim, settings=settings, n_demos=args.demos,
                      n_unrolls=args.unrolls, seed=args.seed)
         np.savez(cache, key=key.astype(np.int64), boundaries=np.array(rec["boundaries"]),
-                 **{f"{name}_{i}": rec[name][i] for name in ("nominal", 2.5, 5.0, 7.5, 10.0)
-                    for i in range(3)})
+                 **{f"{name}_{i}": rec[name][i] for name in names for i in range(3)})
     pad_pos, pad_nrm = sim.pad_positions, sim.pad_normals
     base = TactileConfig()
-    x0 = _to_unit(base)
+    start_cfg = base
+    if base.response_range[0] < min_rise:
+        # start where the range is feasible: widen the film so its largest rise clears the
+        # real one by 10 %, keeping the divider (and so the convexity)
+        g = 1.1 * min_rise / (1.0 + base.divider_ratio)
+        top, bottom = film_response_range(g, base.divider_ratio)
+        start_cfg = dataclasses.replace(base, film_counts=g,
+                                        baseline_counts=(bottom, min(bottom + BASELINE_SPREAD,
+                                                                     MAX_COUNT - top)))
+    if args.start is not None:
+        try:
+            earlier = json.loads(args.start.read_text())["fitted"]
+            values = {k: (tuple(v) if isinstance(v, list) else v) for k, v in earlier.items()
+                      if k in {f.name for f in dataclasses.fields(TactileConfig)}}
+            start_cfg = dataclasses.replace(base, **values)
+        except (OSError, KeyError, TypeError, ValueError) as exc:
+            ap.error(f"--start {args.start}: not a readable fit.json with valid knobs ({exc})")
+    x0 = _to_unit(start_cfg)
     bar = tqdm(total=args.iterations, desc=f"fit ({args.method})", unit="it")
     best = {"d": math.inf, "x": x0}
 
     def objective(x: np.ndarray) -> float:
         try:
-            cfg = _to_config(x, base)
+            cfg = _to_config(x, base, min_rise=min_rise)
         except ValueError:  # the electrode's range does not fit the 12-bit ADC
             return 100.0
         d = distance(simulated_statistics(cfg, rec, pad_pos, pad_nrm), real)
+        if patterns:
+            d += args.pattern_weight * pattern_penalty(
+                simulated_patterns(cfg, rec, pad_pos, pad_nrm, patterns), patterns)
         if d < best["d"]:
             best.update(d=d, x=np.array(x, dtype=float))
             bar.set_postfix(distance=f"{d:.3f}")
@@ -236,9 +409,11 @@ def main(argv: list[str] | None = None) -> int:
     if args.method == "cma":
         import cma
 
-        es = cma.CMAEvolutionStrategy(x0, 0.2, {"bounds": [0.0, 1.0], "popsize": args.popsize,
-                                               "seed": args.seed + 1, "verbose": -9,
-                                               "maxiter": args.iterations})
+        # tolflatfitness: infeasible candidates (a range outside the ADC) all score 100,
+        # which must not end the search while the population finds the feasible region
+        es = cma.CMAEvolutionStrategy(x0, args.sigma, {
+            "bounds": [0.0, 1.0], "popsize": args.popsize, "seed": args.seed + 1,
+            "verbose": -9, "maxiter": args.iterations, "tolflatfitness": 100})
         while not es.stop():
             xs = es.ask()
             es.tell(xs, [objective(x) for x in xs])
@@ -247,11 +422,23 @@ def main(argv: list[str] | None = None) -> int:
         minimize(objective, x0, method="Nelder-Mead", callback=lambda _x: bar.update(1),
                  options={"maxiter": args.iterations, "xatol": 1e-3, "fatol": 1e-4})
     bar.close()
-    cfg = _to_config(best["x"], base)
+    cfg = _to_config(best["x"], base, min_rise=min_rise)
     stats = simulated_statistics(cfg, rec, pad_pos, pad_nrm)
-    fitted = {k: getattr(cfg, k) for k in KNOBS} | {"baseline_counts": cfg.baseline_counts}
+    fitted = {k: _knob(cfg, k) for k in KNOBS} | {"baseline_counts": cfg.baseline_counts,
+                                                   "finger_sensitivity": cfg.finger_sensitivity}
+    fitted.pop("lf_sensitivity")
+    pattern_doc = None
+    if patterns:
+        sp = simulated_patterns(cfg, rec, pad_pos, pad_nrm, patterns)
+        pattern_doc = {"penalty": pattern_penalty(sp, patterns), "pinned": sp["pinned"],
+                       "real_largest_rise": min_rise,
+                       "tilts": {f"{t:g}": {str(p): {k: st["primitives"][p][k] for k in (
+                           "cosine", "strongest", "electrode", "ratio", "rms",
+                           "fluctuation_share")} for p in (2, 3)}
+                           for t, st in sp["tilts"].items()}}
     result = {"distance_start": start, "distance": best["d"], "fitted": fitted,
-              "simulated": stats, "real": real,
+              "objective": args.objective, "scene_overrides": scene_overrides,
+              "pattern": pattern_doc, "simulated": stats, "real": real,
               "recording": {"demos_per_setting": args.demos, "unrolls": args.unrolls,
                             "seed": args.seed}}
     atomic_write_json(args.out / "fit.json", result)
@@ -262,6 +449,15 @@ def main(argv: list[str] | None = None) -> int:
             f"{k} {s[k]:.3g} (real {r[k]:.3g})" for k in
             ("rms", "top_share", "pc1_share", "white_noise", "dims_pooled")))
     print("loading:", stats["loading"], "real:", real["loading"])
+    if pattern_doc is not None:
+        for t, per in pattern_doc["tilts"].items():
+            for p, v in per.items():
+                print(f"pattern {t} deg prim {p}: cosine {v['cosine']:+.2f}, strongest "
+                      f"{v['strongest']['name']} {v['strongest']['mean']:+.0f}, RF6 share "
+                      f"{v['electrode']['power_share']:.2f}, RF6/LF16 {v['ratio']}, RMS "
+                      f"{v['rms']:.1f}, fluctuation {v['fluctuation_share']}")
+        print("largest pinned fraction per tilt:",
+              {f"{k:g}": round(v, 3) for k, v in pattern_doc["pinned"].items()})
     print(f"distance {start:.3f} -> {best['d']:.3f}; wrote {args.out / 'fit.json'}")
     return 0
 

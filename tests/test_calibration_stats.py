@@ -298,3 +298,43 @@ def test_fit_script_rejects_bad_arguments(capsys, load_script):
         fit.main(["--iterations", "0"])
     assert exc.value.code == 2
     assert "--iterations must be >= 1" in capsys.readouterr().err
+
+
+def _pattern_case(cos=0.9, share=0.8, ratio=5.0, fl=0.1, rms_ratio=1.0, strongest="RF6",
+                  mean=100.0, pinned=0.0):
+    prim = {"cosine": cos, "strongest": {"name": strongest, "mean": mean},
+            "electrode": {"power_share": share}, "ratio": ratio, "fluctuation_share": fl}
+    real = {t: {"rms": {2: 10.0, 3: 10.0}} for t in (2.5, 6.25)}
+    sim = {"tilts": {t: {"primitives": {p: dict(prim, rms=10.0 * rms_ratio) for p in (2, 3)}}
+                     for t in (2.5, 6.25)},
+           "pinned": {2.5: pinned, -10.0: pinned}}
+    return sim, real
+
+
+def test_pattern_penalty_is_zero_when_every_target_is_met_and_grows_with_each_miss(load_script):
+    fit = load_script("fit_tactile")
+    assert fit.pattern_penalty(*_pattern_case()) == pytest.approx(0.0)
+    met = fit.pattern_penalty(*_pattern_case())
+    for kw in ({"cos": 0.6}, {"share": 0.3}, {"ratio": 1.5}, {"fl": 0.005}, {"fl": 0.6},
+               {"rms_ratio": 3.0}, {"strongest": "LF6"}, {"mean": -100.0}, {"pinned": 0.5}):
+        assert fit.pattern_penalty(*_pattern_case(**kw)) > met + 0.1, kw
+    # farther from a target costs more
+    assert fit.pattern_penalty(*_pattern_case(cos=0.5)) > fit.pattern_penalty(
+        *_pattern_case(cos=0.65))
+    # the first trial's RMS is issue 10's band (in the statistics distance), not a ratio here
+    sim, real = _pattern_case()
+    for p in (2, 3):
+        sim["tilts"][2.5]["primitives"][p]["rms"] = 40.0
+    assert fit.pattern_penalty(sim, real) == pytest.approx(0.0)
+
+
+def test_real_patterns_hold_both_trials_and_their_largest_rise(load_script):
+    fit = load_script("fit_tactile")
+    real = fit.real_patterns()
+    assert sorted(real) == [2.5, 6.25]
+    for r in real.values():
+        assert r["pattern"][3].shape == (38,)
+        # RF6 rises on the robot in both trials
+        assert r["pattern"][3][fit.SIM_CHANNEL_NAMES.index("RF6")] > 0
+    # the second trial's electrodes rise far above the first trial's 600 counts of range
+    assert real[6.25]["largest_rise"] > 1000.0 > real[2.5]["largest_rise"]

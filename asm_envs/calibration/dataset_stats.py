@@ -22,8 +22,12 @@ from typing import Any
 
 import numpy as np
 
+from asm_envs.calibration.pattern import align_channels
 from asm_envs.calibration.real_trial import (
     CHANNEL_NAMES,
+    DEFAULT_TRIAL_ROLL_DEG,
+    HAND208_ROLL_DEG,
+    HAND208_TRIAL_PATH,
     RealTrial,
     expected_traces,
     load_real_trial,
@@ -45,6 +49,7 @@ __all__ = [
     "format_comparison",
     "real_recording",
     "real_statistics",
+    "shipped_trials_in_sim_order",
     "recordings_from_demo_records",
     "simulated_statistics",
 ]
@@ -88,6 +93,27 @@ def real_recording(trial: RealTrial | None = None) -> TactileRecording:
                             raw={e.primitive: trial.primitive(e.primitive).tactile
                                  for e in traces},
                             label="real")
+
+
+def shipped_trials_in_sim_order(primitives: Sequence[int] = (2, 3)
+                                ) -> dict[float, dict[str, Any]]:
+    """Both shipped real trials, keyed by their tilt [deg], in the simulator's channel order.
+
+    Returns, per trial, ``"dS"``: primitive -> its ``dS`` (k, 38) [counts] with the columns
+    in :data:`SIM_CHANNEL_NAMES` order, and ``"largest_rise"``: the largest rise of any
+    electrode above its rest over primitives 1-3 [counts], rest being the first sample of
+    primitive 1 (free air; the authors' offset is the mean of its first 5 samples). That
+    rise is a measured lower bound on the sensor's range.
+    """
+    out: dict[float, dict[str, Any]] = {}
+    for tilt, path in ((DEFAULT_TRIAL_ROLL_DEG, None), (HAND208_ROLL_DEG, HAND208_TRIAL_PATH)):
+        rec = real_recording(load_real_trial(path))
+        rise = max(float((rec.raw[p] - rec.raw[1][0]).max()) for p in _PRIMITIVES)
+        out[float(tilt)] = {
+            "dS": {p: align_channels(rec.dS[p], CHANNEL_NAMES, SIM_CHANNEL_NAMES)
+                   for p in primitives},
+            "largest_rise": rise}
+    return out
 
 
 def real_statistics(trial: RealTrial | None = None, **kwargs: Any) -> dict[str, Any]:
