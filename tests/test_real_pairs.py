@@ -5,7 +5,8 @@ driven by a known coupling term, in both conventions (the authors' ``tau = 2 T``
 their published forcing term, and ours through :func:`real_coupling_target`); the real
 trial's roll coupling term is finite and of the order of the authors' published spread;
 the pairs are the trial's ``dS`` in the simulator's channel order, on the electrode
-updates, with our phase.
+updates, with our phase, for both shipped trials (the second one, hand 208 at about +6.25
+deg, in the same layout), whose larger tilt gives the larger real roll correction.
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ from asm_envs.calibration import (
     load_real_trial,
 )
 from asm_envs.calibration.dataset_stats import PUBLISHED_C_ROLL_STD, SIM_CHANNEL_NAMES
+from asm_envs.calibration.real_trial import DEFAULT_TRIAL_PATH, HAND208_TRIAL_PATH
 from asm_envs.constants import ROLL_AXIS
 from asm_envs.datasets.real_pairs import (
     CONVENTIONS,
@@ -41,6 +43,13 @@ DT = 1.0 / 300.0
 @pytest.fixture(scope="module")
 def trial():
     return load_real_trial()
+
+
+@pytest.fixture(scope="module", params=[DEFAULT_TRIAL_PATH, HAND208_TRIAL_PATH],
+                ids=["setting2", "hand208"])
+def shipped(request):
+    """Each shipped real trial: the extraction must not assume the first one's layout."""
+    return load_real_trial(request.param)
 
 
 def _known_coupling(n: int, seed: int) -> np.ndarray:
@@ -136,7 +145,8 @@ def test_channel_permutation_follows_the_finger_maps():
         channel_permutation("left")
 
 
-def test_real_pairs_are_the_trials_ds_on_the_electrode_updates(trial):
+def test_real_pairs_are_the_trials_ds_on_the_electrode_updates(shipped):
+    trial = shipped
     pairs = real_pairs(trial)
     traces = {e.primitive: e for e in expected_traces(trial)}
     perm = channel_permutation("rf_first")
@@ -153,12 +163,16 @@ def test_real_pairs_are_the_trials_ds_on_the_electrode_updates(trial):
         assert pp.p[0] == 1.0 and np.all(np.diff(pp.p) < 0) and np.all(pp.u <= 0)
         ct = real_coupling_target(prim)
         np.testing.assert_allclose(pp.C_target[:, ROLL_AXIS], ct.roll[rows])
+        for conv in CONVENTIONS:
+            assert np.all(np.isfinite(real_pairs(trial, convention=conv,
+                                                 primitives=(i,))[i].C_target))
     swapped = real_pairs(trial, finger_map="lf_first")
     np.testing.assert_array_equal(swapped[2].dS[:, :19], pairs[2].dS[:, 19:])
 
 
-def test_our_extraction_replays_the_demo_exactly(trial):
-    prim = trial.primitive(3)
+@pytest.mark.parametrize("prim_index", [2, 3])
+def test_our_extraction_replays_the_demo_exactly(shipped, prim_index):
+    prim = shipped.primitive(prim_index)
     ct = real_coupling_target(prim)
     replay = QuaternionDMP().rollout(prim.n_rows, DT, Q0=ct.Q[0], goal=ct.goal, tau=ct.tau,
                                      omega0=ct.omega[0], domega0=ct.domega[0],
@@ -166,6 +180,17 @@ def test_our_extraction_replays_the_demo_exactly(trial):
     assert np.max(np.abs(relative_rotation(replay.Q, ct.Q))) < 1e-9
     w, _ = quat_euler_derivatives(ct.Q, DT)
     np.testing.assert_allclose(ct.omega, w)
+
+
+def test_the_larger_tilt_gives_the_larger_real_roll_correction(trial):
+    # The hand-208 trial (about +6.25 deg) was corrected further than setting 2 (+2.5
+    # deg): its roll relative to the nominal plan and its roll coupling term are larger
+    # in both primitives, so the extraction reads the same axis on both files.
+    other = load_real_trial(HAND208_TRIAL_PATH)
+    for i in (2, 3):
+        low, high = (real_coupling_target(t.primitive(i)) for t in (trial, other))
+        assert high.roll.mean() > low.roll.mean() > 0
+        assert high.roll_deviation_deg.mean() > low.roll_deviation_deg.mean() > 0
 
 
 def test_bad_arguments_are_rejected(trial):

@@ -1,63 +1,183 @@
-"""Tests of ``scripts/sim_to_real.py`` on a small synthetic dataset (no simulator).
+"""Tests of ``scripts/sim_to_real.py`` on small synthetic datasets (no simulator).
 
-Properties: a quick run writes results.json, table.md and both figures, with every
-score finite and wired to the real trial's targets (the zero predictor's NMSE and the
-real mean equal what :func:`asm_envs.datasets.real_pairs.real_pairs` gives); the replay
-driven by the real coupling term itself reproduces the human's roll; a missing dataset is
-a clear error, not a traceback.
+Properties: a quick run on two training datasets (``--dataset`` and
+``--dataset-randomized``) and both shipped real trials writes results.json, table.md and
+the figures of every (dataset, trial), with every score finite and wired to each trial's
+own targets (the zero predictor's MSE and NMSE and the real mean equal what
+:func:`asm_envs.datasets.real_pairs.real_pairs` gives for that trial); the goals block is
+:func:`goal_checks` of the PMNN-100 scores, and its logic is right on constructed
+scores; the trials' tilts come from the shipped constants (a byte-for-byte copy is
+recognised), and a non-shipped trial without ``--trial-tilt``, a wrong number of tilts,
+a tilt that contradicts a shipped trial's and a missing file are clear errors; the
+replay driven by the real coupling term itself reproduces the human's roll; a missing
+dataset is a clear error, not a traceback.
 """
 
 from __future__ import annotations
 
 import json
 import math
+import shutil
 
 import numpy as np
 import pytest
 import sim_to_real as s2r  # scripts/ is on sys.path (tests/conftest.py)
 
 from asm_envs.calibration import load_real_trial
+from asm_envs.calibration.real_trial import (
+    DEFAULT_TRIAL_PATH,
+    DEFAULT_TRIAL_ROLL_DEG,
+    HAND208_ROLL_DEG,
+    HAND208_TRIAL_PATH,
+)
 from asm_envs.constants import ROLL_AXIS
 from asm_envs.datasets.real_pairs import real_coupling_target, real_pairs
 from feedback_models.bench import write_synthetic_dataset
+
+FAMILIES = ("pmnn_100", "pca_rbf")
+TRIAL_LABELS = (DEFAULT_TRIAL_PATH.stem, HAND208_TRIAL_PATH.stem)
+
+
+def _scores(nmse, mse, mse_zero, mean_pred):
+    """A :func:`s2r.scores`-shaped row with the fields the goals read."""
+    return {"nmse": nmse, "mse": mse, "mse_zero": mse_zero, "mean_pred": mean_pred}
 
 
 @pytest.fixture(scope="module")
 def run(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("s2r")
-    data = write_synthetic_dataset(tmp / "dataset.h5", demos_per_setting=3,
-                                   durations_s=(1.0, 1.5, 1.5))
+    kw = {"demos_per_setting": 3, "durations_s": (1.0, 1.5, 1.5)}
+    data = write_synthetic_dataset(tmp / "dataset.h5", **kw)
+    data_rand = write_synthetic_dataset(tmp / "randomized.h5", seed=1, **kw)
     out = tmp / "out"
-    rc = s2r.main(["--out", str(out), "--dataset", str(data), "--no-collect", "--quick",
-                   "--families", "pmnn_100", "pca_rbf", "--no-progress"])
+    rc = s2r.main(["--out", str(out), "--dataset", str(data), "--dataset-randomized",
+                   str(data_rand), "--no-collect", "--quick", "--families", *FAMILIES,
+                   "--no-progress"])
     assert rc == 0
     return out, json.loads((out / "results.json").read_text())
 
 
-def test_outputs_and_scores(run):
+def test_outputs_cover_every_dataset_and_trial(run):
     out, doc = run
-    for name in ("results.json", "table.md", "sim_to_real.png", "replay.png"):
+    assert list(doc["datasets"]) == ["default", "randomized"]
+    assert list(doc["trials"]) == list(TRIAL_LABELS)
+    assert [t["tilt_deg"] for t in doc["trials"].values()] == [DEFAULT_TRIAL_ROLL_DEG,
+                                                               HAND208_ROLL_DEG]
+    assert all(t["tilt_source"] == "shipped" for t in doc["trials"].values())
+    names = ["results.json", "table.md"]
+    for ds in doc["datasets"]:
+        for tr in TRIAL_LABELS:
+            names += [f"sim_to_real_{ds}_{tr}.png", f"replay_{ds}_{tr}.png"]
+    for name in names:
         assert (out / name).stat().st_size > 0
-    trial = load_real_trial()
-    assert set(doc["scores"]) == set(s2r.TARGETS)
+    table = (out / "table.md").read_text()
+    for ds in doc["datasets"]:
+        assert f"Trained on the `{ds}` dataset" in table
+    for tr in TRIAL_LABELS:
+        assert f"| {tr} | " in table
+    assert "Goals, PMNN-100, dataset `randomized`, finger map `rf_first`" in table
+    # The earlier one-trial layout stays readable: the first dataset on the first trial.
+    assert doc["reference_run"] == {"dataset": "default", "trial": TRIAL_LABELS[0]}
+    assert doc["scores"] == doc["runs"]["default"][TRIAL_LABELS[0]]["scores"]
+    assert math.isfinite(doc["scores"]["primary"]["rf_first"]["pmnn_100"]["2"]["nmse"])
+
+
+@pytest.mark.parametrize("trial_path", [DEFAULT_TRIAL_PATH, HAND208_TRIAL_PATH])
+def test_scores_are_wired_to_each_trials_targets(run, trial_path):
+    _, doc = run
+    trial = load_real_trial(trial_path)
     for tid, (conv, sm) in s2r.TARGETS.items():
         pairs = real_pairs(trial, convention=conv, smoothing=sm)
-        for fmap in ("rf_first", "lf_first"):
-            for fam in ("pmnn_100", "pca_rbf"):
-                for prim in (2, 3):
-                    s = doc["scores"][tid][fmap][fam][str(prim)]
-                    c = pairs[prim].C_target[:, ROLL_AXIS]
-                    assert s["nmse_zero"] == pytest.approx(np.mean(c ** 2) / np.var(c))
-                    assert s["mean_real"] == pytest.approx(c.mean())
-                    assert math.isfinite(s["nmse"]) and s["nmse"] >= 0
-                    assert -1.0 <= s["corr"] <= 1.0
-                    assert s["ratio"] == pytest.approx(s["mean_pred"] / s["mean_real"])
-    for goals in doc["goals"].values():
-        assert set(goals) == {"pmnn_sign_both_prims", "pmnn_nmse_below_zero_both_prims"}
-    assert doc["teacher"]["2"]["n_demos"] == 3
-    table = (out / "table.md").read_text()
-    assert "| PMNN-100 | 2 |" in table and "teacher" in table
-    assert set(doc["replay"]) == {"rf_first", "lf_first"}
+        for ds in doc["datasets"]:
+            sc = doc["runs"][ds][trial_path.stem]["scores"][tid]
+            for fmap in ("rf_first", "lf_first"):
+                for fam in FAMILIES:
+                    for prim in (2, 3):
+                        s = sc[fmap][fam][str(prim)]
+                        c = pairs[prim].C_target[:, ROLL_AXIS]
+                        assert s["nmse_zero"] == pytest.approx(np.mean(c ** 2) / np.var(c))
+                        assert s["mse_zero"] == pytest.approx(np.mean(c ** 2))
+                        assert s["mean_real"] == pytest.approx(c.mean())
+                        assert math.isfinite(s["nmse"]) and s["nmse"] >= 0
+                        assert s["mse"] == pytest.approx(s["nmse"] * np.var(c))
+                        assert -1.0 <= s["corr"] <= 1.0
+                        assert s["ratio"] == pytest.approx(s["mean_pred"] / s["mean_real"])
+
+
+def test_goals_block_is_the_goal_checks_of_pmnn_100(run):
+    _, doc = run
+    tilts = {tr: t["tilt_deg"] for tr, t in doc["trials"].items()}
+    assert set(doc["goals"]) == set(doc["datasets"])
+    for ds, per_map in doc["goals"].items():
+        assert set(per_map) == {"rf_first", "lf_first"}
+        for fmap, goals in per_map.items():
+            got = {tr: doc["runs"][ds][tr]["scores"]["primary"][fmap]["pmnn_100"]
+                   for tr in doc["trials"]}
+            assert goals == json.loads(json.dumps(s2r.goal_checks(got, tilts)))
+            # 2 trials x 2 primitives x 2 goals, and one tilt ordering per primitive
+            assert goals["n_checks"] == 10 and goals["n_not_evaluated"] == 0
+            assert isinstance(goals["passed"], bool)
+
+
+def test_teacher_is_compared_at_or_around_each_trials_tilt(run):
+    _, doc = run
+    for ds in doc["datasets"]:
+        assert list(doc["runs"][ds][TRIAL_LABELS[0]]["teacher"]) == ["2.5"]
+        assert list(doc["runs"][ds][TRIAL_LABELS[1]]["teacher"]) == ["5", "7.5"]
+        assert doc["runs"][ds][TRIAL_LABELS[1]]["teacher"]["5"]["2"]["n_demos"] == 3
+    assert s2r.teacher_settings([2.5, 5.0, 7.5, 10.0], 6.25) == [5.0, 7.5]
+    assert s2r.teacher_settings([10.0, 2.5, 5.0], 5.0) == [5.0]
+    assert s2r.teacher_settings([2.5, 5.0], 12.0) == [5.0]
+    assert s2r.teacher_settings([2.5, 5.0], -1.0) == [2.5]
+    with pytest.raises(ValueError, match="empty"):
+        s2r.teacher_settings([], 2.5)
+
+
+def test_goal_checks_logic_on_constructed_scores():
+    tilts = {"low": 2.5, "high": 6.25}
+    good = {"low": {"2": _scores(0.5, 1.0, 2.0, 1.0), "3": _scores(0.9, 3.0, 4.0, 2.0)},
+            "high": {"2": _scores(0.2, 5.0, 9.0, 3.0), "3": _scores(0.99, 1.0, 1.5, 2.5)}}
+    g = s2r.goal_checks(good, tilts)
+    assert g["passed"] is True and g["n_failed"] == 0 and g["n_checks"] == 10
+    rises = [c for c in g["checks"] if c["goal"] == "mean_pred_rises_with_tilt"]
+    assert [c["trials"] for c in rises] == [["low", "high"], ["low", "high"]]
+    assert rises[0]["values"] == [1.0, 3.0]
+
+    def failed(scores, tilts=tilts):
+        res = s2r.goal_checks(scores, tilts)
+        assert res["passed"] is False and res["n_failed"] == len(
+            [c for c in res["checks"] if c["passed"] is False])
+        return {(c["goal"], c.get("trial"), c["prim"]) for c in res["checks"]
+                if c["passed"] is False}
+
+    bad = json.loads(json.dumps(good))
+    bad["high"]["3"]["nmse"] = 1.0  # the bound is strict: the real mean's NMSE fails
+    assert failed(bad) == {("nmse_below", "high", 3)}
+    bad = json.loads(json.dumps(good))
+    bad["low"]["2"]["mse"] = 2.0  # no better than predicting zero
+    assert failed(bad) == {("mse_below_zero_predictor", "low", 2)}
+    bad = json.loads(json.dumps(good))
+    bad["high"]["2"]["mean_pred"] = 1.0  # equal means do not rise
+    assert failed(bad) == {("mean_pred_rises_with_tilt", None, 2)}
+    # The ordering follows the tilts, not the order of the trials in the mapping.
+    assert failed(good, {"low": 6.25, "high": 2.5}) == {
+        ("mean_pred_rises_with_tilt", None, 2), ("mean_pred_rises_with_tilt", None, 3)}
+    # A negative tilt orders below a positive one (signed means).
+    neg = {"neg": {"2": _scores(0.5, 1.0, 2.0, -2.0), "3": _scores(0.5, 1.0, 2.0, -1.0)},
+           "pos": {"2": _scores(0.5, 1.0, 2.0, 0.5), "3": _scores(0.5, 1.0, 2.0, 0.1)}}
+    assert s2r.goal_checks(neg, {"neg": -5.0, "pos": 2.5})["passed"] is True
+    bad = json.loads(json.dumps(good))
+    bad["low"]["2"]["nmse"] = float("nan")  # a NaN fails, it does not pass silently
+    assert failed(bad) == {("nmse_below", "low", 2)}
+    # One trial (or equal tilts): the ordering cannot be evaluated, so no verdict.
+    one = s2r.goal_checks({"low": good["low"]}, tilts)
+    assert one["passed"] is None and one["n_not_evaluated"] == 2 and one["n_failed"] == 0
+    same = s2r.goal_checks(good, {"low": 2.5, "high": 2.5})
+    assert same["passed"] is None and same["n_not_evaluated"] == 2
+    with pytest.raises(ValueError, match="no tilt"):
+        s2r.goal_checks(good, {"low": 2.5})
+    with pytest.raises(ValueError, match="must hold"):
+        s2r.goal_checks({"low": {"2": good["low"]["2"]}}, tilts)
 
 
 def test_scores_match_hand_computation():
@@ -66,10 +186,63 @@ def test_scores_match_hand_computation():
     s = s2r.scores(pred, target)
     assert s["nmse"] == pytest.approx(np.mean((pred - target) ** 2) / 1.0)
     assert s["nmse_zero"] == pytest.approx(np.mean(target ** 2) / 1.0)
+    assert s["mse"] == pytest.approx(0.5) and s["mse_zero"] == pytest.approx(10.0)
     assert s["ratio"] == pytest.approx(2.5 / 3.0) and s["sign_agrees"]
     assert s2r.scores(-pred, target)["sign_agrees"] is False
+    with pytest.raises(ValueError, match="1-D"):
+        s2r.scores(pred, target[:3])
     st = s2r.trace_stats(np.arange(4.0), 4.0, np.array([0.0, -3.0, 2.0, 1.0]))
     assert st == {"mean": 0.0, "peak": -3.0, "peak_phase": 0.25}
+
+
+def test_shipped_trials_and_copies_get_their_tilts(tmp_path):
+    copy = tmp_path / "copy_of_hand208.npz"
+    shutil.copyfile(HAND208_TRIAL_PATH, copy)
+    specs = s2r.resolve_trials([DEFAULT_TRIAL_PATH, copy], None)
+    assert [s.tilt_deg for s in specs] == [DEFAULT_TRIAL_ROLL_DEG, HAND208_ROLL_DEG]
+    assert [s.shipped for s in specs] == [DEFAULT_TRIAL_PATH.name, HAND208_TRIAL_PATH.name]
+    assert [s.label for s in specs] == [DEFAULT_TRIAL_PATH.stem, "copy_of_hand208"]
+    # The default of --trial is both shipped trials.
+    args = s2r.parse_args(["--out", str(tmp_path / "o")])
+    assert [s.path for s in args.trials] == [DEFAULT_TRIAL_PATH, HAND208_TRIAL_PATH]
+
+
+def _other_trial(tmp_path):
+    """A real trial file that is no shipped one (same arrays, other bytes)."""
+    with np.load(DEFAULT_TRIAL_PATH, allow_pickle=False) as z:
+        arrays = {k: z[k] for k in z.files}
+    path = tmp_path / "other_trial.npz"
+    np.savez(path, **arrays)
+    return path
+
+
+def test_a_non_shipped_trial_needs_its_tilt(tmp_path, capsys):
+    other = _other_trial(tmp_path)
+    with pytest.raises(SystemExit) as exc:
+        s2r.main(["--out", str(tmp_path / "o"), "--trial", str(other), "--no-progress"])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert "--trial" in err and "other_trial.npz" in err and "--trial-tilt" in err
+    assert "not a shipped trial" in err and "+6.25 deg" in err
+    # With its tilt it is accepted, beside a shipped trial whose tilt must then agree.
+    specs = s2r.resolve_trials([other, HAND208_TRIAL_PATH], [4.0, HAND208_ROLL_DEG])
+    assert [(s.tilt_deg, s.tilt_source) for s in specs] == [(4.0, "--trial-tilt"),
+                                                            (HAND208_ROLL_DEG, "shipped")]
+
+
+@pytest.mark.parametrize(("extra", "message"), [
+    (["--trial-tilt", "2.5"], "--trial-tilt got 1 value(s) for 2 --trial file(s)"),
+    (["--trial", str(DEFAULT_TRIAL_PATH), "--trial-tilt", "3"], "contradicts the shipped"),
+    (["--trial", str(DEFAULT_TRIAL_PATH), "--trial-tilt", "25"], "within +-20"),
+    (["--trial", str(DEFAULT_TRIAL_PATH), str(DEFAULT_TRIAL_PATH)], "same trial twice"),
+    (["--trial", "no_such_trial.npz"], "no such file"),
+    (["--dataset", "a.h5", "--dataset-randomized", "a.h5"], "same file as --dataset"),
+])
+def test_bad_trial_and_dataset_flags_are_clear_errors(tmp_path, capsys, extra, message):
+    with pytest.raises(SystemExit) as exc:
+        s2r.parse_args(["--out", str(tmp_path / "o"), *extra])
+    assert exc.value.code == 2
+    assert message in capsys.readouterr().err
 
 
 def test_replay_with_the_real_target_reproduces_the_human():
@@ -89,3 +262,13 @@ def test_missing_dataset_is_a_clear_error(tmp_path, capsys):
                    "--no-collect", "--no-progress"])
     assert rc == 2
     assert "error:" in capsys.readouterr().err
+
+
+def test_missing_randomized_dataset_is_a_clear_error(tmp_path, capsys):
+    data = write_synthetic_dataset(tmp_path / "dataset.h5", demos_per_setting=2,
+                                   durations_s=(1.0, 1.5, 1.5))
+    rc = s2r.main(["--out", str(tmp_path / "o"), "--dataset", str(data),
+                   "--dataset-randomized", str(tmp_path / "none.h5"), "--no-progress"])
+    assert rc == 2
+    err = capsys.readouterr().err
+    assert "--dataset-randomized" in err and "none.h5" in err and "--randomize-sessions" in err

@@ -1,7 +1,8 @@
-"""The authors' real robot trial as supervised pairs ``(dS, p, u, C_target)``.
+"""The authors' real robot trials as supervised pairs ``(dS, p, u, C_target)``.
 
-The one published real corrected demonstration (:func:`asm_envs.calibration.load_real_trial`,
-setting 2, board roll about +2.5 deg) holds both halves of a supervised pair: the 38
+A real corrected demonstration (:func:`asm_envs.calibration.load_real_trial`: the default
+trial, setting 2, board roll about +2.5 deg, or the second shipped one, hand 208 at about
++6.25 deg, in the same layout) holds both halves of a supervised pair: the 38
 BioTac channels, from which :func:`asm_envs.calibration.expected_traces` rebuilds
 ``dS = S_actual - S_expected``, and the demonstrated orientation, from which the target
 coupling term follows by eq. OriDMPCouplingTermExtraction against the published nominal
@@ -463,7 +464,8 @@ def real_pairs(trial: RealTrial | None = None, *, convention: str = "ours",
     Parameters
     ----------
     trial : RealTrial, optional
-        Default :func:`~asm_envs.calibration.load_real_trial` (the package copy).
+        Any trial of :func:`~asm_envs.calibration.load_real_trial`; default its default
+        trial (the package copy of setting 2).
     convention : {"ours", "authors"}, default "ours"
         Convention of ``C_target`` (module docstring).
     finger_map : {"rf_first", "lf_first"}, default "rf_first"
