@@ -18,7 +18,7 @@ from typing import Any
 
 import yaml
 
-from asm_envs._checks import fail
+from asm_envs._checks import check_int, fail
 
 from .registry import METHODS, get_method
 
@@ -141,7 +141,10 @@ class Preset:
     seeds : int
         Training seeds per method (the runs of the rliable statistics).
     eval_seeds : int
-        Evaluation episodes per run and tilt (episode seeds ``1000 * seed + k``).
+        Evaluation episodes per run and tilt: the env seeds ``1000 * seed + k``, ``k <
+        eval_seeds`` (:func:`~baselines.common.eval_seeds_for`), the same for every
+        method at a training seed, and for the PMNN before fine-tuning. The statistics
+        bootstrap over seeds x episodes (:mod:`baselines.stats`).
     trained_tilts, unseen_tilts : tuple of float
         Evaluation tilts [deg] inside and outside the training range.
     finetune_tilts : tuple of float
@@ -154,7 +157,10 @@ class Preset:
         Tilts of the from-scratch learning curves [deg] (the per-tilt and fine-tuning
         methods use their own tilt).
     curve_seeds : int
-        Evaluation episodes per curve point and tilt.
+        Evaluation episodes per curve point and tilt: the first ``curve_seeds`` of the
+        evaluation's env seeds (at most ``eval_seeds``), so with ``curve_seeds ==
+        eval_seeds`` a fine-tuner's curve starts on the very episodes of the PMNN's
+        evaluation and ends on those of its own.
     demo_demos_per_setting : int
         Demos per setting when the demo dataset has to be collected.
     demo_pmnn_steps : int
@@ -176,6 +182,13 @@ class Preset:
     demo_demos_per_setting: int = 15
     demo_pmnn_steps: int = 4000
     speed_steps: int = 2048
+
+    def __post_init__(self) -> None:
+        for name in ("seeds", "eval_seeds", "curve_seeds"):
+            check_int(f"Preset.{name}", getattr(self, name), 1)
+        if self.curve_seeds > self.eval_seeds:
+            raise fail("Preset.curve_seeds", self.curve_seeds,
+                       f"at most eval_seeds={self.eval_seeds} (a prefix of its env seeds)")
 
     @property
     def budgets(self) -> dict[str, int]:
@@ -200,22 +213,23 @@ PRESETS: dict[str, Preset] = {
         finetune_tilts=(12.0,), episodic_tilts=(12.0,),
         curve_points=1, curve_tilts=(12.0,), curve_seeds=1,
         demo_demos_per_setting=1, demo_pmnn_steps=200, speed_steps=256),
-    # Sized for a shared 2-core machine: while it was measured the machine ran at load ~10
-    # and each of our single-threaded processes got 10-20 % of a core. So every budget (in
-    # the methods' rows) is far below the issue's: the fine-tuners (at 12 and -5 deg) get
-    # 24 (PPO), 4 + 2 prefill (residual SAC, one gradient step per env step) and 41
-    # (pi2_retrain: one iteration of the row's, the authors', 38 samples) episodes
-    # instead of ~100; the from-scratch budgets are tokens (the table says "> budget").
-    # `full` has the issue's budgets and both novel tilts.
+    # Budgets sized for a shared 2-core machine: while they were measured the machine ran
+    # at load ~10 and each of our single-threaded processes got 10-20 % of a core. So the
+    # fine-tuners (at 12 and -5 deg) get 24 (PPO), 4 + 2 prefill (residual SAC, one
+    # gradient step per env step) and 100 (pi2_retrain: one iteration, 81 rollouts, of its
+    # row's loop) episodes; the from-scratch budgets are tokens (the table says "> budget").
+    # The evaluation is not shrunk: 10 env seeds per (method, seed, tilt), and every
+    # curve point on the same 10, so that a 0.3 deg change shows outside the CIs
+    # (issue 22, item 2). `full` has the issue's budgets and both novel tilts.
     "standard": Preset(
-        name="standard", seeds=3, eval_seeds=1, trained_tilts=TRAINED, unseen_tilts=UNSEEN,
+        name="standard", seeds=3, eval_seeds=10, trained_tilts=TRAINED, unseen_tilts=UNSEEN,
         finetune_tilts=(12.0, -5.0), episodic_tilts=(10.0, 12.0),
-        curve_points=5, curve_tilts=(6.25, 12.0), curve_seeds=1,
+        curve_points=5, curve_tilts=(6.25, 12.0), curve_seeds=10,
         speed_steps=2048),
     "full": Preset(
-        name="full", seeds=10, eval_seeds=3, trained_tilts=TRAINED, unseen_tilts=UNSEEN,
+        name="full", seeds=10, eval_seeds=10, trained_tilts=TRAINED, unseen_tilts=UNSEEN,
         finetune_tilts=(12.0, -5.0), episodic_tilts=TRAINED + UNSEEN,
-        curve_points=10, curve_tilts=UNSEEN, curve_seeds=2, speed_steps=8192),
+        curve_points=10, curve_tilts=UNSEEN, curve_seeds=10, speed_steps=8192),
 }
 
 

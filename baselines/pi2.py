@@ -16,6 +16,17 @@ minimise.
   ``M_t = g_t g_t^T / (g_t^T g_t)``, the per-step update ``d_t = sum_k P_k(t) M_t eps_k``,
   and the time-averaged update ``d_j = sum_t (T - t) g_{t,j} d_{t,j} / sum_t (T - t)
   g_{t,j}`` (earlier steps, which influence more of the future, weigh more).
+  ``projection=False`` drops ``M_t``: ``d_t = sum_k P_k(t) eps_k`` and ``d = sum_t (T - t)
+  d_t / sum_t (T - t)`` over the steps where the parameters act (the weighted
+  maximum-likelihood mean per step of Chebotar et al.'s PI2, which Sutanto et al.'s code
+  runs).
+* **Covariance adaptation** (:func:`pi2_time_update_cov`, PI2-CMA of Stulp & Sigaud with
+  the damping of the authors' PI2): the per-step weighted maximum-likelihood covariance
+  ``Sigma_t = sum_k P_k(t) (eps_k - d_t)(eps_k - d_t)^T``, averaged over the steps with the
+  same ``(T - t)`` weights into ``Sigma_ML``. With a damping ``c > 0`` the new covariance
+  is the old one scaled, ``Sigma' = m^(1/c) Sigma`` with ``m = trace(Sigma^-1 Sigma_ML) /
+  n`` (it shrinks as the samples' weights concentrate, more slowly for a larger ``c``);
+  ``c = 0`` takes ``Sigma_ML`` itself.
 """
 
 from __future__ import annotations
@@ -25,7 +36,8 @@ import math
 import numpy as np
 from scipy.optimize import minimize_scalar
 
-__all__ = ["pi2_bb_update", "pi2_time_update", "reps_temperature", "reps_weights"]
+__all__ = ["pi2_bb_update", "pi2_time_update", "pi2_time_update_cov", "reps_temperature",
+           "reps_weights"]
 
 
 def reps_temperature(costs: np.ndarray, kl_bound: float = 1.0) -> float:
@@ -105,8 +117,9 @@ def pi2_bb_update(theta: np.ndarray, eps: np.ndarray, costs: np.ndarray, *,
 
 
 def pi2_time_update(theta: np.ndarray, eps: np.ndarray, step_costs: np.ndarray,
-                    activations: np.ndarray, *, kl_bound: float = 1.0) -> np.ndarray:
-    """One per-time-step PI2 update (see the module docstring).
+                    activations: np.ndarray, *, kl_bound: float = 1.0,
+                    projection: bool = True) -> np.ndarray:
+    """One per-time-step PI2 update of the mean (see the module docstring).
 
     Parameters
     ----------
@@ -119,37 +132,118 @@ def pi2_time_update(theta: np.ndarray, eps: np.ndarray, step_costs: np.ndarray,
         parameters have no effect, e.g. in an uncoupled primitive).
     kl_bound : float
         See :func:`reps_temperature`.
+    projection : bool
+        Project each step's update on ``g_t`` (Theodorou et al.'s ``M_t``); False takes
+        the weighted mean of the samples at each step, as the authors' PI2 does.
 
     Returns
     -------
     ndarray, shape (n,)
         Parameters without any activation keep their value.
     """
+    out, _ = _time_update(theta, None, eps, step_costs, activations, kl_bound=kl_bound,
+                          projection=projection, cov_damping=0.0)
+    return out
+
+
+def pi2_time_update_cov(theta: np.ndarray, cov: np.ndarray, eps: np.ndarray,
+                        step_costs: np.ndarray, activations: np.ndarray, *,
+                        kl_bound: float = 1.0, projection: bool = False,
+                        cov_damping: float = 2.0) -> tuple[np.ndarray, np.ndarray]:
+    """One per-time-step PI2 update of the mean and the exploration covariance.
+
+    The mean is :func:`pi2_time_update`'s; the covariance is adapted as in the module
+    docstring (the samples ``eps`` must have been drawn from ``N(0, cov)``).
+
+    Parameters
+    ----------
+    theta : ndarray, shape (n,)
+    cov : ndarray, shape (n, n)
+        The covariance the perturbations were drawn with, symmetric positive definite.
+    eps, step_costs, activations, kl_bound, projection
+        As in :func:`pi2_time_update` (``projection`` defaults to the authors' False).
+    cov_damping : float
+        ``c`` >= 0: the new covariance is ``m^(1/c)`` times ``cov`` (the authors use 2);
+        0 takes the weighted maximum-likelihood covariance itself (singular if K <= n).
+
+    Returns
+    -------
+    (theta, cov) : tuple of ndarray, shapes (n,) and (n, n)
+        A covariance without any active step is returned unchanged.
+
+    Raises
+    ------
+    ValueError
+        If a shape is wrong, ``cov`` is not symmetric positive definite, or
+        ``cov_damping`` is negative or not finite.
+    """
+    out, new_cov = _time_update(theta, cov, eps, step_costs, activations, kl_bound=kl_bound,
+                                projection=projection, cov_damping=cov_damping)
+    assert new_cov is not None  # a covariance in, a covariance out
+    return out, new_cov
+
+
+def _time_update(theta: np.ndarray, cov: np.ndarray | None, eps: np.ndarray,
+                 step_costs: np.ndarray, activations: np.ndarray, *, kl_bound: float,
+                 projection: bool, cov_damping: float
+                 ) -> tuple[np.ndarray, np.ndarray | None]:
+    """The shared per-step loop of :func:`pi2_time_update` and :func:`pi2_time_update_cov`
+    (``cov=None``: the mean only)."""
     theta = np.asarray(theta, dtype=np.float64)
     eps = np.asarray(eps, dtype=np.float64)
     c = np.asarray(step_costs, dtype=np.float64)
     g = np.asarray(activations, dtype=np.float64)
+    if eps.ndim != 2:
+        raise ValueError(f"eps.shape={eps.shape} is out of range; allowed: (K, n)")
     K, n = eps.shape
     if theta.shape != (n,) or c.ndim != 2 or c.shape[0] != K or g.shape != (c.shape[1], n):
         raise ValueError(f"shapes theta {theta.shape}, eps {eps.shape}, step_costs {c.shape}, "
                          f"activations {g.shape} are out of range; allowed: (n,), (K, n), "
                          "(K, T), (T, n)")
+    if not isinstance(projection, bool):
+        raise ValueError(f"projection={projection!r} is out of range; allowed: True, False")
+    if cov is not None:
+        cov = np.asarray(cov, dtype=np.float64)
+        if cov.shape != (n, n) or not np.allclose(cov, cov.T) or \
+                not np.all(np.linalg.eigvalsh(cov) > 0):
+            raise ValueError(f"cov (shape {cov.shape}) is out of range; allowed: a symmetric "
+                             f"positive definite ({n}, {n}) matrix")
+        if not (math.isfinite(cov_damping) and cov_damping >= 0):
+            raise ValueError(f"cov_damping={cov_damping!r} is out of range; allowed: finite "
+                             ">= 0")
     T = c.shape[1]
     togo = np.cumsum(c[:, ::-1], axis=1)[:, ::-1]  # S_k(t)
     num = np.zeros(n)
     den = np.zeros(n)
+    cov_num = np.zeros((n, n))
+    cov_den = 0.0
+    active = np.any(g != 0.0, axis=0)  # parameters that act at some step
     for t in range(T):
         gt = g[t]
         gg = float(gt @ gt)
         if gg == 0.0:
             continue
         p = reps_weights(togo[:, t], kl_bound)
-        # M_t eps_k = g_t (g_t . eps_k) / (g_t . g_t), averaged with P_k(t)
-        d_t = gt * float(p @ (eps @ gt)) / gg
-        w = (T - t) * gt
+        if projection:
+            # M_t eps_k = g_t (g_t . eps_k) / (g_t . g_t), averaged with P_k(t)
+            d_t = gt * float(p @ (eps @ gt)) / gg
+            w = (T - t) * gt
+        else:
+            d_t = p @ eps
+            w = np.full(n, float(T - t))
         num += w * d_t
         den += w
+        if cov is not None:
+            r = eps - d_t
+            cov_num += (T - t) * (r.T * p) @ r
+            cov_den += T - t
     out = theta.copy()
-    on = den > 0
+    on = (den > 0) & active
     out[on] += num[on] / den[on]
-    return out
+    if cov is None or cov_den == 0.0:
+        return out, cov
+    cov_ml = cov_num / cov_den
+    if cov_damping > 0:
+        mult = float(np.trace(np.linalg.solve(cov, cov_ml))) / n
+        return out, mult ** (1.0 / cov_damping) * cov
+    return out, 0.5 * (cov_ml + cov_ml.T)

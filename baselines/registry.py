@@ -191,7 +191,8 @@ def _sac_hp(env_id: str, n_timesteps: int, *, learning_rate: float = 3.0e-4,
 
 
 # Budgets: `smoke` runs every method for one tiny iteration (one episode or one PPO/SAC
-# update, two CMA-ES/PI-BB generations, one PI2 + retraining iteration); `standard` is
+# update, two CMA-ES/PI-BB generations, one PI2 + retraining iteration of 6 episodes);
+# `standard` (pi2_retrain: 100 episodes, one iteration of 81) is
 # sized for a shared 2-core machine (baselines.config, above that preset, says why);
 # `full` has the issue's budgets. The smoke hyperparameters shrink what one iteration is;
 # SAC: a few gradient steps at the end of its one episode (not one per step).
@@ -265,21 +266,17 @@ _BUILTIN = (
     Method("pi2_retrain", "finetune", "PI2 + PMNN retraining loop (arXiv 2007.00450)",
            "baselines.retrain_loop:train_pi2_retrain",
            {"env_id": _MAIN,
-            "n_timesteps": 300,  # env episodes in all
-            "method": {"iterations": 4,
-                       "samples": 38,  # PI2 rollouts per update (the authors' count)
-                       "updates": 1,  # PI2 updates per iteration
-                       # exploration std of the roll forcing weights [action units]
-                       "sigma": 0.1,
-                       "kl_bound": 1.0,  # relative-entropy bound of the temperature [nats]
-                       "improved_rollouts": 2,  # improved-DMP rollouts the retraining uses
-                       "rollout_repeat": 10,  # times each improved rollout's rows repeat
-                       "retrain_steps": 500,  # RMSProp steps of the retraining
-                       "retrain_lr": 1.0e-3}},
-           budgets={"smoke": 4, "standard": 41, "full": 300},
-           preset_hyperparams={"smoke": {"method": {"iterations": 1, "samples": 2,
-                                                    "improved_rollouts": 1,
-                                                    "retrain_steps": 20}}},
+            "n_timesteps": 810,  # env episodes in all: 2 stages x 5 iterations x 81
+            # baselines.retrain_loop.LoopConfig: "preset" names the base, any other key
+            # replaces one of its fields. "authors" has the authors' counts (8
+            # closed-loop, 3 open-loop, 38 PI2, 8 improved and 8 retrained rollouts per
+            # iteration, primitive 2 then 3, 5 iterations each, retrained from the
+            # initial PMNN); "authors_more_improved" retrains on 24 improved rollouts
+            # instead of 8 (81 per iteration), which kept the most of PI2's gain
+            # (issue 22, item 1; the measurement is in retrain_loop's presets)
+            "method": {"preset": "authors_more_improved"}},
+           budgets={"smoke": 6, "standard": 100, "full": 810},
+           preset_hyperparams={"smoke": {"method": {"preset": "smoke"}}},
            needs_pmnn=True, needs_dataset=True),
 )
 for _method in _BUILTIN:

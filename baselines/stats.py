@@ -2,12 +2,18 @@
 
 The score of an episode is ``1 - misalignment / nominal misalignment`` (mean roll
 misalignment over primitive 3), the nominal run being the same env, tilt and seed.
-A run's score on a tilt is the mean over its evaluation episodes; the rliable matrices
-are runs (training seeds) x tasks (tilts). Every statistic is rliable's:
+The rliable matrices are **seeds x episodes** by tasks: one row per (training seed,
+evaluation env seed) pair, one column per tilt, one episode in each cell
+(:func:`episode_matrix`). Every method, and the PMNN before fine-tuning (the fine-tuners'
+curve start), is evaluated on the same env seeds at a training seed
+(:func:`baselines.common.eval_seeds_for`), so the rows pair up across methods. Besides
+the score, the misalignment itself [deg] gets an IQM with its CI at every tilt
+(``per_tilt``), and so does every learning-curve point (``learning_curves``; the
+figure of :func:`plot_curves`). Every statistic is rliable's:
 ``rliable.metrics.aggregate_iqm`` and ``probability_of_improvement``,
 ``rliable.library.score_distributions`` (the performance profile), and their
 stratified-bootstrap 95 % percentile CIs from ``rliable.library.get_interval_estimates``
-(runs resampled with replacement within each task), so there is no bootstrap of our own.
+(rows resampled with replacement within each task), so there is no bootstrap of our own.
 
 Seeding: rliable 1.2's ``StratifiedBootstrap.update_indices`` draws its resampling
 indices from NumPy's *global* RNG (``np.random.choice``), whatever ``random_state`` is
@@ -30,7 +36,8 @@ import numpy as np
 
 from .registry import METHODS
 
-__all__ = ["aggregate", "format_table", "plot_curves", "plot_profiles"]
+__all__ = ["aggregate", "curve_bands", "episode_matrix", "format_table", "iqm_interval",
+           "plot_curves", "plot_profiles"]
 
 FULL_ENV = "asm_envs/TiltBoardScraping-v0"
 TAUS = np.linspace(-1.0, 1.0, 41)
@@ -54,24 +61,50 @@ def score(ref: dict, env_id: str, tilt: float, seed: int, mis: float) -> float:
     return 1.0 - float(mis) / nom
 
 
-def _matrix(runs: list[dict], ref: dict, tilts: list[float]) -> np.ndarray | None:
-    """(seeds, tilts) scores of a method's runs on ``tilts`` (None if no cell)."""
-    cells: dict[tuple[int, float], list[float]] = defaultdict(list)
+def episode_matrix(runs: list[dict], ref: dict, tilts: list[float], *,
+                   value: str = "score") -> np.ndarray | None:
+    """(seeds x episodes, tilts) matrix of a method's evaluation episodes on ``tilts``.
+
+    One row per (training seed, env seed) pair, sorted, one column per tilt of
+    ``tilts`` that has an episode; a cell without an episode is NaN (every run of a
+    benchmark is evaluated on the same env seeds at each of its tilts, so there is none).
+
+    Parameters
+    ----------
+    runs : list of dict
+        Unit results of one method (``seed``, ``env_id``, ``records``).
+    ref : dict
+        Nominal misalignment by (env, tilt, env seed) (for ``value="score"``).
+    tilts : list of float
+        [deg]
+    value : {"score", "misalignment"}
+        The score ``1 - mis / nominal``, or the misalignment [deg].
+
+    Returns
+    -------
+    ndarray or None
+        None if no episode is at ``tilts``.
+    """
+    if value not in ("score", "misalignment"):
+        raise ValueError(f"value={value!r} is not supported; allowed: ('score', "
+                         "'misalignment')")
+    cells: dict[tuple[int, int, float], float] = {}
     for d in runs:
         for r in d["records"]:
             t = float(r["tilt_deg"])
-            if t in tilts:
-                cells[(int(d["seed"]), t)].append(
-                    score(ref, d["env_id"], t, r["seed"], r["misalignment_p3_mean_deg"]))
+            if t not in tilts:
+                continue
+            mis = float(r["misalignment_p3_mean_deg"])
+            cells[(int(d["seed"]), int(r["seed"]), t)] = (
+                score(ref, d["env_id"], t, r["seed"], mis) if value == "score" else mis)
     if not cells:
         return None
-    seeds = sorted({s for s, _ in cells})
-    ts = [t for t in tilts if any((s, t) in cells for s in seeds)]
-    m = np.full((len(seeds), len(ts)), np.nan)
-    for i, s in enumerate(seeds):
+    rows = sorted({(s, e) for s, e, _ in cells})
+    ts = [t for t in tilts if any(k[2] == t for k in cells)]
+    m = np.full((len(rows), len(ts)), np.nan)
+    for i, (s, e) in enumerate(rows):
         for j, t in enumerate(ts):
-            if (s, t) in cells:
-                m[i, j] = float(np.mean(cells[(s, t)]))
+            m[i, j] = cells.get((s, e, t), np.nan)
     return m
 
 
@@ -152,11 +185,96 @@ def profile(mat: np.ndarray, reps: int, seed: int = 0) -> dict[str, list[float]]
 
 
 def _iqm_ci(mat: np.ndarray, reps: int) -> dict[str, float]:
-    from rliable import metrics
-
-    p, lo, hi = interval((mat,), metrics.aggregate_iqm, reps)
+    p, lo, hi = iqm_interval(mat, reps)
     return {"iqm": p, "ci_low": lo, "ci_high": hi, "runs": int(mat.shape[0]),
             "tasks": int(mat.shape[1])}
+
+
+def iqm_interval(mat: np.ndarray, reps: int, seed: int = 0) -> tuple[float, float, float]:
+    """rliable's IQM of ``mat`` and its stratified-bootstrap 95 % CI.
+
+    Parameters
+    ----------
+    mat : ndarray, shape (rows, tasks) or (rows,)
+        Rows: seeds x episodes; a 1-D array is one task.
+    reps : int
+        Bootstrap replications.
+    seed : int
+
+    Returns
+    -------
+    (iqm, low, high) : tuple of float
+        A single row gives its IQM as all three (no interval from one sample).
+    """
+    from rliable import metrics
+
+    m = np.asarray(mat, dtype=np.float64)
+    m = m.reshape(-1, 1) if m.ndim == 1 else m
+    if m.shape[0] < 2:
+        v = float(metrics.aggregate_iqm(m))
+        return v, v, v
+    return interval((m,), metrics.aggregate_iqm, reps, seed=seed)
+
+
+def _per_tilt(runs: list[dict], reps: int) -> dict[str, dict[str, Any]]:
+    """Per tilt, the misalignment [deg] over seeds x episodes: IQM [95 % CI], mean, n."""
+    tilts = sorted({float(r["tilt_deg"]) for d in runs for r in d["records"]})
+    out = {}
+    for t in tilts:
+        v = episode_matrix(runs, {}, [t], value="misalignment")
+        if v is None:
+            continue
+        v = v[np.isfinite(v)]
+        p, lo, hi = iqm_interval(v, reps)
+        out[f"{t:g}"] = {"iqm_deg": p, "ci_low_deg": lo, "ci_high_deg": hi,
+                         "mean_deg": float(np.mean(v)), "n": int(v.size)}
+    return out
+
+
+def curve_bands(runs: list[dict], *, reps: int = 500) -> list[dict[str, Any]]:
+    """Learning curves with 95 % bands, per tilt, from the runs' logged evaluations.
+
+    At each curve point (the i-th of every run, up to the shortest run), the episodes of
+    every run at the tilt (seeds x episodes) are pooled: their IQM misalignment with
+    rliable's bootstrap 95 % CI, their mean, and the mean training episodes and steps
+    of the runs at that point.
+
+    Parameters
+    ----------
+    runs : list of dict
+        Unit results of one method (``curve``: ``[{episodes, steps, records}]``).
+    reps : int
+        Bootstrap replications per point.
+
+    Returns
+    -------
+    list of dict
+        ``{"tilt_deg", "runs", "points": [{"episodes", "steps", "n", "iqm_deg",
+        "ci_low_deg", "ci_high_deg", "mean_deg"}]}``, one per tilt.
+    """
+    curves = [d.get("curve") or [] for d in runs]
+    curves = [c for c in curves if c]
+    if not curves:
+        return []
+    n = min(len(c) for c in curves)
+    tilts = sorted({float(r["tilt_deg"]) for c in curves for pt in c for r in pt["records"]})
+    out = []
+    for t in tilts:
+        pts = []
+        for i in range(n):
+            v = np.array([r["misalignment_p3_mean_deg"] for c in curves
+                          for r in c[i]["records"] if float(r["tilt_deg"]) == t], float)
+            v = v[np.isfinite(v)]
+            if v.size == 0:
+                continue
+            p, lo, hi = iqm_interval(v, reps)
+            pts.append({"episodes": float(np.mean([c[i]["episodes"] for c in curves])),
+                        "steps": float(np.mean([c[i]["steps"] for c in curves])),
+                        "n": int(v.size), "iqm_deg": p, "ci_low_deg": lo, "ci_high_deg": hi,
+                        "mean_deg": float(np.mean(v))})
+        if pts:
+            out.append({"tilt_deg": t, "runs": len(curves), "points": pts})
+    return out
 
 
 def _curve_scores(d: dict, ref: dict) -> list[dict[str, Any]]:
@@ -182,7 +300,7 @@ def _pmnn_score(pmnn_runs: list[dict], ref: dict, tilts: list[float], seeds: lis
 
 
 def aggregate(docs: list[dict], *, trained: list[float], unseen: list[float],
-              reps: int = 2000) -> dict[str, Any]:
+              reps: int = 2000, curve_reps: int = 500) -> dict[str, Any]:
     """The benchmark's statistics from its unit results.
 
     Parameters
@@ -193,13 +311,17 @@ def aggregate(docs: list[dict], *, trained: list[float], unseen: list[float],
         Tilt groups [deg].
     reps : int
         Bootstrap replications.
+    curve_reps : int
+        Bootstrap replications of each learning-curve point (at most ``reps``).
 
     Returns
     -------
     dict
-        ``methods`` (per method: episodes, IQM on trained / unseen with CIs, success
-        rate, episodes to match the PMNN, wall time, curves, scores), ``probability_of_
-        improvement`` over the PMNN, ``performance_profile``, ``targets``, ``speed``.
+        ``methods`` (per method: episodes, IQM score on trained / unseen tilts over seeds
+        x episodes with CIs, ``per_tilt`` IQM misalignment with CIs, success rate,
+        episodes to match the PMNN, wall time, curves, ``learning_curves`` with CI bands,
+        scores), ``probability_of_improvement`` over the PMNN, ``performance_profile``,
+        ``targets``, ``speed``.
     """
     from rliable import metrics
 
@@ -225,10 +347,11 @@ def aggregate(docs: list[dict], *, trained: list[float], unseen: list[float],
             [r["misalignment_p3_mean_deg"] for r in recs]))
         entry["wall_time_s"] = float(sum(d["wall_time_s"] for d in rs))
         for group, tilts in (("trained", trained), ("unseen", unseen)):
-            mat = _matrix(rs, ref, tilts)
+            mat = episode_matrix(rs, ref, tilts)
             entry[group] = None if mat is None else {**_iqm_ci(mat, reps),
                                                      "scores": mat.tolist()}
-        mat_all = _matrix(rs, ref, all_tilts)
+        entry["per_tilt"] = _per_tilt(rs, reps)
+        mat_all = episode_matrix(rs, ref, all_tilts)
         if mat_all is not None:
             out["performance_profile"][name] = profile(mat_all, reps)
         # learning curves and episodes to match the PMNN on the same tilts and seeds
@@ -243,6 +366,7 @@ def aggregate(docs: list[dict], *, trained: list[float], unseen: list[float],
             curves.append({"seed": d["seed"], "tilt_deg": d["tilt_deg"], "points": cs,
                            "pmnn_score": target})
         entry["curves"] = curves
+        entry["learning_curves"] = curve_bands(rs, reps=min(int(reps), curve_reps))
         if reached:
             ok = [h for h in reached if h is not None]
             entry["episodes_to_match_pmnn"] = {
@@ -254,7 +378,7 @@ def aggregate(docs: list[dict], *, trained: list[float], unseen: list[float],
         if name == "pmnn" or not pmnn_runs:
             continue
         tilts = sorted({float(r["tilt_deg"]) for d in runs[name] for r in d["records"]})
-        x, y = _matrix(runs[name], ref, tilts), _matrix(pmnn_runs, ref, tilts)
+        x, y = episode_matrix(runs[name], ref, tilts), episode_matrix(pmnn_runs, ref, tilts)
         if x is None or y is None or x.shape[1] != y.shape[1]:
             continue
         p, lo, hi = interval((x, y), metrics.probability_of_improvement, reps)
@@ -262,7 +386,7 @@ def aggregate(docs: list[dict], *, trained: list[float], unseen: list[float],
                                                    "tilts": tilts}
     out["targets"] = _targets(out["methods"])
     out["bootstrap"] = ("rliable.library.get_interval_estimates (stratified, percentile; "
-                        "global RNG seeded 0, see baselines.stats)")
+                        "rows: seeds x episodes; global RNG seeded 0, see baselines.stats)")
     speed = [d for d in docs if d.get("kind") == "speed"]
     out["speed"] = speed[0]["speed"] if speed else None
     return out
@@ -341,6 +465,12 @@ def format_table(stats: dict[str, Any], *, budgets: dict[str, Any] | None = None
         lines.append(f"| {name} | {env} | {e['episodes_per_run']:g} | {_ci(e['trained'])} "
                      f"| {_ci(e['unseen'])} | {e['success_rate']:.0%} | {match} "
                      f"| {e['wall_time_s']:.0f} |")
+    lines += ["", "| method | tilt [deg] | IQM misalignment [deg] [95% CI] | mean [deg] "
+              "| seeds x episodes |", "|---|---|---|---|---|"]
+    for name, e in stats["methods"].items():
+        for t, v in e.get("per_tilt", {}).items():
+            lines.append(f"| {name} | {t} | {v['iqm_deg']:.2f} [{v['ci_low_deg']:.2f}, "
+                         f"{v['ci_high_deg']:.2f}] | {v['mean_deg']:.2f} | {v['n']} |")
     lines += ["", "| method | P(method > PMNN) [95% CI] | tilts |", "|---|---|---|"]
     for name, p in stats["probability_of_improvement"].items():
         lines.append(f"| {name} | {p['p']:.2f} [{p['ci_low']:.2f}, {p['ci_high']:.2f}] "
@@ -367,16 +497,25 @@ def format_table(stats: dict[str, Any], *, budgets: dict[str, Any] | None = None
     return "\n".join(lines)
 
 
-def _band(values: np.ndarray, reps: int) -> tuple[float, float, float]:
-    """Mean over runs and its bootstrap 95 % CI (rliable, seeded)."""
-    v = np.asarray(values, dtype=np.float64).reshape(-1, 1)
-    if v.shape[0] < 2:
-        return float(v.mean()), float(v.mean()), float(v.mean())
-    return interval((v,), np.mean, reps)
+def plot_curves(stats: dict[str, Any], path: Path) -> Path:
+    """Learning curves: misalignment [deg] vs env episodes, one panel per tilt.
 
+    Each line is a method's IQM misalignment over seeds x episodes at its logged
+    evaluations (``stats["methods"][m]["learning_curves"]``), with the 95 % CI band;
+    the PMNN before fine-tuning is the dashed line and grey band (its ``per_tilt``
+    IQM and CI at that tilt), where it was evaluated.
 
-def plot_curves(stats: dict[str, Any], path: Path, *, reps: int = 500) -> Path:
-    """Learning curves: score vs env episodes (left) and env steps (right), 95 % bands."""
+    Parameters
+    ----------
+    stats : dict
+        :func:`aggregate`'s output (or any dict with ``methods`` shaped like it).
+    path : Path
+        The PNG to write (atomically).
+
+    Returns
+    -------
+    Path
+    """
     import matplotlib
 
     matplotlib.use("Agg")
@@ -384,30 +523,41 @@ def plot_curves(stats: dict[str, Any], path: Path, *, reps: int = 500) -> Path:
 
     from asm_envs.atomic import atomic_path
 
-    groups = defaultdict(list)
+    by_tilt: dict[float, list[tuple[str, dict]]] = defaultdict(list)
     for name, e in stats["methods"].items():
-        for c in e["curves"]:
-            key = (name, None if e["kind"] == "scratch" else c["tilt_deg"])
-            groups[key].append(c["points"])
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2), constrained_layout=True)
-    for (name, tilt), curves in sorted(groups.items(), key=lambda kv: str(kv[0])):
-        n = min(len(c) for c in curves)
-        if n == 0:
+        for c in e.get("learning_curves", []):
+            by_tilt[float(c["tilt_deg"])].append((name, c))
+    tilts: list[float | None] = [*sorted(by_tilt)] or [None]
+    cols = min(len(tilts), 3)
+    rows = math.ceil(len(tilts) / cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(5.2 * cols, 3.9 * rows), squeeze=False,
+                             constrained_layout=True)
+    for ax, tilt in zip(axes.flat, tilts, strict=False):
+        if tilt is None:
+            ax.text(0.5, 0.5, "no learning curves", ha="center", va="center",
+                    transform=ax.transAxes)
             continue
-        label = name if tilt is None else f"{name} @ {tilt:g} deg"
-        for ax, x_key in zip(axes, ("episodes", "steps"), strict=True):
-            xs = np.array([np.mean([c[i][x_key] for c in curves]) for i in range(n)])
-            band = [_band(np.array([c[i]["score"] for c in curves]), reps) for i in range(n)]
-            mean = np.array([b[0] for b in band])
-            line = ax.plot(xs, mean, marker="o", ms=3, label=label)[0]
-            ax.fill_between(xs, [b[1] for b in band], [b[2] for b in band],
-                            color=line.get_color(), alpha=0.2)
-    for ax, xl in zip(axes, ("env episodes", "env steps"), strict=True):
-        ax.set_xlabel(xl)
-        ax.set_ylabel("score 1 - mis. / nominal mis.")
-        ax.axhline(0.0, color="k", lw=0.5)
+        ref = stats["methods"].get("pmnn", {}).get("per_tilt", {}).get(f"{tilt:g}")
+        if ref:
+            ax.axhline(ref["iqm_deg"], color="k", ls="--", lw=1,
+                       label=f"PMNN before fine-tuning (n={ref['n']})")
+            ax.axhspan(ref["ci_low_deg"], ref["ci_high_deg"], color="k", alpha=0.08)
+        for name, c in by_tilt[tilt]:
+            pts = c["points"]
+            x = [p["episodes"] for p in pts]
+            line = ax.plot(x, [p["iqm_deg"] for p in pts], marker="o", ms=3,
+                           label=f"{name} ({c['runs']} seed{'' if c['runs'] == 1 else 's'})")[0]
+            ax.fill_between(x, [p["ci_low_deg"] for p in pts],
+                            [p["ci_high_deg"] for p in pts], color=line.get_color(),
+                            alpha=0.2)
+        ax.set_title(f"tilt {tilt:g} deg")
+        ax.set_xlabel("env episodes (training)")
+        ax.set_ylabel("misalignment, IQM over seeds x episodes [deg]")
+        ax.set_ylim(bottom=0.0)
         ax.grid(alpha=0.3)
-    axes[0].legend(fontsize=7)
+        ax.legend(fontsize=7)
+    for ax in list(axes.flat)[len(tilts):]:
+        ax.set_visible(False)
     with atomic_path(path, suffix=".png") as tmp:
         fig.savefig(tmp, dpi=110)
     plt.close(fig)

@@ -2,13 +2,16 @@
 """RL benchmark: from-scratch RL, episodic policy search and PMNN fine-tuning, with rliable.
 
 Runs every method of baselines.registry under a preset (smoke: every method for one tiny
-iteration, for CI, under 2 minutes; standard: 3 seeds, at most 45 min on 2 cores; full: 10
-seeds), evaluates every run with asm_envs.evaluation at the trained tilts (2.5-10 deg) and
-the unseen ones (1.25, 6.25, 8.75, 12, -5 deg), fine-tunes the demo PMNN at the novel
-tilts, and writes OUT/results.json, OUT/table.md, OUT/curves.png (score vs env episodes
-and steps, 95 % bands) and OUT/profiles.png (performance profiles). The score is
-1 - misalignment / nominal misalignment at the same env, tilt and seed; IQMs carry
-stratified-bootstrap 95 % CIs over seeds x tilts.
+iteration, for CI, under 2 minutes; standard: 3 seeds; full: 10 seeds), evaluates every
+run with asm_envs.evaluation at the trained tilts (2.5-10 deg) and the unseen ones (1.25,
+6.25, 8.75, 12, -5 deg) on the preset's eval_seeds env seeds per (method, seed, tilt)
+(standard: 10; the same env seeds for every method and for the PMNN before fine-tuning),
+fine-tunes the demo PMNN at the novel tilts, and writes OUT/results.json, OUT/table.md,
+OUT/curves.png (the learning curves: misalignment vs training episodes, one panel per
+tilt, IQM over seeds x episodes with 95 % bands, the PMNN before fine-tuning as a dashed
+line) and OUT/profiles.png (performance profiles). The score is 1 - misalignment /
+nominal misalignment at the same env, tilt and env seed; IQMs (of the score and of the
+misalignment) carry rliable's stratified-bootstrap 95 % CIs over seeds x episodes.
 
 Each run writes OUT/units/.../result.json atomically when it finishes: rerunning the
 same command resumes, skipping finished runs (an unfinished one restarts from scratch).
@@ -65,10 +68,16 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                                           "of each run)")
     p.add_argument("--reps", type=int, default=None,
                    help="bootstrap replications (default: 200 smoke, 2000 otherwise)")
+    p.add_argument("--curve-reps", type=int, default=500,
+                   help="bootstrap replications of each learning-curve point (at most "
+                        "--reps; default: 500)")
     p.add_argument("--no-speed", action="store_true",
                    help="skip the steps-per-second probe against Pendulum-v1")
     p.add_argument("--no-progress", action="store_true", help="hide progress bars")
     args = p.parse_args(argv)
+    for flag, n in (("--reps", args.reps), ("--curve-reps", args.curve_reps)):
+        if n is not None and n < 1:
+            p.error(f"{flag} {n}: must be >= 1")
     if args.preset not in PRESETS:
         p.error(f"--preset {args.preset!r} is not a preset; allowed: {', '.join(PRESETS)}")
     bad = [m for m in args.methods or [] if m not in METHODS]
@@ -142,7 +151,7 @@ def _run(args: argparse.Namespace) -> int:
                          ray_address=args.ray_address)
     reps = args.reps or (200 if preset.name == "smoke" else 2000)
     stats = aggregate(docs, trained=list(preset.trained_tilts),
-                      unseen=list(preset.unseen_tilts), reps=reps)
+                      unseen=list(preset.unseen_tilts), reps=reps, curve_reps=args.curve_reps)
     budgets = budgets_for(preset, methods)
     table = format_table(stats, budgets=budgets)
     figures = [str(plot_curves(stats, args.out / "curves.png")),
@@ -151,7 +160,9 @@ def _run(args: argparse.Namespace) -> int:
            "trained_tilts_deg": list(preset.trained_tilts),
            "unseen_tilts_deg": list(preset.unseen_tilts),
            "finetune_tilts_deg": list(preset.finetune_tilts),
-           "episodic_tilts_deg": list(preset.episodic_tilts), "budgets": budgets,
+           "episodic_tilts_deg": list(preset.episodic_tilts),
+           "eval_seeds": preset.eval_seeds, "curve_seeds": preset.curve_seeds,
+           "budgets": budgets,
            "pmnn_bundle": None if pmnn is None else str(pmnn),
            "dataset": None if dataset is None else str(dataset),
            "bootstrap_reps": reps, "statistics": stats, "table": table, "figures": figures,

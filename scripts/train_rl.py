@@ -5,7 +5,11 @@ Trains --method with --seed into --out (SB3 methods: SB3's own save/load, checkp
 OUT/checkpoint/; episodic methods and the retraining loop: OUT/checkpoint.npz after every
 generation / iteration), logs to TensorBoard (OUT/tb), shows a progress bar, records the
 finished run in OUT/run.json, then evaluates the result with asm_envs.evaluation and
-writes OUT/result.json. Rerunning the same command continues from the last checkpoint.
+writes OUT/result.json (the evaluation on --eval-seeds env seeds per tilt, the curve and
+its IQM bands, the method's extras: for pi2_retrain the per-iteration distillation log)
+and, if the run has a learning curve, OUT/curve.png (misalignment vs training episodes,
+IQM over the curve seeds with 95 % bands). Rerunning the same command continues from the
+last checkpoint.
 --eval-only re-evaluates a finished run. OUT is locked for the whole run: a second
 train_rl.py on the same OUT fails at once (exit status 2).
 
@@ -51,7 +55,10 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--eval-tilts", type=float, nargs="+", default=None, metavar="DEG",
                    help="evaluation tilts (default: 2.5 5 7.5 10 1.25 6.25 8.75 12 -5, or "
                         "--tilt)")
-    p.add_argument("--eval-seeds", type=int, default=3, help="episodes per tilt (default: 3)")
+    p.add_argument("--eval-seeds", type=int, default=10,
+                   help="env seeds (episodes) per tilt of the final evaluation and of every "
+                        "learning-curve point, the same for every method (1000 * seed + k, "
+                        "k < N; default: 10)")
     p.add_argument("--curve-points", type=int, default=0,
                    help="learning-curve evaluations over the budget (default: 0)")
     p.add_argument("--workers", type=int, default=2, help="evaluation workers (default: 2)")
@@ -72,6 +79,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
             p.error(f"{flag} {path}: no such file or directory")
     if m.needs_dataset and args.dataset is None:
         p.error("--method pi2_retrain needs --dataset PATH (the demos)")
+    if args.eval_seeds < 1:
+        p.error(f"--eval-seeds {args.eval_seeds}: must be >= 1")
     if args.eval_only and not (args.out / "run.json").is_file():
         p.error(f"--eval-only: {args.out} holds no finished run (no run.json)")
     return args
@@ -98,6 +107,7 @@ def _run(args: argparse.Namespace) -> int:
     from baselines.config import TRAINED, UNSEEN
     from baselines.registry import get_method
     from baselines.runner import evaluate_output, load_run, make_context, save_run
+    from baselines.stats import curve_bands, plot_curves
 
     set_torch_threads(1)
     tilts = args.eval_tilts or ([args.tilt] if args.tilt is not None else [*TRAINED, *UNSEEN])
@@ -110,7 +120,10 @@ def _run(args: argparse.Namespace) -> int:
     else:
         ctx = make_context(args.method, args.seed, args.out, hyperparams=args.hyperparams,
                            episodes=args.episodes, tilt_deg=args.tilt,
-                           curve_tilts=tuple(tilts), curve_seeds=eval_seeds_for(args.seed, 1),
+                           curve_tilts=tuple(tilts),
+                           # the curve's points (the start included) on the final
+                           # evaluation's env seeds, so they compare episode for episode
+                           curve_seeds=eval_seeds_for(args.seed, args.eval_seeds),
                            curve_points=args.curve_points, pmnn_bundle=args.pmnn,
                            dataset=args.dataset, progress=not args.no_progress,
                            resume=not args.fresh)
@@ -118,12 +131,23 @@ def _run(args: argparse.Namespace) -> int:
         save_run(args.out / "run.json", out, method=args.method, seed=args.seed)
     records = evaluate_output(out, args.method, tilts, eval_seeds_for(args.seed, args.eval_seeds),
                               workers=args.workers, progress=not args.no_progress)
-    atomic_write_json(args.out / "result.json", {"method": args.method, "seed": args.seed,
-                                                  "env_id": out.env_id, "records": records})
+    run = {"method": args.method, "seed": args.seed, "env_id": out.env_id,
+           "episodes": out.episodes, "records": records, "curve": out.curve}
+    bands = curve_bands([run])
+    atomic_write_json(args.out / "result.json",
+                      {**run, "learning_curves": bands, "extra": out.extra})
+    if bands:
+        plot_curves({"methods": {args.method: {"learning_curves": bands}}},
+                    args.out / "curve.png")
+    history = out.extra.get("history")
+    if args.method == "pi2_retrain" and history:
+        from baselines.retrain_loop import distillation_table
+
+        print(distillation_table(history))
     mis = [r["misalignment_p3_mean_deg"] for r in records]
     print(f"{args.method} seed {args.seed}: {out.episodes} env episodes, mean misalignment "
           f"{sum(mis) / len(mis):.2f} deg over {len(mis)} episodes; wrote "
-          f"{args.out / 'result.json'}")
+          f"{args.out / 'result.json'}" + (f" and {args.out / 'curve.png'}" if bands else ""))
     return 0
 
 

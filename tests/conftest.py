@@ -314,3 +314,33 @@ def make_demo_record(rng: np.random.Generator, roll_deg: float, setting_index: i
     }
     return DemoRecord(demo_id_for(setting_index, trial), roll_deg, trial, setting_index,
                       int(rng.integers(1e9)), raw, prims)
+
+
+@pytest.fixture(scope="module")
+def demos_and_pmnn(tmp_path_factory):
+    """A synthetic demo dataset and a PMNN bundle trained on random pairs (the RL tests'
+    stand-in for the pipeline's dataset and PMNN: seconds instead of minutes)."""
+    import gymnasium as gym
+
+    import asm_envs  # noqa: F401
+    from asm_envs.datasets.hdf5 import write_dataset
+    from feedback_models.data import SupervisedSet
+    from feedback_models.pmnn import PMNN
+    from feedback_models.policy import CouplingPolicy
+    from feedback_models.training import TrainingConfig
+
+    root = tmp_path_factory.mktemp("demos")
+    rng = np.random.default_rng(0)
+    demos = [make_demo_record(rng, t, i, k) for i, t in enumerate((2.5, 5.0)) for k in range(3)]
+    write_dataset(root / "dataset.h5", demos, {"settings_deg": [2.5, 5.0], "seed": 0})
+    models = {}
+    for prim in (2, 3):
+        ds, p, u = rng.normal(0, 30, (200, 38)), rng.uniform(0, 1, 200), -rng.uniform(0, 2, 200)
+        s = SupervisedSet(ds, p, u, (ds[:, :3].sum(1) * 0.02 * u)[:, None])
+        m = PMNN(hidden=(8,), training=TrainingConfig(max_steps=30, eval_every=10), seed=prim)
+        m.fit(s, s)
+        models[prim] = m
+    env = gym.make("asm_envs/TiltBoardScraping-v0")
+    bundle = CouplingPolicy(models, env).save(root / "bundle")
+    env.close()
+    return root / "dataset.h5", bundle

@@ -88,3 +88,45 @@ def test_the_smoke_preset_runs_every_method_end_to_end(tmp_path):
     assert all(doc["statistics"]["methods"][m]["runs"] >= 1 for m in ALL)
     for name in ("table.md", "curves.png", "profiles.png"):
         assert (out / name).stat().st_size > 0
+
+
+@pytest.mark.slow
+def test_every_method_and_the_pmnn_before_fine_tuning_share_the_env_seeds(tmp_path,
+                                                                          demos_and_pmnn):
+    """A smoke benchmark with 2 evaluation env seeds: every run is evaluated on the same
+    env seeds at each of its tilts; the fine-tuner's curve starts on exactly the PMNN
+    reference's episodes (same seeds, same numbers), and its curve points use those
+    seeds too; the statistics pool seeds x episodes."""
+    import dataclasses
+
+    from baselines.benchmark import run_benchmark
+    from baselines.common import eval_seeds_for
+    from baselines.config import get_preset
+    from baselines.stats import aggregate
+
+    dataset, bundle = demos_and_pmnn
+    preset = dataclasses.replace(get_preset("smoke"), eval_seeds=2, curve_seeds=2,
+                                 speed_steps=0)
+    docs = run_benchmark(preset, tmp_path / "b", methods=["pmnn", "cmaes", "pi2_retrain"],
+                         pmnn=bundle, dataset=dataset, workers=1, progress=False,
+                         backend="serial")
+    seeds = eval_seeds_for(0, 2)
+    runs = {d["method"]: d for d in docs if d["kind"] == "run"}
+    assert set(runs) == {"pmnn", "cmaes", "pi2_retrain"}
+    for name, d in runs.items():
+        tilts = {float(r["tilt_deg"]) for r in d["records"]}
+        assert sorted((r["tilt_deg"], r["seed"]) for r in d["records"]) == \
+            sorted((t, s) for t in tilts for s in seeds), name
+        for pt in d["curve"]:
+            assert sorted(r["seed"] for r in pt["records"]) == seeds, name
+    pmnn12 = {r["seed"]: r["misalignment_p3_mean_deg"] for r in runs["pmnn"]["records"]
+              if r["tilt_deg"] == 12.0}
+    start = runs["pi2_retrain"]["curve"][0]
+    assert start["episodes"] == 0
+    assert {r["seed"]: r["misalignment_p3_mean_deg"] for r in start["records"]} == pmnn12
+    stats = aggregate(docs, trained=list(preset.trained_tilts),
+                      unseen=list(preset.unseen_tilts), reps=200)
+    ref = stats["methods"]["pmnn"]["per_tilt"]["12"]
+    p0 = stats["methods"]["pi2_retrain"]["learning_curves"][0]["points"][0]
+    assert ref["n"] == p0["n"] == 2 and p0["iqm_deg"] == ref["iqm_deg"]
+    assert stats["methods"]["pmnn"]["unseen"]["runs"] == 2  # 1 seed x 2 episodes

@@ -22,7 +22,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import make_demo_record
 
 pytest.importorskip("stable_baselines3")
 pytest.importorskip("cma")
@@ -259,35 +258,6 @@ def test_per_tilt_search_resumes_bit_for_bit(tmp_path, monkeypatch, method, over
                                   np.load(tmp_path / "full" / "weights.npy"))
 
 
-@pytest.fixture(scope="module")
-def demos_and_pmnn(tmp_path_factory):
-    """A synthetic demo dataset and a PMNN bundle trained on random pairs."""
-    import gymnasium as gym
-
-    import asm_envs  # noqa: F401
-    from asm_envs.datasets.hdf5 import write_dataset
-    from feedback_models.data import SupervisedSet
-    from feedback_models.pmnn import PMNN
-    from feedback_models.policy import CouplingPolicy
-    from feedback_models.training import TrainingConfig
-
-    root = tmp_path_factory.mktemp("demos")
-    rng = np.random.default_rng(0)
-    demos = [make_demo_record(rng, t, i, k) for i, t in enumerate((2.5, 5.0)) for k in range(3)]
-    write_dataset(root / "dataset.h5", demos, {"settings_deg": [2.5, 5.0], "seed": 0})
-    models = {}
-    for prim in (2, 3):
-        ds, p, u = rng.normal(0, 30, (200, 38)), rng.uniform(0, 1, 200), -rng.uniform(0, 2, 200)
-        s = SupervisedSet(ds, p, u, (ds[:, :3].sum(1) * 0.02 * u)[:, None])
-        m = PMNN(hidden=(8,), training=TrainingConfig(max_steps=30, eval_every=10), seed=prim)
-        m.fit(s, s)
-        models[prim] = m
-    env = gym.make("asm_envs/TiltBoardScraping-v0")
-    bundle = CouplingPolicy(models, env).save(root / "bundle")
-    env.close()
-    return root / "dataset.h5", bundle
-
-
 def _bundle_actions(bundle: str) -> np.ndarray:
     """The bundle's actions along one closed-loop episode at 12 deg (every 5th step)."""
     import gymnasium as gym
@@ -310,22 +280,33 @@ def _bundle_actions(bundle: str) -> np.ndarray:
 
 @pytest.mark.slow
 def test_pi2_retraining_loop_resumes_bit_for_bit(tmp_path, monkeypatch, demos_and_pmnn):
+    """Stopped after its first iteration, the loop resumes from the checkpoint alone: the
+    PI2 covariance, the reused closed-loop rollouts and the accumulated improved rollouts
+    the second iteration needs are all in the file."""
     import baselines.retrain_loop as loop
     from baselines.registry import get_method
 
     dataset, bundle = demos_and_pmnn
-    kw = {"episodes": 8, "tilt_deg": 12.0, "pmnn_bundle": bundle, "dataset": dataset,
-          "override": {"method": {"iterations": 2, "samples": 2, "improved_rollouts": 1,
-                                  "retrain_steps": 20}}}
+    # smoke counts (1 + 1 + 2 + 1 + 1), 2 iterations on primitive 2; the second one reuses
+    # the first one's retrained rollout as its closed loop (0 new episodes for it)
+    knobs = {"preset": "smoke", "iterations": 2, "reuse_closed_loop": True,
+             "accumulate": True}
+    kw = {"episodes": 20, "tilt_deg": 12.0, "pmnn_bundle": bundle, "dataset": dataset,
+          "override": {"method": knobs}}
     train = get_method("pi2_retrain").train
     full = train(_context("pi2_retrain", tmp_path / "full", **kw))
     restore = _stop_after(monkeypatch, loop, saves=1)
     with pytest.raises(_Killed):
         train(_context("pi2_retrain", tmp_path / "cut", **kw))
     restore()
-    assert load_checkpoint(tmp_path / "cut" / "checkpoint.npz")["iteration"] == 1
+    state = load_checkpoint(tmp_path / "cut" / "checkpoint.npz")
+    assert state["iteration"] == 1 and len(state["carry"]) == 1
+    assert state["cov"].shape == (25, 25)
     resumed = train(_context("pi2_retrain", tmp_path / "cut", **kw))
-    assert (resumed.episodes, resumed.steps) == (full.episodes, full.steps) == (8, 8 * 985)
+    assert (resumed.episodes, resumed.steps) == (full.episodes, full.steps)
+    assert full.episodes == 6 + 5
+    assert [h["closed_loop"]["reused"] for h in full.extra["history"]] == [False, True]
+    assert [h["retrain_rollouts"] for h in full.extra["history"]] == [1, 2]
     assert resumed.curve == full.curve and len(full.curve) == 3
     assert _without_wall(resumed.extra) == _without_wall(full.extra)
     np.testing.assert_array_equal(_bundle_actions(resumed.factory.path),

@@ -103,3 +103,92 @@ def test_interval_is_reproducible_and_leaves_the_global_rng_alone():
     np.random.seed(7)  # noqa: NPY002  (another global stream: same answer)
     assert interval((x,), metrics.aggregate_iqm, 200, seed=0) == a
     assert interval((x,), metrics.aggregate_iqm, 200, seed=1) != a
+
+
+# ------------------------------------------------- seeds x episodes (issue 22, item 2)
+def _run_doc(method: str, seed: int, mis: dict, curve: list | None = None,
+             tilt: float | None = None) -> dict:
+    """A unit result with episodes ``mis[(tilt, env_seed)]`` [deg]."""
+    return {"kind": "run", "method": method, "seed": seed, "tilt_deg": tilt, "env_id": ENV,
+            "episodes": 0, "steps": 0, "wall_time_s": 1.0, "curve": curve or [],
+            "records": [_rec(t, e, m) for (t, e), m in mis.items()]}
+
+
+def test_the_matrices_have_a_row_per_seed_and_episode():
+    from baselines.stats import episode_matrix
+
+    nominal = {(ENV, t, e): 4.0 for t in (5.0, 12.0) for e in (0, 1, 1000, 1001)}
+    runs = [_run_doc("ppo", 1, {(5.0, 1000): 1.0, (12.0, 1000): 2.0, (5.0, 1001): 3.0,
+                                (12.0, 1001): 4.0}),
+            _run_doc("ppo", 0, {(5.0, 0): 0.0, (12.0, 0): 1.0, (5.0, 1): 2.0, (12.0, 1): 2.0})]
+    mis = episode_matrix(runs, nominal, [5.0, 12.0], value="misalignment")
+    # rows (seed 0, env 0), (0, 1), (1, 1000), (1, 1001); columns 5 and 12 deg
+    np.testing.assert_array_equal(mis, [[0, 1], [2, 2], [1, 2], [3, 4]])
+    np.testing.assert_allclose(episode_matrix(runs, nominal, [5.0, 12.0]), 1.0 - mis / 4.0)
+    assert episode_matrix(runs, nominal, [7.5]) is None
+    with pytest.raises(ValueError, match="value='paint' is not supported"):
+        episode_matrix(runs, nominal, [5.0], value="paint")
+
+
+def test_iqm_and_its_interval_match_hand_computed_cases():
+    from baselines.stats import iqm_interval
+
+    # the IQM of 1..8 is the mean of the middle half, (3 + 4 + 5 + 6) / 4
+    p, lo, hi = iqm_interval(np.arange(1.0, 9.0), reps=500)
+    assert p == 4.5 and lo < 4.5 < hi
+    # two episodes, 1 and 3 deg: the IQM of two values is their mean, and the bootstrap
+    # draws (1, 1), (1, 3), (3, 3) with probabilities 1/4, 1/2, 1/4, so with 2000
+    # replications the 2.5 % and 97.5 % percentiles are 1 and 3
+    assert iqm_interval(np.array([1.0, 3.0]), reps=2000) == (2.0, 1.0, 3.0)
+    assert iqm_interval(np.full(6, 2.5), reps=200) == (2.5, 2.5, 2.5)  # no spread
+    assert iqm_interval(np.array([7.0]), reps=200) == (7.0, 7.0, 7.0)  # one episode
+    # rliable's own aggregate on the same matrix (rows x tasks)
+    x = np.random.default_rng(2).uniform(size=(12, 2))
+    assert iqm_interval(x, 300) == interval((x,), metrics.aggregate_iqm, 300)
+
+
+def test_per_tilt_misalignment_and_curve_bands_pool_seeds_and_episodes():
+    """Two training seeds x 4 env seeds at 12 deg: the per-tilt IQM and every curve
+    point pool the 8 episodes; a fine-tuner's curve start on the PMNN's env seeds is
+    the PMNN's own evaluation."""
+    from baselines.stats import curve_bands
+
+    seeds = {k: [1000 * k + j for j in range(4)] for k in (0, 1)}
+    start = {k: {(12.0, e): 2.0 + 0.1 * j + 0.5 * k for j, e in enumerate(seeds[k])}
+             for k in (0, 1)}
+    docs: list[dict] = [{"kind": "nominal", "env_id": ENV, "wall_time_s": 1.0,
+                         "records": [_rec(12.0, e, 5.0) for k in (0, 1) for e in seeds[k]]}]
+    for k in (0, 1):
+        docs.append(_run_doc("pmnn", k, start[k]))
+        curve = [{"episodes": n, "steps": 985 * n,
+                  "records": [_rec(12.0, e, m * f) for (_, e), m in start[k].items()]}
+                 for n, f in ((0, 1.0), (65, 0.5))]
+        docs.append(_run_doc("pi2_retrain", k, {key: 0.5 * m for key, m in start[k].items()},
+                             curve, tilt=12.0))
+    stats = aggregate(docs, trained=TRAINED, unseen=UNSEEN, reps=300, curve_reps=300)
+    all_start = [m for k in (0, 1) for m in start[k].values()]
+    ref = stats["methods"]["pmnn"]["per_tilt"]["12"]
+    assert ref["n"] == 8 and ref["iqm_deg"] == pytest.approx(metrics.aggregate_iqm(
+        np.array(all_start)))
+    assert ref["mean_deg"] == pytest.approx(np.mean(all_start))
+    (band,) = stats["methods"]["pi2_retrain"]["learning_curves"]
+    assert band["tilt_deg"] == 12.0 and band["runs"] == 2
+    p0, p1 = band["points"]
+    assert (p0["episodes"], p1["episodes"], p0["n"]) == (0, 65, 8)
+    assert (p0["iqm_deg"], p0["ci_low_deg"], p0["ci_high_deg"]) == \
+        (ref["iqm_deg"], ref["ci_low_deg"], ref["ci_high_deg"])
+    assert p1["iqm_deg"] == pytest.approx(0.5 * p0["iqm_deg"])
+    assert p0["ci_low_deg"] < p0["iqm_deg"] < p0["ci_high_deg"]
+    assert curve_bands([docs[2]], reps=100)[0]["points"][0]["n"] == 4  # one seed
+    table = format_table(stats)
+    assert "| pmnn | 12 |" in table and "seeds x episodes" in table
+
+
+def test_the_learning_curve_figure_is_written(tmp_path):
+    from baselines.stats import plot_curves
+
+    docs, _ = _docs(np.random.default_rng(5))
+    stats = aggregate(docs, trained=TRAINED, unseen=UNSEEN, reps=50)
+    out = plot_curves(stats, tmp_path / "curves.png")
+    assert out.stat().st_size > 0
+    assert plot_curves({"methods": {}}, tmp_path / "empty.png").stat().st_size > 0
