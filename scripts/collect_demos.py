@@ -20,6 +20,16 @@ Examples
   python scripts/collect_demos.py --report              # plus the data card (PNG + JSON)
   python scripts/collect_demos.py --nominal --out runs/nominal   # 15 nominal 0 deg demos
   python scripts/collect_demos.py --backend ray --ray-address auto --workers 16
+  python scripts/collect_demos.py --randomize-sessions --out runs/dataset_sessions --report
+
+With --randomize-sessions every demo runs in its own session (asm_envs.sim.session: the
+electrodes' gains and resting values, the fingers' sensitivity, the grip force and the
+tool's place in the grasp, drawn around the default simulator from (seed, setting, trial)
+alone, so the dataset does not depend on the backend or the worker count); the dataset's
+metadata records the ranges and every demo's draw, and --report adds their effect. Each
+corrected demo's dS is taken against its own session's S_expected (the skill's plan
+unrolled --session-expected-unrolls times at 0 deg in the session, about 0.5 s each; the
+metadata records dS_reference "session"), as each real trial's is against its session's.
 """
 
 from __future__ import annotations
@@ -53,6 +63,15 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--report", action="store_true",
                    help="print per-setting statistics and the real-vs-simulated tactile "
                         "calibration table, and save the data-card plots")
+    p.add_argument("--randomize-sessions", action="store_true",
+                   help="run each demo in its own session (sensor gains and resting values, "
+                        "finger sensitivity, grip force, blade offset; the default ranges "
+                        "of asm_envs.sim.SessionRandomization)")
+    # default None: collect_dataset's (3, asm_envs.demos.skill_build.DEFAULT_SESSION_UNROLLS),
+    # without importing the simulator before the arguments are checked
+    p.add_argument("--session-expected-unrolls", type=int, default=None, metavar="N",
+                   help="with --randomize-sessions, unrolls of each demo's session's own "
+                        "S_expected (>= 1; default 3, about 0.5 s each per demo)")
     p.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     from asm_envs.parallel import add_backend_arguments, check_backend_arguments
 
@@ -61,6 +80,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     check_backend_arguments(p, args)
     if args.demos_per_setting < 1:
         p.error(f"--demos-per-setting={args.demos_per_setting} must be >= 1")
+    if args.session_expected_unrolls is not None and args.session_expected_unrolls < 1:
+        p.error(f"--session-expected-unrolls={args.session_expected_unrolls} must be >= 1")
     if args.settings_deg is None:
         args.settings_deg = [0.0] if args.nominal else [2.5, 5.0, 7.5, 10.0]
     bad = [s for s in args.settings_deg if not -20.0 <= s <= 20.0]
@@ -98,6 +119,9 @@ def main(argv: list[str] | None = None) -> int:
             backend=args.backend,
             workers=args.workers,
             ray_address=args.ray_address,
+            randomize_sessions=args.randomize_sessions,
+            **({} if args.session_expected_unrolls is None
+               else {"session_expected_unrolls": args.session_expected_unrolls}),
         )
     except JobsFailedError as exc:  # some demos failed; the others are stored
         print(f"error: {exc}", file=sys.stderr)
@@ -111,6 +135,8 @@ def main(argv: list[str] | None = None) -> int:
     summary: dict[str, object] = {"dataset": str(path), "demos": n, "wall_time_s": wall,
                                   "settings_deg": args.settings_deg, "seed": args.seed,
                                   "backend": args.backend, "workers": args.workers}
+    if args.randomize_sessions:
+        summary["randomize_sessions"] = True
     if args.report:
         from asm_envs.calibration.dataset_stats import format_comparison
         from asm_envs.datasets.datacard import (
@@ -118,10 +144,12 @@ def main(argv: list[str] | None = None) -> int:
             electrode_span,
             format_pca_spectrum,
             format_phase_statistics,
+            format_session_statistics,
             format_statistics,
             pca_spectrum,
             phase_statistics,
             plot_datacard,
+            session_statistics,
             setting_statistics,
         )
         from asm_envs.datasets.hdf5 import load_dataset
@@ -152,6 +180,11 @@ def main(argv: list[str] | None = None) -> int:
             print("\nreal trial (+2.5 deg) vs the simulated 2.5 deg demos (bands apply to the "
                   "simulated values):")
             print(format_comparison(calibration))
+        session = session_statistics(ds)
+        if session is not None:  # only a dataset collected with --randomize-sessions
+            summary["session_randomization"] = session
+            print()
+            print(format_session_statistics(session))
         pngs = plot_datacard(ds, args.out / "datacard")
         summary["statistics"] = rows
         summary["figures"] = [str(p) for p in pngs]

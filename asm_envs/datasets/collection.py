@@ -9,6 +9,25 @@ then assembles ``OUT/dataset.h5``. Because each demo's randomness is derived fro
 ``(seed, setting index, trial)`` alone, and each job builds its own simulator from the
 same configuration, a resumed run -- on any backend -- produces exactly the arrays of an
 uninterrupted one.
+
+With ``randomize_sessions`` each demo runs in its own session
+(:func:`asm_envs.demos.collect.demo_session`, from ``(seed, setting index, trial)``), drawn
+here before the jobs start, so it is the same for any backend and worker count. The
+dataset's metadata then records how it was made, under ``session_randomization``: the
+ranges, the seed stream, and every demo's drawn values by demo id (``sessions``; the parts
+carry the ranges only, which with the seed and the simulator fix the sessions).
+
+A corrected demo's ``dS`` is then taken against its own session's ``S_expected``
+(:func:`asm_envs.demos.demo_expected_skill`: the skill's plan unrolled
+``session_expected_unrolls`` times at 0 deg in the session, fitted by the sensor-trace DMP),
+as on the robot, where every session comes with its own sensor DMPs; against the shipped
+``S_expected`` it would carry the session's gains on the whole nominal contact response
+(measured at 0 deg, 4 sessions: 7-31x the RMS of a non-randomised demo's, and the tilt
+barely showed: 6.25 over 2.5 deg 1.09 / 0.90 in primitives 2 / 3, against 1.69 / 1.77
+against each session's own and 2.68 / 3.01 without sessions). The metadata says so:
+``session_randomization["dS_reference"] = "session"`` and
+``session_randomization["expected_traces"]``. The plan, the phase and ``C_target`` stay
+the skill's.
 """
 
 from __future__ import annotations
@@ -37,9 +56,19 @@ from asm_envs.datasets.hdf5 import (
     write_demo_file,
 )
 from asm_envs.datasets.pairs import demo_record
-from asm_envs.demos.collect import collect_demo
+from asm_envs.demos.collect import SESSION_STREAM, collect_demo, demo_session
+from asm_envs.demos.skill_build import (
+    DEFAULT_SESSION_UNROLLS,
+    EXPECTED_TRACE_CHILD,
+    demo_expected_skill,
+)
 from asm_envs.output_lock import output_lock
 from asm_envs.parallel import DEFAULT_BACKEND, InvalidResult, Job, run_jobs
+from asm_envs.sim.session import (
+    SessionRandomization,
+    resolve_session_randomization,
+    session_values,
+)
 from asm_envs.sim.simulator import ScrapingSim, SimConfig
 from asm_envs.skills import PlanLike, SkillMemory
 
@@ -97,8 +126,9 @@ def _reusable(part: Path, keys: tuple[str, ...], wanted: dict[str, Any]) -> bool
         return False
     if {k: have.get(k) for k in keys} != json.loads(json.dumps(wanted)):
         raise ValueError(
-            f"{part} belongs to a different collection (seed, settings, skill or "
-            f"simulator differ); use another out_dir or delete {part.parent}"
+            f"{part} belongs to a different collection (seed, settings, skill, "
+            f"simulator or session randomisation differ); use another out_dir or delete "
+            f"{part.parent}"
         )
     return True
 
@@ -118,7 +148,8 @@ class PartStore:
     metadata : dict
         The collection's metadata, written into every part.
     keys : tuple of str
-        The metadata fields a reused part must match.
+        The metadata fields a reused part must match (a field absent from ``metadata``
+        must be absent from the part too).
     """
 
     metadata: dict[str, Any]
@@ -130,7 +161,7 @@ class PartStore:
 
     def load(self, path: Path, job: Job) -> Path:
         """``path`` if the part can be reused; :class:`InvalidResult` to collect it again."""
-        wanted = {k: self.metadata[k] for k in self.keys}
+        wanted = {k: self.metadata.get(k) for k in self.keys}
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", UserWarning)
             ok = _reusable(path, self.keys, wanted)
@@ -144,11 +175,15 @@ class PartStore:
 
 def collect_part(*, roll_deg: float, trial: int, seed: int, setting_index: int, mode: str,
                  plan: PlanLike | None, skill: SkillMemory | None,
-                 sim_config: SimConfig, smoothing_hz: float | None) -> DemoRecord:
+                 sim_config: SimConfig, smoothing_hz: float | None,
+                 session_expected_unrolls: int | None = None) -> DemoRecord:
     """One job of :func:`collect_dataset`: collect one demo and extract its record.
 
     Builds its own simulator from ``sim_config`` (a few ms), so the job depends on its
-    arguments only and gives the same arrays in any process.
+    arguments only and gives the same arrays in any process. With
+    ``session_expected_unrolls``, ``sim_config`` is the demo's session, and the pairs'
+    ``dS`` is taken against that session's own ``S_expected``
+    (:func:`asm_envs.demos.demo_expected_skill`, in the same simulator after the demo).
 
     Parameters
     ----------
@@ -170,6 +205,9 @@ def collect_part(*, roll_deg: float, trial: int, seed: int, setting_index: int, 
         The simulator's configuration.
     smoothing_hz : float or None
         Cut-off of the pose filter before ``C_target`` is extracted [Hz].
+    session_expected_unrolls : int, optional
+        Unrolls of the session's ``S_expected`` (>= 1; corrected mode); None (default)
+        takes ``dS`` against ``skill``'s own.
 
     Returns
     -------
@@ -181,8 +219,9 @@ def collect_part(*, roll_deg: float, trial: int, seed: int, setting_index: int, 
         If the simulation went unstable, or the tool slipped out of the grasp
         (``Demo.tool_lost``): neither is a demonstration to learn from.
     """
+    sim = ScrapingSim(sim_config)
     demo = collect_demo(roll_deg, trial, seed=seed, setting_index=setting_index, mode=mode,
-                        plan=plan, sim=ScrapingSim(sim_config))
+                        plan=plan, sim=sim)
     if demo.sim_unstable:
         raise RuntimeError(
             f"demo {demo_id_for(setting_index, trial)} at {roll_deg} deg went unstable; "
@@ -194,8 +233,13 @@ def collect_part(*, roll_deg: float, trial: int, seed: int, setting_index: int, 
             f"(slip {float(demo.metric('tool_slip_mm').max()):.1f} mm); the simulator "
             "configuration is not usable for this setting"
         )
-    return demo_record(demo, skill if mode == "corrected" else None, setting_index,
-                       smoothing_hz=smoothing_hz)
+    pair_skill = skill if mode == "corrected" else None
+    if pair_skill is not None and session_expected_unrolls is not None:
+        # after the demo, in its simulator: every unroll resets it, and the demo is recorded
+        pair_skill = demo_expected_skill(pair_skill, sim_config, seed=seed,
+                                         setting_index=setting_index, trial=trial,
+                                         n_unrolls=session_expected_unrolls, sim=sim)
+    return demo_record(demo, pair_skill, setting_index, smoothing_hz=smoothing_hz)
 
 
 def collect_dataset(
@@ -212,6 +256,8 @@ def collect_dataset(
     backend: str = DEFAULT_BACKEND,
     workers: int = 2,
     ray_address: str | None = None,
+    randomize_sessions: bool | SessionRandomization = False,
+    session_expected_unrolls: int = DEFAULT_SESSION_UNROLLS,
 ) -> Path:
     """Collect (or resume collecting) a dataset of demos and write ``OUT/dataset.h5``.
 
@@ -246,6 +292,17 @@ def collect_dataset(
         Demos collected at once (>= 1; ignored by ``"serial"``).
     ray_address : str, optional
         A running Ray cluster to join (``backend="ray"``); default a local instance.
+    randomize_sessions : bool or SessionRandomization
+        Run every demo in its own session drawn around ``sim.config``
+        (:func:`asm_envs.demos.collect.demo_session`): True with the default ranges of
+        :class:`~asm_envs.sim.SessionRandomization`; False (default) runs every demo with
+        ``sim.config``, and the metadata is as before. In corrected mode each demo's
+        ``dS`` is then taken against its session's own ``S_expected`` (see the module
+        docstring).
+    session_expected_unrolls : int
+        With ``randomize_sessions`` in corrected mode, the unrolls of each session's
+        ``S_expected`` (>= 1; default 3, :data:`asm_envs.demos.skill_build.DEFAULT_SESSION_UNROLLS`,
+        where its cost and accuracy are measured). Each costs about 0.5 s per demo.
 
     Returns
     -------
@@ -275,6 +332,11 @@ def collect_dataset(
         raise ValueError(f"mode={mode!r} is out of range; allowed: 'corrected', 'nominal'")
     if mode == "corrected" and skill is None:
         raise ValueError("skill=None is out of range in corrected mode; allowed: a SkillMemory")
+    ranges = resolve_session_randomization("randomize_sessions", randomize_sessions)
+    require("session_expected_unrolls", session_expected_unrolls,
+            not isinstance(session_expected_unrolls, bool)
+            and int(session_expected_unrolls) == session_expected_unrolls
+            and session_expected_unrolls >= 1, "integer >= 1")
     require("demos_per_setting", demos_per_setting,
             int(demos_per_setting) == demos_per_setting and demos_per_setting >= 1,
             "integer >= 1")
@@ -303,25 +365,62 @@ def collect_dataset(
         "control step; primitives split at the executed plan's boundaries",
         "roll_axis": "world y (the stroke axis); C_target column 1",
     }
-    # Only the collection-defining fields must match for a part to be reused.
+    if ranges is not None:
+        meta["session_randomization"] = {
+            "ranges": ranges.to_dict(),
+            "stream": f"SeedSequence([seed, setting_index, trial], spawn_key=({SESSION_STREAM},))"
+                      " -> asm_envs.sim.sample_session(simulator config, rng, ranges)",
+        }
+        if mode == "corrected":
+            meta["session_randomization"].update({
+                # what a pair's dS is the deviation from: the demo's own session's S_expected
+                "dS_reference": "session",
+                "expected_traces": {
+                    "n_unrolls": int(session_expected_unrolls),
+                    "roll_compliance": False,
+                    "stream": f"child {EXPECTED_TRACE_CHILD} of the session's SeedSequence -> "
+                              "asm_envs.demos.unroll_plan(skill, n_unrolls, seed) in the "
+                              "session's simulator, at 0 deg",
+                    "method": "the skill's nominal plan unrolled in the session, the mean "
+                              "trace fitted by the sensor-trace DMP "
+                              "(asm_envs.demos.demo_expected_skill); the plan, phase and "
+                              "C_target are the skill's (skill_digest)",
+                },
+            })
+    # Only the collection-defining fields must match for a part to be reused; a part of a
+    # collection with sessions has "session_randomization", one without has none.
     keys = ("format_version", "mode", "settings_deg", "demos_per_setting", "seed",
-            "skill_digest", "c_target_smoothing_hz", "simulator")
+            "skill_digest", "c_target_smoothing_hz", "simulator", "session_randomization")
     files = []
     jobs = []
+    sessions: dict[str, Any] = {}
     for si, _ in enumerate(settings):
         for trial in range(int(demos_per_setting)):
-            part = parts / f"{demo_id_for(si, trial)}.h5"
+            demo_id = demo_id_for(si, trial)
+            part = parts / f"{demo_id}.h5"
             files.append(part)
+            config = sim.config
+            if ranges is not None:
+                config = demo_session(sim.config, seed=seed, setting_index=si, trial=trial,
+                                      ranges=ranges)
+                sessions[demo_id] = session_values(config)
             jobs.append(Job(collect_part, {
                 "roll_deg": settings[si], "trial": trial, "seed": int(seed),
                 "setting_index": si, "mode": mode, "plan": plan,
-                "skill": skill if mode == "corrected" else None, "sim_config": sim.config,
-                "smoothing_hz": smoothing_hz}, part, name=demo_id_for(si, trial)))
+                "skill": skill if mode == "corrected" else None, "sim_config": config,
+                "smoothing_hz": smoothing_hz,
+                "session_expected_unrolls": (int(session_expected_unrolls)
+                                             if ranges is not None and mode == "corrected"
+                                             else None)}, part, name=demo_id))
+    dataset_meta = meta
+    if ranges is not None:
+        dataset_meta = {**meta, "session_randomization": {
+            **meta["session_randomization"], "sessions": sessions}}
     with output_lock(out):
         run_jobs(jobs, backend, workers=workers, ray_address=ray_address,
                  store=PartStore(meta, keys), progress=progress, desc=f"{mode} demos")
         target = out / DATASET_FILE
-        assemble_dataset(target, files, meta)
+        assemble_dataset(target, files, dataset_meta)
     return target
 
 

@@ -1,5 +1,13 @@
 """Data card of a feedback dataset: per-setting statistics and the paper-style plots.
 
+A dataset collected with session randomisation (``randomize_sessions``) also gets
+:func:`session_statistics`: the recorded ranges and draws, and the spread of the per-demo
+scale of ``dS`` (:func:`scale_statistics`); without it the card is as it was. In such a
+dataset each demo's ``dS`` is the deviation from its own session's ``S_expected`` (metadata
+``session_randomization["dS_reference"] == "session"``), as each real trial's is from its
+own session's sensor DMPs, so its scale compares with the real trials' and with a
+non-randomised dataset's: about the same at 0 deg, scaled by the session at a tilt.
+
 The figures follow the paper's figure "robot_coupling_terms_vs_sensor_traces": per setting,
 the roll coupling term on top and one electrode's deviation below, with every demo, the
 demo mean and the mean +- 1 std band.
@@ -266,6 +274,161 @@ def calibration_table(ds: FeedbackDataset) -> list[dict[str, Any]]:
     return compare(real_statistics(), simulated_statistics(ds.demos))
 
 
+def scale_statistics(ds: FeedbackDataset, *, n_offset: int = 5) -> list[dict[str, Any]]:
+    """How much the scale of ``dS`` varies from demo to demo, per primitive 2/3.
+
+    A demo's scale is the RMS of its ``dS`` over channels and pairs of the primitive. Its
+    spread over demos *within* a setting is what a session changes (the tilt is the same);
+    the spread over all demos holds the tilt too. For comparison, the two real trials
+    differ 4.4x (primitive 2) and 5.7x (primitive 3) in this RMS, from tilt and session
+    together (:mod:`asm_envs.sim.session`). In a dataset collected with sessions, each
+    demo's ``dS`` is taken against its own session's ``S_expected`` (the real trials'
+    convention), so the scale is the session's gain on the deviation that the tilt and the
+    teacher cause, not on the whole nominal contact response. Measured (4 corrected demos
+    per setting, seed 0, 3 unrolls per session), pooled RMS of primitive 2 / 3 in counts:
+    4.6 / 6.2 at 0 deg (per demo 3.2-6.7 / 5.3-7.2), 37 / 48 at 2.5 deg and 62 / 86 at
+    6.25 deg; without sessions 3.8 / 6.1, 33 / 27 and 88 / 82. Against the shipped
+    ``S_expected`` the same session demos gave 75-118 / 42-115 per demo at 0 deg.
+
+    Parameters
+    ----------
+    ds : FeedbackDataset
+        A corrected dataset.
+    n_offset : int
+        First tactile samples of each demo (grasp closed, tool in the air) averaged into
+        its resting value (>= 1).
+
+    Returns
+    -------
+    list of dict
+        Per primitive: ``primitive``, ``ds_rms`` (pooled over demos) [counts],
+        ``demo_rms_median``, ``demo_rms_min``, ``demo_rms_max`` [counts], ``demo_rms_ratio``
+        (largest over smallest demo), ``within_setting_ratio`` (the largest over the
+        smallest demo of a setting, median over settings), ``within_setting_log_std`` (of
+        ``ln`` of the demo scale about its setting's mean, pooled over settings) and
+        ``resting_spread_counts`` (per channel, the standard deviation over a setting's
+        demos of the resting value, median over channels and settings; the same for both
+        primitives) [counts].
+    """
+    require("n_offset", n_offset, n_offset >= 1, ">= 1")
+    rest = np.stack([np.asarray(d.raw["tactile"][:n_offset], dtype=np.float64).mean(axis=0)
+                     for d in ds.demos])
+    spreads = [rest[[j for j, d in enumerate(ds.demos) if d.roll_deg == roll]].std(axis=0)
+               for roll in ds.settings_deg]
+    resting = float(np.median(np.concatenate(spreads)))
+    rows = []
+    for prim in (2, 3):
+        scale = np.array([np.sqrt(np.mean(d.primitives[prim].dS ** 2)) for d in ds.demos])
+        # a demo without any deviation has no scale to compare; keep the logs finite
+        log_scale = np.log(np.maximum(scale, 1e-12))
+        ratios, residuals = [], []
+        for roll in ds.settings_deg:
+            idx = [j for j, d in enumerate(ds.demos) if d.roll_deg == roll]
+            ratios.append(float(scale[idx].max() / max(scale[idx].min(), 1e-12)))
+            residuals.append(log_scale[idx] - log_scale[idx].mean())
+        res = np.concatenate(residuals)
+        rows.append({
+            "primitive": prim,
+            "ds_rms": float(np.sqrt(np.mean(ds.primitive(prim).dS ** 2))),
+            "demo_rms_median": float(np.median(scale)),
+            "demo_rms_min": float(scale.min()),
+            "demo_rms_max": float(scale.max()),
+            "demo_rms_ratio": float(scale.max() / max(scale.min(), 1e-12)),
+            "within_setting_ratio": float(np.median(ratios)),
+            "within_setting_log_std": float(np.sqrt(np.mean(res ** 2))),
+            "resting_spread_counts": resting,
+        })
+    return rows
+
+
+def session_statistics(ds: FeedbackDataset) -> dict[str, Any] | None:
+    """What the dataset's session randomisation drew and what it did; None without it.
+
+    Parameters
+    ----------
+    ds : FeedbackDataset
+        A corrected dataset; collected with ``randomize_sessions``
+        (``scripts/collect_demos.py --randomize-sessions``), its metadata holds
+        ``session_randomization``.
+
+    Returns
+    -------
+    dict or None
+        None for a dataset collected without session randomisation. Otherwise ``ranges``
+        (as recorded), ``dS_reference`` (``"session"``: every demo's ``dS`` is against its
+        own session's ``S_expected``; None for a nominal dataset, which has no pairs),
+        ``drawn`` (over the demos' recorded sessions: ``demos``,
+        ``grip_force_n`` and ``blade_offset_mm`` as ``[min, max]``, ``finger_ratio``
+        ``[min, max]`` of finger 0's sensitivity over finger 1's, ``electrode_gain_log_std``
+        and ``baseline_offset_std_counts``, the realised spreads over channels, median
+        over demos; None where the metadata does not record them) and ``scale``
+        (:func:`scale_statistics`).
+    """
+    info = ds.metadata.get("session_randomization")
+    if not isinstance(info, dict):
+        return None
+    sessions = info.get("sessions")
+    drawn: dict[str, Any] | None = None
+    if isinstance(sessions, dict) and sessions:
+        values = list(sessions.values())
+
+        def span(key: str, scale: float = 1.0) -> list[float]:
+            v = np.array([float(s[key]) * scale for s in values])
+            return [float(v.min()), float(v.max())]
+
+        def spread(key: str, log: bool) -> float | None:
+            rows = [np.asarray(s[key], dtype=np.float64) for s in values
+                    if s.get(key) is not None]
+            if not rows:
+                return None
+            return float(np.median([np.std(np.log(r) if log else r) for r in rows]))
+
+        ratios = np.array([s["finger_sensitivity"][0] / s["finger_sensitivity"][1]
+                           for s in values if len(s.get("finger_sensitivity") or ()) >= 2])
+        drawn = {
+            "demos": len(values),
+            "grip_force_n": span("grip_force_n"),
+            "blade_offset_mm": span("blade_offset_m", 1e3),
+            "finger_ratio": ([float(ratios.min()), float(ratios.max())] if ratios.size
+                             else None),
+            "electrode_gain_log_std": spread("electrode_gain", True),
+            "baseline_offset_std_counts": spread("baseline_offset_counts", False),
+        }
+    return {"ranges": info.get("ranges"), "dS_reference": info.get("dS_reference"),
+            "drawn": drawn, "scale": scale_statistics(ds)}
+
+
+def format_session_statistics(stats: dict[str, Any]) -> str:
+    """:func:`session_statistics` as text: the ranges, the draws and a Markdown table."""
+    lines = [f"session randomisation: ranges {stats['ranges']}"]
+    if stats.get("dS_reference") == "session":
+        lines.append("dS of each demo against its own session's S_expected")
+    drawn = stats.get("drawn")
+    if drawn:
+        def pair(v: list[float] | None, fmt: str) -> str:
+            return "-" if v is None else f"{v[0]:{fmt}} .. {v[1]:{fmt}}"
+
+        def one(v: float | None, fmt: str) -> str:
+            return "-" if v is None else f"{v:{fmt}}"
+
+        lines.append(
+            f"drawn over {drawn['demos']} demos: grip {pair(drawn['grip_force_n'], '.2f')} N, "
+            f"blade offset {pair(drawn['blade_offset_mm'], '.2f')} mm, finger 0 / finger 1 "
+            f"sensitivity {pair(drawn['finger_ratio'], '.2f')}, electrode gain log std "
+            f"{one(drawn['electrode_gain_log_std'], '.2f')}, resting shift std "
+            f"{one(drawn['baseline_offset_std_counts'], '.1f')} counts (medians over demos)")
+    lines.append(markdown_table(
+        ["prim", "dS rms [counts]", "demo rms median [min, max]", "max / min over demos",
+         "max / min within a setting", "log std within settings",
+         "resting value spread [counts]"],
+        [[str(r["primitive"]), f"{r['ds_rms']:.1f}",
+          f"{r['demo_rms_median']:.1f} [{r['demo_rms_min']:.1f}, {r['demo_rms_max']:.1f}]",
+          f"{r['demo_rms_ratio']:.2f}", f"{r['within_setting_ratio']:.2f}",
+          f"{r['within_setting_log_std']:.2f}", f"{r['resting_spread_counts']:.1f}"]
+         for r in stats["scale"]]))
+    return "\n".join(lines)
+
+
 def _band(ax: Any, t: np.ndarray, ys: np.ndarray, color: str) -> None:
     mean, std = ys.mean(axis=0), ys.std(axis=0)
     ax.plot(t, mean, "k--", lw=1.2)
@@ -368,10 +531,13 @@ __all__ = [
     "electrode_span",
     "format_pca_spectrum",
     "format_phase_statistics",
+    "format_session_statistics",
     "format_statistics",
     "markdown_table",
     "pca_spectrum",
     "phase_statistics",
     "plot_datacard",
+    "scale_statistics",
+    "session_statistics",
     "setting_statistics",
 ]

@@ -5,6 +5,10 @@ Each corrected demo becomes one episode at the env's 100 Hz step rate:
 * observations come from the env's own observation function
   (:meth:`ScrapingTask.observation_from_tactile`, the env's task) applied to the demo's
   recorded tactile counts, so they are exactly what the env would have shown the agent;
+  in a dataset collected with sessions, whose ``dS`` is the deviation from each demo's
+  own session's ``S_expected`` (metadata ``session_randomization["dS_reference"]``), the
+  observation's ``dS`` is the demo's recorded one, as the env with ``randomize_sessions``
+  shows it;
 * actions are the demo's ``C_target`` in the env's normalised action units
   (:meth:`ScrapingTask.action_from_coupling`), zero in uncoupled primitives, and
   clipped to the action space (the count of clipped entries is in the episode metadata);
@@ -25,6 +29,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from asm_envs._checks import require
 from asm_envs.datasets.hdf5 import DemoRecord, load_dataset
 from asm_envs.demos.records import METRIC_NAMES
 from asm_envs.envs.task import ScrapingTask, task_of
@@ -33,8 +38,8 @@ from asm_envs.skills import SkillMemory
 ENV_ID = "asm_envs/TiltBoardScraping-v0"
 
 
-def demo_episode(env: ScrapingTask | Any, demo: DemoRecord, tactile_every: int = 3
-                 ) -> dict[str, Any]:
+def demo_episode(env: ScrapingTask | Any, demo: DemoRecord, tactile_every: int = 3, *,
+                 recorded_ds: bool = False) -> dict[str, Any]:
     """Observations (T+1), actions (T), rewards (T) of one demo in the env's units.
 
     Parameters
@@ -46,6 +51,10 @@ def demo_episode(env: ScrapingTask | Any, demo: DemoRecord, tactile_every: int =
         A corrected demo with supervised pairs.
     tactile_every : int
         Pose samples per tactile sample (300 Hz / 100 Hz).
+    recorded_ds : bool
+        Put the demo's recorded ``dS`` (its pairs, in order) in the observations instead of
+        the counts minus the task's ``S_expected``: for a demo of its own session, whose
+        ``dS`` was taken against that session's ``S_expected``. Default False.
 
     Returns
     -------
@@ -66,6 +75,12 @@ def demo_episode(env: ScrapingTask | Any, demo: DemoRecord, tactile_every: int =
         task.observation_from_tactile(tactile[j], int(prim[j]), int(sample[j]))
         for j in range(m)
     ])
+    if recorded_ds:
+        # every tactile sample is a pair of exactly one primitive, in time order
+        ds = np.concatenate([demo.primitives[i].dS for i in (1, 2, 3)])
+        require("demo dS rows", ds.shape, ds.shape == (m, task.n_channels),
+                f"one pair per tactile sample ({m}, {task.n_channels})")
+        obs[:, :task.n_channels] = ds / task.tactile_scale
     n_act = int(np.prod(task.action_space.shape or ()))  # a Box: its shape is never None
     actions = np.zeros((m - 1, n_act), dtype=np.float32)
     for i in (2, 3):
@@ -128,10 +143,12 @@ def export_minari(dataset_path: str | Path, name: str, *, skill: SkillMemory | N
             f"{dataset_path}: recorded with skill {digest[:12]}..., but the env runs skill "
             f"{task.skill.digest()[:12]}...; pass the dataset's skill"
         )
+    sessions = ds.metadata.get("session_randomization")
+    per_session = isinstance(sessions, dict) and sessions.get("dS_reference") == "session"
     buffers = []
     total_clipped = 0
     for idx, demo in enumerate(ds.demos):
-        ep = demo_episode(task, demo)
+        ep = demo_episode(task, demo, recorded_ds=per_session)
         total_clipped += ep["n_clipped"]
         T = ep["actions"].shape[0]
         buffers.append(EpisodeBuffer(

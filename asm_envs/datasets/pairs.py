@@ -85,7 +85,9 @@ def extract_pairs(demo: Demo, skill: SkillMemory, *, smoothing_hz: float | None 
         A demo recorded while executing ``skill.plan()`` (any tilt, any mode).
     skill : SkillMemory
         The skill whose nominal DMPs and expected sensor traces define ``C_target`` and
-        ``dS``.
+        ``dS``. For a demo run in a drawn session, the skill with that session's own
+        ``S_expected`` (:func:`asm_envs.demos.demo_expected_skill`; the same motion, so
+        the same ``C_target`` and phase).
     smoothing_hz : float or None
         Cut-off of the zero-phase low-pass filter applied to the pose before ``C_target``
         is extracted [Hz]; None uses the raw recording.

@@ -12,6 +12,10 @@ Demo, METRIC_NAMES
 build_skill, unroll_plan
     Pipeline steps 1-4: fit the skill to the teacher's nominal demos and unroll its plan
     for the expected sensor traces (:mod:`.skill_build`).
+session_expected_skill, demo_expected_skill
+    A session's own ``S_expected`` for the skill's plan (step 4 in the session's
+    simulator), for the ``dS`` of a demo or an episode run in that session
+    (:mod:`.skill_build`).
 Plan, PlanLike
     Re-exported from :mod:`asm_envs.skills.plan`, where they are defined.
 
@@ -22,7 +26,12 @@ demos are one floor up, in :mod:`asm_envs.datasets`.
 from asm_envs.demos.collect import collect_demo, collect_demos, run_episode, segment_demo
 from asm_envs.demos.demonstrator import DemonstratorConfig, RollTeacher, nominal_trajectory
 from asm_envs.demos.records import METRIC_NAMES, Demo
-from asm_envs.demos.skill_build import build_skill, unroll_plan
+from asm_envs.demos.skill_build import (
+    build_skill,
+    demo_expected_skill,
+    session_expected_skill,
+    unroll_plan,
+)
 from asm_envs.skills.plan import Plan, PlanLike
 
 __all__ = [
@@ -35,8 +44,10 @@ __all__ = [
     "build_skill",
     "collect_demo",
     "collect_demos",
+    "demo_expected_skill",
     "nominal_trajectory",
     "run_episode",
     "segment_demo",
+    "session_expected_skill",
     "unroll_plan",
 ]

@@ -1,4 +1,10 @@
-"""Demo collection: run the simulator under the scripted teacher and record ``Demo``s."""
+"""Demo collection: run the simulator under the scripted teacher and record ``Demo``s.
+
+With ``randomize_sessions`` every demo runs in its own session (:mod:`asm_envs.sim.session`),
+drawn by :func:`demo_session` from ``(seed, setting index, trial)`` alone: a demo's session
+is the same whichever process collects it, and whether it is collected alone or in a
+collection.
+"""
 
 from __future__ import annotations
 
@@ -13,10 +19,69 @@ from asm_envs.constants import TILT_LIMIT_DEG
 from asm_envs.demos.demonstrator import DemonstratorConfig, RollTeacher, nominal_trajectory
 from asm_envs.demos.records import METRIC_NAMES, Demo
 from asm_envs.dmp import segment_zero_velocity
-from asm_envs.sim.simulator import TOOL_LOST_SLIP_MM, ScrapingSim
+from asm_envs.sim.session import (
+    SessionRandomization,
+    resolve_session_randomization,
+    sample_session,
+)
+from asm_envs.sim.simulator import TOOL_LOST_SLIP_MM, ScrapingSim, SimConfig
 from asm_envs.skills.plan import Plan, PlanLike
 
 _MODES = ("nominal", "corrected")
+#: Child of a demo's ``SeedSequence([seed, setting_index, trial])`` that draws its session:
+#: child 0 is the teacher's generator (:func:`collect_demo`), so the session's stream is
+#: independent of it, and switching sessions on leaves the teacher's noise as it was.
+SESSION_STREAM = 1
+
+
+def demo_session(config: SimConfig, *, seed: int, setting_index: int, trial: int,
+                 ranges: SessionRandomization) -> SimConfig:
+    """The session of demo ``(setting_index, trial)`` of a collection with master ``seed``.
+
+    Parameters
+    ----------
+    config : SimConfig
+        The collection's simulator configuration (the session's centre).
+    seed : int
+        Master seed of the collection.
+    setting_index, trial : int
+        The demo's setting and trial.
+    ranges : SessionRandomization
+        The session ranges.
+
+    Returns
+    -------
+    SimConfig
+        :func:`asm_envs.sim.sample_session` of ``config``, from a generator derived from
+        ``(seed, setting_index, trial)`` only (child :data:`SESSION_STREAM` of its seed
+        sequence).
+    """
+    ss = session_seed_sequence(seed=seed, setting_index=setting_index, trial=trial)
+    return sample_session(config, np.random.default_rng(ss), ranges)
+
+
+def session_seed_sequence(*, seed: int, setting_index: int, trial: int
+                          ) -> np.random.SeedSequence:
+    """The seed sequence that draws the session of demo ``(setting_index, trial)``.
+
+    Child :data:`SESSION_STREAM` of the demo's ``SeedSequence([seed, setting_index,
+    trial])``. :func:`demo_session` draws the session from it, and the session's own
+    ``S_expected`` (:func:`asm_envs.demos.demo_expected_skill`) is seeded from it too, so
+    both follow from the demo's ``(seed, setting_index, trial)`` alone.
+
+    Parameters
+    ----------
+    seed : int
+        Master seed of the collection.
+    setting_index, trial : int
+        The demo's setting and trial.
+
+    Returns
+    -------
+    numpy.random.SeedSequence
+    """
+    return np.random.SeedSequence([int(seed), int(setting_index), int(trial)],
+                                  spawn_key=(SESSION_STREAM,))
 
 
 def segment_demo(pose: np.ndarray, dt: float, plan_boundaries: tuple[int, int] | None = None
@@ -137,12 +202,14 @@ def collect_demo(
     plan: PlanLike | None = None,
     sim: ScrapingSim | None = None,
     config: DemonstratorConfig | None = None,
+    randomize_sessions: bool | SessionRandomization = False,
 ) -> Demo:
     """Collect one demonstration; :func:`collect_demos` is a loop over this.
 
-    The demo's randomness (episode seed and teacher noise) derives from
-    ``(seed, setting_index, trial)`` alone, so any single demo of a collection can be
-    reproduced -- or collected again after an interruption -- on its own.
+    The demo's randomness (episode seed, teacher noise and, with ``randomize_sessions``,
+    its session) derives from ``(seed, setting_index, trial)`` alone, so any single demo
+    of a collection can be reproduced -- or collected again after an interruption -- on
+    its own.
 
     Parameters
     ----------
@@ -159,14 +226,24 @@ def collect_demo(
     plan : Plan-like, optional
         The plan executed in corrected mode (default: the teacher's mean trajectory).
     sim : ScrapingSim, optional
-        Simulator to use (a default one is built otherwise).
+        Simulator to use (a default one is built otherwise). With ``randomize_sessions``,
+        its configuration is the session's centre, and the demo runs in a simulator
+        built for the session.
     config : DemonstratorConfig, optional
         Teacher calibration.
+    randomize_sessions : bool or SessionRandomization
+        Draw the demo's session (:func:`demo_session`): True with the default ranges,
+        False (default) runs in ``sim`` as it is.
     """
     if mode not in _MODES:
         check_choice("mode", mode, _MODES)
+    ranges = resolve_session_randomization("randomize_sessions", randomize_sessions)
     cfg = config if config is not None else DemonstratorConfig()
     sim = sim if sim is not None else ScrapingSim()
+    if ranges is not None:
+        session = demo_session(sim.config, seed=seed, setting_index=setting_index,
+                               trial=trial, ranges=ranges)
+        sim = ScrapingSim(session, compiled=sim.compiled)
     ss = np.random.SeedSequence([int(seed), int(setting_index), int(trial)])
     ep_seed = int(ss.generate_state(1, dtype=np.uint32)[0])
     rng = np.random.default_rng(ss.spawn(1)[0])
@@ -191,6 +268,7 @@ def collect_demos(
     *,
     sim: ScrapingSim | None = None,
     config: DemonstratorConfig | None = None,
+    randomize_sessions: bool | SessionRandomization = False,
 ) -> list[Demo]:
     """Collect demonstrations with the scripted teacher.
 
@@ -215,9 +293,14 @@ def collect_demos(
     progress : bool
         Show a tqdm progress bar.
     sim : ScrapingSim, optional
-        Simulator to use (a default one is built otherwise).
+        Simulator to use (a default one is built otherwise); with ``randomize_sessions``
+        the centre of every demo's session.
     config : DemonstratorConfig, optional
         Teacher calibration.
+    randomize_sessions : bool or SessionRandomization
+        Run each demo in its own session (:func:`demo_session`, from ``(seed, setting
+        index, trial)``): True with the default ranges; False (default) runs every demo
+        in ``sim``.
 
     Returns
     -------
@@ -225,6 +308,7 @@ def collect_demos(
         Setting-major order.
     """
     check_choice("mode", mode, _MODES)
+    ranges = resolve_session_randomization("randomize_sessions", randomize_sessions)
     require("n_demos", n_demos, int(n_demos) == n_demos and n_demos >= 1, "integer >= 1")
     settings = [check_finite(f"settings_deg[{k}]", s, low=-TILT_LIMIT_DEG, high=TILT_LIMIT_DEG)
                 for k, s in enumerate(settings_deg)]
@@ -240,9 +324,12 @@ def collect_demos(
         for si, roll in enumerate(settings):
             for trial in range(int(n_demos)):
                 demos.append(collect_demo(roll, trial, seed=seed, setting_index=si, mode=mode,
-                                          plan=base_plan, sim=sim, config=cfg))
+                                          plan=base_plan, sim=sim, config=cfg,
+                                          randomize_sessions=ranges if ranges is not None
+                                          else False))
                 bar.update(1)
     return demos
 
 
-__all__ = ["Plan", "collect_demo", "collect_demos", "run_episode", "segment_demo"]
+__all__ = ["SESSION_STREAM", "Plan", "collect_demo", "collect_demos", "demo_session",
+           "run_episode", "segment_demo", "session_seed_sequence"]

@@ -69,7 +69,15 @@ class TiltBoardScrapingEpisodicEnv(gym.Env[Observation, Action], EzPickleWithSpe
         Use the PMNN kernels ``G_i`` (see above) instead of the normalised ones.
     **kwargs
         Every keyword of :class:`TiltBoardScrapingEnv` (tilt distribution, coupling,
-        scales, reward weights, render mode, ...).
+        scales, reward weights, render mode, ``randomize_sessions``, ...). With
+        ``randomize_sessions`` each reset draws a session for the inner episode (the
+        inner env's :attr:`~TiltBoardScrapingEnv.session`), so one set of weights meets a
+        new sensor and grasp at every episode, as a policy search across sessions does.
+        The inner env then also fits each session's own ``S_expected`` for the ``dS`` of
+        its observations (``session_expected_unrolls``, default 3, about 1.45 s per
+        reset); this env's actions read only the phase, so where its two observations'
+        ``dS`` is not used, ``session_expected_unrolls=0`` saves that time and changes
+        no reward.
 
     Pickling and :func:`copy.deepcopy` rebuild the env from these arguments (see
     :class:`~asm_envs.envs.scraping.EzPickleWithSpec`).

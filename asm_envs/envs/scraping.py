@@ -18,8 +18,9 @@ import gymnasium as gym
 import numpy as np
 import numpy.typing as npt
 
-from asm_envs._checks import fail, require
+from asm_envs._checks import check_int, fail, require
 from asm_envs.constants import TILT_LIMIT_DEG
+from asm_envs.demos.skill_build import DEFAULT_SESSION_UNROLLS, session_expected_skill
 from asm_envs.envs.config import (
     TiltDistribution,
     check_choice,
@@ -38,6 +39,12 @@ from asm_envs.envs.task import (
     ScrapingTask,
     load_skill,
     u_min,
+)
+from asm_envs.sim.session import (
+    SessionRandomization,
+    resolve_session_randomization,
+    sample_session,
+    session_values,
 )
 from asm_envs.sim.simulator import TOOL_LOST_SLIP_MM, FreeAirState, ScrapingSim, SimConfig
 from asm_envs.skills import SkillMemory, SkillStepper
@@ -176,6 +183,46 @@ class TiltBoardScrapingEnv(PanelRendering, gym.Env[Observation, Action], EzPickl
         tactile rates must be the skill's (300 Hz, every 3rd step), and its tactile
         sensor (chosen by the type of ``sim_config.tactile``) the one the skill's
         ``S_expected`` was fitted with (the same channel count).
+    randomize_sessions : bool or SessionRandomization, default False
+        Session-level randomisation (:mod:`asm_envs.sim.session`): each reset draws a
+        session around ``sim_config`` (per-electrode gains and resting values, the
+        fingers' sensitivity, the grip force, the blade's place in the grasp) from the
+        env's generator, so from the reset's seed, and runs the episode in a simulator
+        built for it; :attr:`session` holds the drawn values. True uses the default
+        :class:`~asm_envs.sim.SessionRandomization` ranges; False (the default) keeps one
+        simulator, bit for bit as before. The draw does not read the tilt: the tilt still
+        reaches the counts only through the contact physics. The free-air prefix of the
+        lead-in depends on the grasp, so with randomisation ``fast_lead_in`` has no effect
+        (the lead-in is simulated). Measured cost per reset: building and settling the
+        session's simulator, about 22 ms (a full ``TiltBoardScraping-v0`` episode steps
+        for some 340 ms); in ``...Prim2-v0`` / ``...Prim3-v0`` 73 / 94 ms in all, with the
+        lead-in simulated (a reset took 31 / 195 ms, and an episode steps 120 / 135 ms);
+        plus the session's ``S_expected`` (next).
+    session_expected_unrolls : int, default 3
+        With ``randomize_sessions``, the observation's ``dS`` is taken against the
+        session's own ``S_expected``, as on the robot and as in the datasets collected
+        with sessions: at each reset the skill's nominal plan is unrolled this many times
+        at 0 deg in the session's simulator and fitted by the sensor-trace DMP
+        (:func:`asm_envs.demos.session_expected_skill`, seeded from the session's seed;
+        the plan and the phase stay the skill's). ``0`` keeps the skill's ``S_expected``
+        for every session: then ``dS`` also carries the session's gains on the whole
+        nominal contact response (measured at 0 deg, zero action, ``...Prim3-v0``: RMS
+        92-124 counts over 3 sessions, against 6.0 without sessions and 5.2-8.7 with the
+        default). No effect without ``randomize_sessions``. The cost is explicit: each
+        unroll runs the whole 9.9 s plan, measured 0.48 s of wall time (2 cores at load
+        4), so the default adds about 1.45 s to every reset; a reset plus its episode
+        then takes 2.0 s instead of 0.6 s (with 0) in ``TiltBoardScraping-v0``, 1.9
+        instead of 0.35 s in ``...Prim2-v0`` and 2.1 instead of 0.66 s in
+        ``...Prim3-v0`` (same machine and load). The default is on because a ``dS``
+        against the shipped ``S_expected`` is not what a feedback model trained on a
+        session dataset reads; pass 0 where only the speed matters (e.g. RL that does
+        not compare with the demos' ``dS``). 1 unroll costs a third and misses a
+        15-unroll fit by 0.44-0.70 counts RMS, 3 by 0.30-0.37
+        (:data:`asm_envs.demos.skill_build.DEFAULT_SESSION_UNROLLS`). The task's
+        :attr:`~asm_envs.envs.task.ScrapingTask.expected_skill` is the session's skill,
+        :attr:`session_seed` its seed. An unroll that goes numerically unstable raises
+        ``RuntimeError`` at the reset (the session is not usable; none did in the ranges
+        the physics was checked in).
     render_mode : {"rgb_array", "human"}, optional
     render_panels : tuple of {"scene", "contact", "tactile"}, default ("scene",)
         Panels of a rendered frame, left to right (see Rendering below); each is
@@ -215,6 +262,10 @@ class TiltBoardScrapingEnv(PanelRendering, gym.Env[Observation, Action], EzPickl
       noise and drift fitted to the real trial's statistics (``scripts/fit_tactile.py``);
       the teacher's plan starts at the hand's rest pose, which removes primitive 1's
       0.19 m swing from the default skill. Old datasets and skills are stale.
+    * v0, issue 21 (unreleased): the ``randomize_sessions`` keyword (session-level
+      randomisation of the sensor and the grasp, :mod:`asm_envs.sim.session`); off by
+      default, where every observation is as before. With it, ``dS`` is the deviation
+      from the session's own ``S_expected`` (``session_expected_unrolls``, default 3).
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 100}
@@ -258,6 +309,8 @@ class TiltBoardScrapingEnv(PanelRendering, gym.Env[Observation, Action], EzPickl
         success_misalignment_deg: float = 1.0,
         tool_lost_mm: float = TOOL_LOST_SLIP_MM,
         sim_config: Any = None,
+        randomize_sessions: bool | SessionRandomization = False,
+        session_expected_unrolls: int = DEFAULT_SESSION_UNROLLS,
         render_mode: str | None = None,
         width: int = 640,
         height: int = 480,
@@ -276,9 +329,9 @@ class TiltBoardScrapingEnv(PanelRendering, gym.Env[Observation, Action], EzPickl
             misalignment_cost_weight=misalignment_cost_weight,
             action_cost_weight=action_cost_weight, success_paint_fraction=success_paint_fraction,
             success_misalignment_deg=success_misalignment_deg, tool_lost_mm=tool_lost_mm,
-            sim_config=sim_config,
-            render_mode=render_mode, width=width, height=height, camera=camera,
-            render_panels=render_panels,
+            sim_config=sim_config, randomize_sessions=randomize_sessions,
+            session_expected_unrolls=session_expected_unrolls, render_mode=render_mode,
+            width=width, height=height, camera=camera, render_panels=render_panels,
         )
         # ---- validation of the episode's own knobs (before building anything)
         check_choice("lead_in", lead_in, _LEAD_INS)
@@ -293,6 +346,12 @@ class TiltBoardScrapingEnv(PanelRendering, gym.Env[Observation, Action], EzPickl
         if sim_config is not None and not isinstance(sim_config, SimConfig):
             raise fail("sim_config", sim_config, "None or an asm_envs.sim.SimConfig",
                        problem="is not supported")
+        #: The session ranges drawn at each reset, or None (one simulator for every episode).
+        self.randomize_sessions = resolve_session_randomization("randomize_sessions",
+                                                                randomize_sessions)
+        #: Unrolls of each session's own ``S_expected`` (0: the skill's, for every session).
+        self.session_expected_unrolls = check_int("session_expected_unrolls",
+                                                  session_expected_unrolls, 0)
         self.lead_in = lead_in
         self.fast_lead_in = fast_lead_in
         # free-air prefix of the lead-in: probed at the first reset that needs it
@@ -323,6 +382,14 @@ class TiltBoardScrapingEnv(PanelRendering, gym.Env[Observation, Action], EzPickl
                 f"the skill's tactile rate {hz / skill.tactile_every:g} Hz")
         self.stepper = SkillStepper(skill)
         self.sim = ScrapingSim(sim_config)
+        #: The configuration each session is drawn around (``sim_config`` or the default).
+        self.base_sim_config = self.sim.config
+        #: The current episode's session (:func:`asm_envs.sim.session_values`), or None
+        #: without session randomisation.
+        self.session: dict[str, Any] | None = None
+        #: The seed the current episode's session was drawn from (its ``S_expected`` is
+        #: seeded from it too), or None without session randomisation.
+        self.session_seed: int | None = None
         n_sensor = self.sim.tactile_model.n_channels
         require("sim_config.tactile", type(cfg.tactile).__name__, n_sensor == task.n_channels,
                 f"a sensor of the skill's {task.n_channels} channels (this one has "
@@ -349,7 +416,8 @@ class TiltBoardScrapingEnv(PanelRendering, gym.Env[Observation, Action], EzPickl
         Parameters
         ----------
         seed : int, optional
-            Seeds the env's random generator (the tilt draw and the simulator's noise).
+            Seeds the env's random generator (the tilt draw, the simulator's noise and,
+            with ``randomize_sessions``, the session).
         options : dict, optional
             ``roll_deg``, ``pitch_deg``: the board tilt [deg], each within [-20, 20],
             instead of drawing it.
@@ -380,6 +448,10 @@ class TiltBoardScrapingEnv(PanelRendering, gym.Env[Observation, Action], EzPickl
         self._tilt_deg = (roll, pitch)
         self.episode_id += 1
         sim_seed = int(self.np_random.integers(2**32))
+        if self.randomize_sessions is not None:
+            # after the tilt and noise draws, so that a seed gives the same first tilt and
+            # noise with and without sessions; the draw never sees the tilt
+            self._new_session(int(self.np_random.integers(2**32)))
         first = self.episode_primitives[0]
         prefix = self._free_air_prefix() if first > 1 else None
         self.sim.reset(roll_deg=roll, pitch_deg=pitch, seed=sim_seed)
@@ -416,16 +488,44 @@ class TiltBoardScrapingEnv(PanelRendering, gym.Env[Observation, Action], EzPickl
             self.render()
         return obs, info
 
+    def _new_session(self, seed: int) -> None:
+        """Draw a session from ``seed`` and put a simulator built for it in place.
+
+        With ``session_expected_unrolls``, the task's ``S_expected`` becomes the session's
+        own (:func:`asm_envs.demos.session_expected_skill`, seeded from ``seed``). The old
+        simulator's renderer and the ``human`` window (which holds the old model) are
+        released; the window reopens on the next render.
+        """
+        assert self.randomize_sessions is not None  # only called with randomisation on
+        config = sample_session(self.base_sim_config, np.random.default_rng(seed),
+                                self.randomize_sessions)
+        compiled = self.sim.compiled
+        if self._window is not None:
+            self._window.close()
+            self._window = None
+        self.sim.close()
+        self.sim = ScrapingSim(config, compiled=compiled)
+        self.session = session_values(config)
+        self.session_seed = seed
+        if self.session_expected_unrolls:
+            # the session's own expectation of the touch for the same plan, unrolled in the
+            # new simulator (each unroll resets it; the episode's reset follows)
+            self.task.set_expected_traces(session_expected_skill(
+                self.skill, config, seed=seed, n_unrolls=self.session_expected_unrolls,
+                sim=self.sim))
+
     def _free_air_prefix(self) -> FreeAirState | None:
         """The lead-in's free-air prefix, probed once; None where it does not apply.
 
         See :func:`asm_envs.envs.free_air.probe_free_air_prefix`; it applies with
-        ``fast_lead_in`` and an uncoupled primitive 1.
+        ``fast_lead_in`` and an uncoupled primitive 1, and not with session randomisation
+        (the prefix is the grasp's, which each session changes).
         """
         if self._free_air_probed:
             return self._free_air
         self._free_air_probed = True
-        if not self.fast_lead_in or 1 in self.coupled_primitives:
+        if not self.fast_lead_in or 1 in self.coupled_primitives \
+                or self.randomize_sessions is not None:
             return None
         self._free_air = probe_free_air_prefix(self.sim, self.stepper, self._advance,
                                                self.task.n_act)

@@ -103,7 +103,10 @@ class ScrapingTask:
 
     The tables on the 100 Hz grid are computed once from the skill: ``S_expected`` per
     primitive (:meth:`SkillMemory.expected_tactile`) and the exact canonical-system phase
-    ``(p, u)`` of every sample.
+    ``(p, u)`` of every sample. :meth:`set_expected_traces` swaps the ``S_expected`` tables
+    for another skill's of the same motion (a session's own, see
+    :func:`asm_envs.demos.session_expected_skill`); :attr:`expected_skill` is the skill
+    they come from.
 
     Action space
     ------------
@@ -251,6 +254,8 @@ class ScrapingTask:
         self.dt = skill.tactile_dt
 
         # per-primitive tables on the 100 Hz grid: S_expected, p, u
+        #: The skill whose ``S_expected`` the observation's ``dS`` is taken against.
+        self.expected_skill = skill
         self.expected = [skill.expected_tactile(i) for i in (1, 2, 3)]
         n_skill = int(self.expected[0].shape[1])
         if n_channels is None:
@@ -277,11 +282,7 @@ class ScrapingTask:
         # ---- spaces
         self.action_space = spaces.Box(-1.0, 1.0, (self.n_act,), dtype=np.float32)
         ds_lim = 2.0 * (TACTILE_MAX_COUNTS + 1.0) / self.tactile_scale
-        lo = min(float(e.min()) for e in self.expected)
-        hi = max(float(e.max()) for e in self.expected)
-        require("skill S_expected range", (round(lo), round(hi)),
-                lo >= -TACTILE_MAX_COUNTS and hi <= 2.0 * TACTILE_MAX_COUNTS,
-                f"within [-{TACTILE_MAX_COUNTS:.0f}, {2 * TACTILE_MAX_COUNTS:.0f}] counts")
+        _check_expected_range("skill S_expected range", self.expected)
         self._inv_scale = 1.0 / self.tactile_scale
         self._expected_scaled = [e * self._inv_scale for e in self.expected]
         self.u_min = u_min(skill)
@@ -305,6 +306,45 @@ class ScrapingTask:
                 "wrench": spaces.Box(-1e4, 1e4, (6,), dtype=f32),
                 "time": spaces.Box(0.0, 1e3, (1,), dtype=f32),
             })
+
+    def set_expected_traces(self, skill: SkillMemory | None) -> None:
+        """Take the observation's ``dS`` against ``skill``'s ``S_expected`` from now on.
+
+        For a session of the robot, which runs this task's skill but expects its own touch
+        (:func:`asm_envs.demos.session_expected_skill`); the plan, phase, spaces and
+        rewards stay the task's. The observation space's ``dS`` bounds hold for any
+        ``S_expected`` in the checked range, so they do not change.
+
+        Parameters
+        ----------
+        skill : SkillMemory or None
+            A skill with expected traces, of the same primitives' step counts and channels
+            as :attr:`skill`; None goes back to :attr:`skill`'s own.
+
+        Raises
+        ------
+        ConfigError
+            A ``ValueError`` if ``skill`` has no expected traces, other primitive lengths,
+            another channel count, or an ``S_expected`` outside the checked range.
+        """
+        if skill is None:
+            skill = self.skill
+        if not isinstance(skill, SkillMemory) or not skill.has_expected_traces:
+            raise fail("skill", skill, "None or a SkillMemory with expected traces (e.g. "
+                       "asm_envs.demos.session_expected_skill)", problem="is not supported")
+        steps = [p.n_steps for p in skill.primitives]
+        require("skill primitive n_steps", steps,
+                steps == [p.n_steps for p in self.skill.primitives] and
+                skill.tactile_every == self.substeps,
+                f"the task's {[p.n_steps for p in self.skill.primitives]} (the same motion)")
+        expected = [skill.expected_tactile(i) for i in (1, 2, 3)]
+        n_ch = int(expected[0].shape[1])
+        require("skill S_expected channels", n_ch, n_ch == self.n_channels,
+                f"the task's {self.n_channels}")
+        _check_expected_range("skill S_expected range", expected)
+        self.expected_skill = skill
+        self.expected = expected
+        self._expected_scaled = [e * self._inv_scale for e in expected]
 
     # ------------------------------------------------------------------ observation
     def obs_index(self, stepper: SkillStepper) -> tuple[int, int]:
@@ -521,6 +561,15 @@ class ScrapingTask:
             return (paint_fraction >= self.success_paint_fraction
                     and mean_mis <= self.success_misalignment_deg)
         return abs(misalignment_deg) <= self.success_misalignment_deg
+
+
+def _check_expected_range(name: str, expected: list[np.ndarray]) -> None:
+    """``S_expected`` within the range for which the ``dS`` bounds of the space hold."""
+    lo = min(float(e.min()) for e in expected)
+    hi = max(float(e.max()) for e in expected)
+    require(name, (round(lo), round(hi)),
+            lo >= -TACTILE_MAX_COUNTS and hi <= 2.0 * TACTILE_MAX_COUNTS,
+            f"within [-{TACTILE_MAX_COUNTS:.0f}, {2 * TACTILE_MAX_COUNTS:.0f}] counts")
 
 
 def task_of(obj: Any) -> ScrapingTask:

@@ -50,6 +50,7 @@ All unrolls have the same length, so the fit is to their mean trace.
 
 from __future__ import annotations
 
+import copy
 import json
 import math
 import os
@@ -255,6 +256,43 @@ class SkillMemory:
                 traces, prim.canonical, self.tactile_dt, prim.tau, prim.pos.alpha)
         self.metadata["n_expected_unrolls"] = len(unrolls)
         self._expected = [None] * N_PRIMITIVES
+
+    def with_expected_traces(self, unrolls: Sequence, *,
+                             metadata: Mapping | None = None) -> SkillMemory:
+        """A skill with this one's motion and ``S_expected`` fitted to ``unrolls``.
+
+        The motion (each primitive's position and quaternion DMP, ``tau`` and step count,
+        hence :meth:`plan`, :meth:`phase` and :meth:`coupling_target`) is this skill's;
+        only the expectation of the touch is new. This is how a session of the robot gets
+        its own ``S_expected`` while it runs the shipped skill: the same plan, unrolled in
+        that session (:func:`asm_envs.demos.session_expected_skill`). This skill is not
+        changed.
+
+        Parameters
+        ----------
+        unrolls : sequence of Demo
+            Executions of this skill's :meth:`plan`, as for :meth:`fit_expected_traces`
+            (which fits them, by the same code path).
+        metadata : mapping, optional
+            Entries added to the copy's metadata (JSON-serialisable), e.g. the session the
+            unrolls ran in.
+
+        Returns
+        -------
+        SkillMemory
+            A new skill; its :meth:`digest` differs from this one's (the sensor DMPs
+            differ), its motion DMPs are copies of this one's (equal arrays).
+        """
+        # copies, not shared objects, so nothing reaches this skill through the new one;
+        # one deepcopy of all of them keeps the canonical system they share a shared one
+        motion = copy.deepcopy([(p.pos, p.quat) for p in self.primitives])
+        prims = [PrimitiveSkill(pos=pos, quat=quat, sensor=None, n_steps=p.n_steps)
+                 for (pos, quat), p in zip(motion, self.primitives, strict=True)]
+        out = type(self)(prims, self.dt, self.tactile_dt, {**self.metadata, **(metadata or {})})
+        # the same DMPs give the same plan bit for bit; Plan is frozen, so share the cache
+        out._plan = self._plan
+        out.fit_expected_traces(unrolls)
+        return out
 
     # ------------------------------------------------------------------ queries
     @property
