@@ -7,15 +7,19 @@ simulation produce that pattern: it runs the scene with all candidate mechanisms
 (--base), then with each switched off in turn, and measures the electrode pattern against
 both real trials (asm_envs.calibration.pattern).
 
-Mechanisms (each row switches one off):
+The base row is the simulation's defaults (the calibration of issue 21), or the defaults
+with --offset-mm / --edge-friction / --set overrides. Mechanisms (each row switches one
+off):
 
-* ``asymmetric grasp``: the blade sits --offset-mm off the adapter's centre along the pinch
-  axis (SceneConfig.blade_offset), so the tool's weight, seen sideways once the hand rolls
-  to the board, loads one finger more than the other; off = a centred blade;
-* ``low edge friction``: the blade edge slides on the glossy board with
-  --edge-friction (SceneConfig.edge_friction); off = the calibrated 0.3, at which the edge
-  sticks laterally while the force loop presses it down in primitive 2 and the tool is
-  twisted in the grasp before the stroke;
+* ``asymmetric grasp``: the blade sits off the adapter's centre along the pinch axis
+  (SceneConfig.blade_offset), so the tool's weight, seen sideways once the hand rolls to
+  the board, loads one finger more than the other; off = a centred blade;
+* ``low edge friction``: the blade edge slides on the glossy board
+  (SceneConfig.edge_friction); off = issue 10's 0.3, at which the edge sticks laterally
+  while the force loop presses it down in primitive 2 and the tool is twisted in the grasp
+  before the stroke;
+* ``unequal fingers``: the two BioTacs pass different fractions of the load to their
+  films (TactileConfig.finger_sensitivity); off = a matched pair;
 * ``shear term``, ``torsion term``: the electrode model's shear and torsion drives
   (TactileConfig.shear_gain, torsion_gain); off = 0;
 * ``protocol``: the corrected demos run the roll-torque loop at 0 N m and the nominal
@@ -28,8 +32,9 @@ real trial at that tilt, the strongest electrode and its mean, RF6's power share
 and the RMS of dS. The tilt reaches the sensor only through contact physics: no variant
 reads it.
 
-This is a diagnosis, not a calibration: nothing is fitted here, and the knobs of the base
-row are the values the ablation was run at (docs/tactile_pattern.md).
+This is a diagnosis, not a calibration: nothing is fitted here (the base row's knobs come
+from scripts/fit_tactile.py; docs/tactile_pattern.md). The row ``issue10`` is the whole
+earlier calibration (issue 10's scene and sensor), for comparison.
 
 Outputs in --out: results.json, table.md (also printed) and ablation.png.
 
@@ -57,11 +62,21 @@ ROWS: dict[str, tuple[str, str]] = {
     "base": ("all mechanisms on", "-"),
     "no_asymmetry": ("centred blade", "asymmetric grasp"),
     "no_low_friction": ("edge friction 0.3", "low edge friction"),
+    "equal_fingers": ("finger_sensitivity = (1, 1)", "unequal fingers"),
     "no_shear": ("shear_gain = 0", "shear term"),
     "no_torsion": ("torsion_gain = 0", "torsion term"),
     "no_protocol": ("unrolls with the roll-torque loop", "protocol difference"),
-    "calibrated": ("today's defaults", "asymmetric grasp and low edge friction"),
+    "issue10": ("issue 10's calibration", "every change of issue 21"),
 }
+
+#: Issue 10's calibration (asm-envs 0.2, env ids -v0): its scene knobs that issue 21
+#: changed, and its whole electrode model.
+ISSUE10_SCENE: dict[str, float] = {"blade_offset": 0.0, "edge_friction": 0.3}
+ISSUE10_TACTILE: dict[str, Any] = {
+    "kernel_sigma_m": 0.00363, "normal_power": 1.0, "normal_gain": 382.0,
+    "shear_gain": -391.0, "torsion_gain": 19990.0, "film_counts": 168.0,
+    "divider_ratio": 2.57, "baseline_counts": (240.0, 440.0), "lowpass_hz": 3.64,
+    "noise_std_counts": 0.362, "drift_std_counts": 0.487, "finger_sensitivity": (1.0, 1.0)}
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
@@ -73,11 +88,12 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                    help="output directory (default runs/ablation)")
     p.add_argument("--rows", nargs="+", default=list(ROWS), choices=list(ROWS),
                    metavar="ROW", help=f"rows to run (default all: {', '.join(ROWS)})")
-    p.add_argument("--offset-mm", type=float, default=-5.0,
+    p.add_argument("--offset-mm", type=float, default=None,
                    help="blade offset along the pinch axis of the base row [mm] "
-                        "(negative: toward finger 0 = RF; default -5, within +-6)")
-    p.add_argument("--edge-friction", type=float, default=0.05,
-                   help="edge-board friction of the base row (default 0.05)")
+                        "(negative: toward finger 0 = RF; within +-6; default: "
+                        "SceneConfig's)")
+    p.add_argument("--edge-friction", type=float, default=None,
+                   help="edge-board friction of the base row (default: SceneConfig's)")
     p.add_argument("--set", action="append", default=[], metavar="GROUP.FIELD=VALUE",
                    help="override a numeric knob in every row, e.g. tactile.normal_gain=120 "
                         "or scene.grip_force=4 (GROUP: scene or tactile; repeatable)")
@@ -89,9 +105,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--no-figures", action="store_true", help="write no PNG")
     p.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     a = p.parse_args(argv)
-    if not -6.0 <= a.offset_mm <= 6.0:
+    if a.offset_mm is not None and not -6.0 <= a.offset_mm <= 6.0:
         p.error(f"--offset-mm={a.offset_mm} is out of range; allowed: [-6, 6] (the adapter)")
-    if not 0.0 <= a.edge_friction <= 10.0:
+    if a.edge_friction is not None and not 0.0 <= a.edge_friction <= 10.0:
         p.error(f"--edge-friction={a.edge_friction} is out of range; allowed: [0, 10]")
     for name in ("demos", "trials"):
         if getattr(a, name) < 1:
@@ -115,20 +131,26 @@ def variant(row: str, args: argparse.Namespace) -> tuple[Any, bool]:
     from asm_envs.sim.simulator import SimConfig
     from asm_envs.sim.tactile import TactileConfig
 
-    scene = {"blade_offset": args.offset_mm * 1e-3, "edge_friction": args.edge_friction}
-    tact: dict[str, float] = {}
+    scene: dict[str, Any] = {}
+    if args.offset_mm is not None:
+        scene["blade_offset"] = args.offset_mm * 1e-3
+    if args.edge_friction is not None:
+        scene["edge_friction"] = args.edge_friction
+    tact: dict[str, Any] = {}
     extra = {g: {f: v for (gg, f), v in args.overrides.items() if gg == g}
              for g in ("scene", "tactile")}
     if row == "no_asymmetry":
         scene["blade_offset"] = 0.0
     elif row == "no_low_friction":
-        scene["edge_friction"] = SceneConfig().edge_friction
+        scene["edge_friction"] = ISSUE10_SCENE["edge_friction"]
+    elif row == "equal_fingers":
+        tact["finger_sensitivity"] = (1.0, 1.0)
     elif row == "no_shear":
         tact["shear_gain"] = 0.0
     elif row == "no_torsion":
         tact["torsion_gain"] = 0.0
-    elif row == "calibrated":
-        scene = {}
+    elif row == "issue10":
+        scene, tact = dict(ISSUE10_SCENE), dict(ISSUE10_TACTILE)
     try:
         cfg = SimConfig(scene=dataclasses.replace(SceneConfig(), **{**extra["scene"], **scene}),
                         tactile=dataclasses.replace(TactileConfig(),
@@ -239,7 +261,7 @@ def plot(out: Path, doc: dict[str, Any], real: dict[float, dict[int, np.ndarray]
             ax = axes[i][j]
             ref = mean_ds_pattern(real[tilt][p])
             ax.bar(x - 0.27, ref, 0.27, label="real", color="k")
-            for k, (row, color) in enumerate((("base", "tab:red"), ("calibrated", "tab:blue"))):
+            for k, (row, color) in enumerate((("base", "tab:red"), ("issue10", "tab:blue"))):
                 if row in doc["rows"]:
                     sim = doc["rows"][row][f"{tilt:g}"][str(p)]["pattern"]
                     ax.bar(x + 0.27 * k, sim, 0.27, label=ROWS[row][0], color=color)
@@ -261,6 +283,8 @@ def run(args: argparse.Namespace, argv: list[str] | None) -> int:
     from tqdm.auto import tqdm
 
     from asm_envs.atomic import atomic_write_json
+    from asm_envs.sim.scene import SceneConfig
+    from asm_envs.sim.tactile import TactileConfig
 
     t0 = time.perf_counter()
     args.out.mkdir(parents=True, exist_ok=True)
@@ -269,6 +293,8 @@ def run(args: argparse.Namespace, argv: list[str] | None) -> int:
         "command": shlex.join([Path(sys.argv[0]).name,
                                *(argv if argv is not None else sys.argv[1:])]),
         "offset_mm": args.offset_mm, "edge_friction": args.edge_friction,
+        "defaults": {"scene": {k: getattr(SceneConfig(), k) for k in ISSUE10_SCENE},
+                     "tactile": {k: getattr(TactileConfig(), k) for k in ISSUE10_TACTILE}},
         "overrides": {f"{g}.{f}": v for (g, f), v in args.overrides.items()},
         "demos": args.demos, "trials": args.trials, "seed": args.seed,
         "real_rms": {f"{t:g}": {str(p): float(np.sqrt(np.mean(v[p] ** 2))) for p in (2, 3)}

@@ -191,6 +191,15 @@ def simulated_patterns(config: TactileConfig, rec: dict, pad_pos: np.ndarray,
     return out
 
 
+def real_asymmetry_max(real: dict[float, dict[str, Any]], *, electrode: str = "RF6",
+                       mirror: str = "LF16") -> float:
+    """The largest ``electrode / mirror`` ratio of the mean dS over the real trials' primitives
+    (about 15 on the second trial): a robot's fingers are unequal, but not beyond this."""
+    i, j = SIM_CHANNEL_NAMES.index(electrode), SIM_CHANNEL_NAMES.index(mirror)
+    return max(float(v["pattern"][p][i] / v["pattern"][p][j]) for v in real.values()
+               for p in v["pattern"] if v["pattern"][p][j] > 0)
+
+
 def pattern_penalty(sim: dict, real: dict[float, dict[str, Any]],
                     targets: Any = PATTERN_TARGETS) -> float:
     """How far the simulated pattern misses issue 21's targets (0 when every one is met).
@@ -199,9 +208,13 @@ def pattern_penalty(sim: dict, real: dict[float, dict[str, Any]],
     the two real trials agree), the strongest electrode not the target one or falling, its
     power share below the minimum, RF6 / LF16 below the minimum (log), the fluctuation
     share outside its band (log), the RMS at the second trial's tilt outside 0.5-2x the
-    real (log), and the largest pinned fraction above its maximum at any tilt.
+    real (log), and the largest pinned fraction above its maximum at any tilt. RF6 / LF16
+    above the largest real ratio (:func:`real_asymmetry_max`) costs too: the issue's
+    target is one-sided, the robot's fingers are not infinitely unequal.
     """
     d = 0.0
+    ratio_max = real_asymmetry_max(real) if all("pattern" in v for v in real.values()) \
+        else math.inf
     lo_fl, hi_fl = targets["fluctuation"]
     lo_rms, hi_rms = targets["rms_ratio"]
     for tilt, st in sim["tilts"].items():
@@ -216,6 +229,8 @@ def pattern_penalty(sim: dict, real: dict[float, dict[str, Any]],
             d += 5.0 * max(0.0, targets["electrode_share_min"] - s["electrode"]["power_share"])
             ratio = s["ratio"] if s["ratio"] is not None and s["ratio"] > 0 else 1e-3
             d += 2.0 * max(0.0, math.log(targets["asymmetry_min"] / ratio))
+            if math.isfinite(ratio_max):
+                d += 2.0 * max(0.0, math.log(ratio / ratio_max))
             fl = s["fluctuation_share"]
             if p in targets["fluctuation_primitives"] and fl is not None:
                 fl = max(fl, 1e-4)

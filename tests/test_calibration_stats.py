@@ -321,6 +321,19 @@ def test_pattern_penalty_is_zero_when_every_target_is_met_and_grows_with_each_mi
     # farther from a target costs more
     assert fit.pattern_penalty(*_pattern_case(cos=0.5)) > fit.pattern_penalty(
         *_pattern_case(cos=0.65))
+    # with the real patterns known, fingers far more unequal than the robot's cost too
+    sim, real = _pattern_case(ratio=100.0)
+    pattern = np.zeros(38)
+    pattern[fit.SIM_CHANNEL_NAMES.index("RF6")], pattern[fit.SIM_CHANNEL_NAMES.index("LF16")] = \
+        10.0, 1.0
+    for r in real.values():
+        r["pattern"] = {2: pattern, 3: pattern}
+    assert fit.real_asymmetry_max(real) == pytest.approx(10.0)
+    assert fit.pattern_penalty(sim, real) > 1.0
+    sim, real2 = _pattern_case(ratio=8.0)
+    for r in real2.values():
+        r["pattern"] = {2: pattern, 3: pattern}
+    assert fit.pattern_penalty(sim, real2) == pytest.approx(0.0)
     # the first trial's RMS is issue 10's band (in the statistics distance), not a ratio here
     sim, real = _pattern_case()
     for p in (2, 3):

@@ -24,12 +24,14 @@ def _edge_positions(cfg: SceneConfig) -> np.ndarray:
 
 
 def test_blade_offset_moves_the_blade_along_the_pinch_axis_only():
-    base = SceneConfig()
-    moved = dataclasses.replace(base, blade_offset=-0.004)
-    d = _edge_positions(moved) - _edge_positions(base)
-    np.testing.assert_allclose(d, np.tile([0.0, -0.004, 0.0], (base.n_edge, 1)), atol=1e-15)
-    # the default builds the same model as before the knob existed: no offset anywhere
-    assert np.all(_edge_positions(base)[:, 1] == 0.0)
+    centred = SceneConfig(blade_offset=0.0)
+    moved = dataclasses.replace(centred, blade_offset=-0.004)
+    d = _edge_positions(moved) - _edge_positions(centred)
+    np.testing.assert_allclose(d, np.tile([0.0, -0.004, 0.0], (centred.n_edge, 1)), atol=1e-15)
+    # a centred blade builds the same model as before the knob existed: no offset anywhere
+    assert np.all(_edge_positions(centred)[:, 1] == 0.0)
+    # the calibrated default (issue 21) sits at the adapter's face on finger 0's side
+    assert np.allclose(_edge_positions(SceneConfig())[:, 1], -0.006, atol=1e-15)
 
 
 @pytest.mark.parametrize("offset", [0.0061, -0.007, float("nan")])

@@ -144,15 +144,21 @@ class SceneConfig:
     edge_mass: float = 0.001  # per segment [kg]
     edge_armature: float = 0.001  # [kg], adds inertia to keep the spring stable at dt
     edge_travel: float = 0.003  # max flex of a segment [m]
-    edge_friction: float = 0.3
+    # Steel on a glossy board under dry-erase paint, whose release agent lubricates: 0.02,
+    # fitted with the sensor on the real trials' electrode pattern (issue 21; at issue 10's
+    # 0.3 the edge sticks laterally in primitive 2 and pre-twists the tool in the grasp,
+    # which makes the wrong electrodes fall; docs/tactile_pattern.md).
+    edge_friction: float = 0.02
     blade_height: float = 0.040  # edge to adapter bottom [m]
     blade_thickness: float = 0.001
     adapter_half: tuple[float, float, float] = (0.008, 0.006, 0.015)  # half sizes [m]
     adapter_center_z: float = 0.055  # above the TCP [m]
     tool_mass: float = 0.2  # adapter + blade [kg]
     # Blade (and so the tool's mass below the grasp) off the adapter's centre along the pinch
-    # axis, toward finger 1 when positive [m]: an asymmetric grasp (issue 21's ablation).
-    blade_offset: float = 0.0
+    # axis, toward finger 1 when positive [m]: an asymmetric grasp. -6 mm: the blade sits in
+    # the adapter's face on finger 0's (RF's) side, where issue 21's fit on the real trials'
+    # pattern put it (the bound of the adapter; docs/tactile_pattern.md).
+    blade_offset: float = -0.006
     blade_mass_fraction: float = 0.6  # metal scraper below the grasp, light printed adapter
     # Fingers / skin
     pad_n_along: int = 5

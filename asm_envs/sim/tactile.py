@@ -40,9 +40,10 @@ Signal chain, per finger ``f`` and electrode ``k`` (all steps are array operatio
    with a slow time constant whose state is drawn per episode.
 
 The defaults are a scripted fit (``scripts/fit_tactile.py``) of the gains, film, filter,
-noise and drift to the statistics of the authors' real corrected trial
-(``asm_envs.calibration``): a calibration against a measurement, never against a
-learning result.
+noise, drift and the fingers' sensitivity to the statistics of the authors' two real
+corrected trials (``asm_envs.calibration``: issue 10's sign-blind statistics and issue
+21's electrode pattern): a calibration against measurements, never against a learning
+result.
 
 Nothing here knows about the board or its tilt: a tilt reaches these counts only through
 the contact forces the physics produces.
@@ -158,46 +159,55 @@ def default_pad_layout(
 class TactileConfig:
     """Parameters of the electrode model, fitted to the authors' real trial.
 
-    The defaults of the gains, film, divider, kernel width, filter, noise and drift are
-    the result of ``python scripts/fit_tactile.py --out runs/fit_tactile --iterations 20
-    --popsize 10 --demos 4 --unrolls 5``, started from the defaults of two earlier fits
-    (CMA-ES on the distance between the real and the simulated statistics tables of
-    :mod:`asm_envs.calibration`), rounded to 3 digits. Each knob is physical, and each
-    reason below says what in the real trial pins it.
+    The defaults of the gains, film, divider, kernel width, filter, noise, drift and the
+    fingers' sensitivity are the result of issue 21's calibration, ``python
+    scripts/fit_tactile.py --out runs/fit_tactile_v5 --start runs/fit_tactile_v3/fit.json
+    --sigma 0.12 --demos 4 --unrolls 5 --iterations 50 --popsize 10 --set
+    scene.blade_offset=-0.006 --set scene.edge_friction=0.02`` (itself started from
+    ``runs/fit_tactile_v3`` and ``v1``, the same command with 60 and 40 iterations from the
+    defaults of issue 10), rounded to 3 digits: CMA-ES on the distance between the real and
+    simulated statistics tables of :mod:`asm_envs.calibration` plus the miss of issue 21's
+    pattern targets on both real trials (``asm_envs.calibration.pattern``). Each knob is
+    physical, and each reason below says what in the real trials pins it.
 
     Attributes
     ----------
     rate_hz : float
         Sample rate [Hz]; the BioTac electrodes are read at 100 Hz.
     kernel_sigma_m : float
-        Width of the spatial pressure kernel [m]. 3.6 mm, about the electrode
-        spacing: a pad loads the electrodes next to it, not the whole face, so the real
-        trial's few strong electrodes (94-96 % of the power in 6) are reproducible.
+        Width of the spatial pressure kernel [m]. 4.6 mm, a little more than the electrode
+        spacing: a pad loads the electrodes next to it, not the whole face.
     normal_power : float
         Exponent ``gamma`` on the electrode/pad normal alignment.
     normal_gain : float
-        ``g_n``: counts per newton of kernel-weighted pad force. 382: under the 6 N grip
-        the face electrodes' films close (step 4 of the module docstring), so they carry
-        little of the deviation, as the real face electrodes 17-19 do.
+        ``g_n``: counts per newton of kernel-weighted pad force. 13: the 6 N grip drives
+        the face electrodes by some 80 counts, far from closing their film (``G`` = 581),
+        so no electrode sits at saturation at any tilt within +-10 deg (issue 21; issue
+        10's 382 pinned 19-21 channels) and the face electrodes carry little of the
+        deviation, as the real face electrodes 17-19 do.
     shear_gain : float
         ``g_s``: counts per newton of tangential fingertip force on an electrode whose
         normal lies in the tangential plane. Signed: which way a drag moves the fluid film
-        over an electrode is not known a priori; -391 (the film over an electrode thins
-        when the skin is dragged away from it) makes the contact at the end of primitive 1
-        raise the strongest electrodes, as the real loading excursions do (0.83 rise).
+        over an electrode is not known a priori; -684 (the film over an electrode thins
+        when the skin is dragged away from it) makes the tool's weight, seen sideways
+        once the hand rolls to the board, raise RF's lateral electrodes 1, 4 and 6, as on
+        the robot.
     film_counts : float
         ``G``: the drive that closes the fluid film over an electrode [counts] (see the
-        module docstring, step 4). 168: sets, with ``divider_ratio``, the largest rise
-        (600 counts) of an electrode above rest.
+        module docstring, step 4). 581: with ``divider_ratio`` it sets the largest rise
+        (2818 counts) above rest, which must exceed the largest rise a real electrode
+        shows (1645 counts, the second real trial): a measured lower bound.
     divider_ratio : float
         ``kappa``: the divider's reference against the open film's impedance; it sets
         how convex the response is (the largest rise is ``kappa`` times the deepest
-        fall). 2.57: rises dominate falls, as in the real trial's loading.
+        fall). 3.85: rises dominate falls, as in the real trials (RF6 rises, the
+        electrodes the same load relieves fall little).
     torsion_gain : float
         ``g_t``: counts per N m of torsion about the contact face's normal, for an
         electrode whose normal lies along the skin's rotational drag at one skin radius
-        from the contact centre. 19990: a 2.5 deg board twists the tool by about 1 mN m,
-        which gives the real trial's deviation of some 20 counts RMS.
+        from the contact centre. 64200: with the shear, it makes RF6 (proximal, on the
+        -y side, the longest lever from the patch centre) the strongest electrode, with
+        0.55-0.76 of the power (real 0.69-0.96).
     torsion_about : {"patch_centre", "pressure_centre"}
         The point about which the contact moment counts as torsion. ``"patch_centre"``
         (the default, as calibrated): the fixed centre of the pad patch, so a shear
@@ -205,23 +215,23 @@ class TactileConfig:
         more than the other) also counts as twist. ``"pressure_centre"``: the centre of
         the pads' normal forces at each sample, so a shear force acting where the skin
         is pressed drags the skin and only a true moment about the contact twists it
-        (issue 21's ablation: the fixed centre turns the weight in the grasp into
-        several mN m of "torsion" in free air).
+        (issue 21's ablation: no measurable effect on the pattern).
     baseline_counts : (float, float)
         Range of the per-electrode resting values [counts]; the electrode's whole range
         (``-G (1 + kappa) / kappa`` to ``+G (1 + kappa)`` about rest) must fit the ADC.
     sensor_id : int
         Identity of the physical sensor pair; fixes the baselines (not the episode seed).
     lowpass_hz : float
-        Cut-off of the first-order filter [Hz]. 3.6 Hz: the skin and the fluid pass the
-        slow load changes but not the contact jitter of the pads, as the real electrodes'
-        first differences (0.62-0.70 counts) show.
+        Cut-off of the first-order filter [Hz]. 49.5 Hz, at the 50 Hz Nyquist limit: the
+        fit found no filtering needed once the sensor responds to the contact's shear and
+        torsion; the strokes of primitive 3 then reach the top electrode (its share of
+        fluctuation above 1 Hz is 0.04-0.07, inside issue 21's 0.03-0.3).
     noise_std_counts : float
-        Standard deviation of the white electronic noise [counts]. 0.36: the rest of the
-        real trial's first-difference noise comes from the contact and the 1-count ADC
-        rounding.
+        Standard deviation of the white electronic noise [counts]. 0.31: the rest of the
+        real trial's first-difference noise (0.62-0.70 counts) comes from the contact and
+        the 1-count ADC rounding.
     drift_std_counts : float
-        Stationary standard deviation of the slow baseline drift [counts]. 0.49: a
+        Stationary standard deviation of the slow baseline drift [counts]. 0.48: a
         per-demo offset this small keeps the pooled PCA at the real trial's few
         dimensions.
     drift_time_constant_s : float
@@ -233,7 +243,10 @@ class TactileConfig:
         same load moves one sensor's film more than the other's. ``(1.0, 1.0)`` is a
         matched pair; the calibration fits it to the real trials' finger asymmetry
         (RF6 against its mirror LF16, issue 21). A finger beyond the tuple's length
-        uses 1.0.
+        uses 1.0. Default ``(1.0, 0.229)``: the left BioTac passes 0.23 of what the right
+        one does, which gives RF6 / LF16 = 10-15 (real 4-15); the fit bounds it by the
+        real trials' largest ratio. Whether the robot's asymmetry is the sensors' or the
+        grasp's the two trials cannot tell (docs/tactile_pattern.md).
     electrode_gain : tuple of float, optional
         Per channel (finger-major, ``n_fingers * 19``), a further factor on the drive,
         dimensionless in (0, 10]: the skin's local thickness over each electrode. None
@@ -246,21 +259,21 @@ class TactileConfig:
     """
 
     rate_hz: float = 100.0
-    kernel_sigma_m: float = 0.00363
+    kernel_sigma_m: float = 0.00465
     normal_power: float = 1.0
-    normal_gain: float = 382.0
-    shear_gain: float = -391.0
-    torsion_gain: float = 19990.0
-    film_counts: float = 168.0
-    divider_ratio: float = 2.57
-    baseline_counts: tuple[float, float] = (240.0, 440.0)
+    normal_gain: float = 13.0
+    shear_gain: float = -684.0
+    torsion_gain: float = 64200.0
+    film_counts: float = 581.0
+    divider_ratio: float = 3.85
+    baseline_counts: tuple[float, float] = (732.0, 932.0)
     sensor_id: int = 0
-    lowpass_hz: float = 3.64
-    noise_std_counts: float = 0.362
-    drift_std_counts: float = 0.487
+    lowpass_hz: float = 49.5
+    noise_std_counts: float = 0.313
+    drift_std_counts: float = 0.484
     drift_time_constant_s: float = 60.0
     torsion_about: str = "patch_centre"
-    finger_sensitivity: tuple[float, ...] = (1.0, 1.0)
+    finger_sensitivity: tuple[float, ...] = (1.0, 0.229)
     electrode_gain: tuple[float, ...] | None = None
     baseline_offset_counts: tuple[float, ...] | None = None
 
@@ -429,8 +442,8 @@ class BioTacArray:
         # Unequal fingers and the skin over each electrode scale the whole drive (pressure,
         # shear and torsion alike): they set how much of the load reaches the film.
         sens = np.ones(n_fingers)
-        k = min(n_fingers, len(cfg.finger_sensitivity))
-        sens[:k] = cfg.finger_sensitivity[:k]
+        n_given = min(n_fingers, len(cfg.finger_sensitivity))
+        sens[:n_given] = cfg.finger_sensitivity[:n_given]
         gain = sens[:, None] * self._channel_values(cfg.electrode_gain, "electrode_gain", 1.0)
         self._pressure_kernel = self._pressure_kernel * gain[:, None, :]
         self._shear_kernel = self._shear_kernel * gain[:, None, :]
