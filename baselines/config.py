@@ -213,14 +213,11 @@ PRESETS: dict[str, Preset] = {
         finetune_tilts=(12.0,), episodic_tilts=(12.0,),
         curve_points=1, curve_tilts=(12.0,), curve_seeds=1,
         demo_demos_per_setting=1, demo_pmnn_steps=200, speed_steps=256),
-    # Budgets sized for a shared 2-core machine: while they were measured the machine ran
-    # at load ~10 and each of our single-threaded processes got 10-20 % of a core. So the
-    # fine-tuners (at 12 and -5 deg) get 24 (PPO), 4 + 2 prefill (residual SAC, one
-    # gradient step per env step) and 100 (pi2_retrain: one iteration, 81 rollouts, of its
-    # row's loop) episodes; the from-scratch budgets are tokens (the table says "> budget").
-    # The evaluation is not shrunk: 10 env seeds per (method, seed, tilt), and every
-    # curve point on the same 10, so that a 0.3 deg change shows outside the CIs
-    # (issue 22, item 2). `full` has the issue's budgets and both novel tilts.
+    # Issue 22's budgets (baselines.registry: 100 episodes per fine-tuner and per
+    # CMA-ES/PI-BB run, 300 per from-scratch run), 3 seeds, fine-tuning at 12 and -5 deg.
+    # The evaluation: 10 env seeds per (method, seed, tilt), and every curve point on the
+    # same 10, so that a 0.3 deg change shows outside the CIs (issue 22, item 2). Run it on
+    # a quiet machine; do not shrink it when the machine is busy.
     "standard": Preset(
         name="standard", seeds=3, eval_seeds=10, trained_tilts=TRAINED, unseen_tilts=UNSEEN,
         finetune_tilts=(12.0, -5.0), episodic_tilts=(10.0, 12.0),

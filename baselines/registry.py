@@ -3,10 +3,10 @@
 =============  ==========  ====================================================  =========
 name           kind        what                                                  module
 =============  ==========  ====================================================  =========
-ppo            scratch     SB3 PPO on TiltBoardScraping-v0, tilt ~ U(2.5, 10)    scratch
+ppo            scratch     SB3 PPO on TiltBoardScraping-v1, tilt ~ U(2.5, 10)    scratch
 sac            scratch     SB3 SAC, same                                          scratch
-ppo_prim3      scratch     SB3 PPO on TiltBoardScrapingPrim3-v0                   scratch
-sac_prim3      scratch     SB3 SAC on TiltBoardScrapingPrim3-v0                   scratch
+ppo_prim3      scratch     SB3 PPO on TiltBoardScrapingPrim3-v1                   scratch
+sac_prim3      scratch     SB3 SAC on TiltBoardScrapingPrim3-v1                   scratch
 cmaes          per_tilt    CMA-ES on the 50 kernel weights (Episodic-v0)          episodic
 pi2            per_tilt    PI-BB on the 50 kernel weights (Episodic-v0)           episodic
 pmnn           reference   the demo PMNN, 0 env episodes                          pmnn
@@ -168,9 +168,9 @@ def get_method(name: str) -> Method:
 
 
 # --------------------------------------------------------------------- the built-ins
-_MAIN = "asm_envs/TiltBoardScraping-v0"
-_PRIM3 = "asm_envs/TiltBoardScrapingPrim3-v0"
-_EPISODIC = "asm_envs/TiltBoardScrapingEpisodic-v0"
+_MAIN = "asm_envs/TiltBoardScraping-v1"
+_PRIM3 = "asm_envs/TiltBoardScrapingPrim3-v1"
+_EPISODIC = "asm_envs/TiltBoardScrapingEpisodic-v1"
 _KERNEL = {"kernel_weights": "baselines.episodic:KernelWeightsFactory"}
 
 
@@ -192,26 +192,28 @@ def _sac_hp(env_id: str, n_timesteps: int, *, learning_rate: float = 3.0e-4,
 
 # Budgets: `smoke` runs every method for one tiny iteration (one episode or one PPO/SAC
 # update, two CMA-ES/PI-BB generations, one PI2 + retraining iteration of 6 episodes);
-# `standard` (pi2_retrain: 100 episodes, one iteration of 81) is
-# sized for a shared 2-core machine (baselines.config, above that preset, says why);
-# `full` has the issue's budgets. The smoke hyperparameters shrink what one iteration is;
-# SAC: a few gradient steps at the end of its one episode (not one per step).
+# `standard` has issue 22's budgets: 100 env episodes per fine-tuner per (seed, tilt)
+# (pi2_retrain: one iteration of 81 and part of a second), CMA-ES and PI-BB at the same 100,
+# and 300 for each from-scratch method (reported as "> budget" if it never reaches the
+# PMNN's misalignment); `full` runs the authors' whole loop (810) and more seeds. The smoke
+# hyperparameters shrink what one iteration is; SAC: a few gradient steps at the end of its
+# one episode (not one per step).
 _BUILTIN = (
-    Method("ppo", "scratch", "SB3 PPO from scratch, TiltBoardScraping-v0",
+    Method("ppo", "scratch", "SB3 PPO from scratch, TiltBoardScraping-v1",
            "baselines.scratch:train_ppo", _ppo_hp(_MAIN, 200000, 1024),
-           budgets={"smoke": 1, "standard": 10, "full": 200},
+           budgets={"smoke": 1, "standard": 300, "full": 300},
            preset_hyperparams={"smoke": {"n_epochs": 1}}),
-    Method("sac", "scratch", "SB3 SAC from scratch, TiltBoardScraping-v0",
+    Method("sac", "scratch", "SB3 SAC from scratch, TiltBoardScraping-v1",
            "baselines.scratch:train_sac", _sac_hp(_MAIN, 50000),
-           budgets={"smoke": 1, "standard": 3, "full": 50},
+           budgets={"smoke": 1, "standard": 300, "full": 300},
            preset_hyperparams={"smoke": {"learning_starts": 900}}),
-    Method("ppo_prim3", "scratch", "SB3 PPO from scratch, TiltBoardScrapingPrim3-v0",
+    Method("ppo_prim3", "scratch", "SB3 PPO from scratch, TiltBoardScrapingPrim3-v1",
            "baselines.scratch:train_ppo", _ppo_hp(_PRIM3, 100000, 512),
-           budgets={"smoke": 1, "standard": 15, "full": 300},
+           budgets={"smoke": 1, "standard": 300, "full": 300},
            preset_hyperparams={"smoke": {"n_steps": 356, "n_epochs": 1}}),
-    Method("sac_prim3", "scratch", "SB3 SAC from scratch, TiltBoardScrapingPrim3-v0",
+    Method("sac_prim3", "scratch", "SB3 SAC from scratch, TiltBoardScrapingPrim3-v1",
            "baselines.scratch:train_sac", _sac_hp(_PRIM3, 30000),
-           budgets={"smoke": 1, "standard": 6, "full": 80},
+           budgets={"smoke": 1, "standard": 300, "full": 300},
            preset_hyperparams={"smoke": {"learning_starts": 300}}),
     Method("cmaes", "per_tilt", "CMA-ES on the kernel weights, per tilt (Episodic-v0)",
            "baselines.episodic:train_cmaes",
@@ -219,7 +221,7 @@ _BUILTIN = (
             "n_timesteps": 200,  # env episodes (one step = one episode) per tilt
             "method": {"sigma0": 0.2,  # initial step size [action units]
                        "popsize": 8}},
-           budgets={"smoke": 2, "standard": 8, "full": 200},
+           budgets={"smoke": 2, "standard": 100, "full": 200},
            preset_hyperparams={"smoke": {"method": {"popsize": 2}}}, factories=_KERNEL),
     Method("pi2", "per_tilt", "PI-BB on the kernel weights, per tilt (Episodic-v0)",
            "baselines.episodic:train_pi2_bb",
@@ -229,7 +231,7 @@ _BUILTIN = (
                        "sigma": 0.2,  # exploration std [action units]
                        "sigma_decay": 0.9,  # per update
                        "kl_bound": 1.0}},  # relative-entropy bound of the temperature [nats]
-           budgets={"smoke": 2, "standard": 8, "full": 200},
+           budgets={"smoke": 2, "standard": 100, "full": 200},
            preset_hyperparams={"smoke": {"method": {"samples": 2}}}, factories=_KERNEL),
     Method("pmnn", "reference", "PMNN-100 from demos (0 env episodes)",
            "baselines.pmnn:train_reference",
@@ -245,7 +247,7 @@ _BUILTIN = (
             "policy_kwargs": {"critic_arch": [64, 64], "log_std_init": -3.0},
             # rollouts with the actor frozen (the critic learns first)
             "method": {"critic_warmup_rollouts": 2}},
-           budgets={"smoke": 1, "standard": 24, "full": 100},
+           budgets={"smoke": 1, "standard": 100, "full": 100},
            preset_hyperparams={"smoke": {"method": {"critic_warmup_rollouts": 0}}},
            needs_pmnn=True),
     Method("residual_sac", "finetune", "residual SAC on the PMNN",
@@ -258,7 +260,7 @@ _BUILTIN = (
                        "action_log_std_init": -3.0,
                        # PMNN rollouts put in the replay buffer before training
                        "prefill_episodes": 2}},
-           budgets={"smoke": 1, "standard": 4, "full": 100},
+           budgets={"smoke": 1, "standard": 100, "full": 100},
            preset_hyperparams={"smoke": {"learning_starts": 900,
                                          "method": {"prefill_episodes": 1}}},
            needs_pmnn=True,

@@ -304,7 +304,11 @@ def test_calibrate_script_prints_the_pattern_rows(dataset_two_tilts, tmp_path, c
     rms = {r["primitive"]: r for r in pat["trials"][1]["rows"] if r["statistic"] == "rms"}
     assert rms[3]["band"] == pytest.approx([0.5 * 125.2, 2 * 125.2], abs=0.1)
     assert [p["roll_deg"] for p in pat["pinned_by_setting"]] == [2.5, 6.25]
-    assert pat["pinned_by_setting"][0]["limits"] == pytest.approx([599.76, 233.37], abs=0.01)
+    # the limits are the film law's of the sensor the dataset was made with (its metadata)
+    from asm_envs.sim.tactile import TactileConfig
+
+    assert pat["pinned_by_setting"][0]["limits"] == pytest.approx(
+        list(TactileConfig().response_range), abs=0.01)
     assert pat["targets"]["cosine_min"] == PATTERN_TARGETS["cosine_min"]
     expected = all(r["inside"] for t in pat["trials"] for r in t["rows"]
                    if r["inside"] is not None) and all(

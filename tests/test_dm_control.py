@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import subprocess
 import sys
 import unittest
@@ -16,7 +17,21 @@ import asm_envs
 from asm_envs import dm_control
 
 MAIN, PRIM2, PRIM3 = asm_envs.ENV_IDS[:3]
-PRIM2_STEPS = 369  # env steps of a Prim2 episode with the default skill (checked below)
+
+
+@functools.lru_cache(maxsize=1)
+def _gym_prim2_steps() -> int:
+    """Env steps of a zero-action Prim2 episode through Gymnasium: the dm_env adapter's
+    episode must have the same length (it depends on the default skill, so it is measured,
+    not written down)."""
+    env = gym.make(PRIM2)
+    env.reset(seed=0, options={"roll_deg": 5.0})
+    n, done = 0, False
+    while not done:
+        _, _, term, trunc, _ = env.step(np.zeros(env.action_space.shape, np.float32))
+        n, done = n + 1, term or trunc
+    env.close()
+    return n
 
 
 def _zero_action(env: dm_env.Environment) -> np.ndarray:
@@ -35,7 +50,7 @@ class Prim2Conformance(test_utils.EnvironmentTestMixin, unittest.TestCase):
         # longer than one episode: reaches LAST, then checks the FIRST that follows
         rng = np.random.default_rng(0)
         spec = self.environment.action_spec()
-        for _ in range(PRIM2_STEPS + 5):
+        for _ in range(_gym_prim2_steps() + 5):
             yield rng.uniform(-0.3, 0.3, spec.shape).astype(spec.dtype)
 
 
@@ -159,7 +174,7 @@ def test_full_episode_ends_with_termination():
                 break
             assert ts.mid() and ts.discount == 1.0
             assert n < 10_000
-        assert n == PRIM2_STEPS
+        assert n == _gym_prim2_steps()
         assert ts.step_type is dm_env.StepType.LAST
         assert ts.discount == 0.0  # terminated: the skill completed
         assert isinstance(ts.reward, float)
@@ -218,7 +233,7 @@ def test_import_asm_envs_does_not_import_dm_env():
     code = (
         "import sys, gymnasium as gym\n"
         "import asm_envs\n"
-        "gym.make('asm_envs/TiltBoardScraping-v0').close()\n"
+        "gym.make('asm_envs/TiltBoardScraping-v1').close()\n"
         "bad = [m for m in ('dm_env', 'dm_control') if m in sys.modules]\n"
         "assert not bad, bad\n"
         "import asm_envs.dm_control\n"

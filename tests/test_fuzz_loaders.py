@@ -264,7 +264,7 @@ def test_a_crafted_skill_cannot_exhaust_memory_through_the_env(tmp_path):
     bad = _resaved(good, tmp_path / "x.npz", p3_n_steps=np.array(3 * 10**9))
     t0 = time.monotonic()
     with pytest.raises(AsmEnvsError, match=r"x\.npz: p3_n_steps: is out of range"):
-        gym.make("asm_envs/TiltBoardScrapingPrim3-v0", skill=str(bad))
+        gym.make("asm_envs/TiltBoardScrapingPrim3-v1", skill=str(bad))
     assert time.monotonic() - t0 < TIME_LIMIT_S
 
 
@@ -371,7 +371,7 @@ def test_bundle_loader(tmp_path, fitted_model):
 
     from feedback_models.policy import CouplingPolicy
 
-    env = gym.make("asm_envs/TiltBoardScraping-v0")
+    env = gym.make("asm_envs/TiltBoardScraping-v1")
     good = tmp_path / "good_bundle"
     CouplingPolicy({2: fitted_model(seed=0), 3: fitted_model(seed=1)}, env).save(good)
     env.close()

@@ -130,7 +130,7 @@ def test_the_lock_dies_with_its_holder(held_lock):
 def env():
     import gymnasium as gym
 
-    e = gym.make("asm_envs/TiltBoardScraping-v0")
+    e = gym.make("asm_envs/TiltBoardScraping-v1")
     yield e
     e.close()
 

@@ -25,6 +25,9 @@ def mirror_index() -> np.ndarray:
 
 
 def quiet(**kw) -> TactileConfig:
+    """No noise or drift, and a matched pair of fingers unless ``kw`` says otherwise: the
+    geometry tests compare fingers with each other and with one-finger models."""
+    kw.setdefault("finger_sensitivity", (1.0, 1.0))
     return TactileConfig(noise_std_counts=0.0, drift_std_counts=0.0, **kw)
 
 
@@ -201,9 +204,13 @@ def test_lowpass_step_response_matches_first_order_solution():
 
 def test_counts_are_12_bit_integers_and_clip():
     pos, nrm = default_pad_layout()
-    arr = BioTacArray(pos, nrm, TactileConfig(baseline_counts=(3400.0, 3495.0)))
+    # resting values at the top of their allowed range, and a drive far past the film's
+    # closing: the counts stay 12-bit integers
+    top, _ = TactileConfig().response_range
+    hi = MAX_COUNT - top
+    arr = BioTacArray(pos, nrm, TactileConfig(baseline_counts=(hi - 95.0, hi)))
     arr.reset(np.random.default_rng(1))
-    out = arr.sample(np.full((2, len(pos)), 1e3), np.zeros((2, 3)))
+    out = arr.sample(np.full((2, len(pos)), 1e4), np.zeros((2, 3)))
     assert out.dtype == np.int32 and out.shape == (38,)
     assert out.min() >= 0 and out.max() <= MAX_COUNT
 

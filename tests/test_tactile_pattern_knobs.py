@@ -89,3 +89,16 @@ def test_the_compiled_and_numpy_paths_agree_about_the_pressure_centre():
 def test_a_bad_torsion_centre_is_refused():
     with pytest.raises(ConfigError, match="torsion_about"):
         TactileConfig(torsion_about="centroid")
+
+
+def test_the_paint_lies_under_the_edge_whatever_the_blade_offset():
+    """The demonstrator scrapes the strip with the edge: a blade off the adapter's centre
+    moves the strip with it, so an oracle scrapes all of it at any offset (issue 21)."""
+    from asm_envs.sim.simulator import ScrapingSim, SimConfig
+
+    strips = {}
+    for off in (0.0, -0.006):
+        sim = ScrapingSim(SimConfig(scene=SceneConfig(blade_offset=off)))
+        strips[off] = (sim.paint.y0, sim.paint.x0)
+    assert strips[-0.006][0] - strips[0.0][0] == pytest.approx(-0.006, abs=1e-12)
+    assert strips[-0.006][1] == strips[0.0][1]

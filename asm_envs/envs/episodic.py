@@ -88,6 +88,9 @@ class TiltBoardScrapingEpisodicEnv(gym.Env[Observation, Action], EzPickleWithSpe
       from the observation's float32 phase, as a step-wise policy sees it, instead of
       the float64 phase grid; contact amplifies the difference (measured: the paint
       removed by one set of weights at 7.5 deg, seed 5, moved from 0.780 to 0.786).
+    * v1 (unreleased): the physics and sensor of issue 21's recalibration (see
+      :class:`~asm_envs.envs.scraping.TiltBoardScrapingEnv`); rewards change with the
+      grasp and the edge friction.
     """
 
     metadata = TiltBoardScrapingEnv.metadata
@@ -142,7 +145,7 @@ class TiltBoardScrapingEpisodicEnv(gym.Env[Observation, Action], EzPickleWithSpe
     def policy(self, action: npt.ArrayLike) -> KernelWeightsPolicy:
         """The step-wise policy the weights ``action`` stand for (weights clipped to [-1, 1]).
 
-        Running it in ``TiltBoardScraping-v0`` with the same seed and tilt reproduces
+        Running it in ``TiltBoardScraping-v1`` with the same seed and tilt reproduces
         this env's episode bit for bit.
         """
         return KernelWeightsPolicy(action, self.inner, primitives=self.prims,

@@ -149,7 +149,7 @@ class TiltBoardScrapingEnv(PanelRendering, gym.Env[Observation, Action], EzPickl
         The skill, or a skill file; None loads the shipped default.
     episode_primitives : tuple of int, default (1, 2, 3)
         Contiguous primitives one episode runs; earlier ones run at reset (the
-        "lead-in"). ``TiltBoardScrapingPrim2-v0`` uses (2,), ``...Prim3-v0`` (3,).
+        "lead-in"). ``TiltBoardScrapingPrim2-v1`` uses (2,), ``...Prim3-v0`` (3,).
     coupled_primitives : tuple of int, default (2, 3)
         Primitives in which the action is applied.
     coupling : {"roll", "orientation", "pose"}, default "roll"
@@ -194,7 +194,7 @@ class TiltBoardScrapingEnv(PanelRendering, gym.Env[Observation, Action], EzPickl
         reaches the counts only through the contact physics. The free-air prefix of the
         lead-in depends on the grasp, so with randomisation ``fast_lead_in`` has no effect
         (the lead-in is simulated). Measured cost per reset: building and settling the
-        session's simulator, about 22 ms (a full ``TiltBoardScraping-v0`` episode steps
+        session's simulator, about 22 ms (a full ``TiltBoardScraping-v1`` episode steps
         for some 340 ms); in ``...Prim2-v0`` / ``...Prim3-v0`` 73 / 94 ms in all, with the
         lead-in simulated (a reset took 31 / 195 ms, and an episode steps 120 / 135 ms);
         plus the session's ``S_expected`` (next).
@@ -211,7 +211,7 @@ class TiltBoardScrapingEnv(PanelRendering, gym.Env[Observation, Action], EzPickl
         default). No effect without ``randomize_sessions``. The cost is explicit: each
         unroll runs the whole 9.9 s plan, measured 0.48 s of wall time (2 cores at load
         4), so the default adds about 1.45 s to every reset; a reset plus its episode
-        then takes 2.0 s instead of 0.6 s (with 0) in ``TiltBoardScraping-v0``, 1.9
+        then takes 2.0 s instead of 0.6 s (with 0) in ``TiltBoardScraping-v1``, 1.9
         instead of 0.35 s in ``...Prim2-v0`` and 2.1 instead of 0.66 s in
         ``...Prim3-v0`` (same machine and load). The default is on because a ``dS``
         against the shipped ``S_expected`` is not what a feedback model trained on a
@@ -262,6 +262,13 @@ class TiltBoardScrapingEnv(PanelRendering, gym.Env[Observation, Action], EzPickl
       noise and drift fitted to the real trial's statistics (``scripts/fit_tactile.py``);
       the teacher's plan starts at the hand's rest pose, which removes primitive 1's
       0.19 m swing from the default skill. Old datasets and skills are stale.
+    * v1 (unreleased): issue 21's recalibration against both real robot trials. The
+      blade sits 6 mm toward finger 0 (RF) in the adapter and the edge slides on the
+      board with friction 0.02; the electrode model responds mainly to the contact's
+      shear and torsion, the left sensor passes 0.23 of the right one's drive, and no
+      electrode saturates within +-10 deg. RF6 now rises and leads, as on the robot.
+      Observations, the default skill and every dataset of v0 are stale. New kwargs:
+      ``randomize_sessions`` and ``session_expected_unrolls``.
     * v0, issue 21 (unreleased): the ``randomize_sessions`` keyword (session-level
       randomisation of the sensor and the grasp, :mod:`asm_envs.sim.session`); off by
       default, where every observation is as before. With it, ``dS`` is the deviation

@@ -46,6 +46,7 @@ from asm_envs.sim.paint import PaintGrid, edge_half_width
 from asm_envs.sim.scene import (
     FINGER_JOINTS,
     HAND_JOINTS,
+    PINCH_AXES,
     SceneConfig,
     build_spec,
     pad_layout,
@@ -360,8 +361,14 @@ class ScrapingSim:
             path_end=np.array([0.0, half_path, 0.0]),
             edge_width=scfg.edge_width,
         )
+        # The paint lies where the demonstrator scrapes it: under the *edge's* path, which a
+        # blade off the adapter's centre (SceneConfig.blade_offset, along the pinch axis)
+        # shifts from the TCP's. Paint has no physics, so this moves no contact.
+        edge_shift = [0.0, 0.0]
+        edge_shift[PINCH_AXES.index(scfg.pinch_axis)] = scfg.blade_offset
         self.paint = PaintGrid(width_m=cfg.paint_width, length_m=cfg.paint_length,
-                               cell_m=0.001, y_start_m=-half_path, compiled=self.compiled)
+                               cell_m=0.001, x_center_m=edge_shift[0],
+                               y_start_m=-half_path + edge_shift[1], compiled=self.compiled)
         self._edge_hw = edge_half_width(scfg.edge_width, scfg.n_edge)
         self.force_ctrl = PIForceController(cfg.force, self.dt)
         self.roll_ctrl = PIRollTorqueController(cfg.roll, self.dt)
