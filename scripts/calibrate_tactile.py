@@ -39,10 +39,17 @@ demo; then one row per real trial: the 38-electrode mean-dS pattern of primitive
 real vs simulated at its tilt, as bars labelled by channel name). The tables are also
 printed.
 
+Settings the pattern rows need and no given dataset holds (--pattern-settings: by default
+the second real trial's 6.25 deg and the negative tilts -5 and -10 deg of the pinning
+target) are collected with the default skill, --pattern-demos corrected demos each (seed
+0), into OUT/pattern_demos/ and searched after the --sim-dataset files; --no-collect
+skips that (their rows then say "no simulated demos at this tilt").
+
 Examples
 --------
   python scripts/collect_demos.py                        # the dataset, if not there yet
   python scripts/calibrate_tactile.py --out runs/calibration
+  python scripts/calibrate_tactile.py --out /tmp/cal --no-collect
   python scripts/calibrate_tactile.py --out /tmp/cal --dataset /tmp/tiny/dataset.h5 --strict
   python scripts/collect_demos.py --settings-deg 6.25 --out runs/dataset_6p25
   python scripts/calibrate_tactile.py --out runs/calibration \
@@ -91,10 +98,50 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                    help="further simulated dataset(s), searched in order for demos at a "
                         "trial's tilt that --dataset does not hold (e.g. one collected with "
                         "collect_demos.py --settings-deg 6.25)")
+    p.add_argument("--pattern-settings", type=float, nargs="*", default=[6.25, -5.0, -10.0],
+                   metavar="DEG",
+                   help="board rolls [deg] the pattern and pinning rows need; those no "
+                        "dataset holds are collected into OUT/pattern_demos (default: 6.25 "
+                        "-5 -10)")
+    p.add_argument("--pattern-demos", type=int, default=5, metavar="N",
+                   help="corrected demos per collected pattern setting (default: 5)")
+    p.add_argument("--no-collect", action="store_true",
+                   help="collect nothing: settings no dataset holds get no simulated rows")
     p.add_argument("--strict-pattern", action="store_true",
                    help="exit 1 if any simulated pattern value misses its target (a trial "
                         "without simulated demos at its tilt counts as missed)")
-    return p.parse_args(argv)
+    a = p.parse_args(argv)
+    if a.pattern_demos < 1:
+        p.error(f"--pattern-demos={a.pattern_demos} is out of range; allowed: >= 1")
+    bad = [v for v in a.pattern_settings if not -20.0 <= v <= 20.0]
+    if bad:
+        p.error(f"--pattern-settings {bad} is out of range; allowed: -20 .. 20 deg")
+    return a
+
+
+def collect_missing_settings(args: argparse.Namespace, held: Sequence[float],
+                             trial_tilts: Sequence[float] = ()) -> Path | None:
+    """Collect the real trials' tilts and the --pattern-settings that no dataset holds (see
+    the module docstring).
+
+    Returns the collected dataset's path, or None when nothing was missing or
+    ``--no-collect`` is set.
+    """
+    wanted: list[float] = []
+    for v in [*trial_tilts, *args.pattern_settings]:
+        if not any(abs(float(v) - w) < 1e-9 for w in wanted):
+            wanted.append(float(v))
+    missing = [v for v in wanted if not any(abs(v - float(h)) < 1e-9 for h in held)]
+    if not missing or args.no_collect:
+        return None
+    from asm_envs.datasets.collection import collect_dataset
+    from asm_envs.skills import load_default_skill
+
+    print(f"collecting {args.pattern_demos} corrected demos at {missing} deg for the pattern "
+          f"rows into {args.out / 'pattern_demos'}")
+    return Path(collect_dataset(args.out / "pattern_demos", settings_deg=missing,
+                                demos_per_setting=args.pattern_demos, seed=0,
+                                skill=load_default_skill()))
 
 
 def parse_trial(spec: str) -> tuple[Path, float | None]:
@@ -254,6 +301,18 @@ def _run(args: argparse.Namespace) -> int:
         print(f"error: {args.dataset}: {exc}", file=sys.stderr)
         return 2
     recs = recordings_from_demo_records(ds.demos)
+    try:
+        held = list(ds.settings_deg)
+        for path in args.sim_dataset:
+            if path.is_file():
+                held += list(load_dataset(path).settings_deg)
+        tilts = [t["roll_deg"] for t in resolve_trials(args.trial)]
+        extra = collect_missing_settings(args, held, tilts)
+    except (DatasetError, ValueError, OSError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    if extra is not None:
+        args.sim_dataset = [*args.sim_dataset, extra]
     try:  # every input of the pattern rows, before anything is printed
         inputs = load_pattern_inputs(args, ds, recs)
     except (DatasetError, ValueError, OSError) as exc:

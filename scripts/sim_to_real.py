@@ -83,6 +83,9 @@ from typing import Any
 import numpy as np
 
 DEFAULT_DATASET = Path("runs/dataset/dataset.h5")
+#: The session-randomised training set when --dataset-randomized is not given: collected
+#: like ``collect_demos.py --randomize-sessions --out runs/dataset_sessions`` if missing.
+DEFAULT_RANDOMIZED = Path("runs/dataset_sessions/dataset.h5")
 #: Label of each training dataset in the outputs, by its flag.
 DATASET_FLAGS: dict[str, str] = {"default": "--dataset", "randomized": "--dataset-randomized"}
 #: Extraction of the real C_target: (convention, smoothing) per target id, primary first.
@@ -258,13 +261,17 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                         "'default'; if it is missing it is collected with "
                         "scripts/collect_demos.py's defaults, unless --no-collect")
     p.add_argument("--dataset-randomized", type=Path, default=None, metavar="PATH",
-                   help="optional second simulated dataset in the same format, collected "
-                        "with session randomisation (scripts/collect_demos.py "
+                   help="second simulated dataset in the same format, collected with "
+                        "session randomisation (scripts/collect_demos.py "
                         "--randomize-sessions), labelled 'randomized'; every family is "
-                        "trained on it too and reported beside the default one. It is "
-                        "never collected here")
+                        f"trained on it too. Default: {DEFAULT_RANDOMIZED}, collected if "
+                        "missing (unless --no-collect, which then skips it); a PATH given "
+                        "here is never collected")
+    p.add_argument("--no-randomized", action="store_true",
+                   help="train on the default dataset only")
     p.add_argument("--no-collect", action="store_true",
-                   help="fail instead of collecting a missing --dataset")
+                   help="fail instead of collecting a missing --dataset, and skip a missing "
+                        "default randomised dataset")
     p.add_argument("--trial", type=Path, nargs="+", default=None, metavar="PATH",
                    help="real trial .npz files, each reported (default: both shipped "
                         "trials, +2.5 deg and hand 208 at about +6.25 deg)")
@@ -765,7 +772,23 @@ def _load_datasets(args: argparse.Namespace) -> dict[str, tuple[Path, Any]]:
     path = ensure_dataset(args.dataset, collect=not args.no_collect,
                           progress=not args.no_progress)
     out["default"] = (path, load_dataset(path))
-    if args.dataset_randomized is not None:
+    if args.dataset_randomized is None and not args.no_randomized:
+        if DEFAULT_RANDOMIZED.exists():
+            out["randomized"] = (DEFAULT_RANDOMIZED, load_dataset(DEFAULT_RANDOMIZED))
+        elif args.no_collect:
+            print(f"note: {DEFAULT_RANDOMIZED} is missing and --no-collect is set: reporting "
+                  "the default dataset only", file=sys.stderr)
+        else:
+            from asm_envs.datasets.collection import collect_dataset
+            from asm_envs.skills import load_default_skill
+
+            print(f"collecting the session-randomised dataset into {DEFAULT_RANDOMIZED.parent}"
+                  " (as collect_demos.py --randomize-sessions)", file=sys.stderr)
+            rpath = Path(collect_dataset(DEFAULT_RANDOMIZED.parent, skill=load_default_skill(),
+                                         randomize_sessions=True,
+                                         progress=not args.no_progress))
+            out["randomized"] = (rpath, load_dataset(rpath))
+    elif args.dataset_randomized is not None:
         rpath = args.dataset_randomized
         if not rpath.exists():
             raise FileNotFoundError(

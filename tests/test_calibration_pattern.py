@@ -284,7 +284,8 @@ def test_calibrate_script_prints_the_pattern_rows(dataset_two_tilts, tmp_path, c
                                                   load_script):
     mod = load_script("calibrate_tactile")
     out = tmp_path / "cal"
-    assert mod.main(["--out", str(out), "--dataset", str(dataset_two_tilts)]) == 0
+    assert mod.main(["--out", str(out), "--dataset", str(dataset_two_tilts),
+                     "--no-collect"]) == 0
     printed = capsys.readouterr().out
     assert "| statistic | prim | real | simulated | band | inside |" in printed  # issue 10
     assert printed.count("| pattern statistic | prim | real | simulated | target |") == 2
@@ -316,7 +317,8 @@ def test_calibrate_script_prints_the_pattern_rows(dataset_two_tilts, tmp_path, c
     assert doc["pattern_all_inside"] == expected
     png = (out / "calibration.png").read_bytes()
     assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10_000
-    rc = mod.main(["--out", str(out), "--dataset", str(dataset_two_tilts), "--strict-pattern"])
+    rc = mod.main(["--out", str(out), "--dataset", str(dataset_two_tilts), "--strict-pattern",
+                   "--no-collect"])
     assert rc == (0 if expected else 1)
 
 
@@ -325,7 +327,7 @@ def test_calibrate_script_without_demos_at_a_trials_tilt(dataset_two_tilts, tmp_
     mod = load_script("calibrate_tactile")
     out = tmp_path / "cal"
     argv = ["--out", str(out), "--dataset", str(dataset_two_tilts),
-            "--trial", f"{HAND208_TRIAL_PATH}@7.5"]
+            "--trial", f"{HAND208_TRIAL_PATH}@7.5", "--no-collect"]
     assert mod.main(argv) == 0
     printed = capsys.readouterr().out
     assert "vs no simulated demos at 7.5 deg" in printed
@@ -339,7 +341,7 @@ def test_calibrate_script_without_demos_at_a_trials_tilt(dataset_two_tilts, tmp_
 def test_calibrate_script_rejects_bad_trials(dataset_two_tilts, tmp_path, capsys,
                                              load_script):
     mod = load_script("calibrate_tactile")
-    base = ["--out", str(tmp_path / "cal"), "--dataset", str(dataset_two_tilts)]
+    base = ["--out", str(tmp_path / "cal"), "--dataset", str(dataset_two_tilts), "--no-collect"]
     assert mod.main([*base, "--trial", str(tmp_path / "nope.npz")]) == 2
     assert "nope.npz is missing" in capsys.readouterr().err
     other = tmp_path / "other.npz"
@@ -349,3 +351,27 @@ def test_calibrate_script_rejects_bad_trials(dataset_two_tilts, tmp_path, capsys
     assert mod.main([*base, "--sim-dataset", str(tmp_path / "nope.h5")]) == 2
     assert "nope.h5 is missing" in capsys.readouterr().err
     assert not (tmp_path / "cal" / "results.json").exists()
+
+
+def test_calibrate_script_collects_the_settings_no_dataset_holds(dataset_two_tilts, tmp_path,
+                                                                 capsys, load_script):
+    """The plain command measures every target: a tilt the datasets lack (here -5 deg for
+    the pinning rows) is collected with the default skill into OUT/pattern_demos."""
+    mod = load_script("calibrate_tactile")
+    out = tmp_path / "cal"
+    assert mod.main(["--out", str(out), "--dataset", str(dataset_two_tilts),
+                     "--pattern-settings", "-5", "--pattern-demos", "1"]) == 0
+    printed = capsys.readouterr().out
+    assert "collecting 1 corrected demos at [-5.0] deg" in printed
+    from asm_envs.datasets.hdf5 import load_dataset
+
+    extra = load_dataset(out / "pattern_demos" / "dataset.h5")
+    assert list(extra.settings_deg) == [-5.0] and len(extra.demos) == 1
+    pinned = json.loads((out / "results.json").read_text())["pattern"]["pinned_by_setting"]
+    assert -5.0 in [p["roll_deg"] for p in pinned]
+    # nothing missing: nothing collected
+    again = tmp_path / "cal2"
+    assert mod.main(["--out", str(again), "--dataset", str(dataset_two_tilts),
+                     "--pattern-settings", "2.5"]) == 0
+    assert "collecting" not in capsys.readouterr().out
+    assert not (again / "pattern_demos").exists()

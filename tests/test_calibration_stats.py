@@ -226,7 +226,7 @@ def tiny_dataset(tmp_path_factory, load_script):
 def test_calibrate_script_end_to_end(tiny_dataset, tmp_path, capsys, load_script):
     mod = load_script("calibrate_tactile")
     out = tmp_path / "cal"
-    assert mod.main(["--out", str(out), "--dataset", str(tiny_dataset)]) == 0
+    assert mod.main(["--out", str(out), "--dataset", str(tiny_dataset), "--no-collect"]) == 0
     printed = capsys.readouterr().out
     assert "| statistic | prim | real | simulated | band | inside |" in printed
     doc = json.loads((out / "results.json").read_text())
@@ -236,7 +236,8 @@ def test_calibrate_script_end_to_end(tiny_dataset, tmp_path, capsys, load_script
     png = (out / "calibration.png").read_bytes()
     assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10_000
     # --strict turns a missed band into exit status 1
-    rc = mod.main(["--out", str(out), "--dataset", str(tiny_dataset), "--strict"])
+    rc = mod.main(["--out", str(out), "--dataset", str(tiny_dataset), "--strict",
+                   "--no-collect"])
     assert rc == (0 if doc["all_inside"] else 1)
 
     # The data card computes the same table from the dataset.

@@ -160,6 +160,7 @@ def test_a_new_family_is_tuned_and_run_sim_to_real_through_its_row(mean_family, 
     s2r = load_script("sim_to_real")
     out = tmp_path / "s2r"
     assert s2r.main(["--out", str(out), "--dataset", str(dataset), "--no-collect", "--quick",
+                     "--no-randomized",
                      "--families", FAMILY, "--no-figures", "--no-progress"]) == 0
     doc = json.loads((out / "results.json").read_text())
     assert doc["family_labels"] == {FAMILY: "Mean C"}

@@ -272,3 +272,18 @@ def test_missing_randomized_dataset_is_a_clear_error(tmp_path, capsys):
     assert rc == 2
     err = capsys.readouterr().err
     assert "--dataset-randomized" in err and "none.h5" in err and "--randomize-sessions" in err
+
+
+def test_without_the_default_randomised_dataset_no_collect_reports_the_default_only(
+        tmp_path, capsys, monkeypatch):
+    """The default randomised dataset is optional under --no-collect: a note, not an error
+    (a PATH given with --dataset-randomized must exist; the test above)."""
+    data = write_synthetic_dataset(tmp_path / "dataset.h5", demos_per_setting=2,
+                                   durations_s=(1.0, 1.5, 1.5))
+    monkeypatch.setattr(s2r, "DEFAULT_RANDOMIZED", tmp_path / "none" / "dataset.h5")
+    rc = s2r.main(["--out", str(tmp_path / "o"), "--dataset", str(data), "--no-collect",
+                   "--quick", "--families", "pmnn_100", "--no-figures", "--no-progress"])
+    assert rc == 0
+    assert "reporting the default dataset only" in capsys.readouterr().err
+    doc = json.loads((tmp_path / "o" / "results.json").read_text())
+    assert list(doc["datasets"]) == ["default"]
