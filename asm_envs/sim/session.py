@@ -228,6 +228,18 @@ def _padded(values: tuple[float, ...], n: int, fill: float) -> np.ndarray:
     return out
 
 
+def _per_channel(tactile: TactileConfig, name: str, default: float) -> np.ndarray:
+    """The given per-channel field ``name`` of ``tactile`` (None -> ``default`` on every
+    channel), as float64; any other length than one value per channel is refused."""
+    given = getattr(tactile, name)
+    if given is None:
+        return np.full(N_TACTILE_CHANNELS, default)
+    if len(given) != N_TACTILE_CHANNELS:
+        raise fail(f"config.tactile.{name}", given,
+                   f"None or {N_TACTILE_CHANNELS} values (one per channel)")
+    return np.asarray(given, dtype=np.float64)
+
+
 def _resting_limits(tactile: TactileConfig, scene: SceneConfig
                     ) -> tuple[np.ndarray, np.ndarray]:
     """Per channel, the lowest and highest offset [counts] that keep the resting value safe.
@@ -322,21 +334,11 @@ def sample_session(config: SimConfig, rng: np.random.Generator,
         sens[:N_FINGERS] *= np.exp(ranges.finger_sensitivity_log_std * z_finger)
         tactile_changes["finger_sensitivity"] = tuple(np.minimum(sens, 10.0).tolist())
     if ranges.electrode_gain_log_std > 0.0:
-        given = tactile.electrode_gain
-        if given is not None and len(given) != N_TACTILE_CHANNELS:
-            raise fail("config.tactile.electrode_gain", given,
-                       f"None or {N_TACTILE_CHANNELS} values (one per channel)")
-        gain = (np.ones(N_TACTILE_CHANNELS) if given is None
-                else np.asarray(given, dtype=np.float64))
+        gain = _per_channel(tactile, "electrode_gain", 1.0)
         gain = np.minimum(gain * np.exp(ranges.electrode_gain_log_std * z_gain), 10.0)
         tactile_changes["electrode_gain"] = tuple(gain.tolist())
     if ranges.baseline_offset_std_counts > 0.0:
-        given = tactile.baseline_offset_counts
-        if given is not None and len(given) != N_TACTILE_CHANNELS:
-            raise fail("config.tactile.baseline_offset_counts", given,
-                       f"None or {N_TACTILE_CHANNELS} values (one per channel)")
-        rest = (np.zeros(N_TACTILE_CHANNELS) if given is None
-                else np.asarray(given, dtype=np.float64))
+        rest = _per_channel(tactile, "baseline_offset_counts", 0.0)
         low, high = _resting_limits(tactile, scene)
         rest = np.clip(rest + ranges.baseline_offset_std_counts * z_rest, low, high)
         tactile_changes["baseline_offset_counts"] = tuple(rest.tolist())
