@@ -130,20 +130,37 @@ def simulate_counts(arr: BioTacArray, loads: tuple, seed: int) -> np.ndarray:
     return out
 
 
-def simulated_statistics(config: TactileConfig, rec: dict, pad_pos: np.ndarray,
-                         pad_nrm: np.ndarray, *, roll: float = 2.5) -> dict:
-    """The calibration statistics of ``config`` on the recorded loads."""
+def simulate_recording(config: TactileConfig, rec: dict, pad_pos: np.ndarray,
+                       pad_nrm: np.ndarray) -> dict:
+    """The counts of ``config`` on every recorded setting: ``"nominal"`` (seeded 7), each
+    corrected setting (seeded 11), and ``"baseline"``, the sensor's resting values (38,).
+    Both the statistics and the pattern read these, so one evaluation simulates once."""
     arr = BioTacArray(pad_pos, pad_nrm, config, n_fingers=2)
-    unrolls = simulate_counts(arr, rec["nominal"], 7)
+    out: dict = {"nominal": simulate_counts(arr, rec["nominal"], 7),
+                 "baseline": arr.baseline.reshape(-1)}
+    for key, loads in rec.items():
+        if isinstance(key, float):
+            out[key] = simulate_counts(arr, loads, 11)
+    return out
+
+
+def simulated_statistics(config: TactileConfig, rec: dict, pad_pos: np.ndarray,
+                         pad_nrm: np.ndarray, *, roll: float = 2.5,
+                         counts: dict | None = None) -> dict:
+    """The calibration statistics of ``config`` on the recorded loads (``counts``: its
+    :func:`simulate_recording`, computed here when not given)."""
+    if counts is None:
+        counts = simulate_recording(config, rec, pad_pos, pad_nrm)
+    unrolls = counts["nominal"]
     expected = unrolls.mean(axis=0)
     clipped = [np.mean((unrolls <= 0) | (unrolls >= MAX_COUNT))]
     b1, b2 = rec["boundaries"]
     cuts = {1: slice(0, b1), 2: slice(b1, b2), 3: slice(b2, None)}
     by_roll = {}
-    for key, loads in rec.items():
+    for key in rec:
         if not isinstance(key, float) or key not in DATASET_SETTINGS:
             continue
-        c = simulate_counts(arr, loads, 11)
+        c = counts[key]
         clipped.append(np.mean((c <= 0) | (c >= MAX_COUNT)))
         by_roll[key] = [TactileRecording(dS={p: (x - expected)[s] for p, s in cuts.items()},
                                          raw={p: x[s] for p, s in cuts.items()}) for x in c]
@@ -165,18 +182,21 @@ def real_patterns() -> dict[float, dict[str, Any]]:
 
 
 def simulated_patterns(config: TactileConfig, rec: dict, pad_pos: np.ndarray,
-                       pad_nrm: np.ndarray, real: dict[float, dict[str, Any]]) -> dict:
+                       pad_nrm: np.ndarray, real: dict[float, dict[str, Any]], *,
+                       counts: dict | None = None) -> dict:
     """The pattern statistics of ``config`` on the recorded loads, at each real trial's tilt,
-    and the largest pinned fraction at every recorded tilt."""
-    arr = BioTacArray(pad_pos, pad_nrm, config, n_fingers=2)
-    expected = simulate_counts(arr, rec["nominal"], 7).mean(axis=0)
+    and the largest pinned fraction at every recorded tilt (``counts``: its
+    :func:`simulate_recording`, computed here when not given)."""
+    if counts is None:
+        counts = simulate_recording(config, rec, pad_pos, pad_nrm)
+    expected = counts["nominal"].mean(axis=0)
     b1, b2 = rec["boundaries"]
-    rest = arr.baseline.reshape(-1)
+    rest = counts["baseline"]
     out: dict[str, Any] = {"tilts": {}, "pinned": {}}
-    for key, loads in rec.items():
+    for key in rec:
         if not isinstance(key, float):
             continue
-        c = simulate_counts(arr, loads, 11)
+        c = counts[key]
         st = pattern_statistics({2: [x[b1:b2] - expected[b1:b2] for x in c],
                                  3: [x[b2:] - expected[b2:] for x in c]},
                                 names=SIM_CHANNEL_NAMES, saturation=config.response_range,
@@ -411,10 +431,12 @@ def main(argv: list[str] | None = None) -> int:
             cfg = _to_config(x, base, min_rise=min_rise)
         except ValueError:  # the electrode's range does not fit the 12-bit ADC
             return 100.0
-        d = distance(simulated_statistics(cfg, rec, pad_pos, pad_nrm), real)
+        counts = simulate_recording(cfg, rec, pad_pos, pad_nrm)
+        d = distance(simulated_statistics(cfg, rec, pad_pos, pad_nrm, counts=counts), real)
         if patterns:
             d += args.pattern_weight * pattern_penalty(
-                simulated_patterns(cfg, rec, pad_pos, pad_nrm, patterns), patterns)
+                simulated_patterns(cfg, rec, pad_pos, pad_nrm, patterns, counts=counts),
+                patterns)
         if d < best["d"]:
             best.update(d=d, x=np.array(x, dtype=float))
             bar.set_postfix(distance=f"{d:.3f}")
@@ -438,13 +460,14 @@ def main(argv: list[str] | None = None) -> int:
                  options={"maxiter": args.iterations, "xatol": 1e-3, "fatol": 1e-4})
     bar.close()
     cfg = _to_config(best["x"], base, min_rise=min_rise)
-    stats = simulated_statistics(cfg, rec, pad_pos, pad_nrm)
+    counts = simulate_recording(cfg, rec, pad_pos, pad_nrm)
+    stats = simulated_statistics(cfg, rec, pad_pos, pad_nrm, counts=counts)
     fitted = {k: _knob(cfg, k) for k in KNOBS} | {"baseline_counts": cfg.baseline_counts,
                                                    "finger_sensitivity": cfg.finger_sensitivity}
     fitted.pop("lf_sensitivity")
     pattern_doc = None
     if patterns:
-        sp = simulated_patterns(cfg, rec, pad_pos, pad_nrm, patterns)
+        sp = simulated_patterns(cfg, rec, pad_pos, pad_nrm, patterns, counts=counts)
         pattern_doc = {"penalty": pattern_penalty(sp, patterns), "pinned": sp["pinned"],
                        "real_largest_rise": min_rise,
                        "tilts": {f"{t:g}": {str(p): {k: st["primitives"][p][k] for k in (
