@@ -193,11 +193,11 @@ def _sac_hp(env_id: str, n_timesteps: int, *, learning_rate: float = 3.0e-4,
 # Budgets: `smoke` runs every method for one tiny iteration (one episode or one PPO/SAC
 # update, two CMA-ES/PI-BB generations, one PI2 + retraining iteration of 6 episodes);
 # `standard` has issue 22's budgets: 100 env episodes per fine-tuner per (seed, tilt)
-# (pi2_retrain: one iteration of 81 and part of a second), CMA-ES and PI-BB at the same 100,
-# and 300 for each from-scratch method (reported as "> budget" if it never reaches the
-# PMNN's misalignment); `full` runs the authors' whole loop (810) and more seeds. The smoke
-# hyperparameters shrink what one iteration is; SAC: a few gradient steps at the end of its
-# one episode (not one per step).
+# (pi2_retrain: one iteration of 81, on primitives 2 and 3 together), CMA-ES and PI-BB
+# at the same 100, and 300 for each from-scratch method (reported as "> budget" if it
+# never reaches the PMNN's misalignment); `full` runs the authors' whole loop (810) and
+# more seeds. The smoke hyperparameters shrink what one iteration is; SAC: a few gradient
+# steps at the end of its one episode (not one per step).
 _BUILTIN = (
     Method("ppo", "scratch", "SB3 PPO from scratch, TiltBoardScraping-v1",
            "baselines.scratch:train_ppo", _ppo_hp(_MAIN, 200000, 1024),
@@ -278,7 +278,13 @@ _BUILTIN = (
             # (issue 22, item 1; the measurement is in retrain_loop's presets)
             "method": {"preset": "authors_more_improved"}},
            budgets={"smoke": 6, "standard": 100, "full": 810},
-           preset_hyperparams={"smoke": {"method": {"preset": "smoke"}}},
+           # `standard`'s 100 episodes hold one iteration (81). With the authors' stages
+           # that iteration would improve primitive 2 alone while the benchmark scores
+           # primitive 3's misalignment, so `standard` improves both in one stage (their
+           # 50 kernel weights, the episodic env's parametrisation); `full` keeps the
+           # authors' primitive 2 then 3. Chosen from the budget, before any run.
+           preset_hyperparams={"smoke": {"method": {"preset": "smoke"}},
+                               "standard": {"method": {"stages": [[2, 3]]}}},
            needs_pmnn=True, needs_dataset=True),
 )
 for _method in _BUILTIN:

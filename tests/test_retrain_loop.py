@@ -57,8 +57,14 @@ def test_the_row_and_the_smoke_preset_read_the_config():
     small = LoopConfig.from_knobs(merge(hp, smoke.overrides["pi2_retrain"])["method"])
     assert small.rollouts_per_iteration == SMOKE.rollouts_per_iteration == 6
     assert smoke.budgets["pi2_retrain"] >= small.rollouts_per_iteration  # one iteration
-    # a standard run affords at least one of the authors' iterations
-    assert get_preset("standard").budgets["pi2_retrain"] >= cfg.rollouts_per_iteration
+    # a standard run affords one iteration, and since it is the only one, it improves
+    # the primitive the benchmark scores (3) together with primitive 2
+    standard = get_preset("standard")
+    one = LoopConfig.from_knobs(merge(hp, standard.overrides["pi2_retrain"])["method"])
+    assert one.stages == ((2, 3),) and one.rollouts_per_iteration == 81
+    assert one == dataclasses.replace(cfg, stages=((2, 3),))
+    assert cfg.rollouts_per_iteration <= standard.budgets["pi2_retrain"] \
+        < 2 * one.rollouts_per_iteration
 
 
 def test_knobs_override_the_preset_and_bad_ones_are_clear_errors():
