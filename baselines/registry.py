@@ -260,7 +260,8 @@ _BUILTIN = (
                        "action_log_std_init": -3.0,
                        # PMNN rollouts put in the replay buffer before training
                        "prefill_episodes": 2}},
-           budgets={"smoke": 1, "standard": 100, "full": 100},
+           # the budget includes the prefill episodes (smoke: 1 prefill + 1 trained)
+           budgets={"smoke": 2, "standard": 100, "full": 100},
            preset_hyperparams={"smoke": {"learning_starts": 900,
                                          "method": {"prefill_episodes": 1}}},
            needs_pmnn=True,

@@ -23,6 +23,7 @@ from typing import Any
 
 from stable_baselines3.common.callbacks import BaseCallback
 
+from asm_envs._checks import fail
 from asm_envs.atomic import atomic_path
 
 from .common import RunContext, curve_point, load_checkpoint, save_checkpoint
@@ -95,7 +96,11 @@ def run_sb3(ctx: RunContext, *, algo: str, env: Any, build: Callable[[Any], Any]
             curve_tilts: list[float], start_point: bool, before_learn: Callable[[Any], int]
             | None = None, callbacks: list[BaseCallback] | None = None,
             checkpoint_every: int = 5) -> tuple[Any, dict[str, Any]]:
-    """Train an SB3 model for ``ctx.episodes`` episodes (or ``n_timesteps`` steps).
+    """Train an SB3 model for ``ctx.episodes`` env episodes (or ``n_timesteps`` steps).
+
+    The episode budget includes the episodes ``before_learn`` spends (a replay-buffer
+    prefill runs the env too): the model trains on ``ctx.episodes`` minus those, and
+    the curve points fall at evenly spaced env-episode counts, prefill included.
 
     Parameters
     ----------
@@ -134,12 +139,6 @@ def run_sb3(ctx: RunContext, *, algo: str, env: Any, build: Callable[[Any], Any]
     from .common import load_sb3
 
     ep_len = episode_length(env)
-    if ctx.episodes is not None:
-        total = int(ctx.episodes) * ep_len
-        budget_episodes = int(ctx.episodes)
-    else:
-        total = int(ctx.hp["n_timesteps"])
-        budget_episodes = max(1, total // ep_len)
     ckdir = ctx.out_dir / "checkpoint"
     progress_file = ckdir / "progress.npz"
     state = load_checkpoint(progress_file) if ctx.resume else None
@@ -170,7 +169,20 @@ def run_sb3(ctx: RunContext, *, algo: str, env: Any, build: Callable[[Any], Any]
                 m.save_replay_buffer(str(tmp))
         save_checkpoint(progress_file, state)
 
-    schedule = ctx.curve_schedule(budget_episodes, start=False)
+    prefilled = int(state["prefill_episodes"])
+    if ctx.episodes is not None:
+        # the env-episode budget covers the prefill: those are env episodes too
+        budget_episodes = int(ctx.episodes) - prefilled
+        if budget_episodes < 1:
+            raise fail("episodes", ctx.episodes, f"more than the {prefilled} episodes the "
+                       "replay-buffer prefill takes (at least one to train on)")
+        total = budget_episodes * ep_len
+    else:
+        total = int(ctx.hp["n_timesteps"])
+        budget_episodes = max(1, total // ep_len)
+    # curve points at evenly spaced env-episode counts, prefill included
+    schedule = [p - prefilled for p in ctx.curve_schedule(budget_episodes + prefilled,
+                                                          start=False) if p > prefilled]
     done_steps = 0 if reset else int(model.num_timesteps)
     t0 = time.perf_counter()
     with tqdm(total=total, initial=done_steps, disable=not ctx.progress,

@@ -392,7 +392,8 @@ def aggregate(docs: list[dict], *, trained: list[float], unseen: list[float],
     return out
 
 
-def _targets(methods: dict[str, Any], budget: int = 100) -> dict[str, Any]:
+def _targets(methods: dict[str, Any], budget: int = 100, cut_target: float = 0.5,
+             worse_target: float = 0.1) -> dict[str, Any]:
     """Fine-tuning targets per fine-tuner and tilt, from the learning curves.
 
     Per run: the start (episode 0, the PMNN), the best curve point within ``budget``
@@ -400,8 +401,11 @@ def _targets(methods: dict[str, Any], budget: int = 100) -> dict[str, Any]:
     last curve point within ``budget`` (``final_cut``: the policy the run ends with),
     and the worst point relative to the start (``worst_vs_start``, the collapse check).
     Per tilt: the means of the per-run cuts, the cuts of the mean misalignments
-    (``cut_of_mean``, ``final_cut_of_mean``: the issue's "cuts the mean misalignment")
-    and the largest ``worst_vs_start``.
+    (``cut_of_mean``, ``final_cut_of_mean``: the issue's "cuts the mean misalignment"),
+    the largest ``worst_vs_start``, the largest ``final / start - 1`` over the runs
+    (``max_final_vs_start``: the seed that ends worst), and whether the final policies
+    meet the targets: ``final_cut_of_mean >= cut_target`` (``meets_cut_target``) and
+    ``max_final_vs_start <= worse_target`` (``meets_no_worse_target``).
     """
     out: dict[str, Any] = {}
     for name, e in methods.items():
@@ -432,8 +436,14 @@ def _targets(methods: dict[str, Any], budget: int = 100) -> dict[str, Any]:
                          "final_cut_of_mean": 1.0 - float(np.mean(
                              [x["final_misalignment_deg"] for x in v]))
                          / float(np.mean([x["pmnn_misalignment_deg"] for x in v])),
-                         "max_worst_vs_start": float(max(x["worst_vs_start"] for x in v))}
+                         "max_worst_vs_start": float(max(x["worst_vs_start"] for x in v)),
+                         "max_final_vs_start": float(max(-x["final_cut"] for x in v))}
                      for t, v in per_tilt.items()}
+        for v in out[name].values():
+            # issue 22's targets, on the policy each run ends with: the mean misalignment
+            # cut by >= 50 %, and no seed ending more than 10 % worse than its start
+            v["meets_cut_target"] = bool(v["final_cut_of_mean"] >= cut_target)
+            v["meets_no_worse_target"] = bool(v["max_final_vs_start"] <= worse_target)
     return out
 
 
@@ -476,8 +486,9 @@ def format_table(stats: dict[str, Any], *, budgets: dict[str, Any] | None = None
         lines.append(f"| {name} | {p['p']:.2f} [{p['ci_low']:.2f}, {p['ci_high']:.2f}] "
                      f"| {', '.join(f'{t:g}' for t in p['tilts'])} |")
     lines += ["", "| fine-tuner | tilt [deg] | PMNN mis. [deg] | final mis. [deg] (cut) "
-              "| best curve point within 100 ep. [deg] (cut) | worst eval vs PMNN |",
-              "|---|---|---|---|---|---|"]
+              "| best curve point within 100 ep. [deg] (cut) | worst eval vs PMNN "
+              "| worst seed's end vs PMNN | targets (cut >= 50 %, no seed > +10 %) |",
+              "|---|---|---|---|---|---|---|---|"]
     for name, by_tilt in stats["targets"].items():
         for t, v in by_tilt.items():
             pm = np.mean([x["pmnn_misalignment_deg"] for x in v["runs"]])
@@ -485,7 +496,10 @@ def format_table(stats: dict[str, Any], *, budgets: dict[str, Any] | None = None
             best = np.mean([x["best_misalignment_deg"] for x in v["runs"]])
             lines.append(f"| {name} | {t} | {pm:.2f} | {fin:.2f} "
                          f"({v['final_cut_of_mean']:.0%}) | {best:.2f} "
-                         f"({v['cut_of_mean']:.0%}) | {v['max_worst_vs_start']:+.0%} |")
+                         f"({v['cut_of_mean']:.0%}) | {v['max_worst_vs_start']:+.0%} "
+                         f"| {v['max_final_vs_start']:+.0%} "
+                         f"| {'met' if v['meets_cut_target'] else 'not met'}, "
+                         f"{'met' if v['meets_no_worse_target'] else 'not met'} |")
     sp = stats.get("speed")
     if sp:
         lines += ["", f"| algo | steps/s on {sp['env_id'].replace('asm_envs/', '')} "

@@ -385,3 +385,24 @@ def test_train_rl_killed_and_resumed_gives_the_same_run(tmp_path):
                    capture_output=True)
     again = json.loads((b / "result.json").read_text())["records"]
     assert [_without_wall(r) for r in again] == records[0]
+
+
+@pytest.mark.slow
+def test_residual_sac_budget_counts_the_prefill_episodes(tmp_path, demos_and_pmnn):
+    """The replay-buffer prefill runs the env, so its episodes are part of the budget:
+    ``episodes`` env episodes in all, and the curve points at env-episode counts."""
+    from baselines.registry import get_method
+
+    _, bundle = demos_and_pmnn
+    ep = 985
+    kw = {"episodes": 4, "curve_points": 2, "curve_tilts": (12.0,), "tilt_deg": 12.0,
+          "pmnn_bundle": bundle,
+          "override": {"learning_starts": 4 * ep, "batch_size": 32,
+                       "method": {"prefill_episodes": 1}}}
+    out = get_method("residual_sac").train(_context("residual_sac", tmp_path / "r", **kw))
+    assert out.episodes == 4 and out.steps == 4 * ep  # 1 prefilled + 3 trained
+    assert [p["episodes"] for p in out.curve] == [0, 2, 4]
+    with pytest.raises(ValueError, match="more than the 1 episodes the replay-buffer "
+                                         "prefill takes"):
+        get_method("residual_sac").train(_context("residual_sac", tmp_path / "s",
+                                                  **{**kw, "episodes": 1}))

@@ -92,6 +92,9 @@ def test_finetune_targets_report_final_and_best_cuts_and_the_worst_point():
     assert [r["cut"] for r in runs] == pytest.approx([0.1, 0.5])
     assert t["final_cut_of_mean"] == pytest.approx(1 - (1.8 + 1.6) / 4.0)
     assert t["max_worst_vs_start"] == pytest.approx(0.2)  # seed 0 went 20 % worse at 50
+    # but both seeds end better than they started: seed 0, the worse end, by 10 %
+    assert t["max_final_vs_start"] == pytest.approx(-0.1)
+    assert t["meets_no_worse_target"] and not t["meets_cut_target"]  # a 15 % cut
 
 
 def test_interval_is_reproducible_and_leaves_the_global_rng_alone():
