@@ -273,7 +273,10 @@ def curve_bands(runs: list[dict], *, reps: int = 500) -> list[dict[str, Any]]:
                         "n": int(v.size), "iqm_deg": p, "ci_low_deg": lo, "ci_high_deg": hi,
                         "mean_deg": float(np.mean(v))})
         if pts:
-            out.append({"tilt_deg": t, "runs": len(curves), "points": pts})
+            # the runs evaluated at this tilt (a fine-tuner's runs each have their own)
+            at_t = sum(any(float(r["tilt_deg"]) == t for pt in c for r in pt["records"])
+                       for c in curves)
+            out.append({"tilt_deg": t, "runs": at_t, "points": pts})
     return out
 
 
@@ -542,6 +545,8 @@ def plot_curves(stats: dict[str, Any], path: Path) -> Path:
         for c in e.get("learning_curves", []):
             by_tilt[float(c["tilt_deg"])].append((name, c))
     tilts: list[float | None] = [*sorted(by_tilt)] or [None]
+    # one colour per method in every panel
+    color = {name: f"C{k % 10}" for k, name in enumerate(stats["methods"])}
     cols = min(len(tilts), 3)
     rows = math.ceil(len(tilts) / cols)
     fig, axes = plt.subplots(rows, cols, figsize=(5.2 * cols, 3.9 * rows), squeeze=False,
@@ -560,6 +565,7 @@ def plot_curves(stats: dict[str, Any], path: Path) -> Path:
             pts = c["points"]
             x = [p["episodes"] for p in pts]
             line = ax.plot(x, [p["iqm_deg"] for p in pts], marker="o", ms=3,
+                           color=color[name],
                            label=f"{name} ({c['runs']} seed{'' if c['runs'] == 1 else 's'})")[0]
             ax.fill_between(x, [p["ci_low_deg"] for p in pts],
                             [p["ci_high_deg"] for p in pts], color=line.get_color(),

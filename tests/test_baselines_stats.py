@@ -183,6 +183,12 @@ def test_per_tilt_misalignment_and_curve_bands_pool_seeds_and_episodes():
     assert p1["iqm_deg"] == pytest.approx(0.5 * p0["iqm_deg"])
     assert p0["ci_low_deg"] < p0["iqm_deg"] < p0["ci_high_deg"]
     assert curve_bands([docs[2]], reps=100)[0]["points"][0]["n"] == 4  # one seed
+    # a fine-tuner's runs at another tilt count in that tilt's band only
+    other = [{"episodes": n, "steps": 985 * n, "records": [_rec(-5.0, 7, 3.0)]}
+             for n in (0, 65)]
+    bands = curve_bands([docs[2], docs[4], _run_doc("pi2_retrain", 2, {}, other, tilt=-5.0)],
+                        reps=100)
+    assert [(b["tilt_deg"], b["runs"]) for b in bands] == [(-5.0, 1), (12.0, 2)]
     table = format_table(stats)
     assert "| pmnn | 12 |" in table and "seeds x episodes" in table
 
