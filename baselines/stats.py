@@ -431,23 +431,28 @@ def _targets(methods: dict[str, Any], budget: int = 100, cut_target: float = 0.5
                 "final_misalignment_deg": final["misalignment_deg"],
                 "final_cut": 1.0 - final["misalignment_deg"] / start,
                 "worst_vs_start": worst / start - 1.0})
-        out[name] = {t: {"runs": v, "mean_cut": float(np.mean([x["cut"] for x in v])),
-                         "mean_final_cut": float(np.mean([x["final_cut"] for x in v])),
-                         "cut_of_mean": 1.0 - float(np.mean([x["best_misalignment_deg"]
-                                                             for x in v]))
-                         / float(np.mean([x["pmnn_misalignment_deg"] for x in v])),
-                         "final_cut_of_mean": 1.0 - float(np.mean(
-                             [x["final_misalignment_deg"] for x in v]))
-                         / float(np.mean([x["pmnn_misalignment_deg"] for x in v])),
-                         "max_worst_vs_start": float(max(x["worst_vs_start"] for x in v)),
-                         "max_final_vs_start": float(max(-x["final_cut"] for x in v))}
+        out[name] = {t: _tilt_targets(v, cut_target, worse_target)
                      for t, v in per_tilt.items()}
-        for v in out[name].values():
+    return out
+
+
+def _tilt_targets(runs: list[dict], cut_target: float, worse_target: float
+                  ) -> dict[str, Any]:
+    """One tilt's summary of :func:`_targets` from its per-run entries."""
+    def mean(key: str) -> float:
+        return float(np.mean([x[key] for x in runs]))
+
+    final_cut_of_mean = 1.0 - mean("final_misalignment_deg") / mean("pmnn_misalignment_deg")
+    max_final_vs_start = float(max(-x["final_cut"] for x in runs))
+    return {"runs": runs, "mean_cut": mean("cut"), "mean_final_cut": mean("final_cut"),
+            "cut_of_mean": 1.0 - mean("best_misalignment_deg") / mean("pmnn_misalignment_deg"),
+            "final_cut_of_mean": final_cut_of_mean,
+            "max_worst_vs_start": float(max(x["worst_vs_start"] for x in runs)),
+            "max_final_vs_start": max_final_vs_start,
             # issue 22's targets, on the policy each run ends with: the mean misalignment
             # cut by >= 50 %, and no seed ending more than 10 % worse than its start
-            v["meets_cut_target"] = bool(v["final_cut_of_mean"] >= cut_target)
-            v["meets_no_worse_target"] = bool(v["max_final_vs_start"] <= worse_target)
-    return out
+            "meets_cut_target": bool(final_cut_of_mean >= cut_target),
+            "meets_no_worse_target": bool(max_final_vs_start <= worse_target)}
 
 
 def _ci(g: dict | None) -> str:
