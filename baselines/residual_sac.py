@@ -241,7 +241,7 @@ def build_residual_sac(env: gym.Env, hp: dict[str, Any], *, seed: int,
     return model
 
 
-def prefill(model: Any, env: gym.Env, episodes: int, rng: np.random.Generator) -> int:
+def prefill(model: Any, env: gym.Env, episodes: int, rng: np.random.Generator) -> None:
     """Put ``episodes`` residual-0 (pure PMNN) episodes into the replay buffer."""
     zero = np.zeros((1, *model.action_space.shape), dtype=np.float32)
     for _ in range(int(episodes)):
@@ -256,7 +256,6 @@ def prefill(model: Any, env: gym.Env, episodes: int, rng: np.random.Generator) -
             model.replay_buffer.add(np.asarray(obs)[None], np.asarray(nxt)[None], zero,
                                     np.array([r], dtype=np.float32), np.array([done]), [info])
             obs = nxt
-    return int(episodes)
 
 
 def train_residual_sac(ctx: RunContext) -> TrainOutput:
@@ -279,11 +278,12 @@ def train_residual_sac(ctx: RunContext) -> TrainOutput:
                                   None, alpha)
     prefill_env.base = CouplingPolicy.load(bundle, prefill_env)
 
+    n_prefill = int(knobs.get("prefill_episodes", 0))
     model, state = run_sb3(
         ctx, algo="sac", env=env, build=build, curve_factory=curve_factory,
         curve_env_id=ctx.env_id, curve_tilts=[float(ctx.tilt_deg)], start_point=True,
-        before_learn=lambda m: prefill(m, prefill_env, int(knobs.get("prefill_episodes", 0)),
-                                       ctx.rng("prefill")))
+        prefill_episodes=n_prefill,
+        before_learn=lambda m: prefill(m, prefill_env, n_prefill, ctx.rng("prefill")))
     path = ctx.out_dir / "model.zip"
     save_sb3(model, path)
     env.close()

@@ -93,14 +93,16 @@ class EpisodeCallback(BaseCallback):
 
 def run_sb3(ctx: RunContext, *, algo: str, env: Any, build: Callable[[Any], Any],
             curve_factory: Callable[[Any], Callable[[Any], Any]], curve_env_id: str,
-            curve_tilts: list[float], start_point: bool, before_learn: Callable[[Any], int]
-            | None = None, callbacks: list[BaseCallback] | None = None,
+            curve_tilts: list[float], start_point: bool, prefill_episodes: int = 0,
+            before_learn: Callable[[Any], None] | None = None,
+            callbacks: list[BaseCallback] | None = None,
             checkpoint_every: int = 5) -> tuple[Any, dict[str, Any]]:
     """Train an SB3 model for ``ctx.episodes`` env episodes (or ``n_timesteps`` steps).
 
-    The episode budget includes the episodes ``before_learn`` spends (a replay-buffer
-    prefill runs the env too): the model trains on ``ctx.episodes`` minus those, and
-    the curve points fall at evenly spaced env-episode counts, prefill included.
+    The episode budget includes the ``prefill_episodes`` that ``before_learn`` spends (a
+    replay-buffer prefill runs the env too): the model trains on ``ctx.episodes`` minus
+    those, and the curve points fall at evenly spaced env-episode counts, prefill
+    included. A budget that leaves no episode to train on fails before anything runs.
 
     Parameters
     ----------
@@ -117,9 +119,11 @@ def run_sb3(ctx: RunContext, *, algo: str, env: Any, build: Callable[[Any], Any]
     curve_tilts : list of float
     start_point : bool
         Evaluate a curve point before training (the fine-tuners' episode 0).
+    prefill_episodes : int
+        Env episodes ``before_learn`` runs (>= 0; counted in the budget).
     before_learn : callable, optional
-        ``before_learn(model) -> episodes`` on a fresh model (e.g. a replay-buffer
-        prefill); returns the env episodes it used.
+        ``before_learn(model)`` on a fresh model, e.g. a replay-buffer prefill of
+        ``prefill_episodes`` episodes.
     callbacks : list of BaseCallback, optional
         Extra callbacks.
     checkpoint_every : int
@@ -138,6 +142,12 @@ def run_sb3(ctx: RunContext, *, algo: str, env: Any, build: Callable[[Any], Any]
 
     from .common import load_sb3
 
+    if int(prefill_episodes) < 0:
+        raise fail("prefill_episodes", prefill_episodes, "an episode count (>= 0)")
+    if ctx.episodes is not None and int(ctx.episodes) - int(prefill_episodes) < 1:
+        # checked before the prefill runs: a too-small budget costs nothing
+        raise fail("episodes", ctx.episodes, f"more than the {int(prefill_episodes)} "
+                   "episodes the replay-buffer prefill takes (at least one to train on)")
     ep_len = episode_length(env)
     ckdir = ctx.out_dir / "checkpoint"
     progress_file = ckdir / "progress.npz"
@@ -155,7 +165,8 @@ def run_sb3(ctx: RunContext, *, algo: str, env: Any, build: Callable[[Any], Any]
             state["curve"].append(_point(ctx, curve_factory(model), curve_env_id, curve_tilts,
                                          0, 0))
         if before_learn is not None:
-            state["prefill_episodes"] = int(before_learn(model))
+            before_learn(model)
+        state["prefill_episodes"] = int(prefill_episodes)
         reset = True
 
     def evaluate_point(m: Any, episodes: int, steps: int) -> dict[str, Any]:
@@ -169,13 +180,10 @@ def run_sb3(ctx: RunContext, *, algo: str, env: Any, build: Callable[[Any], Any]
                 m.save_replay_buffer(str(tmp))
         save_checkpoint(progress_file, state)
 
-    prefilled = int(state["prefill_episodes"])
+    prefilled = int(prefill_episodes)
     if ctx.episodes is not None:
         # the env-episode budget covers the prefill: those are env episodes too
         budget_episodes = int(ctx.episodes) - prefilled
-        if budget_episodes < 1:
-            raise fail("episodes", ctx.episodes, f"more than the {prefilled} episodes the "
-                       "replay-buffer prefill takes (at least one to train on)")
         total = budget_episodes * ep_len
     else:
         total = int(ctx.hp["n_timesteps"])

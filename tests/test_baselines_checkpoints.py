@@ -388,9 +388,12 @@ def test_train_rl_killed_and_resumed_gives_the_same_run(tmp_path):
 
 
 @pytest.mark.slow
-def test_residual_sac_budget_counts_the_prefill_episodes(tmp_path, demos_and_pmnn):
+def test_residual_sac_budget_counts_the_prefill_episodes(tmp_path, demos_and_pmnn,
+                                                         monkeypatch):
     """The replay-buffer prefill runs the env, so its episodes are part of the budget:
-    ``episodes`` env episodes in all, and the curve points at env-episode counts."""
+    ``episodes`` env episodes in all, and the curve points at env-episode counts. A
+    budget the prefill would use up fails before the prefill runs."""
+    import baselines.residual_sac as rs
     from baselines.registry import get_method
 
     _, bundle = demos_and_pmnn
@@ -402,7 +405,12 @@ def test_residual_sac_budget_counts_the_prefill_episodes(tmp_path, demos_and_pmn
     out = get_method("residual_sac").train(_context("residual_sac", tmp_path / "r", **kw))
     assert out.episodes == 4 and out.steps == 4 * ep  # 1 prefilled + 3 trained
     assert [p["episodes"] for p in out.curve] == [0, 2, 4]
+    prefills: list[int] = []
+    real_prefill = rs.prefill
+    monkeypatch.setattr(rs, "prefill", lambda m, e, n, rng: (prefills.append(n),
+                                                             real_prefill(m, e, n, rng)))
     with pytest.raises(ValueError, match="more than the 1 episodes the replay-buffer "
                                          "prefill takes"):
         get_method("residual_sac").train(_context("residual_sac", tmp_path / "s",
                                                   **{**kw, "episodes": 1}))
+    assert prefills == []  # refused before the prefill spent its episode
