@@ -3,7 +3,8 @@
 Properties: results come back in submission order and are stored atomically; a rerun
 skips finished jobs and redoes damaged ones (with a warning); a job that raises is
 reported with its arguments and traceback while the others finish; a run killed mid-way
-resumes to the uninterrupted result without redoing a finished job; bad arguments give
+resumes to the uninterrupted result without redoing a finished job; pool workers do not
+outlive a driver killed on its own; bad arguments give
 clear errors; ``import asm_envs`` imports neither Ray nor Optuna.
 
 The job functions are module-level so spawned workers (and Ray workers) can import them.
@@ -47,6 +48,13 @@ def fail_if(*, x: int, flag: str, log: str) -> dict[str, float]:
     if Path(flag).exists():
         raise ValueError(f"boom at x={x}")
     return {"x": x, "value": x * x / 3.0}
+
+
+def sleep_and_record_pid(*, x: int, pids: str, delay_s: float) -> dict[str, int]:
+    """Writes this worker's pid to ``pids/<x>``, then sleeps ``delay_s`` [s]."""
+    Path(pids, str(x)).write_text(str(os.getpid()))
+    time.sleep(delay_s)
+    return {"x": x}
 
 
 def calls(log: Path) -> list[int]:
@@ -186,6 +194,55 @@ def raise_at(*, x: int, at: int, log: str, portable: bool = True, delay_s: float
     if x == at:
         raise ValueError(f"boom at x={x}") if portable else Unpicklable(what=f"x={x}")
     return {"x": x, "value": x * x / 3.0}
+
+
+def _running(pid: int) -> bool:
+    """True if ``pid`` is a live process (a zombie left for init to reap is not)."""
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except (FileNotFoundError, ProcessLookupError):
+        return False
+    return state not in ("Z", "X")
+
+
+_LONE_DRIVER = """
+import sys
+sys.path.insert(0, {tests!r})
+from pathlib import Path
+from asm_envs.parallel import Job, run_jobs
+from test_parallel import sleep_and_record_pid
+run_jobs([Job(sleep_and_record_pid, {{"x": i, "pids": {pids!r}, "delay_s": 60.0}},
+              Path({out!r}) / f"job{{i}}.json") for i in range(2)], "process", workers=2,
+         progress=False)
+"""
+
+
+@pytest.mark.skipif(not Path("/proc/self/stat").is_file(), reason="needs /proc (Linux)")
+def test_pool_workers_end_when_the_driver_alone_is_killed(tmp_path):
+    # SIGKILL to the driver only, not its process group (the OOM killer's way): its
+    # workers, busy in a 60 s job, must not outlive it.
+    pids, out = tmp_path / "pids", tmp_path / "out"
+    pids.mkdir()
+    code = _LONE_DRIVER.format(tests=str(TESTS), pids=str(pids), out=str(out))
+    proc = subprocess.Popen([sys.executable, "-c", code], cwd=ROOT,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and proc.poll() is None \
+            and len(list(pids.iterdir())) < 2:
+        time.sleep(0.02)
+    assert proc.poll() is None, proc.stderr.read().decode()[-2000:] if proc.stderr else ""
+    workers = [int(f.read_text()) for f in pids.iterdir()]
+    assert len(workers) == 2 and all(_running(w) for w in workers)
+    proc.kill()
+    proc.wait()
+    deadline = time.monotonic() + 20
+    while time.monotonic() < deadline and any(_running(w) for w in workers):
+        time.sleep(0.05)
+    left = [w for w in workers if _running(w)]
+    for w in left:  # leave no stray process even when the test fails
+        os.kill(w, signal.SIGKILL)
+    assert not left, f"pool workers {left} outlived their killed driver"
+    assert not out.exists() or not list(out.glob("*.json"))  # no job got to finish
 
 
 @pytest.mark.parametrize("backend", ["serial", "process"])

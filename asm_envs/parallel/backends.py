@@ -11,6 +11,9 @@ from __future__ import annotations
 import concurrent.futures as cf
 import contextlib
 import multiprocessing as mp
+import multiprocessing.connection
+import os
+import threading
 import traceback
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any
@@ -22,17 +25,38 @@ from asm_envs.parallel.threads import _environ
 __all__: list[str] = []
 
 
+def _exit_with_parent() -> None:
+    """Pool-worker initializer: end this worker when the process that spawned it dies.
+
+    An idle worker waits on the pool's call queue, whose pipe it holds both ends of, so it
+    never sees the parent go: a driver killed on its own (SIGKILL, the OOM killer) would
+    leave its workers and their resource tracker behind for good. A daemon thread waits
+    on the parent's sentinel instead and exits the worker at once.
+    """
+    parent = mp.parent_process()
+    if parent is None:  # not a spawned child (called directly): nothing to watch
+        return
+
+    def watch() -> None:
+        mp.connection.wait([parent.sentinel])
+        os._exit(1)  # no cleanup to run: the driver that would collect the result is gone
+
+    threading.Thread(target=watch, name="exit-with-parent", daemon=True).start()
+
+
 def _run_process(jobs: Sequence[Job], todo: Sequence[int],
                  finish: Callable[[int, tuple[bool, Any]], bool], *, workers: int,
                  env: Mapping[str, str]) -> None:
     """The ``"process"`` backend: spawned workers, results handled as they finish.
 
     Once ``finish`` returns False (``fail_fast``), the jobs not yet started are
-    cancelled; the running ones are still collected.
+    cancelled; the running ones are still collected. The workers end when this process
+    dies, however it dies (:func:`_exit_with_parent`).
     """
     ctx = mp.get_context("spawn")
     with _environ(env), cf.ProcessPoolExecutor(max_workers=min(workers, len(todo)),
-                                               mp_context=ctx) as pool:
+                                               mp_context=ctx,
+                                               initializer=_exit_with_parent) as pool:
         futures = {pool.submit(_call, jobs[i].fn, jobs[i].kwargs): i for i in todo}
         try:
             for fut in cf.as_completed(futures):
