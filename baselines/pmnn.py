@@ -21,6 +21,7 @@ import json
 import os
 from collections.abc import Mapping
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import torch
@@ -33,8 +34,8 @@ from feedback_models.training import TrainingConfig
 
 from .common import RunContext, TrainOutput
 
-__all__ = ["PMNNHead", "ensure_demo_pmnn", "load_pmnns", "train_reference",
-           "warm_start_copy"]
+__all__ = ["PMNNHead", "ensure_demo_pmnn", "load_pmnns", "resolve_demo_pmnn",
+           "train_reference", "warm_start_copy"]
 
 N_CHANNELS = 38
 
@@ -223,6 +224,48 @@ class PMNNHead(nn.Module):
                            for k, v in self.nets[str(prim)].params.items()})
             out[prim] = m
         return out
+
+
+def resolve_demo_pmnn(preset: Any, *, cache: str | os.PathLike,
+                      pmnn: str | os.PathLike | None = None,
+                      dataset: str | os.PathLike | None = None, progress: bool = True
+                      ) -> tuple[Path, Path | None]:
+    """The demo PMNN and its dataset as a benchmark preset uses them.
+
+    ``pmnn`` if given; else the PMNN-100 trained into ``cache/<preset>`` by
+    :func:`ensure_demo_pmnn` from ``dataset``, or, when there is none and the preset is not
+    ``smoke``, from ``runs/dataset/dataset.h5`` if that holds the default skill's demos,
+    or else from demos collected into the cache.
+
+    Parameters
+    ----------
+    preset : baselines.config.Preset
+        Its ``name``, ``demo_demos_per_setting`` and ``demo_pmnn_steps``.
+    cache : path-like
+        Cache root (``runs/baselines_cache`` in the scripts).
+    pmnn : path-like, optional
+        A CouplingPolicy bundle to use as it is.
+    dataset : path-like, optional
+        The corrected demo dataset.
+    progress : bool
+
+    Returns
+    -------
+    (bundle, dataset) : Path and Path or None
+    """
+    from asm_envs.datasets.hdf5 import read_metadata
+    from asm_envs.skills import load_default_skill
+
+    ds = None if dataset is None else Path(dataset)
+    default = Path("runs/dataset/dataset.h5")
+    if ds is None and default.is_file() and preset.name != "smoke" and \
+            read_metadata(default).get("skill_digest") == load_default_skill().digest():
+        ds = default
+    if pmnn is not None:
+        return Path(pmnn), ds
+    return ensure_demo_pmnn(Path(cache) / preset.name, dataset=ds,
+                            demos_per_setting=preset.demo_demos_per_setting,
+                            max_steps=preset.demo_pmnn_steps, progress=progress)
 
 
 def warm_start_copy(base: PMNN, *, training: TrainingConfig, seed: int = 0) -> PMNN:

@@ -95,22 +95,10 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
 
 def resolve_pmnn(args: argparse.Namespace, preset) -> tuple[Path, Path | None]:
     """The PMNN bundle and its dataset (built into the cache when needed)."""
-    from asm_envs.datasets.hdf5 import read_metadata
-    from asm_envs.skills import load_default_skill
-    from baselines.pmnn import ensure_demo_pmnn
+    from baselines.pmnn import resolve_demo_pmnn
 
-    dataset = args.dataset
-    default = Path("runs/dataset/dataset.h5")
-    if dataset is None and default.is_file() and preset.name != "smoke" and \
-            read_metadata(default).get("skill_digest") == load_default_skill().digest():
-        dataset = default
-    if args.pmnn is not None:
-        return args.pmnn, dataset
-    bundle, ds = ensure_demo_pmnn(args.cache / preset.name, dataset=dataset,
-                                  demos_per_setting=preset.demo_demos_per_setting,
-                                  max_steps=preset.demo_pmnn_steps,
-                                  progress=not args.no_progress)
-    return bundle, ds
+    return resolve_demo_pmnn(preset, cache=args.cache, pmnn=args.pmnn, dataset=args.dataset,
+                             progress=not args.no_progress)
 
 
 def main(argv: list[str] | None = None) -> int:
