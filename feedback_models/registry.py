@@ -112,7 +112,7 @@ class Family:
         -------
         FeedbackModel
         """
-        kwargs = dict(self.kwargs, seed=seed, num_threads=num_threads)
+        kwargs: dict[str, Any] = {**self.kwargs, "seed": seed, "num_threads": num_threads}
         if self.trains is not None:
             kwargs["training"] = training
         elif training is not None:

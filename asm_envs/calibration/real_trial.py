@@ -444,7 +444,7 @@ def _updates(rows: np.ndarray, key: str, source: str) -> tuple[np.ndarray, np.nd
     n = rows.shape[0]
     change = np.any(rows[1:] != rows[:-1], axis=1)
     starts = np.concatenate([[0], np.flatnonzero(change) + 1]).astype(np.int64)
-    runs = np.diff(np.append(starts, n))
+    runs = np.diff(np.append(starts, n)).astype(np.int64)  # row counts
     interior = runs[1:-1]
     long_run = int(np.max(runs)) if runs.size else 0
     if long_run > ROWS_PER_UPDATE + 1 or (interior.size and int(interior.min()) < 2):
