@@ -275,8 +275,10 @@ _BUILTIN = (
             # closed-loop, 3 open-loop, 38 PI2, 8 improved and 8 retrained rollouts per
             # iteration, primitive 2 then 3, 5 iterations each, retrained from the
             # initial PMNN); "authors_more_improved" retrains on 24 improved rollouts
-            # instead of 8 (81 per iteration), which kept the most of PI2's gain
-            # (issue 22, item 1; the measurement is in retrain_loop's presets)
+            # instead of 8 (81 per iteration), chosen on issue 22's first measurement
+            # (retrain_loop's presets). At -v1, scripts/study_distillation.py finds the
+            # new-setting weighting keeps more; not switched, as that study ran at the
+            # benchmark's own tilt (docs/baselines.md)
             "method": {"preset": "authors_more_improved"}},
            budgets={"smoke": 6, "standard": 100, "full": 810},
            # `standard`'s 100 episodes hold one iteration (81). With the authors' stages
