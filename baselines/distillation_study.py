@@ -25,6 +25,8 @@ from typing import Any
 
 import numpy as np
 
+from .retrain_loop import kept_share
+
 __all__ = ["OPTIONS", "LABELS", "planned_episodes", "run_option", "summarize",
            "format_table", "plot_kept"]
 
@@ -156,8 +158,7 @@ def summarize(runs: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
                 key = str(p)
                 c, o, r = (_mean([e[g][key] for e in entries])
                            for g in ("closed_loop", "improved", "retrained"))
-                pooled = (None if None in (c, o, r) or c - o <= 0  # type: ignore[operator]
-                          else float((c - r) / (c - o)))  # type: ignore[operator]
+                pooled = kept_share(c, o, r)
                 rows.append({"option": option, "iteration": k + 1, "prim": int(p),
                              "seeds": [int(x["seed"]) for x in group],
                              "closed_loop": c, "improved": o, "retrained": r,

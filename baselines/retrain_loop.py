@@ -81,7 +81,7 @@ from .pi2 import pi2_time_update_cov
 from .pmnn import load_pmnns, warm_start_copy
 
 __all__ = ["AUTHORS", "AUTHORS_MORE_IMPROVED", "COSTS", "LOOP_PRESETS", "SMOKE", "LoopConfig",
-           "distillation_table", "fit_kernel_weights", "floor_covariance",
+           "distillation_table", "fit_kernel_weights", "floor_covariance", "kept_share",
            "new_setting_repeat", "record_rollout", "retrain_pmnn", "rollout_summary",
            "step_costs", "train_pi2_retrain"]
 
@@ -590,6 +590,19 @@ def _pi2_samples(eps_run: _Episodes, task: ScrapingTask, kp: KernelWeightsPolicy
     return theta, cov, rolls
 
 
+def kept_share(closed: float | None, improved: float | None, retrained: float | None
+               ) -> float | None:
+    """The share of PI2's gain over a closed loop that the retrained PMNN kept.
+
+    ``(c - r) / (c - o)`` of the misalignments [deg] of the closed loop ``c``, PI2's
+    improved open loop ``o`` and the retrained closed loop ``r``: 1 all of it, <= 0 none;
+    None when one is missing or PI2 found no gain (``c - o <= 0``).
+    """
+    if closed is None or improved is None or retrained is None or closed - improved <= 0:
+        return None
+    return float((closed - retrained) / (closed - improved))
+
+
 def train_pi2_retrain(ctx: RunContext) -> TrainOutput:
     """The PI2 + retraining loop at ``ctx.tilt_deg`` from the demo PMNN.
 
@@ -703,12 +716,9 @@ def train_pi2_retrain(ctx: RunContext) -> TrainOutput:
                     (("closed_loop", cl), ("open_loop", ole), ("samples", samples),
                      ("improved", improved), ("retrained", retrained))}
             summ["closed_loop"]["reused"] = reuse
-            kept = {}
-            for p in prims:  # the share of PI2's gain over this closed loop that survived
-                c, o, r = (summ[g]["mean_mis_deg"][str(p)] for g in ("closed_loop",
-                                                                    "improved", "retrained"))
-                kept[str(p)] = (None if None in (c, o, r) or c - o <= 0 else
-                                float((c - r) / (c - o)))
+            kept = {str(p): kept_share(*(summ[g]["mean_mis_deg"][str(p)] for g in
+                                         ("closed_loop", "improved", "retrained")))
+                    for p in prims}
             entry = {"iteration": it + 1, "stage": s, "stage_iteration": i_stage + 1,
                      "prims": list(prims), "episodes": state["episodes"],
                      "steps": state["steps"], **summ, "kept": kept, "retrain": retrain_info,

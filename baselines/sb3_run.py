@@ -142,12 +142,13 @@ def run_sb3(ctx: RunContext, *, algo: str, env: Any, build: Callable[[Any], Any]
 
     from .common import load_sb3
 
-    if int(prefill_episodes) < 0:
+    prefilled = int(prefill_episodes)
+    if prefilled < 0:
         raise fail("prefill_episodes", prefill_episodes, "an episode count (>= 0)")
-    if ctx.episodes is not None and int(ctx.episodes) - int(prefill_episodes) < 1:
+    if ctx.episodes is not None and int(ctx.episodes) - prefilled < 1:
         # checked before the prefill runs: a too-small budget costs nothing
-        raise fail("episodes", ctx.episodes, f"more than the {int(prefill_episodes)} "
-                   "episodes the replay-buffer prefill takes (at least one to train on)")
+        raise fail("episodes", ctx.episodes, f"more than the {prefilled} episodes the "
+                   "replay-buffer prefill takes (at least one to train on)")
     ep_len = episode_length(env)
     ckdir = ctx.out_dir / "checkpoint"
     progress_file = ckdir / "progress.npz"
@@ -159,19 +160,18 @@ def run_sb3(ctx: RunContext, *, algo: str, env: Any, build: Callable[[Any], Any]
             model.load_replay_buffer(str(buf))  # SB3's own pickle: trusted directories only
         reset = False
     else:
-        state = {"episodes": 0, "prefill_episodes": 0, "curve": []}
+        state = {"episodes": 0, "prefill_episodes": prefilled, "curve": []}
         model = build(env)
         if start_point:
             state["curve"].append(_point(ctx, curve_factory(model), curve_env_id, curve_tilts,
                                          0, 0))
         if before_learn is not None:
             before_learn(model)
-        state["prefill_episodes"] = int(prefill_episodes)
         reset = True
 
     def evaluate_point(m: Any, episodes: int, steps: int) -> dict[str, Any]:
         return _point(ctx, curve_factory(m), curve_env_id, curve_tilts,
-                      episodes + state["prefill_episodes"], steps)
+                      episodes + prefilled, steps)
 
     def checkpoint(m: Any) -> None:
         save_sb3(m, ckdir / "model.zip")
@@ -180,7 +180,6 @@ def run_sb3(ctx: RunContext, *, algo: str, env: Any, build: Callable[[Any], Any]
                 m.save_replay_buffer(str(tmp))
         save_checkpoint(progress_file, state)
 
-    prefilled = int(prefill_episodes)
     if ctx.episodes is not None:
         # the env-episode budget covers the prefill: those are env episodes too
         budget_episodes = int(ctx.episodes) - prefilled
@@ -200,9 +199,9 @@ def run_sb3(ctx: RunContext, *, algo: str, env: Any, build: Callable[[Any], Any]
         if total > done_steps:
             model.learn(total_timesteps=total - done_steps, callback=cb,
                         reset_num_timesteps=reset, tb_log_name="run")
-    state["steps"] = int(model.num_timesteps) + state["prefill_episodes"] * ep_len
+    state["steps"] = int(model.num_timesteps) + prefilled * ep_len
     state["train_wall_s"] = time.perf_counter() - t0
-    state["episodes_total"] = state["episodes"] + state["prefill_episodes"]
+    state["episodes_total"] = state["episodes"] + prefilled
     return model, state
 
 

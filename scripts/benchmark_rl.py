@@ -93,14 +93,6 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     return args
 
 
-def resolve_pmnn(args: argparse.Namespace, preset) -> tuple[Path, Path | None]:
-    """The PMNN bundle and its dataset (built into the cache when needed)."""
-    from baselines.pmnn import resolve_demo_pmnn
-
-    return resolve_demo_pmnn(preset, cache=args.cache, pmnn=args.pmnn, dataset=args.dataset,
-                             progress=not args.no_progress)
-
-
 def main(argv: list[str] | None = None) -> int:
     """Run (or resume) the benchmark with ``--out`` locked; returns the exit status."""
     args = parse_args(argv)
@@ -119,6 +111,7 @@ def _run(args: argparse.Namespace) -> int:
     from baselines.benchmark import budgets_for, run_benchmark
     from baselines.common import set_torch_threads
     from baselines.config import get_preset
+    from baselines.pmnn import resolve_demo_pmnn
     from baselines.registry import METHODS, get_method
     from baselines.stats import aggregate, format_table, plot_curves, plot_profiles
 
@@ -132,7 +125,8 @@ def _run(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     pmnn, dataset = (None, args.dataset)
     if any(get_method(m).needs_pmnn for m in methods):
-        pmnn, dataset = resolve_pmnn(args, preset)
+        pmnn, dataset = resolve_demo_pmnn(preset, cache=args.cache, pmnn=args.pmnn,
+                                          dataset=args.dataset, progress=not args.no_progress)
     docs = run_benchmark(preset, args.out, methods=methods, pmnn=pmnn, dataset=dataset,
                          workers=args.workers, progress=not args.no_progress,
                          hyperparams=args.hyperparams, backend=args.backend,
