@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 
+from asm_envs.sim import _kernel
 from asm_envs.sim.tactile import (
     MAX_COUNT,
     N_ELECTRODES,
@@ -205,7 +206,8 @@ def test_lowpass_step_response_matches_first_order_solution():
 def test_counts_are_12_bit_integers_and_clip():
     pos, nrm = default_pad_layout()
     # resting values at the top of their allowed range, and a drive far past the film's
-    # closing: the counts stay 12-bit integers
+    # closing: the counts stay 12-bit integers (without noise the largest value is exactly
+    # 4095.0 here, so this part alone cannot see the clip: the next test drives past it)
     top, _ = TactileConfig().response_range
     hi = MAX_COUNT - top
     arr = BioTacArray(pos, nrm, TactileConfig(baseline_counts=(hi - 95.0, hi)))
@@ -213,6 +215,43 @@ def test_counts_are_12_bit_integers_and_clip():
     out = arr.sample(np.full((2, len(pos)), 1e4), np.zeros((2, 3)))
     assert out.dtype == np.int32 and out.shape == (38,)
     assert out.min() >= 0 and out.max() <= MAX_COUNT
+
+
+@pytest.mark.parametrize("compiled", [
+    False, pytest.param(True, marks=pytest.mark.skipif(
+        not _kernel.enabled(), reason="numba not installed or off"))], ids=["numpy", "numba"])
+def test_counts_sit_on_both_rails_where_the_unclipped_value_passes_them(compiled):
+    """Noise of 3000 counts std around a mid-range signal passes 0 and 4095 on many samples.
+
+    The unclipped reference repeats the model's arithmetic in plain numpy from the same
+    generator: :meth:`BioTacArray.reset` draws the drift state, then each sample draws its
+    drift innovations and then its noise, ``(2, n_fingers, 19)`` standard normals. Without
+    drift and with a constant load the low-pass filter sits at its input from the first
+    sample on, so a count is ``rint(baseline + response + noise z)``, clipped to [0, 4095].
+    Both paths are checked: the numba kernel has its own clip.
+    """
+    pos, nrm = default_pad_layout()
+    cfg = TactileConfig(noise_std_counts=3000.0, drift_std_counts=0.0)
+    arr = BioTacArray(pos, nrm, cfg, compiled=compiled)
+    n_samples, seed = 20, 3
+    f = np.full((2, len(pos)), 0.2)
+    shear, torque = np.zeros((2, 3)), np.zeros((2, 3))  # torques: the numba path needs them
+    arr.reset(np.random.default_rng(seed))
+    got = np.stack([arr.sample(f, shear, torque) for _ in range(n_samples)])
+    assert got.dtype == np.int32
+
+    rng = np.random.default_rng(seed)
+    rng.normal(0.0, cfg.drift_std_counts, (2, N_ELECTRODES))  # reset's drift draw
+    z = rng.standard_normal((n_samples, 2, 2, N_ELECTRODES))
+    level = arr.baseline + arr.response(f, shear, torque)
+    ref = np.rint(level + cfg.noise_std_counts * z[:, 1]).reshape(n_samples, -1)
+    low, high = ref < 0, ref > MAX_COUNT
+    # enough of each for the check to mean something (about 35 % below, 15 % above)
+    assert low.sum() > 20 and high.sum() > 20
+    np.testing.assert_array_equal(got[low], 0)
+    np.testing.assert_array_equal(got[high], MAX_COUNT)
+    inside = ~(low | high)
+    np.testing.assert_array_equal(got[inside], ref[inside])
 
 
 def test_noise_and_drift_statistics_match_config():
