@@ -89,6 +89,7 @@ Nothing here is fitted or tuned; no module-level state is mutable.
 from __future__ import annotations
 
 import os
+import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -101,6 +102,8 @@ from asm_envs.constants import ELECTRODES_PER_FINGER
 from asm_envs.dmp import DMP, CanonicalSystem
 from asm_envs.errors import DataError
 from asm_envs.safe_io import file_sha256, read_npz
+
+from .channel_faults import ChannelFaults, detect_channel_faults
 
 __all__ = [
     "ALPHA_G",
@@ -358,6 +361,11 @@ class RealTrial:
         Primitives 1, 2, 3 in order.
     channel_names : tuple of str
         :data:`CHANNEL_NAMES`.
+    faults : ChannelFaults
+        Channels that duplicate another or do not move
+        (:func:`~asm_envs.calibration.channel_faults.detect_channel_faults` on the raw
+        counts of all primitives). :func:`load_real_trial` warns when there are any; no
+        target may use them (:attr:`sound_channels`).
     """
 
     source: str
@@ -365,6 +373,21 @@ class RealTrial:
     offset: np.ndarray
     primitives: tuple[RealPrimitive, ...]
     channel_names: tuple[str, ...] = CHANNEL_NAMES
+    faults: ChannelFaults = ChannelFaults((), (), ())
+
+    @property
+    def sound_channels(self) -> tuple[str, ...]:
+        """The channel names a target may use: every channel but :attr:`faults`' unsound."""
+        bad = set(self.faults.unsound)
+        return tuple(n for n in self.channel_names if n not in bad)
+
+    def summary(self) -> dict[str, object]:
+        """A JSON-ready summary: source, rows per primitive, the offset and the faults."""
+        return {"source": self.source,
+                "n_rows": {p.index: p.n_rows for p in self.primitives},
+                "offset_counts": [float(v) for v in self.offset],
+                "channel_names": list(self.channel_names),
+                "faults": self.faults.to_dict()}
 
     def primitive(self, index: int) -> RealPrimitive:
         """Primitive number ``index`` (1-based, as in the paper and the file)."""
@@ -571,7 +594,15 @@ def load_real_trial(path: str | os.PathLike[str] | None = None, *,
         if not np.array_equal(prim.tactile_rows(offset_removed=False), part["rows"]):
             raise AssertionError("internal error: tactile updates do not rebuild the rows")
         prims.append(prim)
-    return RealTrial(source=source, dt=DT, offset=_frozen(offset), primitives=tuple(prims))
+    faults = detect_channel_faults(np.concatenate([p.tactile for p in prims]), CHANNEL_NAMES)
+    if faults.any:
+        # A faulty channel in a target would calibrate the simulator to a wiring fault:
+        # say so at load, and keep the names on the trial (RealTrial.sound_channels).
+        warnings.warn(f"{source}: {len(faults.unsound)} electrode channels are unsound and "
+                      f"left out of every target: {faults.describe()}", UserWarning,
+                      stacklevel=2)
+    return RealTrial(source=source, dt=DT, offset=_frozen(offset), primitives=tuple(prims),
+                     faults=faults)
 
 
 # ---------------------------------------------------------------------------- authors' DMP
