@@ -344,3 +344,102 @@ def demos_and_pmnn(tmp_path_factory):
     bundle = CouplingPolicy(models, env).save(root / "bundle")
     env.close()
     return root / "dataset.h5", bundle
+
+
+# ------------------------------------------------- the authors' real trial, plain numpy
+# An independent route from the authors' file to dS, for the tests that check statistics
+# of the real trial: np.load, the authors' DMP loop written out, and a few array
+# operations. It shares no code with asm_envs.calibration, so a statistic that agrees with
+# it is right for the file, not only unchanged since it was first measured.
+REAL_DT = 1.0 / 300.0  # the trial's row period [s]
+
+
+def authors_unroll_direct(w: np.ndarray, start: np.ndarray, goal: np.ndarray, n: int,
+                          dt: float) -> np.ndarray:
+    """The authors' reset_state / set_goal / run loop, one dimension at a time, written out.
+
+    Euler of the ODEs in their variables, in their update order; the recorded value of
+    each row is the state before that row's update (their trace lags the Euler step by one).
+
+    Parameters
+    ----------
+    w : ndarray, shape (D, N)
+        Forcing-term weights.
+    start, goal : ndarray, shape (D,)
+        Start and goal of each dimension.
+    n : int
+        Rows to unroll; the duration is ``(n - 1) dt``.
+    dt : float
+        Row period [s].
+
+    Returns
+    -------
+    ndarray, shape (n, D)
+    """
+    a_z, b_z, a_g, a_v, b_v = 25.0, 25.0 / 4, 25.0 / 2, 25.0, 25.0 / 4
+    n_rfs = w.shape[1]
+    tt = np.arange(n_rfs) / (n_rfs - 1) * 0.5
+    c = (1 + a_z / 2 * tt) * np.exp(-a_z / 2 * tt)
+    D = (np.diff(c) * 0.55) ** 2
+    D = 1.0 / np.append(D, D[-1])
+    tau = 0.5 / ((n - 1) * dt)
+    out = np.empty((n, w.shape[0]))
+    for d in range(w.shape[0]):
+        y, yd, z, x, v = start[d], 0.0, 0.0, 1.0, 0.0
+        g, G = start[d], goal[d]
+        for k in range(n):
+            out[k, d] = y
+            psi = np.exp(-0.5 * (x - c) ** 2 * D)
+            f = np.sum(v * w[d] * psi) / np.sum(psi + 1e-10)
+            y = yd * dt + y
+            zd = (a_z * (b_z * (g - y) - z) + f) * tau
+            yd = z * tau
+            z = zd * dt + z
+            vd = a_v * (b_v * (0 - x) - v) * tau
+            xd = v * tau
+            x = xd * dt + x
+            v = vd * dt + v
+            g = a_g * (G - g) * tau * dt + g
+    return out
+
+
+@functools.cache
+def plain_real_trial(path: Path, prim: int) -> dict[str, np.ndarray]:
+    """One primitive of a real trial file, straight from the file, in plain numpy.
+
+    Channels in the file's order (LF1-19, then RF1-19). ``S_actual`` is the counts minus
+    the mean of primitive 1's first 5 rows (the authors' offset), ``S_expected`` the
+    authors' loop over the file's sensor DMPs (``sense_R_LF``, ``sense_R_RF``), and the
+    100 Hz updates are the first row and every row where some channel changes.
+
+    Parameters
+    ----------
+    path : Path
+        A real trial ``.npz`` (``asm_envs/data/real_robot/``).
+    prim : {1, 2, 3}
+        The primitive.
+
+    Returns
+    -------
+    dict
+        ``counts`` (n_rows, 38) raw counts, ``ds_rows`` (n_rows, 38) ``dS`` on the 300 Hz
+        rows, ``updates`` the row index of each update, ``ds`` and ``raw``: ``dS`` and the
+        counts at the updates (k, 38).
+    """
+    with np.load(path, allow_pickle=False) as z:
+        f = {k: z[k] for k in z.files}
+    counts = np.hstack([f[f"prim{prim}/sense_LF"], f[f"prim{prim}/sense_RF"]]).astype(float)
+    offset = np.hstack([f["prim1/sense_LF"][:5], f["prim1/sense_RF"][:5]]).mean(axis=0)
+    n = len(counts)
+    expected = np.hstack([
+        authors_unroll_direct(f[f"nominal_dmp/{m}/prim{prim}/w"],
+                              f[f"nominal_dmp/{m}/prim{prim}/start"].ravel(),
+                              f[f"nominal_dmp/{m}/prim{prim}/goal"].ravel(), n, REAL_DT)
+        for m in ("sense_R_LF", "sense_R_RF")])
+    ds_rows = counts - offset - expected
+    updates = np.flatnonzero(np.r_[True, np.any(np.diff(counts, axis=0) != 0, axis=1)])
+    out = {"counts": counts, "ds_rows": ds_rows, "updates": updates,
+           "ds": ds_rows[updates], "raw": counts[updates]}
+    for a in out.values():
+        a.setflags(write=False)  # cached: shared by every test that asks
+    return out

@@ -7,7 +7,11 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
+from conftest import plain_real_trial
+
+from asm_envs.calibration import HAND208_TRIAL_PATH
 
 ROOT = Path(__file__).resolve().parents[1]
 SCRIPT = ROOT / "scripts" / "ablate_tactile_pattern.py"
@@ -29,9 +33,13 @@ def test_one_row_reports_the_pattern_at_both_real_tilts(tmp_path):
             s = per[p]
             assert -1.0 <= s["cosine"] <= 1.0 and 0.0 <= s["rf6_share"] <= 1.0
             assert len(s["pattern"]) == 38
-    # the real RMS is the one the issue quotes for the second trial (75.9 / 125.2 counts)
-    assert doc["real_rms"]["6.25"]["2"] == pytest.approx(75.9, abs=0.1)
-    assert doc["real_rms"]["6.25"]["3"] == pytest.approx(125.2, abs=0.1)
+    # The real RMS is the second trial's (issue 21 quotes 75.9 / 125.2 counts, which this
+    # code measured, so not a reference): checked against dS rebuilt from the authors'
+    # file in plain numpy (conftest.plain_real_trial), which shares no code with the script.
+    for p in (2, 3):
+        ds = plain_real_trial(HAND208_TRIAL_PATH, p)["ds"]
+        assert doc["real_rms"]["6.25"][str(p)] == pytest.approx(np.sqrt(np.mean(ds ** 2)),
+                                                                rel=1e-9)
     assert (out / "ablation.png").stat().st_size > 0 and "torsion term" in proc.stdout
 
 

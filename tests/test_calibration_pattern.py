@@ -3,8 +3,9 @@
 Properties: on synthetic signals of known structure every statistic returns its derived
 value (cosine, power share, ratio, RMS, fluctuation share, pinned fraction); channel
 orders are matched by name; on the authors' two published real trials the statistics
-reproduce the numbers of issue 21 (an independent reference: the published data, not our
-simulator); ``scripts/calibrate_tactile.py`` prints and stores the pattern rows for each
+equal the same statistics computed in plain numpy from the files, and stay at the numbers
+of issue 21, which this code measured (regression pins: the inputs are the authors', the
+numbers are ours); ``scripts/calibrate_tactile.py`` prints and stores the pattern rows for each
 real trial, with "no simulated demos at this tilt" where the dataset has none.
 
 The fluctuation share. Issue 21 defines it as RMS(x - its 1 s centred moving average) /
@@ -22,6 +23,7 @@ import math
 
 import numpy as np
 import pytest
+from conftest import plain_real_trial
 
 from asm_envs.calibration import (
     CHANNEL_NAMES,
@@ -225,16 +227,24 @@ def test_both_trials_ship_with_their_checksums_and_tilts():
         assert (path.parent / "LICENSE-gsutanto-dmp").is_file()
 
 
-# Issue 21's table (primitive 2 / 3): RF6's mean dS, its power share, LF16's mean dS.
-ISSUE_21 = {0: {2: (84, 0.69, 20), 3: (112, 0.73, 28)},
-            1: {2: (445, 0.92, 35), 3: (748, 0.96, 50)}}
+# Regression pins, not the authors' numbers: issue 21's table (primitive 2 / 3: RF6's mean
+# dS, its power share, LF16's mean dS), which a session measured on the two shipped
+# trials and this code (asm_envs.calibration.pattern) reproduced when it was added,
+# commit b86c67f; the same commit measured the RMS of dS and the cosines between the two
+# trials. The authors publish none of them. The independent check is
+# test_real_trials_pattern_equals_plain_numpy_from_the_authors_files.
+ISSUE_21_PIN = {0: {2: (84, 0.69, 20), 3: (112, 0.73, 28)},
+                1: {2: (445, 0.92, 35), 3: (748, 0.96, 50)}}
+HAND208_RMS_PIN = {2: 75.9, 3: 125.2}  # [counts], +-0.1
+TRIALS_COSINE_PIN = {2: 0.85, 3: 0.87}  # +-0.01
+RF6, LF16 = CHANNEL_NAMES.index("RF6"), CHANNEL_NAMES.index("LF16")
 
 
 @pytest.mark.parametrize("trial", [0, 1])
 @pytest.mark.parametrize("prim", [2, 3])
-def test_real_trials_reproduce_the_issues_pattern(real_stats, trial, prim):
+def test_real_trials_pattern_regression_pin(real_stats, trial, prim):
     row = real_stats[trial]["primitives"][prim]
-    rf6, share, lf16 = ISSUE_21[trial][prim]
+    rf6, share, lf16 = ISSUE_21_PIN[trial][prim]
     assert row["strongest"]["name"] == "RF6" and row["strongest"]["sign"] == 1
     assert row["electrode"]["mean"] == pytest.approx(rf6, abs=2)
     assert row["electrode"]["power_share"] == pytest.approx(share, abs=0.01)
@@ -243,17 +253,42 @@ def test_real_trials_reproduce_the_issues_pattern(real_stats, trial, prim):
     assert row["ratio"] >= 3.0  # the robot's fingers are asymmetric
 
 
-def test_real_trials_share_one_pattern_and_their_rms(real_stats):
+def test_real_trials_share_one_pattern_and_their_rms_regression_pin(real_stats):
     a, b = real_stats
-    for prim, cos in ((2, 0.85), (3, 0.87)):
+    for prim, cos in TRIALS_COSINE_PIN.items():
         assert pattern_cosine(a["primitives"][prim]["pattern"],
                               b["primitives"][prim]["pattern"]) == pytest.approx(cos, abs=0.01)
-    assert b["primitives"][2]["rms"] == pytest.approx(75.9, abs=0.1)
-    assert b["primitives"][3]["rms"] == pytest.approx(125.2, abs=0.1)
+    for prim, rms in HAND208_RMS_PIN.items():
+        assert b["primitives"][prim]["rms"] == pytest.approx(rms, abs=0.1)
+
+
+@pytest.mark.parametrize("prim", [2, 3])
+def test_real_trials_pattern_equals_plain_numpy_from_the_authors_files(real_stats, prim):
+    """The pattern statistics against a few lines of numpy on ``dS`` rebuilt from each file
+    by ``conftest.plain_real_trial`` (no ``asm_envs.calibration`` code)."""
+    patterns = []
+    for stats, path in zip(real_stats, (DEFAULT_TRIAL_PATH, HAND208_TRIAL_PATH), strict=True):
+        ds = plain_real_trial(path, prim)["ds"]
+        mean, power = ds.mean(axis=0), np.sum(ds ** 2, axis=0)
+        row = stats["primitives"][prim]
+        np.testing.assert_allclose(row["pattern"], mean, rtol=1e-9, atol=1e-9)
+        assert row["rms"] == pytest.approx(np.sqrt(np.mean(ds ** 2)), rel=1e-9)
+        assert row["strongest"]["name"] == CHANNEL_NAMES[int(np.argmax(np.abs(mean)))]
+        assert row["electrode"]["mean"] == pytest.approx(mean[RF6], rel=1e-9)
+        assert row["electrode"]["power_share"] == pytest.approx(power[RF6] / power.sum(),
+                                                                rel=1e-9)
+        assert row["mirror"]["mean"] == pytest.approx(mean[LF16], rel=1e-9)
+        assert row["ratio"] == pytest.approx(mean[RF6] / mean[LF16], rel=1e-9)
+        patterns.append(mean)
+    a, b = patterns
+    assert pattern_cosine(real_stats[0]["primitives"][prim]["pattern"],
+                          real_stats[1]["primitives"][prim]["pattern"]) \
+        == pytest.approx(a @ b / (np.linalg.norm(a) * np.linalg.norm(b)), rel=1e-9)
 
 
 def test_real_fluctuation_share_as_defined(real_stats):
-    # Issue 21's definition at the 100 Hz electrode rate (see the module docstring).
+    # Issue 21's definition at the 100 Hz electrode rate (see the module docstring). The
+    # values are regression pins of this code (commit b86c67f), not published numbers.
     assert real_stats[0]["primitives"][3]["fluctuation_share"] == pytest.approx(0.32, abs=0.01)
     assert real_stats[1]["primitives"][3]["fluctuation_share"] == pytest.approx(0.10, abs=0.01)
     # The second trial's primitive 2 lasts 1.65 s: nothing is left after the trim.

@@ -1,6 +1,7 @@
 """Tactile calibration statistics: the real trial, synthetic data, the comparison script.
 
-Properties: the real trial's statistics reproduce the published calibration values; on
+Properties: the real trial's statistics equal the same statistics computed in plain numpy
+from the authors' file, and stay at the values first measured (regression pins); on
 synthetic data of known structure the statistics return the known values; simulated demo
 records map onto recordings row for row with the pairs; ``scripts/calibrate_tactile.py``
 runs end to end on a tiny simulated dataset and the data card prints the same table; a
@@ -15,8 +16,9 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
+from conftest import plain_real_trial
 
-from asm_envs.calibration import CHANNEL_NAMES
+from asm_envs.calibration import CHANNEL_NAMES, DEFAULT_TRIAL_PATH
 from asm_envs.calibration.dataset_stats import (
     PUBLISHED_C_ROLL_STD,
     SIM_CHANNEL_NAMES,
@@ -36,20 +38,61 @@ def real():
     return real_statistics()
 
 
-def test_real_trial_reproduces_the_published_values(real):
-    p2, p3 = real["primitives"][2], real["primitives"][3]
-    assert p2["rms"] == pytest.approx(17.1, abs=0.2)
-    assert p3["rms"] == pytest.approx(22.1, abs=0.2)
-    assert p2["top_share"] == pytest.approx(0.94, abs=0.01)
-    assert p3["top_share"] == pytest.approx(0.96, abs=0.01)
-    assert p2["pc1_share"] == pytest.approx(0.94, abs=0.01)
-    assert p3["pc1_share"] == pytest.approx(0.92, abs=0.01)
-    assert p2["white_noise"] == pytest.approx(0.62, abs=0.02)
-    assert p3["white_noise"] == pytest.approx(0.70, abs=0.02)
-    assert real["loading"]["max_excursion"] == pytest.approx(444, abs=2)
+#: Regression pins, not published values: the real trial's statistics as this code
+#: measured them (``real_statistics``, the real column of ``scripts/calibrate_tactile.py``'s
+#: table) when the table was added, commit fecebeb; the authors publish none of them.
+#: Per primitive ``(rms, top_share, pc1_share, white_noise)`` with their tolerances, and
+#: the primitive-1 loading's largest excursion [counts]. The independent check is
+#: :func:`test_real_trial_statistics_equal_plain_numpy_from_the_authors_file`.
+REAL_STATS_PIN = {2: (17.1, 0.94, 0.94, 0.62), 3: (22.1, 0.96, 0.92, 0.70)}
+REAL_STATS_PIN_TOL = (0.2, 0.01, 0.01, 0.02)
+REAL_MAX_EXCURSION_PIN = (444.0, 2.0)
+STAT_KEYS = ("rms", "top_share", "pc1_share", "white_noise")
+
+
+def test_real_trial_statistics_regression_pin(real):
+    for prim, values in REAL_STATS_PIN.items():
+        row = real["primitives"][prim]
+        for key, want, tol in zip(STAT_KEYS, values, REAL_STATS_PIN_TOL, strict=True):
+            assert row[key] == pytest.approx(want, abs=tol), (prim, key)
+    value, tol = REAL_MAX_EXCURSION_PIN
+    assert real["loading"]["max_excursion"] == pytest.approx(value, abs=tol)
     # The real RF6 electrode dominates both primitives, rising.
-    for p in (p2, p3):
-        assert p["strongest"][0]["name"] == "RF6" and p["strongest"][0]["sign"] == 1
+    for prim in REAL_STATS_PIN:
+        strongest = real["primitives"][prim]["strongest"][0]
+        assert strongest["name"] == "RF6" and strongest["sign"] == 1
+
+
+@pytest.mark.parametrize("prim", [2, 3])
+def test_real_trial_statistics_equal_plain_numpy_from_the_authors_file(real, prim):
+    """Each statistic's definition (module docstring of ``tactile_stats``) applied in a
+    few lines of numpy to ``dS`` rebuilt from the file by ``conftest.plain_real_trial``
+    (no ``asm_envs.calibration`` code): the statistics are right for the file."""
+    plain = plain_real_trial(DEFAULT_TRIAL_PATH, prim)
+    ds, raw = plain["ds"], plain["raw"]
+    power = np.sum(ds ** 2, axis=0)
+    centred = ds - ds.mean(axis=0)
+    sv = np.linalg.svd(centred, compute_uv=False) ** 2
+    want = {
+        "rms": np.sqrt(np.mean(ds ** 2)),
+        "top_share": np.sort(power)[::-1][:6].sum() / power.sum(),
+        "pc1_share": sv[0] / sv.sum(),
+        "white_noise": np.median(np.std(np.diff(raw, axis=0), axis=0)) / np.sqrt(2),
+    }
+    row = real["primitives"][prim]
+    for key in STAT_KEYS:
+        assert row[key] == pytest.approx(want[key], rel=1e-6), key
+    strongest = int(np.argmax(power))  # the file's order: LF1-19, then RF1-19
+    assert row["strongest"][0]["name"] == f"{'LR'[strongest // 19]}F{strongest % 19 + 1}"
+    assert row["strongest"][0]["sign"] == np.sign(ds[:, strongest].mean())
+
+
+def test_real_trial_loading_equals_plain_numpy_from_the_authors_file(real):
+    """The largest primitive-1 excursion from the raw counts of the file's 100 Hz updates,
+    zeroed at the mean of the first 5."""
+    raw1 = plain_real_trial(DEFAULT_TRIAL_PATH, 1)["raw"]
+    zeroed = raw1 - raw1[:5].mean(axis=0)
+    assert real["loading"]["max_excursion"] == pytest.approx(np.max(np.abs(zeroed)), rel=1e-9)
 
 
 def test_real_recording_has_primitives_1_to_3_at_100_hz():

@@ -8,6 +8,7 @@ import sys
 
 import numpy as np
 import pytest
+from conftest import authors_unroll_direct, plain_real_trial
 
 from asm_envs.calibration import (
     CHANNEL_NAMES,
@@ -170,36 +171,6 @@ def test_import_floor():
 
 
 # ------------------------------------------------------------------ the authors' DMP
-def _authors_unroll_direct(w, start, goal, n, dt):
-    """The authors' reset_state / set_goal / run loop, one dimension at a time, written out
-    (Euler of the ODEs in their variables, in their update order)."""
-    a_z, b_z, a_g, a_v, b_v = 25.0, 25.0 / 4, 25.0 / 2, 25.0, 25.0 / 4
-    n_rfs = w.shape[1]
-    tt = np.arange(n_rfs) / (n_rfs - 1) * 0.5
-    c = (1 + a_z / 2 * tt) * np.exp(-a_z / 2 * tt)
-    D = (np.diff(c) * 0.55) ** 2
-    D = 1.0 / np.append(D, D[-1])
-    tau = 0.5 / ((n - 1) * dt)
-    out = np.empty((n, w.shape[0]))
-    for d in range(w.shape[0]):
-        y, yd, z, x, v = start[d], 0.0, 0.0, 1.0, 0.0
-        g, G = start[d], goal[d]
-        for k in range(n):
-            out[k, d] = y
-            psi = np.exp(-0.5 * (x - c) ** 2 * D)
-            f = np.sum(v * w[d] * psi) / np.sum(psi + 1e-10)
-            y = yd * dt + y
-            zd = (a_z * (b_z * (g - y) - z) + f) * tau
-            yd = z * tau
-            z = zd * dt + z
-            vd = a_v * (b_v * (0 - x) - v) * tau
-            xd = v * tau
-            x = xd * dt + x
-            v = vd * dt + v
-            g = a_g * (G - g) * tau * dt + g
-    return out
-
-
 def test_basis_matches_the_authors():
     c, h = authors_basis()
     tt = np.linspace(0.0, 0.5, 25)
@@ -225,7 +196,7 @@ def test_core_rollout_equals_direct_integration(seed):
     D, n = 3, 400 + 100 * seed
     w = rng.normal(0.0, 300.0, (D, 25))
     start, goal = rng.normal(0.0, 50.0, D), rng.normal(0.0, 50.0, D)
-    want = _authors_unroll_direct(w, start, goal, n, DT)
+    want = authors_unroll_direct(w, start, goal, n, DT)
     got = unroll_sensor_dmp(w, start, goal, n, DT)
     scale = np.max(np.abs(want))
     np.testing.assert_allclose(got, want, rtol=0, atol=1e-10 * scale)
@@ -239,7 +210,7 @@ def test_core_rollout_equals_direct_integration(seed):
 def test_real_sensor_dmp_equals_direct_integration(trial):
     p = trial.primitive(1)
     nd = p.nominal["sense_R_RF"]
-    want = _authors_unroll_direct(nd.w, nd.start, nd.goal, p.n_rows, DT)
+    want = authors_unroll_direct(nd.w, nd.start, nd.goal, p.n_rows, DT)
     got = unroll_sensor_dmp(nd.w, nd.start, nd.goal, p.n_rows, DT)
     np.testing.assert_allclose(got, want, rtol=0, atol=1e-9 * np.max(np.abs(want)))
 
@@ -271,10 +242,18 @@ def test_primitive1_expected_traces_correlate(traces):
     assert np.all(r >= 0.95), dict(zip([CHANNEL_NAMES[j] for j in top], r, strict=True))
 
 
-def test_primitives_2_3_deviation_size(traces):
+#: Regression pin, not a published value: the RMS of dS [counts] on the 300 Hz rows of
+#: primitives 2 / 3, measured by this code when the trial was added (commit 52f782d,
+#: ``expected_traces``) and quoted in the README ("about 17 and 22 counts RMS"). The
+#: authors publish no such number; the independent check is
+#: :func:`test_deviation_equals_plain_numpy_from_the_authors_file`.
+DS_RMS_PIN = {2: (16.0, 18.0), 3: (21.0, 23.0)}
+
+
+def test_primitives_2_3_deviation_size_regression_pin(traces):
     """Primitives 2-3 are the corrected, force-controlled ones: dS is mostly a constant
     offset over each primitive, so per-channel correlation is not a meaningful target
-    there; what is asserted is the size of dS (README: about 17 and 22 counts RMS)."""
+    there; what is asserted is the size of dS, against :data:`DS_RMS_PIN`."""
     rms = {}
     for tr in traces[1:]:
         top, r = _top_correlations(tr)
@@ -283,5 +262,18 @@ def test_primitives_2_3_deviation_size(traces):
         print(f"prim{tr.primitive} top-6", [CHANNEL_NAMES[j] for j in top], np.round(r, 4),
               f"rms {rms[tr.primitive]:.2f}, constant share {const:.3f}")
         assert const > 0.85
-    assert 16.0 < rms[2] < 18.0
-    assert 21.0 < rms[3] < 23.0
+    for prim, (low, high) in DS_RMS_PIN.items():
+        assert low < rms[prim] < high, (prim, rms[prim])
+
+
+@pytest.mark.parametrize("prim", [1, 2, 3])
+def test_deviation_equals_plain_numpy_from_the_authors_file(traces, prim):
+    """dS against an independent route from the file (``conftest.plain_real_trial``: the
+    authors' loop written out, their offset, np.load), row for row and at the updates."""
+    plain = plain_real_trial(DEFAULT_TRIAL_PATH, prim)
+    tr = traces[prim - 1]
+    scale = np.max(np.abs(plain["ds_rows"]))
+    np.testing.assert_allclose(tr.ds, plain["ds_rows"], rtol=0, atol=1e-9 * scale)
+    np.testing.assert_array_equal(tr.update_rows, plain["updates"])
+    want = np.sqrt(np.mean(plain["ds_rows"] ** 2))
+    assert np.sqrt(np.mean(tr.ds ** 2)) == pytest.approx(want, rel=1e-9)
