@@ -2,13 +2,18 @@
 
 No assertion on speed (the machine is shared); only what holds on any machine: every
 rate is finite and positive, the ratios are the quotients of the rates they name, and the
-env costs at least the simulator facade it wraps.
+three timed replays (env, simulator facade, raw ``mj_step``) do the same physics, counted
+in calls rather than seconds: a wall-clock comparison of single episodes fails on a load
+spike.
 """
 
 from __future__ import annotations
 
 import json
 import math
+
+import gymnasium as gym
+import mujoco
 
 
 def test_tiny_run_writes_consistent_results(tmp_path, capsys, load_script):
@@ -27,12 +32,57 @@ def test_tiny_run_writes_consistent_results(tmp_path, capsys, load_script):
     p3 = doc["prim3_resets"]
     assert math.isclose(p3["reset_speedup"], p3["reset_s_full"] / p3["reset_s_fast"])
     assert p3["episode_steps_per_s_with_resets"] > 0
-    # the env wraps the simulator: whole episodes cost at least the facade's steps
-    assert doc["overhead_ratio"] >= doc["sim_only_overhead_ratio"] * 0.9
     assert doc["rl_probe"] is None
     assert doc["policies"]["oracle"]["success_rate"] == 1.0
     out = capsys.readouterr().out
     assert "Prim3 reset" in out and "Episodic-v0 episodes/s" in out
+
+
+def test_the_three_replays_do_the_same_physics(load_script, monkeypatch):
+    """The overhead ratios divide times of equal work: counted, per replay of one episode.
+
+    The env replay makes ``substeps`` simulator steps per env step, the facade replay the
+    same simulator steps, and the raw replay the same number of ``mj_step`` calls of
+    ``n_substeps`` each, so the env's time holds all the facade's work and more.
+    """
+    mod = load_script("bench_env")
+    block = 50
+    env, sim_env = gym.make(mod.ENV_ID), gym.make(mod.ENV_ID)
+    try:
+        actions, snaps, ctrl_blocks, calls, sim_seed = mod.record_episode(env, 0, 5.0, block)
+        env_sim, facade = env.unwrapped.sim, sim_env.unwrapped.sim
+        counts = {"env": 0, "facade": 0, "raw": 0}
+        raw_substeps = set()
+
+        def counting(sim, key):
+            step = sim.step
+
+            def spy(pose, **kwargs):
+                counts[key] += 1
+                step(pose, **kwargs)
+            return spy
+
+        monkeypatch.setattr(env_sim, "step", counting(env_sim, "env"))
+        monkeypatch.setattr(facade, "step", counting(facade, "facade"))
+        mj_step = mujoco.mj_step
+
+        def raw_spy(m, d, nstep=1):
+            if d is not env_sim.data and d is not facade.data:  # the scratch MjData
+                counts["raw"] += 1
+                raw_substeps.add(nstep)
+            mj_step(m, d, nstep)
+
+        monkeypatch.setattr(mujoco, "mj_step", raw_spy)
+        env_s, sim_s, raw_s = mod.time_interleaved(env, sim_env, 0, 5.0, sim_seed, actions,
+                                                   snaps, ctrl_blocks, calls, block)
+    finally:
+        env.close()
+        sim_env.close()
+    substeps = env.unwrapped.substeps
+    timed_env_steps = len(snaps) * block
+    assert len(env_s) == len(sim_s) == len(raw_s) == len(snaps) >= 1
+    assert counts == {k: timed_env_steps * substeps for k in counts}
+    assert raw_substeps == {env_sim.n_substeps}
 
 
 def test_rejects_bad_budgets(load_script):
