@@ -49,23 +49,47 @@ def test_the_env_is_a_shell_around_its_task(env):
         task_of(object())
 
 
-def test_conversions_match_the_env(env):
-    u, task = env.unwrapped, ScrapingTask(load_default_skill())
+def test_conversions_give_hand_computed_values(env):
+    """The task's units against the class docstring's formulas, worked out here by hand.
+
+    The env only forwards to its task, so comparing the two would compare a function
+    with itself; the values come from the skill's tables and the documented constants:
+    ``dS / 100`` counts per unit, the closed-form phase of the canonical system, roll at
+    60 rad per unit of action on the world-y rotation (entry 4 of the coupling), and the
+    reward weights 10, 1, 0.2 and 0.1 with ``dt = 0.01`` s.
+    """
+    skill = load_default_skill()
+    task = ScrapingTask(skill)
     tac = (np.arange(38) * 37) % 4096
-    np.testing.assert_array_equal(task.observation_from_tactile(tac, 2, 7),
-                                  u.observation_from_tactile(tac, 2, 7))
+    prim2 = skill.primitives[1]
+    t = 7 * 0.01  # the 8th 100 Hz sample of primitive 2
+    w = 0.5 * prim2.canonical.alpha_u / prim2.tau
+    p, u = (1 + w * t) * np.exp(-w * t), -prim2.tau * w * w * t * np.exp(-w * t)
+    want = np.r_[(tac - skill.expected_tactile(2)[7]) / 100.0, p, u, 0.0, 1.0, 0.0]
+    got = task.observation_from_tactile(tac, 2, 7)
+    assert got.dtype == np.float32
+    np.testing.assert_allclose(got, want, rtol=1e-6, atol=1e-6)  # float32 of the formula
+    np.testing.assert_allclose(task.coupling_from_action([0.37]),
+                               [0, 0, 0, 0, 0.37 * 60.0, 0], rtol=1e-15)
+    np.testing.assert_allclose(task.coupling_from_action([-1.5]), [0, 0, 0, 0, -60.0, 0])
     c = np.array([0.01, 0.02, 0.03, 0.4, 5.0, -0.6])
-    np.testing.assert_array_equal(task.action_from_coupling(c), u.action_from_coupling(c))
-    a = np.array([0.37], np.float32)
-    np.testing.assert_array_equal(task.coupling_from_action(a), u.coupling_from_action(a))
-    assert task.coupling_term([0.37], 2) == task.coupling_from_action([0.37]).tolist()
+    np.testing.assert_allclose(task.action_from_coupling(c), [5.0 / 60.0], rtol=1e-7)
+    assert task.coupling_term([0.37], 2) == pytest.approx([0, 0, 0, 0, 0.37 * 60.0, 0])
     assert task.coupling_term([0.37], 1) == [0.0] * 6  # primitive 1 is not coupled
-    assert task.reward_terms(0.01, 0.5, 3.0, [0.3], 3) == u.reward_terms(0.01, 0.5, 3.0, [0.3], 3)
+    assert task.reward_terms(0.01, 0.5, 3.0, [0.3], 3) == pytest.approx(
+        (10 * 0.01, 1 * 0.5 * 0.01, -0.2 * 3.0 * 0.01, -0.1 * 0.3 ** 2 * 0.01), rel=1e-12)
+    # primitive 1 is in the air and uncoupled: only the paint term counts
+    assert task.reward_terms(0.01, 0.5, 3.0, [0.3], 1) == pytest.approx((0.1, 0, 0, 0))
     assert task.clip_action([1.5]) == ([1.0], 1)
     with pytest.raises(ValueError, match="action"):
         task.clip_action([np.nan])
     with pytest.raises(ValueError, match="action.shape"):
         task.clip_action([0.1, 0.2])
+    # and the env gives the task's values (it forwards them; see the shell test above)
+    u_env = env.unwrapped
+    np.testing.assert_array_equal(u_env.observation_from_tactile(tac, 2, 7), got)
+    assert u_env.reward_terms(0.01, 0.5, 3.0, [0.3], 3) == task.reward_terms(
+        0.01, 0.5, 3.0, [0.3], 3)
 
 
 def test_info_carries_the_applied_coupling_and_ds(env):

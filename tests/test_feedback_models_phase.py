@@ -88,16 +88,32 @@ def _canonical_system_class():
 
 def test_g_equals_dmp_canonical_system_phase_kernels():
     """The PMNN's G must be the DMP's own (the paper places the centres "in the same way
-    in the DMPs as well as in the PMNNs")."""
+    in the DMPs as well as in the PMNNs").
+
+    The PMNN's default kernels are a copy of the DMP core's, so comparing the two alone
+    cannot find a wrong centre: both are also checked against the module docstring of
+    ``asm_envs.dmp.canonical``, worked out here: ``c_i = p(t_i)`` with ``t_i = i tau /
+    (N - 1)``, ``p = (1 + w t) exp(-w t)``, ``w tau = a_u / 2 = 12.5``, and ``h_i = 1 /
+    (0.55 (c_i - c_{i+1}))^2``, the last centre with its left neighbour's spacing.
+    """
     cs = _canonical_system_class()(n_basis=25)
     rng = np.random.default_rng(0)
     p = np.concatenate([rng.uniform(0.0, 1.0, 200), [0.0, 1.0]])
     u = np.concatenate([-rng.uniform(0.0, 5.0, 200), [0.0, 0.0]])
     from feedback_models import PMNN
 
+    wt = 12.5 * np.arange(25) / 24
+    centres = (1 + wt) * np.exp(-wt)
+    gap = centres[:-1] - centres[1:]
+    widths = 1.0 / (0.55 * np.r_[gap, gap[-1]]) ** 2
     model = PMNN()  # default kernels come from the DMP core
+    np.testing.assert_allclose(model.centers, centres, rtol=1e-14)
+    np.testing.assert_allclose(model.widths, widths, rtol=1e-12)
     np.testing.assert_array_equal(model.centers, np.asarray(cs.centers, dtype=np.float64))
     np.testing.assert_array_equal(model.widths, np.asarray(cs.widths, dtype=np.float64))
+    # G from the hand-computed kernels by the textbook ratio, against both implementations
+    np.testing.assert_allclose(model.phase_kernels(p, u).reshape(len(p), 25),
+                               _direct(p, u, centres, widths), rtol=1e-9, atol=1e-12)
     ref = np.asarray(cs.phase_kernels(p, u), dtype=np.float64)
     ours = model.phase_kernels(p, u)
     np.testing.assert_allclose(ours, ref.reshape(ours.shape), rtol=1e-9, atol=1e-12)
