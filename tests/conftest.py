@@ -443,3 +443,30 @@ def plain_real_trial(path: Path, prim: int) -> dict[str, np.ndarray]:
     for a in out.values():
         a.setflags(write=False)  # cached: shared by every test that asks
     return out
+
+
+def press_on_board(sim: Any, roll_deg: float, hold_steps: int = 450,
+                   pitch_deg: float = 0.0) -> None:
+    """Descend rigidly (no roll compliance) onto the board and hold 1 N with force control.
+
+    Parameters
+    ----------
+    sim : asm_envs.sim.ScrapingSim
+        The simulator; reset here at the given tilt, seed 0.
+    roll_deg, pitch_deg : float
+        The board's tilt [deg].
+    hold_steps : int
+        300 Hz control steps held at 1 N after the 2.6 s descent.
+    """
+    from asm_envs.demos.demonstrator import minimum_jerk
+
+    sim.reset(roll_deg=roll_deg, pitch_deg=pitch_deg, seed=0)
+    home = sim.geometry.home_pos
+    n = 780
+    for k in range(n):
+        z = home[2] + (-0.0005 - home[2]) * float(minimum_jerk(np.array((k + 1) / n)))
+        sim.step(np.r_[home[0], home[1], z, 1.0, 0, 0, 0], force_control=False,
+                 roll_compliance=False)
+    pose = np.r_[home[0], home[1], -0.0005, 1.0, 0, 0, 0]
+    for _ in range(hold_steps):
+        sim.step(pose, force_control=True, roll_compliance=False)

@@ -7,6 +7,7 @@ import math
 import mujoco
 import numpy as np
 import pytest
+from conftest import press_on_board
 from hypothesis import given
 from hypothesis import strategies as st
 
@@ -21,19 +22,7 @@ def sim() -> ScrapingSim:
     return ScrapingSim()
 
 
-def _press(sim: ScrapingSim, roll_deg: float, hold_steps: int = 450,
-           pitch_deg: float = 0.0) -> None:
-    """Descend rigidly (no roll compliance) onto the board and hold 1 N with force control."""
-    sim.reset(roll_deg=roll_deg, pitch_deg=pitch_deg, seed=0)
-    home = sim.geometry.home_pos
-    n = 780
-    for k in range(n):
-        z = home[2] + (-0.0005 - home[2]) * float(minimum_jerk(np.array((k + 1) / n)))
-        sim.step(np.r_[home[0], home[1], z, 1.0, 0, 0, 0], force_control=False,
-                 roll_compliance=False)
-    pose = np.r_[home[0], home[1], -0.0005, 1.0, 0, 0, 0]
-    for _ in range(hold_steps):
-        sim.step(pose, force_control=True, roll_compliance=False)
+_press = press_on_board
 
 
 def test_reset_rejects_out_of_range_tilt(sim: ScrapingSim) -> None:

@@ -379,3 +379,22 @@ def test_baseline_offsets_shift_the_resting_values_and_must_fit_the_adc():
                {"electrode_gain": (float("nan"),)}, {"baseline_offset_counts": ()}):
         with pytest.raises(ValueError, match=next(iter(kw))):
             TactileConfig(**kw)
+
+
+def test_mirrored_mounting_swaps_the_lateral_electrodes():
+    """``mounting="mirrored"`` puts electrode k where the layout's mirror image of k sits:
+    a drag reads on each electrode what the same drag reads on its mirror partner in the
+    manual's layout, and what the mirror-image drag reads on the electrode itself
+    (docs/robot_grasp.md, the mounting ablation)."""
+    pos, nrm = default_pad_layout()
+    shear = np.zeros((1, 3))
+    shear[0, 1] = 0.4
+    none = np.zeros((1, len(pos)))
+    plain = BioTacArray(pos, nrm, linear(), n_fingers=1)
+    mirrored = BioTacArray(pos, nrm, linear(mounting="mirrored"), n_fingers=1)
+    got = mirrored.response(none, shear)[0]
+    np.testing.assert_allclose(got, plain.response(none, shear)[0][mirror_index()], atol=1e-9)
+    np.testing.assert_allclose(got, plain.response(none, -shear)[0], atol=1e-9)
+    assert np.abs(got - plain.response(none, shear)[0]).max() > 1.0
+    with pytest.raises(ValueError, match="mounting"):
+        TactileConfig(mounting="upside_down")

@@ -33,6 +33,17 @@ finger, RF11 and RF6 rising where RF1 falls); with the old pinch across the edge
 the shear and torsion terms of the electrode model). Its skin is a set of small sphere pads at
 :func:`asm_envs.sim.tactile.default_pad_layout` points, each inside a site of the same name.
 
+**The robot's grasp** (issue 30; ``docs/robot_grasp.md``). The paper robot's own
+kinematics pinch across the stroke, with the hand tilted forward:
+``SceneConfig(pinch_axis="x", approach_deg=ROBOT_APPROACH_DEG, blade_offset=0.0)`` builds
+that grasp. The fingers' distal axis (the palm's approach axis, :func:`approach_axis`)
+points forward and 33.6 deg below horizontal, as the real trials' logged palm pose does;
+finger 0 sits at world -x, where the robot's RF is; the adapter's long axis lies along the
+approach, and the blade leaves it along the approach (``blade_direction="approach"``, a
+straight tool) or straight down (``"vertical"``). The TCP stays the centre of the edge and
+the hand frame stays world-aligned at the nominal pose, so the skill, the controller and the
+coupling term are the same in both grasps. The defaults are still the -v1 grasp above.
+
 The tool
 --------
 A free body: a box-shaped adapter pinched between the fingertips, carrying a thin scraper
@@ -56,6 +67,7 @@ number.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -174,6 +186,14 @@ class SceneConfig:
     finger_damping: float = 4.0
     grip_force: float = 6.0
     pinch_axis: str = "y"
+    # The palm's approach axis (the fingers' distal axis) below horizontal, in the stroke's
+    # vertical plane, pointing forward (+y) [deg]: 90 hangs the fingers straight down (the
+    # -v1 scene); the robot's logged palm pose gives ROBOT_APPROACH_DEG.
+    approach_deg: float = 90.0
+    # Which way the blade leaves the adapter: along the approach axis ("approach", a
+    # straight tool) or straight down to meet the board square ("vertical"). The same at
+    # approach_deg = 90.
+    blade_direction: str = "approach"
     # Solver
     impratio: float = 100.0
     iterations: int = 50
@@ -222,6 +242,14 @@ class SceneConfig:
         check_int("pad_n_across", self.pad_n_across, 1, 16)
         check_int("iterations", self.iterations, 1, 10_000)
         check_choice("pinch_axis", self.pinch_axis, PINCH_AXES)
+        check_finite("approach_deg", self.approach_deg, low=0.0, high=90.0, low_open=True)
+        check_choice("blade_direction", self.blade_direction, BLADE_DIRECTIONS)
+        # The pads face each other along the pinch axis, so the finger's distal axis must
+        # be perpendicular to it: a finger tilted forward (approach < 90) needs the pinch
+        # across the stroke (x), as on the robot.
+        require("approach_deg", self.approach_deg,
+                self.pinch_axis == "x" or self.approach_deg == 90.0,
+                "90 with pinch_axis='y' (the finger axis must be perpendicular to the pinch)")
         require("touch_sensors", self.touch_sensors, isinstance(self.touch_sensors, bool),
                 "True or False")
 
@@ -305,21 +333,84 @@ def _look_at(eye: np.ndarray, target: np.ndarray) -> list[float]:
 
 
 PINCH_AXES = ("x", "y")
+#: Allowed :attr:`SceneConfig.blade_direction`.
+BLADE_DIRECTIONS = ("approach", "vertical")
+
+#: The paper robot's palm approach axis below horizontal [deg]: the mean over primitives
+#: 2 and 3 (the contact primitives) of both shipped real trials' logged palm orientation,
+#: each (trial, primitive) weighted equally (34.3, 32.5, 34.6, 32.9 deg; primitive 1 is
+#: 32.2-32.6). The logged pose is forward kinematics of the logged joints
+#: (docs/robot_grasp.md; ``tests/test_robot_grasp.py`` recomputes it from the trials).
+ROBOT_APPROACH_DEG = 33.6
 
 
-def finger_sensor_rotation(side: int, pinch_axis: str = "y") -> np.ndarray:
+def approach_axis(approach_deg: float = 90.0) -> np.ndarray:
+    """The palm's approach axis in the hand frame: forward (+y) and ``approach_deg`` down.
+
+    Parameters
+    ----------
+    approach_deg : float
+        Angle below horizontal [deg], in (0, 90]; 90 is straight down, exactly
+        ``(0, 0, -1)``.
+
+    Returns
+    -------
+    ndarray, shape (3,)
+        Unit vector ``(0, cos a, -sin a)``.
+    """
+    check_finite("approach_deg", approach_deg, low=0.0, high=90.0, low_open=True)
+    if approach_deg == 90.0:
+        return np.array([0.0, 0.0, -1.0])  # exact: the -v1 scene's numbers are unchanged
+    a = math.radians(approach_deg)
+    return np.array([0.0, math.cos(a), -math.sin(a)])
+
+
+def finger_sensor_rotation(side: int, pinch_axis: str = "y", approach_deg: float = 90.0
+                           ) -> np.ndarray:
     """Rotation hand <- BioTac sensor frame for finger ``side`` (0 on the -, 1 on the + side).
 
-    Sensor +x (distal) points down (hand -z); the contact face -z points at the adapter
-    along the hand's ``pinch_axis``.
+    Sensor +x (distal) runs along the palm's approach axis (:func:`approach_axis`), the
+    contact face -z points at the adapter along the hand's ``pinch_axis``, and the lateral
+    axis follows from the right-handed frame, ``y_s = z_s x x_s``: the BioTac sits on the
+    finger with its face toward the other finger, so nothing else is free. With the pinch
+    along x and the fingers tilted forward (the robot), finger 0's electrodes 1-6 (the
+    sensor's -y side) face up and forward, toward the middle finger, and finger 1's
+    electrodes 11-16 do (docs/robot_grasp.md).
     """
     check_choice("pinch_axis", pinch_axis, PINCH_AXES)
-    x_s = np.array([0.0, 0.0, -1.0])
+    x_s = approach_axis(approach_deg)
     axis = np.zeros(3)
     axis[PINCH_AXES.index(pinch_axis)] = 1.0
+    require("approach_deg", approach_deg, abs(float(x_s @ axis)) < 1e-12,
+            "an approach perpendicular to the pinch axis")
     z_s = -axis if side == 0 else axis
     y_s = np.cross(z_s, x_s)
     return np.stack([x_s, y_s, z_s], axis=1)
+
+
+def _blade_axis(cfg: SceneConfig) -> np.ndarray:
+    """Unit vector (hand frame) from the edge up the blade toward the adapter."""
+    if cfg.blade_direction == "vertical":
+        return np.array([0.0, 0.0, 1.0])
+    return -approach_axis(cfg.approach_deg)
+
+
+def _frame_with_z(z_axis: np.ndarray) -> np.ndarray | None:
+    """Rotation whose x is world x and whose z is ``z_axis`` (perpendicular to x).
+
+    None where it would be the identity (``z_axis`` = +z), so the -v1 scene keeps
+    identity frames and its numbers bit for bit.
+    """
+    z = np.asarray(z_axis, dtype=np.float64)
+    if np.array_equal(z, [0.0, 0.0, 1.0]):
+        return None
+    x = np.array([1.0, 0.0, 0.0])
+    return np.stack([x, np.cross(z, x), z], axis=1)
+
+
+def _quat_kw(rot: np.ndarray | None) -> dict[str, list[float]]:
+    """``{"quat": ...}`` for a rotation, ``{}`` for None (MuJoCo's identity default)."""
+    return {} if rot is None else {"quat": _mat_to_quat(rot).tolist()}
 
 
 def build_spec(config: SceneConfig | None = None) -> mujoco.MjSpec:
@@ -385,21 +476,37 @@ def build_spec(config: SceneConfig | None = None) -> mujoco.MjSpec:
     hand.add_site(name="tcp", size=[0.001, 0, 0], rgba=[1, 0, 0, 0])
     # F/T sensor site at the TCP: a wrist sensor whose reading is expressed at the tool point
     hand.add_site(name="wrist", pos=[0, 0, 0], size=[0.004, 0, 0], rgba=[0.2, 0.2, 0.2, 0])
-    hand.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.03, 0.015, 0.012], pos=[0, 0, 0.1],
-                  rgba=[0.25, 0.27, 0.3, 1], contype=0, conaffinity=0, mass=0.05)
+    # --- grasp geometry (hand frame): the approach axis, the blade, the adapter ---
+    ax, ay, az = cfg.adapter_half
+    approach = approach_axis(cfg.approach_deg)
+    blade_up = _blade_axis(cfg)
+    # The blade runs from the edge (at the TCP) up to the adapter's distal face; the
+    # adapter's long axis lies along the approach, centred az behind that face.
+    if np.array_equal(blade_up, -approach):
+        # a straight tool: the same point, written so the -v1 scene's numbers stay exact
+        adapter_c = cfg.adapter_center_z * blade_up
+    else:
+        adapter_c = (cfg.adapter_center_z - az) * blade_up - az * approach
+    adapter_rot = _frame_with_z(-approach)
+    blade_rot = _frame_with_z(blade_up)
+    # the palm, behind the adapter along the approach (visual; its mass is compensated)
+    palm_c = np.array([0.0, 0.0, 0.1]) if adapter_rot is None else \
+        adapter_c - (0.1 - cfg.adapter_center_z) * approach
+    hand.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.03, 0.015, 0.012],
+                  pos=palm_c.tolist(), rgba=[0.25, 0.27, 0.3, 1], contype=0, conaffinity=0,
+                  mass=0.05, **_quat_kw(adapter_rot))
 
     # --- fingers ---
     pad_pos, pad_nrm = pad_layout(cfg)
-    ax, ay, az = cfg.adapter_half
     pad_face_z = float(np.min(pad_pos[:, 2]))  # most protruding skin point (sensor -z)
     pinch = PINCH_AXES.index(cfg.pinch_axis)
     half_pinch = (ax, ay)[pinch]  # adapter half-width between the fingers
     for side in (0, 1):
-        rot = finger_sensor_rotation(side, cfg.pinch_axis)
+        rot = finger_sensor_rotation(side, cfg.pinch_axis, cfg.approach_deg)
         sign = -1.0 if side == 0 else 1.0
         # sensor origin such that pads centred on the adapter and the skin just touches it
         x_center = 0.5 * (pad_pos[:, 0].min() + pad_pos[:, 0].max())
-        origin = np.array([0.0, 0.0, cfg.adapter_center_z + x_center])
+        origin = adapter_c - x_center * approach
         origin[pinch] = sign * (half_pinch - pad_face_z)
         fbody = hand.add_body(name=f"finger{side}", pos=origin.tolist(),
                               quat=_mat_to_quat(rot).tolist())
@@ -433,27 +540,32 @@ def build_spec(config: SceneConfig | None = None) -> mujoco.MjSpec:
     tool.add_freejoint(name="tool_free")
     tool.add_geom(
         name="adapter", type=mujoco.mjtGeom.mjGEOM_BOX, size=[ax, ay, az],
-        pos=[0, 0, cfg.adapter_center_z], rgba=[0.2, 0.55, 0.3, 1],
+        pos=adapter_c.tolist(), rgba=[0.2, 0.55, 0.3, 1],
         contype=0, conaffinity=_PAD_BIT, condim=3, friction=[cfg.pad_friction, 0.005, 0.0001],
-        mass=(1.0 - cfg.blade_mass_fraction) * cfg.tool_mass,
+        mass=(1.0 - cfg.blade_mass_fraction) * cfg.tool_mass, **_quat_kw(adapter_rot),
     )
-    bh = cfg.blade_height
-    blade_z0 = cfg.edge_radius
-    blade_top = cfg.adapter_center_z - az
-    off = [0.0, 0.0]  # (x, y) of the blade in the tool frame: along the pinch axis only
+    blade_top = cfg.adapter_center_z - az  # the blade's length from the TCP to the adapter
+    blade_len = blade_top - cfg.edge_radius
+    off = np.zeros(3)  # the blade off the adapter's centre: along the pinch axis only
     off[pinch] = cfg.blade_offset
+    blade_c = off + 0.5 * (blade_top + cfg.edge_radius) * blade_up
     tool.add_geom(
         name="blade", type=mujoco.mjtGeom.mjGEOM_BOX,
-        size=[0.5 * cfg.edge_width, 0.5 * cfg.blade_thickness, 0.5 * (blade_top - blade_z0)],
-        pos=[off[0], off[1], 0.5 * (blade_top + blade_z0)], rgba=[0.7, 0.72, 0.75, 1],
+        size=[0.5 * cfg.edge_width, 0.5 * cfg.blade_thickness, 0.5 * blade_len],
+        pos=blade_c.tolist(), rgba=[0.7, 0.72, 0.75, 1],
         contype=0, conaffinity=0, mass=cfg.blade_mass_fraction * cfg.tool_mass,
+        **_quat_kw(blade_rot),
     )
-    del bh
+    # The edge spheres' centres sit edge_radius above the TCP in the hand frame, so the
+    # edge line touches a flat board at the TCP whichever way the blade runs.
+    sphere_local = [0.0, 0.0, cfg.edge_radius] if blade_rot is None else \
+        (blade_rot.T @ np.array([0.0, 0.0, cfg.edge_radius])).tolist()
     half = 0.5 * cfg.edge_width - cfg.edge_radius
     for k, x in enumerate(np.linspace(-half, half, cfg.n_edge)):
         # Each edge segment flexes on its own spring (a "bristle" of the blade's edge):
         # a slide along the blade axis with stiffness edge_stiffness, critically damped.
-        seg = tool.add_body(name=f"edge{k}", pos=[float(x) + off[0], off[1], 0.0])
+        seg = tool.add_body(name=f"edge{k}", pos=[float(x) + off[0], off[1], 0.0],
+                            **_quat_kw(blade_rot))
         seg.mass = cfg.edge_mass
         seg.inertia = [1e-9, 1e-9, 1e-9]
         seg.explicitinertial = True
@@ -464,7 +576,7 @@ def build_spec(config: SceneConfig | None = None) -> mujoco.MjSpec:
             armature=cfg.edge_armature, range=[-0.0005, cfg.edge_travel],
             limited=mujoco.mjtLimited.mjLIMITED_TRUE,
         )
-        pos = [0.0, 0.0, cfg.edge_radius]
+        pos = sphere_local
         seg.add_geom(
             name=f"edge{k}", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[cfg.edge_radius, 0, 0],
             pos=pos, rgba=[0.55, 0.55, 0.6, 1], contype=_EDGE_BIT, conaffinity=0, condim=3,
@@ -548,6 +660,7 @@ def set_board_tilt(model: mujoco.MjModel, data: mujoco.MjData, roll: float, pitc
 
 
 __all__ = [
+    "BLADE_DIRECTIONS",
     "CAMERAS",
     "CONTACT_CAMERA_EYE",
     "CONTACT_CAMERA_FOVY_DEG",
@@ -555,7 +668,9 @@ __all__ = [
     "FINGER_JOINTS",
     "HAND_JOINTS",
     "PINCH_AXES",
+    "ROBOT_APPROACH_DEG",
     "SceneConfig",
+    "approach_axis",
     "board_quat",
     "build_scene",
     "build_spec",

@@ -256,6 +256,13 @@ class TactileConfig:
         Per channel, a shift of the resting value [counts] on top of the sensor's
         baselines: a re-seated skin rests elsewhere. None (default) is no shift. It must
         keep the electrode's range inside the ADC.
+    mounting : {"barrett", "mirrored"}
+        How the electrode layout sits on the finger. ``"barrett"`` (default): as the
+        product manual's layout file gives it, which on the robot's grasp puts RF's
+        electrodes 1-6 and LF's 11-16 on the middle finger's side
+        (docs/robot_grasp.md). ``"mirrored"``: the lateral electrodes mirrored through the
+        sensor's x-z plane (1-6 on +y, 11-16 on -y); no rigid mounting with the face toward
+        the object gives it, so it is an ablation of the layout file's y convention only.
     """
 
     rate_hz: float = 100.0
@@ -276,6 +283,7 @@ class TactileConfig:
     finger_sensitivity: tuple[float, ...] = (1.0, 0.229)
     electrode_gain: tuple[float, ...] | None = None
     baseline_offset_counts: tuple[float, ...] | None = None
+    mounting: str = "barrett"
 
     def __post_init__(self) -> None:
         # NaN fails every comparison and inf passes "> 0": check_finite rejects both.
@@ -285,6 +293,8 @@ class TactileConfig:
         check_finite("normal_gain", self.normal_gain, low=0.0, high=1e6)
         check_finite("shear_gain", self.shear_gain, low=-1e6, high=1e6)
         check_finite("torsion_gain", self.torsion_gain, low=-1e8, high=1e8)
+        if self.mounting not in MOUNTINGS:
+            raise fail("mounting", self.mounting, str(MOUNTINGS), problem="is not supported")
         if self.torsion_about not in TORSION_CENTRES:
             raise fail("torsion_about", self.torsion_about, str(TORSION_CENTRES),
                        problem="is not supported")
@@ -337,6 +347,8 @@ class TactileConfig:
 
 #: Allowed :attr:`TactileConfig.torsion_about`.
 TORSION_CENTRES = ("patch_centre", "pressure_centre")
+#: Allowed :attr:`TactileConfig.mounting`.
+MOUNTINGS = ("barrett", "mirrored")
 
 
 def film_response_range(film_counts: float, divider_ratio: float) -> tuple[float, float]:
@@ -414,6 +426,9 @@ class BioTacArray:
         self.n_channels = n_fingers * N_ELECTRODES
         cfg = self.config
         e_pos, e_nrm = load_electrodes()
+        if cfg.mounting == "mirrored":
+            flip = np.array([1.0, -1.0, 1.0])
+            e_pos, e_nrm = e_pos * flip, e_nrm * flip
         nrm = nrm / np.linalg.norm(nrm, axis=2, keepdims=True)
         # (n_fingers, n_pads, 19): one batched product per sample does the kernel.
         dist2 = ((pos[:, :, None, :] - e_pos[None, None, :, :]) ** 2).sum(-1)
