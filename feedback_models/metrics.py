@@ -3,14 +3,17 @@
 The paper (Section "Experiments") scores every model by the normalized mean
 squared error: "the mean squared prediction error divided by the target
 coupling term's variance". We compute it per output dimension, so an
-M-dimensional coupling term gives M numbers.
+M-dimensional coupling term gives M numbers. :func:`pooled_nmse` scores several
+trials (e.g. sessions) at once, each weighted equally.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 
-__all__ = ["nmse", "mean_nmse"]
+__all__ = ["nmse", "mean_nmse", "pooled_nmse"]
 
 
 def _as_2d(name: str, a: np.ndarray) -> np.ndarray:
@@ -68,3 +71,56 @@ def nmse(pred: np.ndarray, target: np.ndarray) -> np.ndarray:
 def mean_nmse(pred: np.ndarray, target: np.ndarray) -> float:
     """Mean over output dimensions of :func:`nmse` (a scalar summary)."""
     return float(np.mean(nmse(pred, target)))
+
+
+def pooled_nmse(preds: Sequence[np.ndarray], targets: Sequence[np.ndarray]) -> np.ndarray:
+    """NMSE over several trials, each weighted equally, per output dimension.
+
+    ``NMSE_m = mean_i MSE_i,m / (mean_i var_i,m + var_i mean_i,m)``: the mean over trials
+    of each trial's mean squared error, over the variance of the pooled target when every
+    trial carries the same weight (the law of total variance: the mean within-trial
+    variance plus the variance of the trial means, both population variances). A long
+    trial does not outweigh a short one, and a model that gets each trial's mean
+    correction right is credited for it, since the spread of the means counts as variance
+    to explain. With one trial, or trials of equal length, it is :func:`nmse` of the
+    concatenated trials.
+
+    Parameters
+    ----------
+    preds, targets : sequence of ndarray, each of shape (n_i,) or (n_i, M)
+        Per trial, the predictions and targets (the same shape within a trial, the same
+        M across trials).
+
+    Returns
+    -------
+    ndarray, shape (M,)
+        Pooled NMSE of each output dimension; 0 for an exact prediction of a constant
+        pooled target and ``inf`` for an inexact one, as :func:`nmse`.
+
+    Raises
+    ------
+    ValueError
+        If no trial is given, the counts differ, a trial is empty, or shapes disagree.
+    """
+    if len(preds) == 0 or len(preds) != len(targets):
+        raise ValueError(f"preds and targets must hold the same number (>= 1) of trials; "
+                         f"got {len(preds)} and {len(targets)}")
+    mse, var, mean = [], [], []
+    for i, (p_i, t_i) in enumerate(zip(preds, targets, strict=True)):
+        p, t = _as_2d(f"preds[{i}]", p_i), _as_2d(f"targets[{i}]", t_i)
+        if p.shape != t.shape or p.shape[0] == 0:
+            raise ValueError(f"trial {i}: pred and target must share a non-empty shape; got "
+                             f"{p.shape} and {t.shape}")
+        mse.append(np.mean((p - t) ** 2, axis=0))
+        var.append(np.var(t, axis=0))
+        mean.append(t.mean(axis=0))
+    widths = {m.shape for m in mse}
+    if len(widths) != 1:
+        raise ValueError(f"trials have different output dimensions: {sorted(widths)}")
+    num = np.mean(mse, axis=0)
+    den = np.mean(var, axis=0) + np.var(np.stack(mean), axis=0)
+    out = np.empty_like(num)
+    pos = den > 0
+    out[pos] = num[pos] / den[pos]
+    out[~pos] = np.where(num[~pos] == 0.0, 0.0, np.inf)
+    return out

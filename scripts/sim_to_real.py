@@ -39,6 +39,12 @@ ratio. The real C_target is also set against the teacher's in each simulated dat
 the trial's tilt (or at the two settings around it: mean, peak, phase of the peak, mean
 +- std over demos).
 
+Pooled over the trials given (issue 30, item 6), as the paper scores several sessions:
+per dataset, finger map, family and primitive, the mean of the trials' MSEs over the
+variance of the pooled target with each trial weighted equally (the mean within-trial
+variance plus the variance of the trial means; feedback_models.metrics.pooled_nmse), with
+the zero predictor's pooled NMSE as the floor and 1 as the goal.
+
 Goals (issue 21), per dataset and finger map, for PMNN-100 on the primary target: on
 every trial and both primitives NMSE < 1 (better than predicting the real mean) and MSE
 < the zero predictor's MSE; and per primitive the mean predicted correction rises with
@@ -345,6 +351,31 @@ def scores(pred: np.ndarray, target: np.ndarray) -> dict[str, Any]:
             "ratio": mp / mr if mr != 0 else float("nan")}
 
 
+def pooled_scores(preds: Sequence[np.ndarray], targets: Sequence[np.ndarray]
+                  ) -> dict[str, Any]:
+    """Pooled NMSE over trials, each weighted equally, against the zero predictor's.
+
+    Parameters
+    ----------
+    preds, targets : sequence of ndarray, shape (n_i,)
+        Per trial, the predicted and real roll coupling term, rad.
+
+    Returns
+    -------
+    dict
+        ``nmse`` and ``nmse_zero`` (:func:`feedback_models.metrics.pooled_nmse` of the
+        prediction and of predicting 0), ``below_zero`` (the floor: better than 0) and
+        ``below_one`` (the goal), ``n_trials``.
+    """
+    from feedback_models.metrics import pooled_nmse
+
+    nm = float(pooled_nmse(preds, targets)[0])
+    nz = float(pooled_nmse([np.zeros_like(np.asarray(t, dtype=np.float64))
+                            for t in targets], targets)[0])
+    return {"nmse": nm, "nmse_zero": nz, "below_zero": bool(nm < nz),
+            "below_one": bool(nm < 1.0), "n_trials": len(targets)}
+
+
 def goal_checks(trial_scores: Mapping[str, Mapping[str, Mapping[str, float]]],
                 tilts_deg: Mapping[str, float], *, prims: Sequence[int] = PRIMS,
                 nmse_max: float = GOAL_NMSE_MAX) -> dict[str, Any]:
@@ -607,6 +638,20 @@ def format_tables(doc: dict[str, Any]) -> str:
         for fmap, g in goals.items():
             lines += format_goals(g, f"{labels.get(doc['goal_family'], doc['goal_family'])}, "
                                      f"dataset `{ds}`, finger map `{fmap}`")
+        if doc.get("pooled"):
+            lines += [f"**Pooled over the {len(trials)} trials, dataset `{ds}`** (primary "
+                      "target; each trial weighted equally: the mean MSE over the mean "
+                      "within-trial variance plus the variance of the trial means)", "",
+                      "| family | finger map | prim | pooled NMSE | pooled NMSE of zero | "
+                      "below zero's | below 1 |", "|---|---|---|---|---|---|---|"]
+            for fmap in doc["finger_maps"]:
+                for fam in fams:
+                    for prim in PRIMS:
+                        s = doc["pooled"][ds][fmap][fam][str(prim)]
+                        lines.append(f"| {labels[fam]} | {fmap} | {prim} | {_f(s['nmse'])} | "
+                                     f"{_f(s['nmse_zero'])} | {_verdict(s['below_zero'])} | "
+                                     f"{_verdict(s['below_one'])} |")
+            lines.append("")
         for fmap in doc["finger_maps"]:
             lines += [f"**Primary target, dataset `{ds}`, finger map `{fmap}`** (real "
                       "C_target: our convention, the authors' 1.5 Hz smoothing; MSE in rad^2)",
@@ -896,6 +941,12 @@ def _run(args: argparse.Namespace, argv: list[str] | None) -> int:
                         rdoc[fmap][str(prim)] = r
             runs[ds][tr] = {"scores": sc, "teacher": teacher[ds][tr], "replay": rdoc}
             replay_curves[ds][tr] = rcurves
+    # The paper's way of scoring several sessions: one pooled NMSE, each trial weighted
+    # equally (issue 30, item 6), beside the per-trial numbers.
+    pooled = {ds: {fmap: {fam: {str(prim): pooled_scores(
+        [preds[ds][tr][fmap][fam][prim] for tr in trials],
+        [targets[tr]["primary"][prim] for tr in trials]) for prim in PRIMS}
+        for fam in args.families} for fmap in args.finger_maps} for ds in datasets}
     real = {tr: {tid: {str(prim): trace_stats(cts[tr][tid][prim].t[rows[tr][prim]],
                                               cts[tr][tid][prim].duration,
                                               targets[tr][tid][prim])
@@ -925,7 +976,7 @@ def _run(args: argparse.Namespace, argv: list[str] | None) -> int:
                         "shipped": s.shipped} for tr, s in specs.items()},
         "targets": {tid: {"convention": c, "smoothing": s} for tid, (c, s) in TARGETS.items()},
         "primary_target": "primary", "roll_axis": ROLL_AXIS,
-        "runs": runs, "real": real,
+        "runs": runs, "real": real, "pooled": pooled,
         "goal_family": GOAL_FAMILY, "goal_target": "primary", "goal_nmse_max": GOAL_NMSE_MAX,
         "goals": goals,
         # The one-trial layout of earlier versions, for its readers: the scores of the

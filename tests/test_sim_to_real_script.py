@@ -104,6 +104,28 @@ def test_scores_are_wired_to_each_trials_targets(run, trial_path):
                         assert s["ratio"] == pytest.approx(s["mean_pred"] / s["mean_real"])
 
 
+def test_pooled_block_weights_each_trial_equally(run):
+    """The pooled NMSE from the per-trial numbers: mean MSE over mean var + var of means."""
+    out, doc = run
+    for ds in doc["datasets"]:
+        for fmap in ("rf_first", "lf_first"):
+            for fam in FAMILIES:
+                for prim in ("2", "3"):
+                    per = [doc["runs"][ds][tr]["scores"]["primary"][fmap][fam][prim]
+                           for tr in TRIAL_LABELS]
+                    var = [r["mse"] / r["nmse"] for r in per]  # each trial's own variance
+                    means = [r["mean_real"] for r in per]
+                    den = np.mean(var) + np.var(means)
+                    got = doc["pooled"][ds][fmap][fam][prim]
+                    assert got["nmse"] == pytest.approx(np.mean([r["mse"] for r in per])
+                                                        / den, rel=1e-9)
+                    assert got["nmse_zero"] == pytest.approx(
+                        np.mean([r["mse_zero"] for r in per]) / den, rel=1e-9)
+                    assert got["below_zero"] == (got["nmse"] < got["nmse_zero"])
+                    assert got["n_trials"] == 2
+    assert "Pooled over the 2 trials, dataset `default`" in (out / "table.md").read_text()
+
+
 def test_goals_block_is_the_goal_checks_of_pmnn_100(run):
     _, doc = run
     tilts = {tr: t["tilt_deg"] for tr, t in doc["trials"].items()}
