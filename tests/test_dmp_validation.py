@@ -78,9 +78,16 @@ def test_non_unit_quaternions():
         QuaternionDMP().fit(q, 0.01)
     with pytest.raises(ValueError, match="goal"):
         QuaternionDMP().fit(good_quats(), 0.01).rollout(goal=np.array([2.0, 0, 0, 0]))
-    # small deviations are normalised
+    # small deviations are normalised: the fitted DMP starts and ends on the unit
+    # quaternions of the demo and is the DMP of the normalised demo
     q = good_quats() * (1 + 1e-5)
-    QuaternionDMP().fit(q, 0.01)
+    dmp = QuaternionDMP().fit(q, 0.01)
+    unit = good_quats()  # the same rotations, of norm 1 by construction
+    np.testing.assert_allclose(dmp.Q0, unit[0], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(dmp.goal, unit[-1], rtol=0, atol=1e-12)
+    ref = QuaternionDMP().fit(unit, 0.01)
+    np.testing.assert_allclose(dmp.weights, ref.weights, rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(dmp.rollout().Q, ref.rollout().Q, rtol=0, atol=1e-12)
     np.testing.assert_allclose(np.linalg.norm(quat_normalize(q), axis=1), 1.0)
     with pytest.raises(ValueError, match=r"allowed: \(T, 4\)"):
         QuaternionDMP().fit(np.ones((100, 3)), 0.01)

@@ -8,7 +8,7 @@ import dataclasses
 import numpy as np
 import pytest
 from conftest import T_END, canonical
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
@@ -82,7 +82,9 @@ def test_nmse_definition():
 
 @settings(max_examples=40, deadline=None)
 @given(
-    y=arrays(np.float64, (30, 2), elements=st.floats(-100, 100)),
+    # unique entries: hypothesis otherwise fills most arrays with one repeated value, and a
+    # target without variance has no NMSE to compare (about half the examples were lost)
+    y=arrays(np.float64, (30, 2), elements=st.floats(-100, 100), unique=True),
     e=arrays(np.float64, (30, 2), elements=st.floats(-10, 10)),
     a=st.floats(0.01, 100),
     b=st.floats(-100, 100),
@@ -90,8 +92,7 @@ def test_nmse_definition():
 def test_nmse_affine_invariant(y, e, a, b):
     """Scaling and shifting prediction and target together leaves NMSE unchanged, which is
     why the models may compute it in normalised space."""
-    if np.any(np.var(y, axis=0) < 1e-3):
-        return
+    assume(np.all(np.var(y, axis=0) >= 1e-3))  # the rare near-constant column left
     np.testing.assert_allclose(nmse(a * (y + e) + b, a * y + b), nmse(y + e, y),
                                rtol=1e-6, atol=1e-9)
 

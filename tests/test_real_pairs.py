@@ -101,19 +101,28 @@ def test_our_convention_extraction_recovers_known_coupling(trial, prim_index):
     np.testing.assert_allclose(ct.C[:-2], C_known[:-2], atol=1e-6)
 
 
+#: RMS of the real trial's roll coupling term over the authors' published std of it (their
+#: ``var_ground_truth``, :data:`PUBLISHED_C_ROLL_STD`), per (convention, primitive), as
+#: measured by this code at commit d714b9c: a regression pin around an independent scale.
+C_ROLL_RATIO_PIN = {("ours", 2): 0.224, ("ours", 3): 1.001,
+                    ("authors", 2): 0.277, ("authors", 3): 1.227}
+#: The band spans a factor of 2 (sqrt 2 either side), so a factor-2 error falls outside.
+C_ROLL_RATIO_BAND = np.sqrt(2.0)
+
+
 def test_real_roll_coupling_is_finite_and_of_the_published_order(trial):
-    for conv in CONVENTIONS:
-        for i in (2, 3):
-            ct = real_coupling_target(trial.primitive(i), convention=conv)
-            assert ct.C.shape == (trial.primitive(i).n_rows, 3)
-            assert np.all(np.isfinite(ct.C))
-            rms = float(np.sqrt(np.mean(ct.roll ** 2)))
-            # One trial at the lowest tilt (2.5 deg) against the spread over all four
-            # settings (2.5-10 deg): below it, but not by a unit error (1/57 for degrees,
-            # or a wrong tau^2 scale of 1/4 on top of a small correction).
-            ratio = rms / PUBLISHED_C_ROLL_STD[i]
-            assert 0.1 < ratio < 3.0, (conv, i, rms)
-            assert np.std(ct.roll) > 0.1
+    assert {conv for conv, _ in C_ROLL_RATIO_PIN} == set(CONVENTIONS)
+    for (conv, i), pinned in C_ROLL_RATIO_PIN.items():
+        ct = real_coupling_target(trial.primitive(i), convention=conv)
+        assert ct.C.shape == (trial.primitive(i).n_rows, 3)
+        assert np.all(np.isfinite(ct.C))
+        rms = float(np.sqrt(np.mean(ct.roll ** 2)))
+        # One trial at the lowest tilt (2.5 deg) against the spread over all four settings
+        # (2.5-10 deg): of that order, and within sqrt 2 of what was measured, so that a
+        # unit error (1/57 for degrees), a wrong tau^2 scale (1/4) or a factor 2 fails.
+        ratio = rms / PUBLISHED_C_ROLL_STD[i]
+        assert pinned / C_ROLL_RATIO_BAND < ratio < pinned * C_ROLL_RATIO_BAND, (conv, i, ratio)
+        assert np.std(ct.roll) > 0.1
 
 
 def test_smoothing_of_a_constant_rate_rotation_keeps_its_rate():

@@ -216,10 +216,21 @@ def test_env_with_sessions_runs_and_each_reset_has_its_own_session() -> None:
 
 
 def test_episodic_env_passes_sessions_through() -> None:
+    """The episodic env's reset draws a session in its inner env: the inner simulator runs
+    the drawn config, each seed has its own session, and the same seed the same one."""
     env = gym.make("asm_envs/TiltBoardScrapingEpisodic-v1", randomize_sessions=True,
                    episode_primitives=(3,))
     inner = env.unwrapped.inner
     assert inner.randomize_sessions == SessionRandomization()
+    assert inner.session is None  # nothing is drawn before the first reset
+    env.reset(seed=4)
+    first = inner.session
+    assert first is not None and first == session_values(inner.sim.config)
+    assert inner.sim.config != SimConfig()  # the simulator runs the drawn session
+    env.reset(seed=5)
+    assert inner.session is not None and inner.session != first
+    env.reset(seed=4)
+    assert inner.session == first
     env.close()
 
 
@@ -270,20 +281,39 @@ def test_dataset_records_its_sessions(session_dataset: Path) -> None:
                         seed=1, skill=load_default_skill(), backend="serial", progress=False)
 
 
-def test_datacard_without_sessions_is_unchanged(tmp_path: Path) -> None:
-    path = collect_dataset(tmp_path, settings_deg=(0.0,), demos_per_setting=1, seed=0,
-                           mode="nominal", backend="serial", progress=False)
-    ds = load_dataset(path)
+@pytest.fixture(scope="module")
+def plain_dataset(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The session dataset's collection without sessions: one sensor for every demo."""
+    out = tmp_path_factory.mktemp("plain")
+    return collect_dataset(out, settings_deg=(2.5,), demos_per_setting=2, seed=1,
+                           skill=load_default_skill(), backend="serial", progress=False)
+
+
+def test_datacard_without_sessions_is_unchanged(plain_dataset: Path) -> None:
+    ds = load_dataset(plain_dataset)
     assert "session_randomization" not in ds.metadata
     assert session_statistics(ds) is None
 
 
-def test_scale_statistics_of_a_plain_dataset(session_dataset: Path) -> None:
-    rows = scale_statistics(load_dataset(session_dataset))
+def test_scale_statistics_of_a_plain_dataset(plain_dataset: Path,
+                                             session_dataset: Path) -> None:
+    """A dataset without sessions has scale statistics too, and its demos share one
+    sensor: their resting values differ by the electronics' noise and drift only."""
+    ds = load_dataset(plain_dataset)
+    assert "session_randomization" not in ds.metadata
+    rows = scale_statistics(ds)
+    assert [r["primitive"] for r in rows] == [2, 3]
+    rest = np.stack([np.asarray(d.raw["tactile"][:5], dtype=np.float64).mean(axis=0)
+                     for d in ds.demos])
     for r in rows:
-        assert r["demo_rms_min"] <= r["demo_rms_median"] <= r["demo_rms_max"]
+        scale = [np.sqrt(np.mean(d.primitives[r["primitive"]].dS ** 2)) for d in ds.demos]
+        assert r["demo_rms_min"] == pytest.approx(min(scale))
+        assert r["demo_rms_max"] == pytest.approx(max(scale))
         assert r["demo_rms_ratio"] >= r["within_setting_ratio"] >= 1.0
-        assert r["resting_spread_counts"] > 1.0  # the resting values were shifted
+        assert r["resting_spread_counts"] == pytest.approx(np.median(rest.std(axis=0)))
+    sessions = scale_statistics(load_dataset(session_dataset))
+    # the same collection with sessions shifts the resting values (by their offsets)
+    assert rows[0]["resting_spread_counts"] < 1.0 < sessions[0]["resting_spread_counts"]
 
 
 def test_collect_demos_script_with_sessions(tmp_path: Path,
