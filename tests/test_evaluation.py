@@ -45,18 +45,42 @@ def gain_factory(env, gain: float):
     return policy
 
 
-class FakeSB3:
-    """Stand-in for a Stable-Baselines3 algorithm (recurrent-style predict signature)."""
+def tiny_ppo(env, value: float):
+    """A real, tiny Stable-Baselines3 ``PPO("MlpPolicy")`` whose deterministic action is
+    ``value`` everywhere: the action head's weights are zeroed and its bias set, so the
+    episode is known while ``predict`` runs SB3's own code (preprocessing, the policy
+    network, the clip to the action space)."""
+    import torch
+    from stable_baselines3 import PPO
 
-    def __init__(self, shape, value: float) -> None:
-        self.shape, self.value = shape, value
-        self.starts: list[bool] = []
-        self.deterministic: list[bool] = []
+    model = PPO("MlpPolicy", env, n_steps=16, batch_size=16, device="cpu", seed=0,
+                policy_kwargs={"net_arch": [8]})
+    with torch.no_grad():
+        model.policy.action_net.weight.zero_()
+        model.policy.action_net.bias.fill_(value)
+    return model
 
-    def predict(self, observation, state=None, episode_start=None, deterministic=False):
-        self.starts.append(bool(episode_start[0]))
-        self.deterministic.append(deterministic)
-        return np.full(self.shape, self.value, dtype=np.float32), (state or 0) + 1
+
+class PredictSpy:
+    """Records every call of a model's ``predict`` and what it returned, then forwards it.
+
+    Installed on the model itself (``model.predict`` is replaced by a wrapper with the same
+    signature, so :class:`PredictPolicy` sees SB3's ``state`` and ``episode_start``).
+    """
+
+    def __init__(self, model) -> None:
+        self.calls: list[dict] = []
+        predict = model.predict
+
+        @functools.wraps(predict)
+        def spy(observation, state=None, episode_start=None, deterministic=False):
+            out = predict(observation, state=state, episode_start=episode_start,
+                          deterministic=deterministic)
+            self.calls.append({"state": state, "episode_start": episode_start,
+                               "deterministic": deterministic, "returned_state": out[1]})
+            return out
+
+        model.predict = spy
 
 
 class PlainPredict:
@@ -68,7 +92,7 @@ class PlainPredict:
 
 
 def sb3_factory(env, value: float = 0.1):
-    return FakeSB3(env.action_space.shape, value)
+    return tiny_ppo(env, value)
 
 
 def failing_factory(env):
@@ -92,6 +116,7 @@ def assert_same(a: EpisodeRecord, b: EpisodeRecord, *, traces: bool = False) -> 
 
 # ---------------------------------------------------------------- tests
 def test_every_policy_kind_evaluates():
+    pytest.importorskip("stable_baselines3")  # the rl extra
     records = evaluate(
         {"nominal": builtin("nominal"), "zero": const_factory,
          "const": functools.partial(const_factory, value=0.1), "sb3": sb3_factory,
@@ -112,14 +137,22 @@ def test_every_policy_kind_evaluates():
 
 
 def test_rollout_policy_adapts_predict_and_reports_steps():
+    pytest.importorskip("stable_baselines3")  # the rl extra
     env = gym.make(ENV_ID)
     try:
-        model = FakeSB3(env.action_space.shape, 0.0)
+        model = tiny_ppo(env, 0.0)
+        spy = PredictSpy(model)
         seen = []
         rec = rollout_policy(env, model, tilt_deg=5.0, seed=3, name="rl", keep_traces=True,
                              on_step=lambda k, done: seen.append((k, done)))
-        assert model.starts == [True] + [False] * (rec.steps - 1)  # recurrent state carried
-        assert all(model.deterministic)
+        assert len(spy.calls) == rec.steps  # one predict per step
+        starts = [bool(c["episode_start"][0]) for c in spy.calls]
+        assert starts == [True] + [False] * (rec.steps - 1)
+        assert all(c["deterministic"] for c in spy.calls)
+        # the state predict returned is handed back on the next step (None for an MLP)
+        assert spy.calls[0]["state"] is None
+        assert all(c["state"] is prev["returned_state"]
+                   for prev, c in itertools.pairwise(spy.calls))
         assert seen[0] == (0, False) and seen[-1] == (rec.steps, True)
         assert len(seen) == rec.steps + 1
         assert rec.policy == "rl" and rec.tilt_deg == 5.0 and rec.seed == 3
