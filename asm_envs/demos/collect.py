@@ -162,8 +162,9 @@ def run_episode(
         on = k >= b1
         tau = teacher(k, sim.hand_roll) if (teacher is not None and on) else 0.0
         push[k] = tau
+        press = teacher.press_force(tau) if teacher is not None else 0.0
         sim.step(target, force_control=on, roll_compliance=roll_compliance and on,
-                 external_roll_torque=tau)
+                 external_roll_torque=tau, external_press_force=press)
         if sim.sim_unstable:
             break
     t_pose = np.arange(n) * sim.dt

@@ -82,6 +82,12 @@ class DemonstratorConfig:
     lag_s: tuple[float, float] = (0.08, 0.16)  # perception delay, uniform
     noise_std: float = 0.004  # [N m]
     noise_tau: float = 0.3  # [s]
+    # How the push reaches the hand. 0 (default): a pure torque about world y. A lever d
+    # > 0 [m]: the teacher presses *down* on the hand at d to the side of the roll axis,
+    # on whichever side rolls it toward flat, so the same torque comes with a downward
+    # force |tau| / d that the wrist sensor sees and the z force loop answers by pressing
+    # the edge harder on the board -- whichever way the board tilts (issue 30, item 4).
+    push_lever: float = 0.0
 
     def __post_init__(self) -> None:
         if not 0 <= self.duration_jitter < 1:
@@ -92,6 +98,9 @@ class DemonstratorConfig:
             raise ValueError(f"warp_max={self.warp_max!r} is out of range; allowed: [0, 1)")
         if any(d <= 0 for d in self.durations):
             raise ValueError(f"durations={self.durations!r} is out of range; allowed: > 0")
+        if not (math.isfinite(self.push_lever) and 0.0 <= self.push_lever <= 0.5):
+            raise ValueError(f"push_lever={self.push_lever!r} is out of range; allowed: "
+                             "[0, 0.5] m (0: a pure torque)")
 
 
 def minimum_jerk(u: np.ndarray) -> np.ndarray:
@@ -216,6 +225,8 @@ class RollTeacher:
         self.dt = dt
         self.k = cfg.push_stiffness
         self.limit = cfg.push_limit
+        #: Lever of the teacher's downward press [m]; 0 for a pure torque.
+        self.lever = cfg.push_lever
         self.onset = contact_step + round(float(rng.uniform(*cfg.reaction_s)) / dt)
         self.turn = max(1, round(float(rng.uniform(*cfg.turn_fraction)) * stage2_steps))
         self.lag = max(1, round(float(rng.uniform(*cfg.lag_s)) / dt))
@@ -231,6 +242,10 @@ class RollTeacher:
     def prepare(self, n_steps: int) -> None:
         """Pre-draw the force-noise innovations for ``n_steps`` steps."""
         self._innov = self._rng.standard_normal(n_steps).tolist()
+
+    def press_force(self, torque: float) -> float:
+        """Downward force [N] that comes with a push of ``torque`` [N m] (0 for no lever)."""
+        return abs(torque) / self.lever if self.lever > 0.0 else 0.0
 
     def __call__(self, step_index: int, hand_roll: float) -> float:
         """Push [N m] about world y at ``step_index`` given the hand's current roll [rad]."""

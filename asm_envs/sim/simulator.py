@@ -506,6 +506,7 @@ class ScrapingSim:
         self._prev_edge_xy = None
         self._edge_world = None
         self._push = 0.0
+        self._press = 0.0
         self.data.xfrc_applied[:] = 0.0
         self.step_count = 0
         self.sim_unstable = False
@@ -618,7 +619,8 @@ class ScrapingSim:
 
     # ------------------------------------------------------------------ step
     def step(self, desired_pose: np.ndarray | Sequence[float], *, force_control: bool,
-             roll_compliance: bool, external_roll_torque: float = 0.0) -> None:
+             roll_compliance: bool, external_roll_torque: float = 0.0,
+             external_press_force: float = 0.0) -> None:
         """Advance one control step (``1/control_hz`` s).
 
         Parameters
@@ -631,6 +633,10 @@ class ScrapingSim:
             Run the roll-torque loop at its set point (demonstration mode).
         external_roll_torque : float
             Pure torque about world y applied to the hand [N m] (a demonstrator's push).
+        external_press_force : float
+            Downward force on the hand [N], >= 0, at its centre of mass (a demonstrator
+            pressing on it; with ``external_roll_torque`` the two are a press off the roll
+            axis). The wrist sensor sees it, so the z force loop presses the edge harder.
 
         Raises
         ------
@@ -662,6 +668,12 @@ class ScrapingSim:
         if external_roll_torque != self._push:
             self._push = float(external_roll_torque)
             self.data.xfrc_applied[self._hand_id, 4] = self._push
+        if external_press_force != self._press:
+            if not external_press_force >= 0.0:  # NaN fails too
+                raise ValueError(f"external_press_force={external_press_force!r} is out of "
+                                 "range; allowed: >= 0 N")
+            self._press = float(external_press_force)
+            self.data.xfrc_applied[self._hand_id, 2] = -self._press
         d = self.data
         t0 = d.time
         mujoco.mj_step(self.model, d, self.n_substeps)

@@ -1,0 +1,53 @@
+"""The teacher's press (issue 30, item 4): a push off the roll axis presses the edge harder.
+
+A human rolls the robot's hand by pressing down on one side of it. The wrist sensor sees
+that press, so the z force loop, which holds the *measured* force at 1 N, lets the board
+carry the press on top: the edge's normal force is 1 N + the press, whichever way the
+board tilts. With ``push_lever = 0`` the push is a pure torque, as before.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from asm_envs.demos.collect import collect_demo
+from asm_envs.demos.demonstrator import DemonstratorConfig, RollTeacher
+from asm_envs.demos.records import METRIC_NAMES
+from asm_envs.sim import ScrapingSim
+
+
+def test_press_force_is_the_torque_over_the_lever() -> None:
+    rng = np.random.default_rng(0)
+    cfg = DemonstratorConfig(push_lever=0.04)
+    t = RollTeacher(0.1, 0, 100, 1 / 300, cfg, rng)
+    assert t.press_force(0.1) == pytest.approx(2.5)
+    assert t.press_force(-0.1) == pytest.approx(2.5)  # either side presses down
+    assert RollTeacher(0.1, 0, 100, 1 / 300, DemonstratorConfig(), rng).press_force(0.1) == 0.0
+    with pytest.raises(ValueError, match="push_lever"):
+        DemonstratorConfig(push_lever=-0.01)
+    with pytest.raises(ValueError, match="push_lever"):
+        DemonstratorConfig(push_lever=math.nan)
+
+
+@pytest.mark.parametrize("tilt", [5.0, -5.0])
+def test_the_board_carries_the_press_at_either_tilt_sign(tilt: float) -> None:
+    sim = ScrapingSim()
+    lever = 0.04
+    demo = collect_demo(tilt, 0, seed=0, mode="corrected", sim=sim,
+                        config=DemonstratorConfig(push_lever=lever))
+    assert not demo.sim_unstable
+    b1 = demo.plan_boundaries[0]
+    press = np.abs(demo.external_roll_torque[b1:]) / lever
+    fn = demo.metrics[b1:, METRIC_NAMES.index("normal_force")]
+    # on average over primitives 2-3 the normal force is 1 N + the press (the loop's
+    # integrator lags the press's changes, so sample by sample it is not exact)
+    sel = slice(None)
+    assert press.mean() > 0.05 and press.max() > 0.4
+    assert np.mean(fn) - 1.0 == pytest.approx(press.mean(), abs=0.03)
+    # a pure torque leaves the normal force at the set point
+    plain = collect_demo(tilt, 0, seed=0, mode="corrected", sim=sim)
+    fn0 = plain.metrics[b1:, METRIC_NAMES.index("normal_force")]
+    assert np.mean(fn0[sel]) == pytest.approx(1.0, abs=0.03)
