@@ -36,7 +36,11 @@ from asm_envs.safe_io import array_sha256
 from asm_envs.skills import SkillMemory, load_default_skill
 
 N_FLIPS = 40
+#: A hang guard, not a speed target: a loader answers a hostile file in 20-50 ms (and the
+#: env refuses a crafted skill in about 20 ms), so 5 s is a margin of at least 100x that
+#: only a blocked read or a runaway loop can exceed on a loaded machine.
 TIME_LIMIT_S = 5.0
+HANG_GUARD = f"a hang guard of {TIME_LIMIT_S} s, at least 100x the normal time"
 MARKER_NAME = "pwned"
 
 
@@ -69,8 +73,8 @@ def _run_case(load: Callable[[Path], Any], path: Path, reference: str,
     worker.start()
     worker.join(TIME_LIMIT_S)
     elapsed = time.monotonic() - t0
-    assert not worker.is_alive(), f"{path.name}: the loader blocked for > {TIME_LIMIT_S} s"
-    assert elapsed < TIME_LIMIT_S, f"{path.name}: took {elapsed:.1f} s"
+    assert not worker.is_alive(), f"{path.name}: the loader blocked ({HANG_GUARD})"
+    assert elapsed < TIME_LIMIT_S, f"{path.name}: took {elapsed:.1f} s ({HANG_GUARD})"
     if "bad" in result:
         exc = result["bad"]
         raise AssertionError(f"{path.name}: {type(exc).__name__} instead of AsmEnvsError: "
@@ -265,7 +269,9 @@ def test_a_crafted_skill_cannot_exhaust_memory_through_the_env(tmp_path):
     t0 = time.monotonic()
     with pytest.raises(AsmEnvsError, match=r"x\.npz: p3_n_steps: is out of range"):
         gym.make("asm_envs/TiltBoardScrapingPrim3-v1", skill=str(bad))
-    assert time.monotonic() - t0 < TIME_LIMIT_S
+    elapsed = time.monotonic() - t0
+    assert elapsed < TIME_LIMIT_S, f"the bad skill was refused after {elapsed:.1f} s " \
+        f"({HANG_GUARD}: it must be refused before any simulation)"
 
 
 # ---------------------------------------------------------------------- model files

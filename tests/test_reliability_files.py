@@ -98,7 +98,12 @@ def test_a_second_writer_fails_at_once_naming_the_holder(held_lock, load_script,
     rc = load_script("collect_demos").main(["--nominal", "--out", str(out),
                                             "--demos-per-setting", "1", "--no-progress"])
     assert rc == 2 and f"pid {proc.pid}" in capsys.readouterr().err
-    assert time.monotonic() - t0 < 10  # at once: nothing was simulated
+    # A hang guard, not a speed target: the three refusals take about 0.02 s together, so
+    # 10 s is a margin of well over 100x; exceeding it means something waited on the lock
+    # or simulated.
+    elapsed = time.monotonic() - t0
+    assert elapsed < 10, f"the refusals took {elapsed:.1f} s (a hang guard of 10 s, at " \
+        "least 100x the normal time: nothing may wait on the lock or simulate)"
     assert not (out / "parts").exists()
 
 
