@@ -67,36 +67,43 @@ from asm_envs.calibration.tactile_stats import (
     tactile_statistics,
 )
 from asm_envs.demos import build_skill, collect_demos, unroll_plan
+from asm_envs.demos.demonstrator import DemonstratorConfig
 from asm_envs.sim import ScrapingSim
-from asm_envs.sim.scene import SceneConfig
+from asm_envs.sim.knob_ranges import DEMO_KNOB_RANGES, TACTILE_KNOB_RANGES, at_bound
+from asm_envs.sim.scene import ROBOT_APPROACH_DEG, SceneConfig
 from asm_envs.sim.simulator import SimConfig
 from asm_envs.sim.tactile import MAX_COUNT, BioTacArray, TactileConfig, film_response_range
 
-#: Knobs of TactileConfig that the fit moves, with their search bounds (physical ranges).
+#: The robot's grasp for the recording (docs/robot_grasp.md): pinch across the stroke, the
+#: hand tilted forward, the edge friction inside its published range.
+ROBOT_SCENE = {"pinch_axis": "x", "approach_deg": ROBOT_APPROACH_DEG, "blade_offset": 0.0,
+               "edge_friction": 0.3}
+
+#: Knobs of TactileConfig that the fit moves, with their search bounds: the physical ranges
+#: of asm_envs.sim.knob_ranges, each with its source. There is no per-finger sensitivity:
+#: no measurement on a sound finger supports one (the hand-208 trial's LF channels are
+#: faulty).
 KNOBS: dict[str, tuple[float, float]] = {
-    "normal_gain": (10.0, 1000.0),
-    "shear_gain": (-1000.0, 1000.0),  # signed: which way a drag moves the film is fitted
-    "torsion_gain": (1e3, 3e5),
-    "film_counts": (100.0, 1500.0),
-    "divider_ratio": (0.3, 10.0),
-    "kernel_sigma_m": (0.0015, 0.008),
-    "lowpass_hz": (2.0, 50.0),
-    "noise_std_counts": (0.05, 2.0),
-    "drift_std_counts": (0.0, 2.0),
-    # finger 1 (LF) against finger 0 (RF): unequal fingers (TactileConfig.finger_sensitivity)
-    "lf_sensitivity": (0.1, 1.0),
-}
+    name: (r.low, r.high) for name, r in TACTILE_KNOB_RANGES.items()}
+#: Score of a candidate whose electrode range does not fit the ADC: above any feasible
+#: candidate's distance, so the search never prefers an infeasible one.
+INFEASIBLE = 1e4
+#: The electrode model the fit starts from and keeps fixed outside KNOBS.
+FIT_BASE = {"finger_sensitivity": (1.0, 1.0)}
 #: Corrected settings of the dataset (the pooled PCA of the sign-blind statistics).
 DATASET_SETTINGS = (2.5, 5.0, 7.5, 10.0)
 #: Further settings of the recording: the second real trial's tilt, and negative tilts for
 #: the pinning target (no pinned electrode within +-10 deg).
-PATTERN_SETTINGS = (float(HAND208_ROLL_DEG), -5.0, -10.0)
+PATTERN_SETTINGS = (float(HAND208_ROLL_DEG), -2.5, -5.0, -10.0)
+#: Negative tilts at which RF6 must rise too (issue 30, item 5: the robot's RF6 rises at
+#: either tilt sign).
+NEGATIVE_TILTS = (-2.5, -5.0)
 #: Spread of the resting counts over the electrodes of a sensor, at most [counts].
 BASELINE_SPREAD = 200.0
 
 
 def record(sim: ScrapingSim, *, settings: tuple[float, ...], n_demos: int, n_unrolls: int,
-           seed: int) -> dict:
+           seed: int, teacher: DemonstratorConfig | None = None) -> dict:
     """Run the skill's unrolls and corrected demos once, logging the contact loads."""
     skill = build_skill(seed=seed, n_demos=15, progress=False, sim=sim)
     plan = skill.plan()
@@ -107,7 +114,7 @@ def record(sim: ScrapingSim, *, settings: tuple[float, ...], n_demos: int, n_unr
     for roll in tqdm(settings, desc="corrected demos", unit="setting"):
         log.clear()
         demos = collect_demos((roll,), n_demos=n_demos, seed=seed, mode="corrected",
-                              plan=plan, progress=False, sim=sim)
+                              plan=plan, progress=False, sim=sim, config=teacher)
         if any(d.sim_unstable for d in demos):
             raise RuntimeError(f"a corrected demo at {roll} deg went unstable")
         out[float(roll)] = _split(log, n_demos)
@@ -173,8 +180,19 @@ def simulated_statistics(config: TactileConfig, rec: dict, pad_pos: np.ndarray,
 
 def real_patterns() -> dict[float, dict[str, Any]]:
     """Per real trial tilt [deg]: its dS per primitive (in the simulator's channel order),
-    its mean-dS pattern, its RMS and the largest rise of any electrode above rest [counts]."""
+    its mean-dS pattern, its RMS, the largest rise of any electrode above rest [counts]
+    and ``sound``, the mask of the simulator's channels that are sound on that trial (the
+    hand-208 trial's duplicated LF channels are out of every target)."""
+    import warnings
+
+    from asm_envs.calibration.real_trial import SHIPPED_TRIALS, load_real_trial
+
     out = shipped_trials_in_sim_order()
+    for path, _, tilt in SHIPPED_TRIALS.values():
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # the faults are on the trial, used below
+            sound = set(load_real_trial(path).sound_channels)
+        out[float(tilt)]["sound"] = np.array([n in sound for n in SIM_CHANNEL_NAMES])
     for v in out.values():
         v["pattern"] = {p: mean_ds_pattern(x) for p, x in v["dS"].items()}
         v["rms"] = {p: float(np.sqrt(np.mean(x ** 2))) for p, x in v["dS"].items()}
@@ -184,15 +202,16 @@ def real_patterns() -> dict[float, dict[str, Any]]:
 def simulated_patterns(config: TactileConfig, rec: dict, pad_pos: np.ndarray,
                        pad_nrm: np.ndarray, real: dict[float, dict[str, Any]], *,
                        counts: dict | None = None) -> dict:
-    """The pattern statistics of ``config`` on the recorded loads, at each real trial's tilt,
-    and the largest pinned fraction at every recorded tilt (``counts``: its
-    :func:`simulate_recording`, computed here when not given)."""
+    """The pattern statistics of ``config`` on the recorded loads: at each real trial's tilt
+    (with the cosine over that trial's sound channels), RF6's mean at the negative tilts
+    of :data:`NEGATIVE_TILTS`, and the largest pinned fraction at every recorded tilt
+    (``counts``: its :func:`simulate_recording`, computed here when not given)."""
     if counts is None:
         counts = simulate_recording(config, rec, pad_pos, pad_nrm)
     expected = counts["nominal"].mean(axis=0)
     b1, b2 = rec["boundaries"]
     rest = counts["baseline"]
-    out: dict[str, Any] = {"tilts": {}, "pinned": {}}
+    out: dict[str, Any] = {"tilts": {}, "pinned": {}, "negative": {}}
     for key in rec:
         if not isinstance(key, float):
             continue
@@ -204,39 +223,34 @@ def simulated_patterns(config: TactileConfig, rec: dict, pad_pos: np.ndarray,
                                                 3: [x[b2:] - rest for x in c]})
         out["pinned"][key] = st["pinned"]["max"]
         if key in real:
+            mask = real[key]["sound"]
             for p in (2, 3):
                 s = st["primitives"][p]
-                s["cosine"] = pattern_cosine(np.asarray(s["pattern"]), real[key]["pattern"][p])
+                s["cosine"] = pattern_cosine(np.asarray(s["pattern"])[mask],
+                                             real[key]["pattern"][p][mask])
             out["tilts"][key] = st
+        if key in NEGATIVE_TILTS:
+            out["negative"][key] = {p: st["primitives"][p]["electrode"]["mean"] for p in (2, 3)}
     return out
-
-
-def real_asymmetry_max(real: dict[float, dict[str, Any]], *, electrode: str = "RF6",
-                       mirror: str = "LF16") -> float:
-    """The largest ``electrode / mirror`` ratio of the mean dS over the real trials' primitives
-    (about 15 on the second trial): a robot's fingers are unequal, but not beyond this."""
-    i, j = SIM_CHANNEL_NAMES.index(electrode), SIM_CHANNEL_NAMES.index(mirror)
-    return max(float(v["pattern"][p][i] / v["pattern"][p][j]) for v in real.values()
-               for p in v["pattern"] if v["pattern"][p][j] > 0)
 
 
 def pattern_penalty(sim: dict, real: dict[float, dict[str, Any]],
                     targets: Any = PATTERN_TARGETS) -> float:
-    """How far the simulated pattern misses issue 21's targets (0 when every one is met).
+    """How far the simulated pattern misses issue 30's targets (0 when every one is met).
 
-    Hinge terms: the cosine below its minimum (and, more gently, below the 0.85 at which
-    the two real trials agree), the strongest electrode not the target one or falling, its
-    power share below the minimum, RF6 / LF16 below the minimum (log), the fluctuation
+    Hinge terms: the cosine (over the trial's sound channels) below its minimum (and, more
+    gently, below the 0.85 at which the two real trials agree), the strongest electrode
+    not the target one or falling, its power share below the minimum, the fluctuation
     share outside its band (log), the RMS at the second trial's tilt outside 0.5-2x the
-    real (log), and the largest pinned fraction above its maximum at any tilt. RF6 / LF16
-    above the largest real ratio (:func:`real_asymmetry_max`) costs too: the issue's
-    target is one-sided, the robot's fingers are not infinitely unequal.
+    real (log), RF6 not rising at the negative tilts (the robot's RF6 rises at either
+    sign; scaled by the real first trial's RF6), and the largest pinned fraction above its
+    maximum at any tilt. There is no RF6 / LF16 term: LF16 is one of the hand-208 trial's
+    duplicated channels.
     """
     d = 0.0
-    ratio_max = real_asymmetry_max(real) if all("pattern" in v for v in real.values()) \
-        else math.inf
     lo_fl, hi_fl = targets["fluctuation"]
     lo_rms, hi_rms = targets["rms_ratio"]
+    i6 = SIM_CHANNEL_NAMES.index(targets["strongest"])
     for tilt, st in sim["tilts"].items():
         for p in (2, 3):
             s = st["primitives"][p]
@@ -247,10 +261,6 @@ def pattern_penalty(sim: dict, real: dict[float, dict[str, Any]],
                     or np.sign(strongest["mean"]) != targets["strongest_sign"]:
                 d += 1.0
             d += 5.0 * max(0.0, targets["electrode_share_min"] - s["electrode"]["power_share"])
-            ratio = s["ratio"] if s["ratio"] is not None and s["ratio"] > 0 else 1e-3
-            d += 2.0 * max(0.0, math.log(targets["asymmetry_min"] / ratio))
-            if math.isfinite(ratio_max):
-                d += 2.0 * max(0.0, math.log(ratio / ratio_max))
             fl = s["fluctuation_share"]
             if p in targets["fluctuation_primitives"] and fl is not None:
                 fl = max(fl, 1e-4)
@@ -258,6 +268,12 @@ def pattern_penalty(sim: dict, real: dict[float, dict[str, Any]],
             if tilt != float(DEFAULT_TRIAL_ROLL_DEG):  # the first trial's RMS: issue 10's band
                 r = max(s["rms"], 1e-3) / real[tilt]["rms"][p]
                 d += 2.0 * (max(0.0, math.log(lo_rms / r)) + max(0.0, math.log(r / hi_rms)))
+    first = real.get(float(DEFAULT_TRIAL_ROLL_DEG))
+    for per in sim.get("negative", {}).values():
+        for p, rf6 in per.items():
+            scale = (abs(float(first["pattern"][p][i6])) if first is not None
+                     and "pattern" in first else 100.0)
+            d += 5.0 * max(0.0, -rf6) / max(scale, 1.0) + (1.0 if rf6 <= 0.0 else 0.0)
     d += 10.0 * sum(max(0.0, v - targets["pinned_max"]) for v in sim["pinned"].values())
     return d
 
@@ -306,16 +322,11 @@ def _to_unit(config: TactileConfig) -> np.ndarray:
 
 def _knob(config: TactileConfig, name: str) -> float:
     """The value of knob ``name`` in ``config``."""
-    if name == "lf_sensitivity":
-        rf, lf = (tuple(config.finger_sensitivity) + (1.0, 1.0))[:2]
-        return lf / rf
     return float(getattr(config, name))
 
 
 def _to_config(u: np.ndarray, base: TactileConfig, *, min_rise: float = 0.0) -> TactileConfig:
     values = _from_unit(u)
-    if "lf_sensitivity" in values:
-        values["finger_sensitivity"] = (1.0, values.pop("lf_sensitivity"))
     # rest the electrodes where their whole range fits the ADC (TactileConfig checks it);
     # a range wider than the ADC, or narrower than a real electrode's largest rise, is
     # infeasible and raises ValueError
@@ -356,6 +367,17 @@ def main(argv: list[str] | None = None) -> int:
                          "TactileConfig defaults (a longer search in steps)")
     ap.add_argument("--sigma", type=float, default=0.2,
                     help="CMA-ES initial step in the unit box of the knobs (default: 0.2)")
+    ap.add_argument("--geometry", choices=("robot", "v1"), default="robot",
+                    help="the grasp of the recording: the paper robot's (default; "
+                         "docs/robot_grasp.md) or the -v1 scene's")
+    ap.add_argument("--blade", choices=("approach", "vertical"), default="approach",
+                    help="with --geometry robot: the blade along the approach axis (default, "
+                         "the stated assumption) or straight down (its ablation)")
+    lever = DEMO_KNOB_RANGES["push_lever"]
+    ap.add_argument("--push-lever", type=float, default=0.04,
+                    help="lever of the teacher's press on the hand [m] with --geometry "
+                         f"robot (default 0.04; within {lever.low:g}-{lever.high:g}: "
+                         f"{lever.source})")
     ap.add_argument("--set", action="append", default=[], metavar="scene.FIELD=VALUE",
                     help="override a numeric SceneConfig field for the recording, e.g. "
                          "scene.blade_offset=-0.005 (repeatable; not fitted)")
@@ -371,6 +393,9 @@ def main(argv: list[str] | None = None) -> int:
         if group != "scene" or field not in {f.name for f in dataclasses.fields(SceneConfig)}:
             ap.error(f"--set {item!r}: allowed: scene.FIELD=NUMBER with FIELD a SceneConfig "
                      "field")
+    if not lever.contains(args.push_lever):
+        ap.error(f"--push-lever={args.push_lever} is out of range; allowed: "
+                 f"[{lever.low:g}, {lever.high:g}] m")
     if not args.pattern_weight >= 0.0 or not math.isfinite(args.pattern_weight):
         ap.error(f"--pattern-weight={args.pattern_weight} must be a finite number >= 0")
     if not 0.0 < args.sigma <= 1.0:
@@ -383,14 +408,18 @@ def main(argv: list[str] | None = None) -> int:
     patterns = real_patterns() if args.objective == "stats+pattern" else {}
     min_rise = max((v["largest_rise"] for v in patterns.values()), default=0.0)
     base_cfg = SimConfig()
+    geometry = dict(ROBOT_SCENE, blade_direction=args.blade) if args.geometry == "robot" \
+        else {}
     sim = ScrapingSim(dataclasses.replace(
-        base_cfg, scene=dataclasses.replace(base_cfg.scene, **scene_overrides)))
+        base_cfg, scene=dataclasses.replace(base_cfg.scene, **{**geometry, **scene_overrides})))
+    teacher = DemonstratorConfig(push_lever=args.push_lever if args.geometry == "robot" else 0.0)
     settings = DATASET_SETTINGS + (PATTERN_SETTINGS if patterns else ())
     names = ("nominal", *settings)
     cache = args.out / "recording.npz"
     # the loads depend on the physics and the recording, not on the electrode model
     physics = hashlib.sha256(repr((sim.config.scene, sim.config.force, sim.config.roll,
-                                   sim.config.control_hz, settings)).encode()).hexdigest()
+                                   sim.config.control_hz, settings, teacher)).encode()
+                             ).hexdigest()
     key = np.array([args.demos, args.unrolls, args.seed, int(physics[:12], 16)])
     if cache.exists() and np.array_equal(np.load(cache)["key"], key.astype(np.int64)):
         # the physics does not depend on the electrode model: reuse its loads
@@ -400,11 +429,11 @@ def main(argv: list[str] | None = None) -> int:
                 rec[name] = tuple(z[f"{name}_{i}"] for i in range(3))
     else:
         rec = record(sim, settings=settings, n_demos=args.demos,
-                     n_unrolls=args.unrolls, seed=args.seed)
+                     n_unrolls=args.unrolls, seed=args.seed, teacher=teacher)
         np.savez(cache, key=key.astype(np.int64), boundaries=np.array(rec["boundaries"]),
                  **{f"{name}_{i}": rec[name][i] for name in names for i in range(3)})
     pad_pos, pad_nrm = sim.pad_positions, sim.pad_normals
-    base = TactileConfig()
+    base = dataclasses.replace(TactileConfig(), **FIT_BASE)
     start_cfg = base
     if base.response_range[0] < min_rise:
         # start where the range is feasible: widen the film so its largest rise clears the
@@ -430,7 +459,7 @@ def main(argv: list[str] | None = None) -> int:
         try:
             cfg = _to_config(x, base, min_rise=min_rise)
         except ValueError:  # the electrode's range does not fit the 12-bit ADC
-            return 100.0
+            return INFEASIBLE
         counts = simulate_recording(cfg, rec, pad_pos, pad_nrm)
         d = distance(simulated_statistics(cfg, rec, pad_pos, pad_nrm, counts=counts), real)
         if patterns:
@@ -446,7 +475,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.method == "cma":
         import cma
 
-        # tolflatfitness: infeasible candidates (a range outside the ADC) all score 100,
+        # tolflatfitness: infeasible candidates (a range outside the ADC) all score INFEASIBLE,
         # which must not end the search while the population finds the feasible region
         es = cma.CMAEvolutionStrategy(x0, args.sigma, {
             "bounds": [0.0, 1.0], "popsize": args.popsize, "seed": args.seed + 1,
@@ -464,17 +493,25 @@ def main(argv: list[str] | None = None) -> int:
     stats = simulated_statistics(cfg, rec, pad_pos, pad_nrm, counts=counts)
     fitted = {k: _knob(cfg, k) for k in KNOBS} | {"baseline_counts": cfg.baseline_counts,
                                                    "finger_sensitivity": cfg.finger_sensitivity}
-    fitted.pop("lf_sensitivity")
+    # a value at its range's bound is a finding, reported, never a reason to widen it
+    bounds = {k: side for k in KNOBS
+              if (side := at_bound(_knob(cfg, k), TACTILE_KNOB_RANGES[k])) is not None}
     pattern_doc = None
     if patterns:
         sp = simulated_patterns(cfg, rec, pad_pos, pad_nrm, patterns, counts=counts)
         pattern_doc = {"penalty": pattern_penalty(sp, patterns), "pinned": sp["pinned"],
                        "real_largest_rise": min_rise,
                        "tilts": {f"{t:g}": {str(p): {k: st["primitives"][p][k] for k in (
-                           "cosine", "strongest", "electrode", "ratio", "rms",
+                           "cosine", "strongest", "electrode", "rms",
                            "fluctuation_share")} for p in (2, 3)}
-                           for t, st in sp["tilts"].items()}}
+                           for t, st in sp["tilts"].items()},
+                       "rf6_at_negative_tilts": {f"{t:g}": {str(p): v for p, v in per.items()}
+                                                 for t, per in sp["negative"].items()}}
     result = {"distance_start": start, "distance": best["d"], "fitted": fitted,
+              "at_bound": bounds, "geometry": args.geometry, "blade": args.blade,
+              "push_lever": args.push_lever,
+              "ranges": {k: {"low": r.low, "high": r.high, "unit": r.unit,
+                             "source": r.source} for k, r in TACTILE_KNOB_RANGES.items()},
               "objective": args.objective, "scene_overrides": scene_overrides,
               "pattern": pattern_doc, "simulated": stats, "real": real,
               "recording": {"demos_per_setting": args.demos, "unrolls": args.unrolls,
@@ -492,10 +529,15 @@ def main(argv: list[str] | None = None) -> int:
             for p, v in per.items():
                 print(f"pattern {t} deg prim {p}: cosine {v['cosine']:+.2f}, strongest "
                       f"{v['strongest']['name']} {v['strongest']['mean']:+.0f}, RF6 share "
-                      f"{v['electrode']['power_share']:.2f}, RF6/LF16 {v['ratio']}, RMS "
-                      f"{v['rms']:.1f}, fluctuation {v['fluctuation_share']}")
+                      f"{v['electrode']['power_share']:.2f}, RMS {v['rms']:.1f}, "
+                      f"fluctuation {v['fluctuation_share']}")
+        print("RF6 mean at negative tilts:", pattern_doc["rf6_at_negative_tilts"])
         print("largest pinned fraction per tilt:",
               {f"{k:g}": round(v, 3) for k, v in pattern_doc["pinned"].items()})
+    for k, side in bounds.items():
+        r = TACTILE_KNOB_RANGES[k]
+        print(f"FINDING: {k} = {fitted[k]:.4g} sits at its {side} bound ({r.low:g} .. "
+              f"{r.high:g} {r.unit}; {r.source})")
     print(f"distance {start:.3f} -> {best['d']:.3f}; wrote {args.out / 'fit.json'}")
     return 0
 

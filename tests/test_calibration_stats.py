@@ -344,14 +344,16 @@ def test_fit_script_rejects_bad_arguments(capsys, load_script):
     assert "--iterations must be >= 1" in capsys.readouterr().err
 
 
-def _pattern_case(cos=0.9, share=0.8, ratio=5.0, fl=0.1, rms_ratio=1.0, strongest="RF6",
-                  mean=100.0, pinned=0.0):
+def _pattern_case(cos=0.9, share=0.8, fl=0.1, rms_ratio=1.0, strongest="RF6",
+                  mean=100.0, pinned=0.0, negative_rf6=50.0):
     prim = {"cosine": cos, "strongest": {"name": strongest, "mean": mean},
-            "electrode": {"power_share": share}, "ratio": ratio, "fluctuation_share": fl}
+            "electrode": {"power_share": share}, "fluctuation_share": fl}
     real = {t: {"rms": {2: 10.0, 3: 10.0}} for t in (2.5, 6.25)}
     sim = {"tilts": {t: {"primitives": {p: dict(prim, rms=10.0 * rms_ratio) for p in (2, 3)}}
                      for t in (2.5, 6.25)},
-           "pinned": {2.5: pinned, -10.0: pinned}}
+           "pinned": {2.5: pinned, -10.0: pinned},
+           "negative": {-2.5: {2: negative_rf6, 3: negative_rf6},
+                        -5.0: {2: negative_rf6, 3: negative_rf6}}}
     return sim, real
 
 
@@ -359,30 +361,38 @@ def test_pattern_penalty_is_zero_when_every_target_is_met_and_grows_with_each_mi
     fit = load_script("fit_tactile")
     assert fit.pattern_penalty(*_pattern_case()) == pytest.approx(0.0)
     met = fit.pattern_penalty(*_pattern_case())
-    for kw in ({"cos": 0.6}, {"share": 0.3}, {"ratio": 1.5}, {"fl": 0.005}, {"fl": 0.6},
-               {"rms_ratio": 3.0}, {"strongest": "LF6"}, {"mean": -100.0}, {"pinned": 0.5}):
+    for kw in ({"cos": 0.6}, {"share": 0.3}, {"fl": 0.005}, {"fl": 0.6},
+               {"rms_ratio": 3.0}, {"strongest": "LF6"}, {"mean": -100.0}, {"pinned": 0.5},
+               {"negative_rf6": -20.0}):
         assert fit.pattern_penalty(*_pattern_case(**kw)) > met + 0.1, kw
     # farther from a target costs more
     assert fit.pattern_penalty(*_pattern_case(cos=0.5)) > fit.pattern_penalty(
         *_pattern_case(cos=0.65))
-    # with the real patterns known, fingers far more unequal than the robot's cost too
-    sim, real = _pattern_case(ratio=100.0)
-    pattern = np.zeros(38)
-    pattern[fit.SIM_CHANNEL_NAMES.index("RF6")], pattern[fit.SIM_CHANNEL_NAMES.index("LF16")] = \
-        10.0, 1.0
-    for r in real.values():
-        r["pattern"] = {2: pattern, 3: pattern}
-    assert fit.real_asymmetry_max(real) == pytest.approx(10.0)
-    assert fit.pattern_penalty(sim, real) > 1.0
-    sim, real2 = _pattern_case(ratio=8.0)
-    for r in real2.values():
-        r["pattern"] = {2: pattern, 3: pattern}
-    assert fit.pattern_penalty(sim, real2) == pytest.approx(0.0)
+    assert fit.pattern_penalty(*_pattern_case(negative_rf6=-80.0)) > fit.pattern_penalty(
+        *_pattern_case(negative_rf6=-20.0))
     # the first trial's RMS is issue 10's band (in the statistics distance), not a ratio here
     sim, real = _pattern_case()
     for p in (2, 3):
         sim["tilts"][2.5]["primitives"][p]["rms"] = 40.0
     assert fit.pattern_penalty(sim, real) == pytest.approx(0.0)
+
+
+def test_fit_knobs_are_the_sourced_ranges_without_a_finger_sensitivity(load_script):
+    from asm_envs.sim.knob_ranges import TACTILE_KNOB_RANGES
+
+    fit = load_script("fit_tactile")
+    assert fit.KNOBS == {k: (r.low, r.high) for k, r in TACTILE_KNOB_RANGES.items()}
+    assert "lf_sensitivity" not in fit.KNOBS and fit.KNOBS["torsion_gain"][0] < 0
+    assert fit.FIT_BASE["finger_sensitivity"] == (1.0, 1.0)
+
+
+def test_real_patterns_mask_the_faulty_channels(load_script):
+    fit = load_script("fit_tactile")
+    real = fit.real_patterns()
+    assert real[2.5]["sound"].all()
+    bad = [n for n, ok in zip(fit.SIM_CHANNEL_NAMES, real[6.25]["sound"], strict=True)
+           if not ok]
+    assert "LF16" in bad and all(n.startswith("LF") for n in bad) and len(bad) == 18
 
 
 def test_real_patterns_hold_both_trials_and_their_largest_rise(load_script):

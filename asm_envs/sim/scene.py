@@ -159,7 +159,9 @@ class SceneConfig:
     # Steel on a glossy board under dry-erase paint, whose release agent lubricates: 0.02,
     # fitted with the sensor on the real trials' electrode pattern (issue 21; at issue 10's
     # 0.3 the edge sticks laterally in primitive 2 and pre-twists the tool in the grasp,
-    # which makes the wrong electrodes fall; docs/tactile_pattern.md).
+    # which makes the wrong electrodes fall; docs/tactile_pattern.md). Its physical range
+    # is 0.2-0.7 (asm_envs.sim.knob_ranges.SCENE_KNOB_RANGES, with the source): 0.02 lies
+    # below it, a finding of issue 30 (docs/robot_grasp.md).
     edge_friction: float = 0.02
     blade_height: float = 0.040  # edge to adapter bottom [m]
     blade_thickness: float = 0.001
@@ -180,7 +182,7 @@ class SceneConfig:
     pad_radius: float = 0.0015
     pad_solref: tuple[float, float] = (0.005, 1.0)
     pad_solimp: tuple[float, float, float, float, float] = (0.95, 0.99, 0.001, 0.5, 2.0)
-    pad_friction: float = 1.2
+    pad_friction: float = 1.2  # silicone on the adapter; range 0.25-1.2 (SCENE_KNOB_RANGES)
     finger_mass: float = 0.02
     finger_kp: float = 400.0
     finger_damping: float = 4.0

@@ -170,6 +170,14 @@ class TactileConfig:
     pattern targets on both real trials (``asm_envs.calibration.pattern``). Each knob is
     physical, and each reason below says what in the real trials pins it.
 
+    Ranges
+    ------
+    Every knob a calibration moves has a physical range with its source in
+    :data:`asm_envs.sim.knob_ranges.TACTILE_KNOB_RANGES` (issue 30); each entry below
+    names it. A fitted value at a bound is a finding, reported by ``scripts/fit_tactile.py``.
+    There is no per-finger sensitivity in that table: no measurement on a sound finger
+    supports one.
+
     Attributes
     ----------
     rate_hz : float
@@ -177,6 +185,7 @@ class TactileConfig:
     kernel_sigma_m : float
         Width of the spatial pressure kernel [m]. 4.6 mm, a little more than the electrode
         spacing: a pad loads the electrodes next to it, not the whole face.
+        Range 2-7 mm: the electrode spacing to the skin radius.
     normal_power : float
         Exponent ``gamma`` on the electrode/pad normal alignment.
     normal_gain : float
@@ -185,6 +194,9 @@ class TactileConfig:
         so no electrode sits at saturation at any tilt within +-10 deg (issue 21; issue
         10's 382 pinned 19-21 channels) and the face electrodes carry little of the
         deviation, as the real face electrodes 17-19 do.
+        Range 60-1000 counts/N: the BioTac's 0.01 N resolution at the trials'
+        noise, to the largest real rise under the grip. The -v1 value, 13, is
+        below it.
     shear_gain : float
         ``g_s``: counts per newton of tangential fingertip force on an electrode whose
         normal lies in the tangential plane. Signed: which way a drag moves the fluid film
@@ -192,22 +204,29 @@ class TactileConfig:
         when the skin is dragged away from it) makes the tool's weight, seen sideways
         once the hand rolls to the board, raise RF's lateral electrodes 1, 4 and 6, as on
         the robot.
+        Range +-1645 counts/N: a 1 N drag moves no electrode beyond the largest
+        real rise.
     film_counts : float
         ``G``: the drive that closes the fluid film over an electrode [counts] (see the
         module docstring, step 4). 581: with ``divider_ratio`` it sets the largest rise
         (2818 counts) above rest, which must exceed the largest rise a real electrode
         shows (1645 counts, the second real trial): a measured lower bound.
+        Range 100-1500 counts, with the largest rise at least the real one and
+        the whole range inside the ADC.
     divider_ratio : float
         ``kappa``: the divider's reference against the open film's impedance; it sets
         how convex the response is (the largest rise is ``kappa`` times the deepest
         fall). 3.85: rises dominate falls, as in the real trials (RF6 rises, the
         electrodes the same load relieves fall little).
+        Range 0.3-10.
     torsion_gain : float
         ``g_t``: counts per N m of torsion about the contact face's normal, for an
         electrode whose normal lies along the skin's rotational drag at one skin radius
         from the contact centre. 64200: with the shear, it makes RF6 (proximal, on the
         -y side, the longest lever from the patch centre) the strongest electrode, with
         0.55-0.76 of the power (real 0.69-0.96).
+        Range +-3.3e5 counts/(N m): a 0.005 N m twist moves no electrode beyond
+        the largest real rise.
     torsion_about : {"patch_centre", "pressure_centre"}
         The point about which the contact moment counts as torsion. ``"patch_centre"``
         (the default, as calibrated): the fixed centre of the pad patch, so a shear
@@ -226,14 +245,17 @@ class TactileConfig:
         fit found no filtering needed once the sensor responds to the contact's shear and
         torsion; the strokes of primitive 3 then reach the top electrode (its share of
         fluctuation above 1 Hz is 0.04-0.07, inside issue 21's 0.03-0.3).
+        Range 5-50 Hz: up to the Nyquist limit of the 100 Hz sampling.
     noise_std_counts : float
         Standard deviation of the white electronic noise [counts]. 0.31: the rest of the
         real trial's first-difference noise (0.62-0.70 counts) comes from the contact and
         the 1-count ADC rounding.
+        Range 0-0.70 counts: at most the real trials' white noise.
     drift_std_counts : float
         Stationary standard deviation of the slow baseline drift [counts]. 0.48: a
         per-demo offset this small keeps the pooled PCA at the real trial's few
         dimensions.
+        Range 0-2 counts; no measurement on the shipped trials bounds it.
     drift_time_constant_s : float
         Correlation time of the drift (Ornstein-Uhlenbeck) [s].
     finger_sensitivity : tuple of float
@@ -256,6 +278,14 @@ class TactileConfig:
         Per channel, a shift of the resting value [counts] on top of the sensor's
         baselines: a re-seated skin rests elsewhere. None (default) is no shift. It must
         keep the electrode's range inside the ADC.
+    torsion_radius_m : float, optional
+        ``a``: the radius of the skin patch over which a twist about the contact face
+        drags the skin [m]. Given, the torsion term is a drag like the shear term, with
+        its sign and gain: a torsion ``T`` drags the skin at the electrode with
+        ``T |e_k - c| / a^2`` newtons, so ``g_t = g_s R / a^2`` (``R`` the 7 mm skin
+        radius) and ``torsion_gain`` is not used. Range 2-7 mm
+        (:data:`asm_envs.sim.knob_ranges.TACTILE_KNOB_RANGES`). None (default, the -v1
+        calibration): ``torsion_gain`` as given, its sign free.
     mounting : {"barrett", "mirrored"}
         How the electrode layout sits on the finger. ``"barrett"`` (default): as the
         product manual's layout file gives it, which on the robot's grasp puts RF's
@@ -284,6 +314,7 @@ class TactileConfig:
     electrode_gain: tuple[float, ...] | None = None
     baseline_offset_counts: tuple[float, ...] | None = None
     mounting: str = "barrett"
+    torsion_radius_m: float | None = None
 
     def __post_init__(self) -> None:
         # NaN fails every comparison and inf passes "> 0": check_finite rejects both.
@@ -293,6 +324,8 @@ class TactileConfig:
         check_finite("normal_gain", self.normal_gain, low=0.0, high=1e6)
         check_finite("shear_gain", self.shear_gain, low=-1e6, high=1e6)
         check_finite("torsion_gain", self.torsion_gain, low=-1e8, high=1e8)
+        if self.torsion_radius_m is not None:
+            check_finite("torsion_radius_m", self.torsion_radius_m, low=0.001, high=0.02)
         if self.mounting not in MOUNTINGS:
             raise fail("mounting", self.mounting, str(MOUNTINGS), problem="is not supported")
         if self.torsion_about not in TORSION_CENTRES:
@@ -338,6 +371,13 @@ class TactileConfig:
                              for i, v in enumerate(value))
             # frozen dataclass: store a hashable tuple of floats whatever was passed
             object.__setattr__(self, name, vals)
+
+    @property
+    def effective_torsion_gain(self) -> float:
+        """``g_t`` [counts per N m]: ``torsion_gain``, or ``g_s R / a^2`` with a radius."""
+        if self.torsion_radius_m is None:
+            return self.torsion_gain
+        return self.shear_gain * _SKIN_RADIUS_M / self.torsion_radius_m**2
 
     @property
     def response_range(self) -> tuple[float, float]:
@@ -453,7 +493,8 @@ class BioTacArray:
         self._about_pressure = cfg.torsion_about == "pressure_centre"
         lever = e_pos[None, :, :] - centre[:, None, :]
         field_dir = np.cross(face[:, None, :], lever) / _SKIN_RADIUS_M
-        self._torsion_kernel = cfg.torsion_gain * np.einsum("fki,ki->fk", field_dir, e_nrm)
+        self._torsion_kernel = cfg.effective_torsion_gain * np.einsum("fki,ki->fk", field_dir,
+                                                                      e_nrm)
         # Unequal fingers and the skin over each electrode scale the whole drive (pressure,
         # shear and torsion alike): they set how much of the load reaches the film.
         sens = np.ones(n_fingers)
