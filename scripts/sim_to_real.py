@@ -29,7 +29,9 @@ scored.
 
 Channel mapping. The real fingers are mapped onto the simulated ones both ways
 (--finger-maps): rf_first (simulated finger 0 = RF, the calibration's choice) and
-lf_first (swapped). Every result is reported under each.
+lf_first (swapped). Every number is reported under each, but rf_first is the result: it
+is the map the robot's geometry gives (docs/robot_grasp.md), and the goals are checked
+for it only. The swapped map is a diagnostic; choosing a map by its score is tuning.
 
 Metrics per dataset, trial, family, primitive (2, 3) and finger map: NMSE against the
 real C_target (mean squared error / variance of the target), the MSE of the model and
@@ -45,11 +47,23 @@ variance of the pooled target with each trial weighted equally (the mean within-
 variance plus the variance of the trial means; feedback_models.metrics.pooled_nmse), with
 the zero predictor's pooled NMSE as the floor and 1 as the goal.
 
-Goals (issue 21), per dataset and finger map, for PMNN-100 on the primary target: on
-every trial and both primitives NMSE < 1 (better than predicting the real mean) and MSE
-< the zero predictor's MSE; and per primitive the mean predicted correction rises with
-the trial's tilt (the +6.25 deg trial's above the +2.5 deg trial's, as on the robot).
+Goals (issues 21 and 30), per dataset, for PMNN-100 on the primary target under the
+geometric finger map: on every trial and both primitives NMSE < 1 (better than
+predicting the real mean), MSE < the zero predictor's MSE and the sign of the mean
+correction right; per primitive the mean predicted correction rises with the trial's
+tilt (the +6.25 deg trial's above the +2.5 deg trial's, as on the robot); and per
+primitive the pooled NMSE below the zero predictor's (the floor) and below 1 (the goal).
 Each check is printed as measured, pass or fail; nothing is tuned to pass them.
+
+Training sets: the default dataset (the paper's 2.5-10 deg), the session-randomised one,
+and a wide one spanning -10 to 10 deg (--dataset-wide; runs/dataset_wide, collected if
+missing), since simulation makes negative tilts free; the goals are reported for each.
+
+The anchor: the authors' own PMNNs, trained on real demonstrations of three sessions,
+transfer across sessions with a pooled primitive-2 NMSE of 1.4-5.8 over four real trials
+(worse than predicting zero) and the wrong sign at a negative tilt
+(shared/data/robot_geometry.md); a simulation-trained model that gets every sign right
+with a pooled NMSE below 1 transfers better than the robot's own models do.
 
 Open-loop replay. PMNN-100's prediction from the real dS drives our quaternion DMP (tau =
 T, the nominal forcing term of the published DMP, from the human's start state of each
@@ -92,8 +106,14 @@ DEFAULT_DATASET = Path("runs/dataset/dataset.h5")
 #: The session-randomised training set when --dataset-randomized is not given: collected
 #: like ``collect_demos.py --randomize-sessions --out runs/dataset_sessions`` if missing.
 DEFAULT_RANDOMIZED = Path("runs/dataset_sessions/dataset.h5")
+#: Default path of the wide training set (issue 30, item 6): the paper's tilts are all
+#: positive; simulation makes negative ones free.
+DEFAULT_WIDE = Path("runs/dataset_wide/dataset.h5")
+#: Its settings [deg]: -10 to 10 in the paper's 2.5 deg steps, without the nominal 0.
+WIDE_SETTINGS_DEG: tuple[float, ...] = (-10.0, -7.5, -5.0, -2.5, 2.5, 5.0, 7.5, 10.0)
 #: Label of each training dataset in the outputs, by its flag.
-DATASET_FLAGS: dict[str, str] = {"default": "--dataset", "randomized": "--dataset-randomized"}
+DATASET_FLAGS: dict[str, str] = {"default": "--dataset", "randomized": "--dataset-randomized",
+                                 "wide": "--dataset-wide"}
 #: Extraction of the real C_target: (convention, smoothing) per target id, primary first.
 TARGETS: dict[str, tuple[str, str]] = {
     "primary": ("ours", "authors"),
@@ -105,6 +125,12 @@ PRIMS: tuple[int, ...] = (2, 3)
 REPLAY_FAMILY = "pmnn_100"
 #: The family the goals are stated for (issue 21: PMNN-100).
 GOAL_FAMILY = "pmnn_100"
+#: The finger map that is the result: simulated finger 0 sits where the robot's RF does
+#: (docs/robot_grasp.md). The other map is reported as a diagnostic only.
+RESULT_MAP = "rf_first"
+#: How the outputs name each map's role.
+MAP_ROLES: dict[str, str] = {"rf_first": "geometric: the result",
+                             "lf_first": "swapped: a diagnostic only"}
 #: NMSE bound of the goals: 1 is the NMSE of predicting the real mean.
 GOAL_NMSE_MAX = 1.0
 #: The electrode the paper's robot figure plots: the right finger's #6.
@@ -274,7 +300,16 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                         "missing (unless --no-collect, which then skips it); a PATH given "
                         "here is never collected")
     p.add_argument("--no-randomized", action="store_true",
-                   help="train on the default dataset only")
+                   help="do not train on the session-randomised dataset")
+    p.add_argument("--dataset-wide", type=Path, default=None, metavar="PATH",
+                   help="a dataset whose settings span negative tilts too, labelled 'wide'; "
+                        f"every family is trained on it too. Default: {DEFAULT_WIDE}, "
+                        "collected if missing at "
+                        f"{' '.join(f'{t:g}' for t in WIDE_SETTINGS_DEG)} deg (unless "
+                        "--no-collect, which then skips it); a PATH given here is never "
+                        "collected")
+    p.add_argument("--no-wide", action="store_true",
+                   help="do not train on the wide dataset")
     p.add_argument("--no-collect", action="store_true",
                    help="fail instead of collecting a missing --dataset, and skip a missing "
                         "default randomised dataset")
@@ -378,14 +413,18 @@ def pooled_scores(preds: Sequence[np.ndarray], targets: Sequence[np.ndarray]
 
 def goal_checks(trial_scores: Mapping[str, Mapping[str, Mapping[str, float]]],
                 tilts_deg: Mapping[str, float], *, prims: Sequence[int] = PRIMS,
-                nmse_max: float = GOAL_NMSE_MAX) -> dict[str, Any]:
-    """Issue 21's sim-to-real goals on one model family's scores, as measured.
+                nmse_max: float = GOAL_NMSE_MAX,
+                pooled: Mapping[str, Mapping[str, Any]] | None = None) -> dict[str, Any]:
+    """The sim-to-real goals of issues 21 and 30 on one model family's scores, as measured.
 
-    Three goals: on every trial and primitive (1) ``nmse < nmse_max`` and (2) ``mse <
-    mse_zero`` (better than predicting zero); (3) per primitive, for every pair of
-    trials of different tilts, the higher tilt's ``mean_pred`` is the larger (signed),
-    as on the robot, where the real correction grows with the tilt. A NaN fails its
-    check. Nothing is fitted here: the verdict is read off the numbers.
+    On every trial and primitive (1) ``nmse < nmse_max`` and (2) ``mse < mse_zero``
+    (better than predicting zero), and, where the scores hold ``mean_real``, (3) the sign
+    of the mean correction right (issue 30); (4) per primitive, for every pair of trials of
+    different tilts, the higher tilt's ``mean_pred`` is the larger (signed), as on the
+    robot, where the real correction grows with the tilt; and with ``pooled`` (issue 30),
+    per primitive (5) the pooled NMSE below the zero predictor's (the floor) and (6) below
+    1 (the goal). A NaN fails its check. Nothing is fitted here: the verdict is read off
+    the numbers.
 
     Parameters
     ----------
@@ -398,6 +437,8 @@ def goal_checks(trial_scores: Mapping[str, Mapping[str, Mapping[str, float]]],
         The primitives checked.
     nmse_max : float, default 1.0
         Bound of goal 1 (1 is the NMSE of predicting the real mean).
+    pooled : mapping, optional
+        ``pooled[str(prim)]``: :func:`pooled_scores` of the family over the trials.
 
     Returns
     -------
@@ -435,6 +476,11 @@ def goal_checks(trial_scores: Mapping[str, Mapping[str, Mapping[str, float]]],
                            "passed": bool(nm < nmse_max)})
             checks.append({"goal": "mse_below_zero_predictor", "trial": t, "prim": int(prim),
                            "value": mse, "bound": mz, "passed": bool(mse < mz)})
+            if "mean_real" in s:
+                mp, mr = float(s["mean_pred"]), float(s["mean_real"])
+                checks.append({"goal": "sign_right", "trial": t, "prim": int(prim),
+                               "value": mp, "bound": mr,
+                               "passed": bool(mr != 0.0 and np.sign(mp) == np.sign(mr))})
     by_tilt = sorted(trial_scores, key=lambda t: float(tilts_deg[t]))
     for prim in prims:
         pairs = [(lo, hi) for lo, hi in itertools.combinations(by_tilt, 2)
@@ -450,6 +496,13 @@ def goal_checks(trial_scores: Mapping[str, Mapping[str, Mapping[str, float]]],
                            "trials": [lo, hi],
                            "tilts_deg": [float(tilts_deg[lo]), float(tilts_deg[hi])],
                            "values": [v_lo, v_hi], "passed": bool(v_hi > v_lo)})
+    for prim in prims if pooled is not None else ():
+        ps = pooled[str(prim)]
+        nm, nz = float(ps["nmse"]), float(ps["nmse_zero"])
+        checks.append({"goal": "pooled_below_zero_predictor", "prim": int(prim),
+                       "trial": "pooled", "value": nm, "bound": nz, "passed": bool(nm < nz)})
+        checks.append({"goal": "pooled_below_one", "prim": int(prim), "trial": "pooled",
+                       "value": nm, "bound": float(nmse_max), "passed": bool(nm < nmse_max)})
     verdicts = [c["passed"] for c in checks]
     n_none = sum(v is None for v in verdicts)
     n_failed = sum(v is False for v in verdicts)
@@ -616,7 +669,10 @@ def format_goals(goals: Mapping[str, Any], label: str) -> list[str]:
                          f"{c['trials'][1]} ({t_hi:+g} deg) | {c['prim']} | {_f(hi)} "
                          f"(high tilt) | > {_f(lo)} (low tilt) | {_verdict(c['passed'])} |")
         else:
-            name = "NMSE" if c["goal"] == "nmse_below" else "MSE vs zero predictor"
+            name = {"nmse_below": "NMSE", "mse_below_zero_predictor": "MSE vs zero predictor",
+                    "sign_right": "sign of the mean correction (pred vs real)",
+                    "pooled_below_zero_predictor": "pooled NMSE vs zero predictor's",
+                    "pooled_below_one": "pooled NMSE"}[c["goal"]]
             lines.append(f"| {name} | {c['trial']} | {c['prim']} | {_f(c['value'], 3)} | "
                          f"< {_f(c['bound'], 3)} | {_verdict(c['passed'])} |")
     return lines + [""]
@@ -653,7 +709,8 @@ def format_tables(doc: dict[str, Any]) -> str:
                                      f"{_verdict(s['below_one'])} |")
             lines.append("")
         for fmap in doc["finger_maps"]:
-            lines += [f"**Primary target, dataset `{ds}`, finger map `{fmap}`** (real "
+            lines += [f"**Primary target, dataset `{ds}`, finger map `{fmap}` "
+                      f"({MAP_ROLES.get(fmap, fmap)})** (real "
                       "C_target: our convention, the authors' 1.5 Hz smoothing; MSE in rad^2)",
                       "", "| trial | tilt [deg] | family | prim | NMSE | NMSE of zero | MSE | "
                       "MSE of zero | mean pred | mean real | corr | sign | ratio |",
@@ -803,6 +860,40 @@ def main(argv: list[str] | None = None) -> int:
     return run_locked(args.out, lambda: _run(args, argv))
 
 
+def _extra_dataset(label: str, given: Path | None, skip: bool, default: Path,
+                   collect_kw: dict[str, Any], flags: str, name: str,
+                   args: argparse.Namespace) -> tuple[Path, Any] | None:
+    """One extra training set: ``given`` (never collected), else ``default``, collected
+    with ``collect_kw`` if missing (unless ``--no-collect``, which skips it), else None.
+
+    Raises FileNotFoundError naming the flag if ``given`` does not exist.
+    """
+    from asm_envs.datasets import load_dataset
+
+    if given is not None:
+        if not given.exists():
+            raise FileNotFoundError(
+                f"{DATASET_FLAGS[label]} {str(given)!r}: no such file; collect it with "
+                f"python scripts/collect_demos.py {flags} --out {str(given.parent)!r}")
+        return given, load_dataset(given)
+    if skip:
+        return None
+    if default.exists():
+        return default, load_dataset(default)
+    if args.no_collect:
+        print(f"note: {default} is missing and --no-collect is set: skipping the {name} "
+              "dataset", file=sys.stderr)
+        return None
+    from asm_envs.datasets.collection import collect_dataset
+    from asm_envs.skills import load_default_skill
+
+    print(f"collecting the {name} dataset into {default.parent} (as collect_demos.py "
+          f"{flags})", file=sys.stderr)
+    path = Path(collect_dataset(default.parent, skill=load_default_skill(),
+                                progress=not args.no_progress, **collect_kw))
+    return path, load_dataset(path)
+
+
 def _load_datasets(args: argparse.Namespace) -> dict[str, tuple[Path, Any]]:
     """The training datasets by label: ``(path, FeedbackDataset)``.
 
@@ -817,30 +908,17 @@ def _load_datasets(args: argparse.Namespace) -> dict[str, tuple[Path, Any]]:
     path = ensure_dataset(args.dataset, collect=not args.no_collect,
                           progress=not args.no_progress)
     out["default"] = (path, load_dataset(path))
-    if args.dataset_randomized is None and not args.no_randomized:
-        if DEFAULT_RANDOMIZED.exists():
-            out["randomized"] = (DEFAULT_RANDOMIZED, load_dataset(DEFAULT_RANDOMIZED))
-        elif args.no_collect:
-            print(f"note: {DEFAULT_RANDOMIZED} is missing and --no-collect is set: reporting "
-                  "the default dataset only", file=sys.stderr)
-        else:
-            from asm_envs.datasets.collection import collect_dataset
-            from asm_envs.skills import load_default_skill
-
-            print(f"collecting the session-randomised dataset into {DEFAULT_RANDOMIZED.parent}"
-                  " (as collect_demos.py --randomize-sessions)", file=sys.stderr)
-            rpath = Path(collect_dataset(DEFAULT_RANDOMIZED.parent, skill=load_default_skill(),
-                                         randomize_sessions=True,
-                                         progress=not args.no_progress))
-            out["randomized"] = (rpath, load_dataset(rpath))
-    elif args.dataset_randomized is not None:
-        rpath = args.dataset_randomized
-        if not rpath.exists():
-            raise FileNotFoundError(
-                f"--dataset-randomized {str(rpath)!r}: no such file; collect it with "
-                "python scripts/collect_demos.py --randomize-sessions --out "
-                f"{str(rpath.parent)!r}")
-        out["randomized"] = (rpath, load_dataset(rpath))
+    wide = " ".join(f"{t:g}" for t in WIDE_SETTINGS_DEG)
+    extras = (
+        ("randomized", args.dataset_randomized, args.no_randomized, DEFAULT_RANDOMIZED,
+         {"randomize_sessions": True}, "--randomize-sessions", "session-randomised"),
+        ("wide", args.dataset_wide, args.no_wide, DEFAULT_WIDE,
+         {"settings_deg": WIDE_SETTINGS_DEG}, f"--settings-deg {wide}", "wide"),
+    )
+    for label, given, skip, default, collect_kw, flags, name in extras:
+        got = _extra_dataset(label, given, skip, default, collect_kw, flags, name, args)
+        if got is not None:
+            out[label] = got
     return out
 
 
@@ -952,9 +1030,12 @@ def _run(args: argparse.Namespace, argv: list[str] | None) -> int:
                                               targets[tr][tid][prim])
                        for prim in PRIMS} for tid in TARGETS} for tr in trials}
     tilts = {tr: specs[tr].tilt_deg for tr in trials}
+    # The goals are stated for the geometric map only: the swapped map is a diagnostic, and
+    # choosing a map by its score would be tuning (issue 30, item 2).
     goals = ({ds: {fmap: goal_checks({tr: runs[ds][tr]["scores"]["primary"][fmap][GOAL_FAMILY]
-                                      for tr in trials}, tilts)
-                   for fmap in args.finger_maps} for ds in datasets}
+                                      for tr in trials}, tilts,
+                                     pooled=pooled[ds][fmap][GOAL_FAMILY])
+                   for fmap in args.finger_maps if fmap == RESULT_MAP} for ds in datasets}
              if GOAL_FAMILY in args.families else {})
 
     labels = {fam: get_family(fam).label for fam in args.families}
@@ -966,7 +1047,8 @@ def _run(args: argparse.Namespace, argv: list[str] | None) -> int:
         "seed": args.seed,
         "budget": vars(budget) if hasattr(budget, "__dict__") else str(budget),
         "quick": bool(args.quick), "families": list(args.families), "family_labels": labels,
-        "finger_maps": list(args.finger_maps),
+        "finger_maps": list(args.finger_maps), "result_map": RESULT_MAP,
+        "map_roles": {f: MAP_ROLES.get(f, f) for f in args.finger_maps},
         "datasets": {ds: {"path": str(path), "flag": DATASET_FLAGS[ds],
                           "n_demos": len(data.demos),
                           "settings_deg": sorted({float(d.roll_deg) for d in data.demos})}

@@ -51,7 +51,8 @@ def run(tmp_path_factory):
     data_rand = write_synthetic_dataset(tmp / "randomized.h5", seed=1, **kw)
     out = tmp / "out"
     rc = s2r.main(["--out", str(out), "--dataset", str(data), "--dataset-randomized",
-                   str(data_rand), "--no-collect", "--quick", "--families", *FAMILIES,
+                   str(data_rand), "--no-wide", "--no-collect", "--quick", "--families",
+                   *FAMILIES,
                    "--no-progress"])
     assert rc == 0
     return out, json.loads((out / "results.json").read_text())
@@ -131,14 +132,21 @@ def test_goals_block_is_the_goal_checks_of_pmnn_100(run):
     tilts = {tr: t["tilt_deg"] for tr, t in doc["trials"].items()}
     assert set(doc["goals"]) == set(doc["datasets"])
     for ds, per_map in doc["goals"].items():
-        assert set(per_map) == {"rf_first", "lf_first"}
+        # the goals are the geometric map's only: the swapped map is a diagnostic
+        assert set(per_map) == {"rf_first"} and doc["result_map"] == "rf_first"
         for fmap, goals in per_map.items():
             got = {tr: doc["runs"][ds][tr]["scores"]["primary"][fmap]["pmnn_100"]
                    for tr in doc["trials"]}
-            assert goals == json.loads(json.dumps(s2r.goal_checks(got, tilts)))
-            # 2 trials x 2 primitives x 2 goals, and one tilt ordering per primitive
-            assert goals["n_checks"] == 10 and goals["n_not_evaluated"] == 0
+            pooled = doc["pooled"][ds][fmap]["pmnn_100"]
+            assert goals == json.loads(json.dumps(s2r.goal_checks(got, tilts, pooled=pooled)))
+            # 2 trials x 2 primitives x 3 goals (NMSE, MSE vs zero, sign), one tilt
+            # ordering per primitive, and 2 pooled goals per primitive
+            assert goals["n_checks"] == 18 and goals["n_not_evaluated"] == 0
             assert isinstance(goals["passed"], bool)
+            for c in goals["checks"]:
+                if c["goal"] == "sign_right":
+                    s = got[c["trial"]][str(c["prim"])]
+                    assert c["passed"] == bool(np.sign(s["mean_pred"]) == np.sign(s["mean_real"]))
 
 
 def test_teacher_is_compared_at_or_around_each_trials_tilt(run):
@@ -153,6 +161,41 @@ def test_teacher_is_compared_at_or_around_each_trials_tilt(run):
     assert s2r.teacher_settings([2.5, 5.0], -1.0) == [2.5]
     with pytest.raises(ValueError, match="empty"):
         s2r.teacher_settings([], 2.5)
+
+
+def test_a_wide_dataset_is_a_third_training_set_with_its_own_goals(tmp_path):
+    kw = {"demos_per_setting": 3, "durations_s": (1.0, 1.5, 1.5)}
+    data = write_synthetic_dataset(tmp_path / "dataset.h5", **kw)
+    wide = write_synthetic_dataset(tmp_path / "wide.h5", seed=2, **kw)
+    out = tmp_path / "out"
+    rc = s2r.main(["--out", str(out), "--dataset", str(data), "--dataset-wide", str(wide),
+                   "--no-randomized", "--no-collect", "--quick", "--families", "pmnn_100",
+                   "--no-figures", "--no-progress"])
+    assert rc == 0
+    doc = json.loads((out / "results.json").read_text())
+    assert list(doc["datasets"]) == ["default", "wide"]
+    assert doc["datasets"]["wide"]["flag"] == "--dataset-wide"
+    assert set(doc["goals"]["wide"]) == {"rf_first"}
+    assert "Trained on the `wide` dataset" in (out / "table.md").read_text()
+
+
+def test_sign_and_pooled_goals_on_constructed_scores():
+    tilts = {"low": 2.5, "high": 6.25}
+    rows = {t: {p: dict(_scores(0.5, 1.0, 2.0, 1.0), mean_real=0.5) for p in ("2", "3")}
+            for t in tilts}
+    pooled = {p: {"nmse": 0.8, "nmse_zero": 1.2} for p in ("2", "3")}
+    # the higher tilt's mean prediction must be larger: give it one
+    for p in ("2", "3"):
+        rows["high"][p]["mean_pred"] = 2.0
+    g = s2r.goal_checks(rows, tilts, pooled=pooled)
+    assert g["passed"] is True and g["n_checks"] == 2 * 2 * 3 + 2 + 2 * 2
+    rows["low"]["3"]["mean_pred"] = -0.1  # the wrong sign on one (trial, primitive)
+    g = s2r.goal_checks(rows, tilts, pooled={p: {"nmse": 1.5, "nmse_zero": 1.2}
+                                             for p in ("2", "3")})
+    bad = {(c["goal"], c["trial"], c["prim"]) for c in g["checks"] if c["passed"] is False}
+    assert ("sign_right", "low", 3) in bad
+    assert {("pooled_below_zero_predictor", "pooled", 2), ("pooled_below_one", "pooled", 3)} \
+        <= bad
 
 
 def test_goal_checks_logic_on_constructed_scores():
@@ -303,9 +346,11 @@ def test_without_the_default_randomised_dataset_no_collect_reports_the_default_o
     data = write_synthetic_dataset(tmp_path / "dataset.h5", demos_per_setting=2,
                                    durations_s=(1.0, 1.5, 1.5))
     monkeypatch.setattr(s2r, "DEFAULT_RANDOMIZED", tmp_path / "none" / "dataset.h5")
+    monkeypatch.setattr(s2r, "DEFAULT_WIDE", tmp_path / "none_wide" / "dataset.h5")
     rc = s2r.main(["--out", str(tmp_path / "o"), "--dataset", str(data), "--no-collect",
                    "--quick", "--families", "pmnn_100", "--no-figures", "--no-progress"])
     assert rc == 0
-    assert "reporting the default dataset only" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "skipping the session-randomised dataset" in err and "skipping the wide" in err
     doc = json.loads((tmp_path / "o" / "results.json").read_text())
     assert list(doc["datasets"]) == ["default"]
