@@ -58,6 +58,7 @@ from asm_envs.calibration.pattern import (
     mean_ds_pattern,
     pattern_cosine,
     pattern_statistics,
+    pinned_fractions,
 )
 from asm_envs.calibration.real_trial import DEFAULT_TRIAL_ROLL_DEG, HAND208_ROLL_DEG
 from asm_envs.calibration.tactile_stats import (
@@ -274,7 +275,10 @@ def pattern_penalty(sim: dict, real: dict[float, dict[str, Any]],
             scale = (abs(float(first["pattern"][p][i6])) if first is not None
                      and "pattern" in first else 100.0)
             d += 5.0 * max(0.0, -rf6) / max(scale, 1.0) + (1.0 if rf6 <= 0.0 else 0.0)
-    d += 10.0 * sum(max(0.0, v - targets["pinned_max"]) for v in sim["pinned"].values())
+    # A pinned electrode carries no information, and the real ones are not pinned (their
+    # film's range exceeds their largest rise): a steep hinge, so the search cannot buy
+    # the other statistics with saturated electrodes.
+    d += 50.0 * sum(max(0.0, v - targets["pinned_max"]) for v in sim["pinned"].values())
     return d
 
 
@@ -461,6 +465,13 @@ def main(argv: list[str] | None = None) -> int:
         except ValueError:  # the electrode's range does not fit the 12-bit ADC
             return INFEASIBLE
         counts = simulate_recording(cfg, rec, pad_pos, pad_nrm)
+        # The real electrodes are not pinned at rest in the grasp: a model whose grip alone
+        # drives an electrode to its rail is outside the sensor's measured range. Scored
+        # above every feasible candidate, but graded, so the search finds its way back.
+        at_rest = pinned_fractions(list(counts["nominal"][:, :5] - counts["baseline"]),
+                                   cfg.response_range)
+        if at_rest.max() > 0.0:
+            return INFEASIBLE / 2.0 + 100.0 * float(np.sum(at_rest))
         d = distance(simulated_statistics(cfg, rec, pad_pos, pad_nrm, counts=counts), real)
         if patterns:
             d += args.pattern_weight * pattern_penalty(
