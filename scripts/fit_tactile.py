@@ -377,6 +377,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--blade", choices=("approach", "vertical"), default="approach",
                     help="with --geometry robot: the blade along the approach axis (default, "
                          "the stated assumption) or straight down (its ablation)")
+    ap.add_argument("--tactile-average", action="store_true",
+                    help="record the contact loads averaged over each tactile period "
+                         "(SimConfig.tactile_average) instead of at the sample's instant")
     lever = DEMO_KNOB_RANGES["push_lever"]
     ap.add_argument("--push-lever", type=float, default=0.04,
                     help="lever of the teacher's press on the hand [m] with --geometry "
@@ -411,7 +414,7 @@ def main(argv: list[str] | None = None) -> int:
     real = real_statistics()
     patterns = real_patterns() if args.objective == "stats+pattern" else {}
     min_rise = max((v["largest_rise"] for v in patterns.values()), default=0.0)
-    base_cfg = SimConfig()
+    base_cfg = SimConfig(tactile_average=args.tactile_average)
     geometry = dict(ROBOT_SCENE, blade_direction=args.blade) if args.geometry == "robot" \
         else {}
     sim = ScrapingSim(dataclasses.replace(
@@ -422,7 +425,8 @@ def main(argv: list[str] | None = None) -> int:
     cache = args.out / "recording.npz"
     # the loads depend on the physics and the recording, not on the electrode model
     physics = hashlib.sha256(repr((sim.config.scene, sim.config.force, sim.config.roll,
-                                   sim.config.control_hz, settings, teacher)).encode()
+                                   sim.config.control_hz, sim.config.tactile_average,
+                                   settings, teacher)).encode()
                              ).hexdigest()
     key = np.array([args.demos, args.unrolls, args.seed, int(physics[:12], 16)])
     if cache.exists() and np.array_equal(np.load(cache)["key"], key.astype(np.int64)):
@@ -520,6 +524,7 @@ def main(argv: list[str] | None = None) -> int:
                                                  for t, per in sp["negative"].items()}}
     result = {"distance_start": start, "distance": best["d"], "fitted": fitted,
               "at_bound": bounds, "geometry": args.geometry, "blade": args.blade,
+              "tactile_average": args.tactile_average,
               "push_lever": args.push_lever,
               "ranges": {k: {"low": r.low, "high": r.high, "unit": r.unit,
                              "source": r.source} for k, r in TACTILE_KNOB_RANGES.items()},

@@ -51,3 +51,38 @@ def test_the_board_carries_the_press_at_either_tilt_sign(tilt: float) -> None:
     plain = collect_demo(tilt, 0, seed=0, mode="corrected", sim=sim)
     fn0 = plain.metrics[b1:, METRIC_NAMES.index("normal_force")]
     assert np.mean(fn0[sel]) == pytest.approx(1.0, abs=0.03)
+
+
+def test_tactile_average_feeds_the_mean_of_the_periods_loads() -> None:
+    """``SimConfig(tactile_average=True)``: each sample's loads are the mean over its three
+    control steps, read by the numpy reference at every step (the -v1 default samples the
+    instant)."""
+    import dataclasses
+
+    from asm_envs.sim.simulator import SimConfig
+
+    sims = {avg: ScrapingSim(dataclasses.replace(SimConfig(), tactile_average=avg))
+            for avg in (False, True)}
+    per_step: list[np.ndarray] = []
+    logged: dict[bool, list[np.ndarray]] = {}
+    for avg, sim in sims.items():
+        sim.reset(roll_deg=5.0, seed=0)
+        sim.contact_log = []
+        home = sim.geometry.home_pos
+        for k in range(600):
+            z = home[2] - min(1.0, (k + 1) / 400) * (home[2] + 0.0005)
+            sim.step(np.r_[home[0], home[1], z, 1.0, 0, 0, 0], force_control=k > 400,
+                     roll_compliance=False)
+            if not avg:
+                sim._numpy_loads()  # the instant loads at every control step
+                per_step.append(sim.pad_forces.copy())
+        logged[avg] = [e[0] for e in sim.contact_log]
+    # the same physics (the averaging reads, it does not act), so the instant sample is
+    # every third step and the averaged one the mean of the three steps ending there
+    steps = np.array(per_step)
+    np.testing.assert_allclose(np.array(logged[False]), steps[2::3], atol=1e-12)
+    means = steps.reshape(-1, 3, *steps.shape[1:]).mean(axis=1)
+    np.testing.assert_allclose(np.array(logged[True]), means, rtol=1e-9, atol=1e-12)
+    assert not np.allclose(means, steps[2::3])
+    with pytest.raises(ValueError, match="tactile_average"):
+        SimConfig(tactile_average=1)

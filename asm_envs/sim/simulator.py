@@ -104,6 +104,13 @@ class SimConfig:
         demos and the tool shifts about 0.4 mm in the grasp once the hand rolls, so a
         strip as wide as the edge would lose a 1 mm column to the lateral jitter alone,
         whatever the roll.
+    tactile_average : bool
+        Feed the tactile model the contact loads averaged over the control steps of each
+        tactile period (a boxcar over 3 steps at 300 Hz) instead of the loads at the
+        sample's instant. The skin and fluid respond to the load over the period, not at
+        the instant of the 100 Hz reading, and an instant sample aliases contact
+        vibrations above 50 Hz (the sprung edge's stick-slip near 80 Hz) into the counts
+        (docs/robot_grasp.md). Default False, the -v1 sensor.
     """
 
     scene: SceneConfig = field(default_factory=SceneConfig)
@@ -115,6 +122,7 @@ class SimConfig:
     edge_load_threshold: float = 0.01
     paint_length: float = 0.065
     paint_width: float = 0.009
+    tactile_average: bool = False
 
     def __post_init__(self) -> None:
         # The sub-configs first: a dict in their place would fail later with an
@@ -147,6 +155,8 @@ class SimConfig:
         bx, by, _ = self.scene.board_size
         check_finite("paint_length", self.paint_length, low=0.0, high=2.0 * by, low_open=True)
         check_finite("paint_width", self.paint_width, low=0.0, high=2.0 * bx, low_open=True)
+        require("tactile_average", self.tactile_average,
+                isinstance(self.tactile_average, bool), "True or False")
 
 
 @dataclass(frozen=True)
@@ -392,6 +402,9 @@ class ScrapingSim:
         self._edge_forces = self._loads[2 * self.n_pads :]
         self._shear = np.zeros((2, 3))
         self._finger_torque = np.zeros((2, 3))
+        #: The period's load sums (pads, shear, torque) when ``config.tactile_average``.
+        self._avg = (np.zeros_like(self._pad_forces), np.zeros((2, 3)), np.zeros((2, 3))) \
+            if cfg.tactile_average else None
         self._paint_phase = 0
         self._wrench = [0.0] * 6
         self._prev_edge_xy: np.ndarray | None = None
@@ -507,6 +520,9 @@ class ScrapingSim:
         self._edge_world = None
         self._push = 0.0
         self._press = 0.0
+        if self._avg is not None:
+            for acc in self._avg:
+                acc[:] = 0.0
         self.data.xfrc_applied[:] = 0.0
         self.step_count = 0
         self.sim_unstable = False
@@ -683,6 +699,8 @@ class ScrapingSim:
         self._update_wrench()
         if self.step_count % self.tactile_every == 0:
             self._contact_pass()
+            if self._avg is not None:
+                self._average_loads()
             self._sample_tactile()
             self.new_tactile = True
             if self.compiled:
@@ -692,6 +710,27 @@ class ScrapingSim:
                 self._check_warnings()
         else:
             self.new_tactile = False
+            if self._avg is not None:
+                self._accumulate_loads()
+
+    def _accumulate_loads(self) -> None:
+        """Add this control step's tactile loads to the period's sums (tactile_average)."""
+        self._numpy_loads()
+        pads, shear, torque = self._avg
+        pads += self._pad_forces
+        shear += self._shear
+        torque += self._finger_torque
+
+    def _average_loads(self) -> None:
+        """Replace the sample's loads by their mean over the tactile period, then reset."""
+        pads, shear, torque = self._avg
+        k = float(self.tactile_every)
+        self._pad_forces[:] = (pads + self._pad_forces) / k
+        self._shear[:] = (shear + self._shear) / k
+        self._finger_torque[:] = (torque + self._finger_torque) / k
+        pads[:] = 0.0
+        shear[:] = 0.0
+        torque[:] = 0.0
 
     def _update_wrench(self) -> None:
         fx, fy, fz, tx, ty, tz = self._ft_view.tolist()
