@@ -403,8 +403,9 @@ class ScrapingSim:
         self._shear = np.zeros((2, 3))
         self._finger_torque = np.zeros((2, 3))
         #: The period's load sums (pads, shear, torque) when ``config.tactile_average``.
-        self._avg = (np.zeros_like(self._pad_forces), np.zeros((2, 3)), np.zeros((2, 3))) \
-            if cfg.tactile_average else None
+        self._avg: tuple[np.ndarray, np.ndarray, np.ndarray] | None = (
+            (np.zeros_like(self._pad_forces), np.zeros((2, 3)), np.zeros((2, 3)))
+            if cfg.tactile_average else None)
         self._paint_phase = 0
         self._wrench = [0.0] * 6
         self._prev_edge_xy: np.ndarray | None = None
@@ -715,6 +716,7 @@ class ScrapingSim:
 
     def _accumulate_loads(self) -> None:
         """Add this control step's tactile loads to the period's sums (tactile_average)."""
+        assert self._avg is not None  # called only with tactile_average
         self._numpy_loads()
         pads, shear, torque = self._avg
         pads += self._pad_forces
@@ -723,6 +725,7 @@ class ScrapingSim:
 
     def _average_loads(self) -> None:
         """Replace the sample's loads by their mean over the tactile period, then reset."""
+        assert self._avg is not None  # called only with tactile_average
         pads, shear, torque = self._avg
         k = float(self.tactile_every)
         self._pad_forces[:] = (pads + self._pad_forces) / k
