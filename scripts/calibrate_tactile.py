@@ -40,8 +40,8 @@ real vs simulated at its tilt, as bars labelled by channel name). The tables are
 printed.
 
 Settings the pattern rows need and no given dataset holds (--pattern-settings: by default
-the second real trial's 6.25 deg and the negative tilts -5 and -10 deg of the pinning
-target) are collected with the default skill, --pattern-demos corrected demos each (seed
+the second real trial's 6.25 deg, and the negative tilts -2.5, -5 and -10 deg of the
+pinning target and of RF6 rising at negative tilts, issue 30) are collected with the default skill, --pattern-demos corrected demos each (seed
 0), into OUT/pattern_demos/ and searched after the --sim-dataset files; --no-collect
 skips that (their rows then say "no simulated demos at this tilt").
 
@@ -98,7 +98,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                    help="further simulated dataset(s), searched in order for demos at a "
                         "trial's tilt that --dataset does not hold (e.g. one collected with "
                         "collect_demos.py --settings-deg 6.25)")
-    p.add_argument("--pattern-settings", type=float, nargs="*", default=[6.25, -5.0, -10.0],
+    p.add_argument("--pattern-settings", type=float, nargs="*",
+                   default=[6.25, -2.5, -5.0, -10.0],
                    metavar="DEG",
                    help="board rolls [deg] the pattern and pinning rows need; those no "
                         "dataset holds are collected into OUT/pattern_demos (default: 6.25 "
@@ -411,12 +412,14 @@ def load_pattern_inputs(args: argparse.Namespace, ds: Any, recs: list[Any]
         except (DatasetError, ValueError) as exc:
             raise ValueError(f"{path}: {exc}") from exc
     limits = {str(path): tactile_limits(d.metadata) for path, d, _ in sources}
-    reals = []
+    reals, unsound = [], []
     for t in trials:
         trial = load_real_trial(t["path"], sha256=t["sha256"] if t["shipped"] else None)
         rec = real_recording(trial)
         reals.append(pattern_statistics({p: rec.dS[p] for p in _PRIMS}, names=CHANNEL_NAMES))
-    return {"trials": trials, "reals": reals, "sources": sources, "limits": limits}
+        unsound.append(list(trial.faults.unsound))  # out of every target (issue 30)
+    return {"trials": trials, "reals": reals, "unsound": unsound, "sources": sources,
+            "limits": limits}
 
 
 def pattern_section(inputs: Mapping[str, Any]) -> dict[str, Any]:
@@ -460,6 +463,7 @@ def pattern_section(inputs: Mapping[str, Any]) -> dict[str, Any]:
         j = next((k for k in range(len(trials)) if k != i), None)
         rows = pattern_rows(real, sim,
                             apply_rms_ratio=abs(t["roll_deg"] - REAL_ROLL_DEG) > TILT_TOL_DEG,
+                            unsound=inputs.get("unsound", [[]] * len(trials))[i],
                             other_real=None if j is None else reals[j],
                             other_label=("" if j is None else
                                          f"{trials[j]['name']} ({trials[j]['roll_text']})"))
@@ -518,9 +522,32 @@ def pattern_section(inputs: Mapping[str, Any]) -> dict[str, Any]:
               f"({r['max_name']}) | {r['n_over_0.1']} | {r['n_over_0.9']} | "
               f"{'yes' if r['inside'] else '**no**'} |")
     inside_all += [r["inside"] for r in pinned]
+    # On the robot RF6 rises at negative tilts too (issue 30, item 5): in simulation, at
+    # every negative setting of every dataset.
+    i6 = SIM_CHANNEL_NAMES.index(PATTERN_TARGETS["strongest"])
+    negative = []
+    for path, d, rs in sources:
+        for deg in sorted({float(demo.roll_deg) for demo in d.demos if demo.roll_deg < 0}):
+            mine = at_tilt(d, rs, deg)
+            means = {p: float(np.concatenate([r.dS[p] for r in mine])[:, i6].mean())
+                     for p in prims}
+            negative.append({"dataset": str(path), "roll_deg": deg, "n_demos": len(mine),
+                             "rf6_mean": {str(p): v for p, v in means.items()},
+                             "inside": all(v > 0.0 for v in means.values())})
+    if negative:
+        print(f"\n{PATTERN_TARGETS['strongest']} at negative tilts (simulation; target: "
+              "rising in every primitive, as on the robot)\n")
+        print("| dataset | roll [deg] | demos | " + " | ".join(f"mean dS, P{p}" for p in prims)
+              + " | inside |\n|---|---|---|" + "---|" * len(prims) + "---|")
+        for r in negative:
+            print(f"| {r['dataset']} | {r['roll_deg']:g} | {r['n_demos']} | "
+                  + " | ".join(f"{r['rf6_mean'][str(p)]:+.1f}" for p in prims)
+                  + f" | {'yes' if r['inside'] else '**no**'} |")
+    inside_all += [r["inside"] for r in negative]
     return {"targets": {k: list(v) if isinstance(v, tuple) else v
                         for k, v in PATTERN_TARGETS.items()},
             "trials": out_trials, "pinned_by_setting": pinned,
+            "rf6_at_negative_tilts": negative,
             "all_inside": bool(inside_all) and all(inside_all), "figure_rows": figure_rows}
 
 

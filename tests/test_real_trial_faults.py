@@ -79,3 +79,26 @@ def test_duplicate_flat_and_quiet_channels_told_apart() -> None:
 def test_bad_input_is_a_clear_error(counts: np.ndarray, names: list[str]) -> None:
     with pytest.raises(ValueError, match="out of range"):
         detect_channel_faults(counts, names)
+
+
+def test_pattern_rows_leave_the_unsound_channels_out_of_every_target() -> None:
+    """A faulty channel neither spoils the cosine nor carries the RF6 / LF16 target."""
+    from asm_envs.calibration.dataset_stats import SIM_CHANNEL_NAMES
+    from asm_envs.calibration.pattern import pattern_rows, pattern_statistics
+
+    rng = np.random.default_rng(0)
+    base = rng.normal(0.0, 1.0, (50, 38))
+    base[:, CHANNEL_NAMES.index("RF6")] += 80.0
+    real_ds = base.copy()
+    # the real trial's faulty LF16 reads something the simulation cannot have
+    real_ds[:, CHANNEL_NAMES.index("LF16")] += 200.0
+    real = pattern_statistics({2: real_ds}, names=CHANNEL_NAMES)
+    sim_ds = base[:, [CHANNEL_NAMES.index(n) for n in SIM_CHANNEL_NAMES]]
+    sim = pattern_statistics({2: sim_ds}, names=SIM_CHANNEL_NAMES)
+    plain = {r["statistic"]: r for r in pattern_rows(real, sim)}
+    masked = {r["statistic"]: r for r in pattern_rows(real, sim, unsound=["LF16", "LF14"])}
+    assert plain["cosine"]["simulated"] < 0.5  # the fault dominates the pattern
+    assert masked["cosine"]["simulated"] == pytest.approx(1.0, abs=1e-9)
+    assert "sound channels" in masked["cosine"]["note"]
+    assert plain["asymmetry"]["band"] is not None
+    assert masked["asymmetry"]["band"] is None and masked["asymmetry"]["inside"] is None

@@ -393,7 +393,8 @@ def pattern_rows(real: Mapping[str, Any], sim: Mapping[str, Any] | None, *,
                  apply_rms_ratio: bool = True, targets: Mapping[str, Any] | None = None,
                  other_real: Mapping[str, Any] | None = None,
                  other_label: str = "the other real trial",
-                 no_sim_note: str = "no simulated demos at this tilt"
+                 no_sim_note: str = "no simulated demos at this tilt",
+                 unsound: Sequence[str] = ()
                  ) -> list[dict[str, Any]]:
     """Rows of the pattern table: a real trial against the simulated demos at its tilt.
 
@@ -417,6 +418,10 @@ def pattern_rows(real: Mapping[str, Any], sim: Mapping[str, Any] | None, *,
         How the cosine row's note names ``other_real``.
     no_sim_note : str
         Note of the rows when ``sim`` is None.
+    unsound : sequence of str, optional
+        The real trial's faulty channels (``RealTrial.faults.unsound``): the cosines run
+        over the other channels only, and a ratio to an unsound mirror electrode is
+        reported without a target, so no target rests on a wiring fault (issue 30).
 
     Returns
     -------
@@ -429,6 +434,10 @@ def pattern_rows(real: Mapping[str, Any], sim: Mapping[str, Any] | None, *,
     """
     t = PATTERN_TARGETS if targets is None else targets
     rows: list[dict[str, Any]] = []
+    bad = {str(n) for n in unsound}
+    keep = np.array([n not in bad for n in real["names"]])
+    sound_note = (f"over the {int(keep.sum())} sound channels (left out: "
+                  f"{', '.join(n for n in real['names'] if n in bad)})" if bad else "")
 
     def add(key: str, label: str, prim: int | str, rv: Any, sv: Any, band: Any,
             band_text: str, inside: bool | None, note: str = "") -> None:
@@ -452,15 +461,16 @@ def pattern_rows(real: Mapping[str, Any], sim: Mapping[str, Any] | None, *,
             continue
         cos = None
         if sim is not None and s is not None:
-            cos = pattern_cosine(np.asarray(r["pattern"]),
+            cos = pattern_cosine(np.asarray(r["pattern"])[keep],
                                  align_channels(np.asarray(s["pattern"]), sim["names"],
-                                                real["names"]))
-        cos_r, cos_note = None, ""
+                                                real["names"])[keep])
+        cos_r, cos_note = None, sound_note
         if other_real is not None and prim in other_real["primitives"]:
-            cos_r = pattern_cosine(np.asarray(r["pattern"]), align_channels(
+            cos_r = pattern_cosine(np.asarray(r["pattern"])[keep], align_channels(
                 np.asarray(other_real["primitives"][prim]["pattern"]), other_real["names"],
-                real["names"]))
-            cos_note = f"real: the cosine with {other_label}"
+                real["names"])[keep])
+            cos_note = "; ".join(n for n in (f"real: the cosine with {other_label}",
+                                             sound_note) if n)
         add("cosine", "cosine of the mean-dS pattern with the real trial", prim, cos_r, cos,
             [t["cosine_min"], None], f">= {t['cosine_min']:g}",
             cos is not None and cos >= t["cosine_min"], cos_note)
@@ -494,8 +504,14 @@ def pattern_rows(real: Mapping[str, Any], sim: Mapping[str, Any] | None, *,
                 sv = asym(s)
             k = t["asymmetry_min"]
             mname = r["mirror"]["name"]
-            add("asymmetry", f"{el['name']} / {mname} (mean dS)", prim, asym(r), sv,
-                [k, None], f"{el['name']} > 0 and >= {k:g}x abs({mname})", ok)
+            if mname in bad:
+                # the mirror is a faulty channel on this trial: reported, not a target
+                add("asymmetry", f"{el['name']} / {mname} (mean dS)", prim, asym(r), sv,
+                    None, "- (mirror unsound)", None,
+                    f"{mname} is an unsound channel of this trial: no target")
+            else:
+                add("asymmetry", f"{el['name']} / {mname} (mean dS)", prim, asym(r), sv,
+                    [k, None], f"{el['name']} > 0 and >= {k:g}x abs({mname})", ok)
         fl_r = r["fluctuation_share"]
         fl_s = None if s is None else s["fluctuation_share"]
         banded = prim in t["fluctuation_primitives"]
