@@ -41,9 +41,10 @@ printed.
 
 Settings the pattern rows need and no given dataset holds (--pattern-settings: by default
 the second real trial's 6.25 deg, and the negative tilts -2.5, -5 and -10 deg of the
-pinning target and of RF6 rising at negative tilts, issue 30) are collected with the default skill, --pattern-demos corrected demos each (seed
-0), into OUT/pattern_demos/ and searched after the --sim-dataset files; --no-collect
-skips that (their rows then say "no simulated demos at this tilt").
+pinning target and of RF6 rising at negative tilts, issue 30) are collected with the
+default skill, --pattern-demos corrected demos each (seed 0), into OUT/pattern_demos/ and
+searched after the --sim-dataset files; --no-collect skips that (their rows then say "no
+simulated demos at this tilt").
 
 Examples
 --------
