@@ -59,8 +59,11 @@ def nmse(pred: np.ndarray, target: np.ndarray) -> np.ndarray:
         raise ValueError(f"pred and target shapes differ: {p.shape} vs {t.shape}")
     if p.shape[0] == 0:
         raise ValueError("pred: at least one sample is needed for NMSE")
-    mse = np.mean((p - t) ** 2, axis=0)
-    var = np.var(t, axis=0)
+    return _normalized(np.mean((p - t) ** 2, axis=0), np.var(t, axis=0))
+
+
+def _normalized(mse: np.ndarray, var: np.ndarray) -> np.ndarray:
+    """``mse / var`` per dimension; where ``var`` is 0: 0 for an exact fit, else ``inf``."""
     out = np.empty_like(mse)
     pos = var > 0
     out[pos] = mse[pos] / var[pos]
@@ -117,10 +120,5 @@ def pooled_nmse(preds: Sequence[np.ndarray], targets: Sequence[np.ndarray]) -> n
     widths = {m.shape for m in mse}
     if len(widths) != 1:
         raise ValueError(f"trials have different output dimensions: {sorted(widths)}")
-    num = np.mean(mse, axis=0)
-    den = np.mean(var, axis=0) + np.var(np.stack(mean), axis=0)
-    out = np.empty_like(num)
-    pos = den > 0
-    out[pos] = num[pos] / den[pos]
-    out[~pos] = np.where(num[~pos] == 0.0, 0.0, np.inf)
-    return out
+    return _normalized(np.mean(mse, axis=0),
+                       np.mean(var, axis=0) + np.var(np.stack(mean), axis=0))
