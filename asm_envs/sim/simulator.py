@@ -701,7 +701,7 @@ class ScrapingSim:
         if self.step_count % self.tactile_every == 0:
             self._contact_pass()
             if self._avg is not None:
-                self._average_loads()
+                self._average_loads(*self._avg)
             self._sample_tactile()
             self.new_tactile = True
             if self.compiled:
@@ -712,21 +712,19 @@ class ScrapingSim:
         else:
             self.new_tactile = False
             if self._avg is not None:
-                self._accumulate_loads()
+                self._accumulate_loads(*self._avg)
 
-    def _accumulate_loads(self) -> None:
+    def _accumulate_loads(self, pads: np.ndarray, shear: np.ndarray, torque: np.ndarray
+                          ) -> None:
         """Add this control step's tactile loads to the period's sums (tactile_average)."""
-        assert self._avg is not None  # called only with tactile_average
         self._numpy_loads()
-        pads, shear, torque = self._avg
         pads += self._pad_forces
         shear += self._shear
         torque += self._finger_torque
 
-    def _average_loads(self) -> None:
+    def _average_loads(self, pads: np.ndarray, shear: np.ndarray, torque: np.ndarray
+                       ) -> None:
         """Replace the sample's loads by their mean over the tactile period, then reset."""
-        assert self._avg is not None  # called only with tactile_average
-        pads, shear, torque = self._avg
         k = float(self.tactile_every)
         self._pad_forces[:] = (pads + self._pad_forces) / k
         self._shear[:] = (shear + self._shear) / k
