@@ -399,20 +399,3 @@ def test_mirrored_mounting_swaps_the_lateral_electrodes():
     with pytest.raises(ValueError, match="mounting"):
         TactileConfig(mounting="upside_down")
 
-
-def test_a_torsion_radius_makes_the_twist_a_drag_of_the_shears_sign():
-    """``torsion_radius_m = a``: g_t = g_s R / a^2, so one sign serves both drags."""
-    cfg = TactileConfig(shear_gain=-500.0, torsion_gain=12345.0, torsion_radius_m=0.004)
-    assert cfg.effective_torsion_gain == pytest.approx(-500.0 * 0.007 / 0.004**2)
-    assert TactileConfig(torsion_gain=12345.0).effective_torsion_gain == 12345.0
-    pos, nrm = default_pad_layout()
-    torque = np.zeros((1, 3))
-    torque[0, 2] = 1e-3
-    none, shear = np.zeros((1, len(pos))), np.zeros((1, 3))
-    tied = BioTacArray(pos, nrm, linear(shear_gain=200.0, torsion_radius_m=0.004), n_fingers=1)
-    given = BioTacArray(pos, nrm, linear(shear_gain=200.0,
-                                         torsion_gain=200.0 * 0.007 / 0.004**2), n_fingers=1)
-    np.testing.assert_allclose(tied.response(none, shear, torque),
-                               given.response(none, shear, torque), rtol=1e-12)
-    with pytest.raises(ValueError, match="torsion_radius_m"):
-        TactileConfig(torsion_radius_m=0.0)

@@ -278,14 +278,6 @@ class TactileConfig:
         Per channel, a shift of the resting value [counts] on top of the sensor's
         baselines: a re-seated skin rests elsewhere. None (default) is no shift. It must
         keep the electrode's range inside the ADC.
-    torsion_radius_m : float, optional
-        ``a``: the radius of the skin patch over which a twist about the contact face
-        drags the skin [m]. Given, the torsion term is a drag like the shear term, with
-        its sign and gain: a torsion ``T`` drags the skin at the electrode with
-        ``T |e_k - c| / a^2`` newtons, so ``g_t = g_s R / a^2`` (``R`` the 7 mm skin
-        radius) and ``torsion_gain`` is not used. Range 2-7 mm
-        (:data:`asm_envs.sim.knob_ranges.TACTILE_KNOB_RANGES`). None (default, the -v1
-        calibration): ``torsion_gain`` as given, its sign free.
     mounting : {"barrett", "mirrored"}
         How the electrode layout sits on the finger. ``"barrett"`` (default): as the
         product manual's layout file gives it, which on the robot's grasp puts RF's
@@ -314,7 +306,6 @@ class TactileConfig:
     electrode_gain: tuple[float, ...] | None = None
     baseline_offset_counts: tuple[float, ...] | None = None
     mounting: str = "barrett"
-    torsion_radius_m: float | None = None
 
     def __post_init__(self) -> None:
         # NaN fails every comparison and inf passes "> 0": check_finite rejects both.
@@ -324,8 +315,6 @@ class TactileConfig:
         check_finite("normal_gain", self.normal_gain, low=0.0, high=1e6)
         check_finite("shear_gain", self.shear_gain, low=-1e6, high=1e6)
         check_finite("torsion_gain", self.torsion_gain, low=-1e8, high=1e8)
-        if self.torsion_radius_m is not None:
-            check_finite("torsion_radius_m", self.torsion_radius_m, low=0.001, high=0.02)
         if self.mounting not in MOUNTINGS:
             raise fail("mounting", self.mounting, str(MOUNTINGS), problem="is not supported")
         if self.torsion_about not in TORSION_CENTRES:
@@ -371,13 +360,6 @@ class TactileConfig:
                              for i, v in enumerate(value))
             # frozen dataclass: store a hashable tuple of floats whatever was passed
             object.__setattr__(self, name, vals)
-
-    @property
-    def effective_torsion_gain(self) -> float:
-        """``g_t`` [counts per N m]: ``torsion_gain``, or ``g_s R / a^2`` with a radius."""
-        if self.torsion_radius_m is None:
-            return self.torsion_gain
-        return self.shear_gain * _SKIN_RADIUS_M / self.torsion_radius_m**2
 
     @property
     def response_range(self) -> tuple[float, float]:
@@ -493,8 +475,7 @@ class BioTacArray:
         self._about_pressure = cfg.torsion_about == "pressure_centre"
         lever = e_pos[None, :, :] - centre[:, None, :]
         field_dir = np.cross(face[:, None, :], lever) / _SKIN_RADIUS_M
-        self._torsion_kernel = cfg.effective_torsion_gain * np.einsum("fki,ki->fk", field_dir,
-                                                                      e_nrm)
+        self._torsion_kernel = cfg.torsion_gain * np.einsum("fki,ki->fk", field_dir, e_nrm)
         # Unequal fingers and the skin over each electrode scale the whole drive (pressure,
         # shear and torsion alike): they set how much of the load reaches the film.
         sens = np.ones(n_fingers)
