@@ -99,13 +99,6 @@ ROWS: dict[str, tuple[str, str]] = {k: v for rows in ROWS_BY_GEOMETRY.values()
                                     for k, v in rows.items()}
 #: Default tilts [deg]: both real trials' and two negative ones.
 DEFAULT_TILTS = (2.5, 6.25, -2.5, -5.0)
-#: The robot row's edge friction: steel on a glossy board under dry-erase ink, inside the
-#: glass-on-metal range 0.2 (lubricated) to 0.7 (clean and dry).
-ROBOT_EDGE_FRICTION = 0.3
-#: Default lever of the teacher's press [m]: a push at the Barrett hand's side, between
-#: its spreading fingers' axes (0.025 m from the roll axis, hand.urdf.xacro) and the
-#: palm's edge.
-DEFAULT_PUSH_LEVER = 0.04
 
 #: Issue 10's calibration (asm-envs 0.2, env ids -v0): its scene knobs that issue 21
 #: changed, and its whole electrode model.
@@ -133,9 +126,12 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--tilts", nargs="+", type=float, default=list(DEFAULT_TILTS),
                    metavar="DEG", help="board rolls of the corrected demos [deg] (default "
                                        f"{' '.join(f'{t:g}' for t in DEFAULT_TILTS)})")
-    p.add_argument("--push-lever", type=float, default=DEFAULT_PUSH_LEVER,
+    from asm_envs.sim.knob_ranges import DEMO_KNOB_RANGES, ROBOT_PUSH_LEVER
+
+    lever = DEMO_KNOB_RANGES["push_lever"]
+    p.add_argument("--push-lever", type=float, default=ROBOT_PUSH_LEVER,
                    help="lever of the teacher's press in the robot rows [m] (default "
-                        f"{DEFAULT_PUSH_LEVER:g}; within 0.025-0.06)")
+                        f"{ROBOT_PUSH_LEVER:g}; within {lever.low:g}-{lever.high:g})")
     p.add_argument("--offset-mm", type=float, default=None,
                    help="blade offset along the pinch axis of the base row [mm] "
                         "(negative: toward finger 0 = RF; within +-6; default: the "
@@ -163,8 +159,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         p.error(f"--offset-mm={a.offset_mm} is out of range; allowed: [-6, 6] (the adapter)")
     if a.edge_friction is not None and not 0.0 <= a.edge_friction <= 10.0:
         p.error(f"--edge-friction={a.edge_friction} is out of range; allowed: [0, 10]")
-    if not 0.025 <= a.push_lever <= 0.06:
-        p.error(f"--push-lever={a.push_lever} is out of range; allowed: [0.025, 0.06] m")
+    if not lever.contains(a.push_lever):
+        p.error(f"--push-lever={a.push_lever} is out of range; allowed: "
+                f"[{lever.low:g}, {lever.high:g}] m")
     if any(not -20.0 <= t <= 20.0 for t in a.tilts):
         p.error(f"--tilts {a.tilts} is out of range; allowed: each in [-20, 20] deg")
     for name in ("demos", "trials"):
@@ -187,7 +184,8 @@ def variant(row: str, args: argparse.Namespace) -> tuple[Any, Any, bool]:
     """The SimConfig, the DemonstratorConfig of a row and whether its unrolls run the
     roll-torque loop."""
     from asm_envs.demos.demonstrator import DemonstratorConfig
-    from asm_envs.sim.scene import ROBOT_APPROACH_DEG, SceneConfig
+    from asm_envs.sim.knob_ranges import ROBOT_EDGE_FRICTION
+    from asm_envs.sim.scene import ROBOT_GRASP, SceneConfig
     from asm_envs.sim.simulator import SimConfig
     from asm_envs.sim.tactile import TactileConfig
 
@@ -195,8 +193,7 @@ def variant(row: str, args: argparse.Namespace) -> tuple[Any, Any, bool]:
     tact: dict[str, Any] = {}
     lever = 0.0
     if args.geometry == "robot" and row != "issue21":
-        scene = {"pinch_axis": "x", "approach_deg": ROBOT_APPROACH_DEG, "blade_offset": 0.0,
-                 "edge_friction": ROBOT_EDGE_FRICTION}
+        scene = {**ROBOT_GRASP, "edge_friction": ROBOT_EDGE_FRICTION}
         tact = {"finger_sensitivity": (1.0, 1.0)}
         lever = args.push_lever
     if args.offset_mm is not None:
@@ -214,7 +211,7 @@ def variant(row: str, args: argparse.Namespace) -> tuple[Any, Any, bool]:
     elif row == "no_shear":
         tact["shear_gain"] = 0.0
     elif row == "no_torsion":
-        tact.update(torsion_gain=0.0, torsion_radius_m=None)
+        tact["torsion_gain"] = 0.0
     elif row == "issue10":
         scene, tact = dict(ISSUE10_SCENE), dict(ISSUE10_TACTILE)
     elif row == "no_press":
@@ -252,21 +249,10 @@ def variant(row: str, args: argparse.Namespace) -> tuple[Any, Any, bool]:
 def real_patterns() -> dict[float, dict[str, Any]]:
     """Per real trial tilt [deg]: its dS per primitive in the sim's order, and the sim's
     channels that are sound on that trial (a boolean mask)."""
-    import warnings
-
-    from asm_envs.calibration import SIM_CHANNEL_NAMES
     from asm_envs.calibration.dataset_stats import shipped_trials_in_sim_order
-    from asm_envs.calibration.real_trial import SHIPPED_TRIALS, load_real_trial
 
-    out: dict[float, dict[str, Any]] = {}
-    trials = shipped_trials_in_sim_order()
-    for path, _, tilt in SHIPPED_TRIALS.values():
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")  # the faults are recorded on the trial
-            sound = set(load_real_trial(path).sound_channels)
-        out[float(tilt)] = {"dS": trials[float(tilt)]["dS"],
-                            "sound": np.array([n in sound for n in SIM_CHANNEL_NAMES])}
-    return out
+    return {tilt: {"dS": v["dS"], "sound": v["sound"]}
+            for tilt, v in shipped_trials_in_sim_order().items()}
 
 
 def real_at(real: dict[float, dict[str, Any]], tilt: float) -> tuple[float | None, str]:

@@ -70,15 +70,20 @@ from asm_envs.calibration.tactile_stats import (
 from asm_envs.demos import build_skill, collect_demos, unroll_plan
 from asm_envs.demos.demonstrator import DemonstratorConfig
 from asm_envs.sim import ScrapingSim
-from asm_envs.sim.knob_ranges import DEMO_KNOB_RANGES, TACTILE_KNOB_RANGES, at_bound
-from asm_envs.sim.scene import ROBOT_APPROACH_DEG, SceneConfig
+from asm_envs.sim.knob_ranges import (
+    DEMO_KNOB_RANGES,
+    ROBOT_EDGE_FRICTION,
+    ROBOT_PUSH_LEVER,
+    TACTILE_KNOB_RANGES,
+    at_bound,
+)
+from asm_envs.sim.scene import ROBOT_GRASP, SceneConfig
 from asm_envs.sim.simulator import SimConfig
 from asm_envs.sim.tactile import MAX_COUNT, BioTacArray, TactileConfig, film_response_range
 
-#: The robot's grasp for the recording (docs/robot_grasp.md): pinch across the stroke, the
-#: hand tilted forward, the edge friction inside its published range.
-ROBOT_SCENE = {"pinch_axis": "x", "approach_deg": ROBOT_APPROACH_DEG, "blade_offset": 0.0,
-               "edge_friction": 0.3}
+#: The robot's grasp for the recording (docs/robot_grasp.md), the edge friction inside its
+#: published range.
+ROBOT_SCENE = {**ROBOT_GRASP, "edge_friction": ROBOT_EDGE_FRICTION}
 
 #: Knobs of TactileConfig that the fit moves, with their search bounds: the physical ranges
 #: of asm_envs.sim.knob_ranges, each with its source. There is no per-finger sensitivity:
@@ -184,16 +189,7 @@ def real_patterns() -> dict[float, dict[str, Any]]:
     its mean-dS pattern, its RMS, the largest rise of any electrode above rest [counts]
     and ``sound``, the mask of the simulator's channels that are sound on that trial (the
     hand-208 trial's duplicated LF channels are out of every target)."""
-    import warnings
-
-    from asm_envs.calibration.real_trial import SHIPPED_TRIALS, load_real_trial
-
     out = shipped_trials_in_sim_order()
-    for path, _, tilt in SHIPPED_TRIALS.values():
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")  # the faults are on the trial, used below
-            sound = set(load_real_trial(path).sound_channels)
-        out[float(tilt)]["sound"] = np.array([n in sound for n in SIM_CHANNEL_NAMES])
     for v in out.values():
         v["pattern"] = {p: mean_ds_pattern(x) for p, x in v["dS"].items()}
         v["rms"] = {p: float(np.sqrt(np.mean(x ** 2))) for p, x in v["dS"].items()}
@@ -381,9 +377,10 @@ def main(argv: list[str] | None = None) -> int:
                     help="record the contact loads averaged over each tactile period "
                          "(SimConfig.tactile_average) instead of at the sample's instant")
     lever = DEMO_KNOB_RANGES["push_lever"]
-    ap.add_argument("--push-lever", type=float, default=0.04,
+    ap.add_argument("--push-lever", type=float, default=ROBOT_PUSH_LEVER,
                     help="lever of the teacher's press on the hand [m] with --geometry "
-                         f"robot (default 0.04; within {lever.low:g}-{lever.high:g}: "
+                         f"robot (default {ROBOT_PUSH_LEVER:g}; within "
+                         f"{lever.low:g}-{lever.high:g}: "
                          f"{lever.source})")
     ap.add_argument("--set", action="append", default=[], metavar="scene.FIELD=VALUE",
                     help="override a numeric SceneConfig field for the recording, e.g. "
@@ -526,8 +523,7 @@ def main(argv: list[str] | None = None) -> int:
               "at_bound": bounds, "geometry": args.geometry, "blade": args.blade,
               "tactile_average": args.tactile_average,
               "push_lever": args.push_lever,
-              "ranges": {k: {"low": r.low, "high": r.high, "unit": r.unit,
-                             "source": r.source} for k, r in TACTILE_KNOB_RANGES.items()},
+              "ranges": {k: dataclasses.asdict(r) for k, r in TACTILE_KNOB_RANGES.items()},
               "objective": args.objective, "scene_overrides": scene_overrides,
               "pattern": pattern_doc, "simulated": stats, "real": real,
               "recording": {"demos_per_setting": args.demos, "unrolls": args.unrolls,

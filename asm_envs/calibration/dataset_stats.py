@@ -103,16 +103,22 @@ def shipped_trials_in_sim_order(primitives: Sequence[int] = (2, 3)
     in :data:`SIM_CHANNEL_NAMES` order, and ``"largest_rise"``: the largest rise of any
     electrode above its rest over primitives 1-3 [counts], rest being the first sample of
     primitive 1 (free air; the authors' offset is the mean of its first 5 samples). That
-    rise is a measured lower bound on the sensor's range.
+    rise is a measured lower bound on the sensor's range. ``"sound"``: a boolean mask, in
+    the same order, of the channels that are sound on that trial
+    (:attr:`~asm_envs.calibration.real_trial.RealTrial.sound_channels`), so that no target
+    uses the hand-208 trial's duplicated LF channels.
     """
     out: dict[float, dict[str, Any]] = {}
     for tilt, path in ((DEFAULT_TRIAL_ROLL_DEG, None), (HAND208_ROLL_DEG, HAND208_TRIAL_PATH)):
-        rec = real_recording(load_real_trial(path))
+        trial = load_real_trial(path)
+        rec = real_recording(trial)
         rise = max(float((rec.raw[p] - rec.raw[1][0]).max()) for p in _PRIMITIVES)
+        sound = set(trial.sound_channels)
         out[float(tilt)] = {
             "dS": {p: align_channels(rec.dS[p], CHANNEL_NAMES, SIM_CHANNEL_NAMES)
                    for p in primitives},
-            "largest_rise": rise}
+            "largest_rise": rise,
+            "sound": np.array([n in sound for n in SIM_CHANNEL_NAMES])}
     return out
 
 

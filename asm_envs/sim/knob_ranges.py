@@ -24,6 +24,8 @@ __all__ = [
     "DEMO_KNOB_RANGES",
     "KnobRange",
     "REAL_LARGEST_RISE_COUNTS",
+    "ROBOT_EDGE_FRICTION",
+    "ROBOT_PUSH_LEVER",
     "REAL_WHITE_NOISE_COUNTS",
     "SCENE_KNOB_RANGES",
     "TACTILE_KNOB_RANGES",
@@ -156,6 +158,13 @@ SCENE_KNOB_RANGES: Mapping[str, KnobRange] = MappingProxyType({
         "the blade's offset from the adapter's centre along the pinch axis",
         "the adapter's half width along the pinch (SceneConfig.adapter_half)"),
 })
+
+#: The edge friction the robot-grasp recordings use (the ablation's base row, the fit's
+#: default recording): inside SCENE_KNOB_RANGES["edge_friction"], chosen before any result.
+ROBOT_EDGE_FRICTION = 0.3
+#: The teacher's press lever the robot-grasp recordings use [m]: inside
+#: DEMO_KNOB_RANGES["push_lever"], between the spreading fingers' axes and their knuckles.
+ROBOT_PUSH_LEVER = 0.04
 
 #: The teacher's knobs (:class:`asm_envs.demos.demonstrator.DemonstratorConfig`).
 DEMO_KNOB_RANGES: Mapping[str, KnobRange] = MappingProxyType({

@@ -68,8 +68,9 @@ number.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from types import MappingProxyType
 from typing import Any
 
 import mujoco
@@ -344,6 +345,12 @@ BLADE_DIRECTIONS = ("approach", "vertical")
 #: 32.2-32.6). The logged pose is forward kinematics of the logged joints
 #: (docs/robot_grasp.md; ``tests/test_robot_grasp.py`` recomputes it from the trials).
 ROBOT_APPROACH_DEG = 33.6
+#: The SceneConfig fields of the robot's own grasp (docs/robot_grasp.md): the pinch across
+#: the stroke with finger 0 (RF) at world -x, the fingers along the logged approach axis,
+#: the edge centred between the fingers. ``dataclasses.replace(SceneConfig(),
+#: **ROBOT_GRASP)`` builds it.
+ROBOT_GRASP: Mapping[str, Any] = MappingProxyType(
+    {"pinch_axis": "x", "approach_deg": ROBOT_APPROACH_DEG, "blade_offset": 0.0})
 
 
 def approach_axis(approach_deg: float = 90.0) -> np.ndarray:
@@ -671,6 +678,7 @@ __all__ = [
     "HAND_JOINTS",
     "PINCH_AXES",
     "ROBOT_APPROACH_DEG",
+    "ROBOT_GRASP",
     "SceneConfig",
     "approach_axis",
     "board_quat",
