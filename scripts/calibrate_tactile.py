@@ -530,11 +530,25 @@ def pattern_section(inputs: Mapping[str, Any]) -> dict[str, Any]:
     for path, d, rs in sources:
         for deg in sorted({float(demo.roll_deg) for demo in d.demos if demo.roll_deg < 0}):
             mine = at_tilt(d, rs, deg)
-            means = {p: float(np.concatenate([r.dS[p] for r in mine])[:, i6].mean())
-                     for p in prims}
+            pats = {p: np.concatenate([r.dS[p] for r in mine]).mean(axis=0) for p in prims}
+            means = {p: float(pats[p][i6]) for p in prims}
             negative.append({"dataset": str(path), "roll_deg": deg, "n_demos": len(mine),
                              "rf6_mean": {str(p): v for p, v in means.items()},
                              "inside": all(v > 0.0 for v in means.values())})
+            # The figure at the other sign too: the simulated pattern at -t beside the real
+            # trial at +t, where one exists (on the robot RF6 rises at both signs).
+            k = next((j for j, t in enumerate(trials)
+                      if abs(t["roll_deg"] + deg) < TILT_TOL_DEG), None)
+            if k is not None:
+                figure_rows.append({
+                    "title": f"simulated at {deg:g} deg\nbeside the real trial at "
+                             f"{trials[k]['roll_text']}",
+                    "names": CHANNEL_NAMES,
+                    "sim_label": f"simulated at {deg:g} deg, mean of {len(mine)} demos",
+                    "primitives": {p: (np.asarray(reals[k]["primitives"][p]["pattern"]),
+                                       align_channels(pats[p], SIM_CHANNEL_NAMES,
+                                                      CHANNEL_NAMES))
+                                   for p in prims}})
     if negative:
         print(f"\n{PATTERN_TARGETS['strongest']} at negative tilts (simulation; target: "
               "rising in every primitive, as on the robot)\n")
