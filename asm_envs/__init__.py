@@ -7,17 +7,17 @@ imports no torch and starts no renderer (the env modules load on ``gym.make``)::
     import asm_envs
 
     gym.register_envs(asm_envs)  # optional; keeps linters from flagging the import
-    env = gym.make("asm_envs/TiltBoardScraping-v1")
+    env = gym.make("asm_envs/TiltBoardScraping-v2")
 
-or, with no prior import: ``gym.make("asm_envs:asm_envs/TiltBoardScraping-v1")``.
+or, with no prior import: ``gym.make("asm_envs:asm_envs/TiltBoardScraping-v2")``.
 
 Ids
 ---
-``asm_envs/TiltBoardScraping-v1``
+``asm_envs/TiltBoardScraping-v2``
     The whole skill (primitives 1, 2, 3); roll coupling in primitives 2 and 3.
-``asm_envs/TiltBoardScrapingPrim2-v1``, ``asm_envs/TiltBoardScrapingPrim3-v1``
+``asm_envs/TiltBoardScrapingPrim2-v2``, ``asm_envs/TiltBoardScrapingPrim3-v2``
     One primitive per episode, starting where the previous ones leave the robot.
-``asm_envs/TiltBoardScrapingEpisodic-v1``
+``asm_envs/TiltBoardScrapingEpisodic-v2``
     One-step episodes; the action is the coupling-term weights over the phase kernels.
 """
 
@@ -29,10 +29,10 @@ _STEP_ENV = "asm_envs.envs.scraping:TiltBoardScrapingEnv"
 #: Every env id: its entry point (a string, so nothing loads before ``gym.make``) and the
 #: constructor kwargs that make the variant. One row per variant.
 _ENTRY: dict[str, tuple[str, dict]] = {
-    "asm_envs/TiltBoardScraping-v1": (_STEP_ENV, {}),
-    "asm_envs/TiltBoardScrapingPrim2-v1": (_STEP_ENV, {"episode_primitives": (2,)}),
-    "asm_envs/TiltBoardScrapingPrim3-v1": (_STEP_ENV, {"episode_primitives": (3,)}),
-    "asm_envs/TiltBoardScrapingEpisodic-v1": (
+    "asm_envs/TiltBoardScraping-v2": (_STEP_ENV, {}),
+    "asm_envs/TiltBoardScrapingPrim2-v2": (_STEP_ENV, {"episode_primitives": (2,)}),
+    "asm_envs/TiltBoardScrapingPrim3-v2": (_STEP_ENV, {"episode_primitives": (3,)}),
+    "asm_envs/TiltBoardScrapingEpisodic-v2": (
         "asm_envs.envs.episodic:TiltBoardScrapingEpisodicEnv", {}),
 }
 ENV_IDS = tuple(_ENTRY)

@@ -81,11 +81,11 @@ def plan_units(preset: Preset, methods: list[str]) -> list[Unit]:
     env_ids = []
     for m in methods:
         eid = load_hyperparams(m)["env_id"]
-        eid = "asm_envs/TiltBoardScraping-v1" if "Episodic" in eid else eid
+        eid = "asm_envs/TiltBoardScraping-v2" if "Episodic" in eid else eid
         if eid not in env_ids:
             env_ids.append(eid)
-    if "asm_envs/TiltBoardScraping-v1" not in env_ids:
-        env_ids.append("asm_envs/TiltBoardScraping-v1")
+    if "asm_envs/TiltBoardScraping-v2" not in env_ids:
+        env_ids.append("asm_envs/TiltBoardScraping-v2")
     units = [Unit("nominal", e) for e in env_ids]
     for m in methods:
         kind = METHODS[m].kind

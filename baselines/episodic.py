@@ -1,4 +1,4 @@
-"""Episodic policy search per tilt on ``TiltBoardScrapingEpisodic-v1``: CMA-ES and PI-BB.
+"""Episodic policy search per tilt on ``TiltBoardScrapingEpisodic-v2``: CMA-ES and PI-BB.
 
 Each run learns, at one tilt, the 50 phase-kernel weights of the roll coupling term
 (25 per coupled primitive) from the episodic env's return: the classic DMP policy search,
@@ -36,7 +36,7 @@ from .pi2 import pi2_bb_update
 
 __all__ = ["KernelWeightsFactory", "KernelWeightsPolicy", "train_cmaes", "train_pi2_bb"]
 
-STEP_ENV = "asm_envs/TiltBoardScraping-v1"
+STEP_ENV = "asm_envs/TiltBoardScraping-v2"
 
 
 @dataclass(frozen=True)

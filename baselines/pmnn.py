@@ -132,7 +132,7 @@ def ensure_demo_pmnn(cache_dir: str | os.PathLike, *, dataset: str | os.PathLike
 
     models = fit_final_models(load_dataset(ds_path), family="pmnn_100", seed=int(seed),
                               budget=Budget(max_steps=int(max_steps)))
-    env = gym.make("asm_envs/TiltBoardScraping-v1")
+    env = gym.make("asm_envs/TiltBoardScraping-v2")
     CouplingPolicy(models, env).save(bundle)
     env.close()
     atomic_write_json(stamp_file, stamp)

@@ -3,10 +3,10 @@
 =============  ==========  ====================================================  =========
 name           kind        what                                                  module
 =============  ==========  ====================================================  =========
-ppo            scratch     SB3 PPO on TiltBoardScraping-v1, tilt ~ U(2.5, 10)    scratch
+ppo            scratch     SB3 PPO on TiltBoardScraping-v2, tilt ~ U(2.5, 10)    scratch
 sac            scratch     SB3 SAC, same                                          scratch
-ppo_prim3      scratch     SB3 PPO on TiltBoardScrapingPrim3-v1                   scratch
-sac_prim3      scratch     SB3 SAC on TiltBoardScrapingPrim3-v1                   scratch
+ppo_prim3      scratch     SB3 PPO on TiltBoardScrapingPrim3-v2                   scratch
+sac_prim3      scratch     SB3 SAC on TiltBoardScrapingPrim3-v2                   scratch
 cmaes          per_tilt    CMA-ES on the 50 kernel weights (Episodic-v0)          episodic
 pi2            per_tilt    PI-BB on the 50 kernel weights (Episodic-v0)           episodic
 pmnn           reference   the demo PMNN, 0 env episodes                          pmnn
@@ -168,9 +168,9 @@ def get_method(name: str) -> Method:
 
 
 # --------------------------------------------------------------------- the built-ins
-_MAIN = "asm_envs/TiltBoardScraping-v1"
-_PRIM3 = "asm_envs/TiltBoardScrapingPrim3-v1"
-_EPISODIC = "asm_envs/TiltBoardScrapingEpisodic-v1"
+_MAIN = "asm_envs/TiltBoardScraping-v2"
+_PRIM3 = "asm_envs/TiltBoardScrapingPrim3-v2"
+_EPISODIC = "asm_envs/TiltBoardScrapingEpisodic-v2"
 _KERNEL = {"kernel_weights": "baselines.episodic:KernelWeightsFactory"}
 
 
@@ -199,19 +199,19 @@ def _sac_hp(env_id: str, n_timesteps: int, *, learning_rate: float = 3.0e-4,
 # more seeds. The smoke hyperparameters shrink what one iteration is; SAC: a few gradient
 # steps at the end of its one episode (not one per step).
 _BUILTIN = (
-    Method("ppo", "scratch", "SB3 PPO from scratch, TiltBoardScraping-v1",
+    Method("ppo", "scratch", "SB3 PPO from scratch, TiltBoardScraping-v2",
            "baselines.scratch:train_ppo", _ppo_hp(_MAIN, 200000, 1024),
            budgets={"smoke": 1, "standard": 300, "full": 300},
            preset_hyperparams={"smoke": {"n_epochs": 1}}),
-    Method("sac", "scratch", "SB3 SAC from scratch, TiltBoardScraping-v1",
+    Method("sac", "scratch", "SB3 SAC from scratch, TiltBoardScraping-v2",
            "baselines.scratch:train_sac", _sac_hp(_MAIN, 50000),
            budgets={"smoke": 1, "standard": 300, "full": 300},
            preset_hyperparams={"smoke": {"learning_starts": 900}}),
-    Method("ppo_prim3", "scratch", "SB3 PPO from scratch, TiltBoardScrapingPrim3-v1",
+    Method("ppo_prim3", "scratch", "SB3 PPO from scratch, TiltBoardScrapingPrim3-v2",
            "baselines.scratch:train_ppo", _ppo_hp(_PRIM3, 100000, 512),
            budgets={"smoke": 1, "standard": 300, "full": 300},
            preset_hyperparams={"smoke": {"n_steps": 356, "n_epochs": 1}}),
-    Method("sac_prim3", "scratch", "SB3 SAC from scratch, TiltBoardScrapingPrim3-v1",
+    Method("sac_prim3", "scratch", "SB3 SAC from scratch, TiltBoardScrapingPrim3-v2",
            "baselines.scratch:train_sac", _sac_hp(_PRIM3, 30000),
            budgets={"smoke": 1, "standard": 300, "full": 300},
            preset_hyperparams={"smoke": {"learning_starts": 300}}),

@@ -1,4 +1,4 @@
-"""RL from scratch: SB3 PPO and SAC on ``TiltBoardScraping-v1`` and ``...Prim3-v0``.
+"""RL from scratch: SB3 PPO and SAC on ``TiltBoardScraping-v2`` and ``...Prim3-v0``.
 
 The tilt of every training episode is drawn uniformly from the training range (2.5-10 deg
 by default), so the policy must read the tilt from touch, as the PMNN does.

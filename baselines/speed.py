@@ -12,7 +12,7 @@ from typing import Any
 __all__ = ["speed_probe"]
 
 
-def speed_probe(steps: int = 2048, *, env_id: str = "asm_envs/TiltBoardScrapingPrim3-v1",
+def speed_probe(steps: int = 2048, *, env_id: str = "asm_envs/TiltBoardScrapingPrim3-v2",
                 seed: int = 0) -> dict[str, Any]:
     """Steps per second of PPO and SAC training on ``env_id`` and on Pendulum-v1.
 

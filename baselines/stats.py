@@ -39,7 +39,7 @@ from .registry import METHODS
 __all__ = ["aggregate", "curve_bands", "episode_matrix", "format_table", "iqm_interval",
            "plot_curves", "plot_profiles"]
 
-FULL_ENV = "asm_envs/TiltBoardScraping-v1"
+FULL_ENV = "asm_envs/TiltBoardScraping-v2"
 TAUS = np.linspace(-1.0, 1.0, 41)
 
 

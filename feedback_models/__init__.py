@@ -23,7 +23,7 @@ Model files: :mod:`feedback_models.io` is the file format (plain dicts of tensor
 class by the ``family`` id each family class registers when it is defined.
 
 :class:`CouplingPolicy` turns fitted models (one per coupled primitive) into a policy of
-``asm_envs/TiltBoardScraping-v1``.
+``asm_envs/TiltBoardScraping-v2``.
 
 This package imports torch; ``asm_envs`` does not.
 """

@@ -12,8 +12,10 @@ Geometry (--geometry). ``robot`` (default, issue 30): the paper robot's own gras
 pinching across the stroke with the hand tilted forward (docs/robot_grasp.md), matched
 fingers, the edge friction at 0.3 (steel on a glossy board under dry-erase ink, within
 the lubricated-to-dry glass-on-metal range 0.2-0.7), the teacher pressing on the hand
-(--push-lever, 0.04 m), the electrode model's other knobs at their defaults. ``v1``: the
--v1 scene and its calibration, with issue 21's rows. Rows of the robot geometry (each
+(--push-lever, 0.04 m), the contact loads averaged over each tactile period, and the
+electrode model's defaults (issue 30's calibration): the -v2 simulator. ``v1``: the -v1
+scene and its calibration (scene.V1_GRASP, tactile.V1_TACTILE, a pure-torque teacher,
+instant loads), with issue 21's rows. Rows of the robot geometry (each
 switches one thing off, or swaps an assumption for its alternative):
 
 * ``no_press``: the teacher's push is a pure torque about y instead of a press on one
@@ -184,18 +186,18 @@ def variant(row: str, args: argparse.Namespace) -> tuple[Any, Any, bool]:
     """The SimConfig, the DemonstratorConfig of a row and whether its unrolls run the
     roll-torque loop."""
     from asm_envs.demos.demonstrator import DemonstratorConfig
-    from asm_envs.sim.knob_ranges import ROBOT_EDGE_FRICTION
-    from asm_envs.sim.scene import ROBOT_GRASP, SceneConfig
+    from asm_envs.sim.scene import V1_GRASP, SceneConfig
     from asm_envs.sim.simulator import SimConfig
-    from asm_envs.sim.tactile import TactileConfig
+    from asm_envs.sim.tactile import V1_TACTILE, TactileConfig
 
+    # The defaults are the robot's grasp (-v2); the -v1 rows rebuild the -v1 simulator:
+    # its scene, its electrode model, its pure-torque teacher and its instant tactile loads.
     scene: dict[str, Any] = {}
     tact: dict[str, Any] = {}
-    lever = 0.0
-    if args.geometry == "robot" and row != "issue21":
-        scene = {**ROBOT_GRASP, "edge_friction": ROBOT_EDGE_FRICTION}
-        tact = {"finger_sensitivity": (1.0, 1.0)}
-        lever = args.push_lever
+    lever = args.push_lever
+    average = True
+    if args.geometry == "v1" or row == "issue21":
+        scene, tact, lever, average = dict(V1_GRASP), dict(V1_TACTILE), 0.0, False
     if args.offset_mm is not None:
         scene["blade_offset"] = args.offset_mm * 1e-3
     if args.edge_friction is not None:
@@ -213,7 +215,7 @@ def variant(row: str, args: argparse.Namespace) -> tuple[Any, Any, bool]:
     elif row == "no_torsion":
         tact["torsion_gain"] = 0.0
     elif row == "issue10":
-        scene, tact = dict(ISSUE10_SCENE), dict(ISSUE10_TACTILE)
+        scene, tact = {**V1_GRASP, **ISSUE10_SCENE}, dict(ISSUE10_TACTILE)
     elif row == "no_press":
         lever = 0.0
     elif row == "linear_skin":
@@ -238,7 +240,7 @@ def variant(row: str, args: argparse.Namespace) -> tuple[Any, Any, bool]:
             knobs["baseline_counts"] = (bottom, min(bottom + spread, 4095.0 - top))
         tcfg = dataclasses.replace(TactileConfig(), **knobs)
         cfg = SimConfig(scene=dataclasses.replace(SceneConfig(), **{**extra["scene"], **scene}),
-                        tactile=tcfg)
+                        tactile=tcfg, tactile_average=average)
     except TypeError as exc:  # an unknown field name
         raise SystemExit(f"error: --set: {exc}") from None
     except ValueError as exc:

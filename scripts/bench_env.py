@@ -2,7 +2,7 @@
 
 Measures, in one run:
 
-* ``env_steps_per_s``: ``TiltBoardScraping-v1`` steps per second over whole episodes at
+* ``env_steps_per_s``: ``TiltBoardScraping-v2`` steps per second over whole episodes at
   5 deg, median over ``--episodes`` timed episodes (the oracle's actions of a recording
   episode are replayed, so no policy time is counted).
 * ``overhead_ratio``: env time / raw ``mujoco.mj_step`` time for the same physics substeps
@@ -27,14 +27,14 @@ Measures, in one run:
   ``gym.make_vec(id, n, vectorization_mode="async")`` at 1 and 2 workers, and their
   ratio ``async_vec_scaling`` (target >= 1.7 on 2 cores); ``async_vec2_steps_per_s`` is
   the 2-worker rate.
-* ``prim3_resets``: ``TiltBoardScrapingPrim3-v1`` resets per second (the lead-in:
+* ``prim3_resets``: ``TiltBoardScrapingPrim3-v2`` resets per second (the lead-in:
   primitives 1 and 2) with the cached free-air prefix (``fast_lead_in=True``, the
   default) and without it, alternating, in one process; and the steps per second of
   whole Prim3 episodes counting their resets.
-* ``episodic_episodes_per_s``: ``TiltBoardScrapingEpisodic-v1`` episodes (one reset and
+* ``episodic_episodes_per_s``: ``TiltBoardScrapingEpisodic-v2`` episodes (one reset and
   one step, the whole skill) per second with random weights.
 * ``rl_probe`` (``--rl-steps``, 0 skips it): SB3 PPO (``MlpPolicy``, ``n_steps=1024``)
-  and SAC training steps per second on ``TiltBoardScrapingPrim3-v1`` and on Gymnasium's
+  and SAC training steps per second on ``TiltBoardScrapingPrim3-v2`` and on Gymnasium's
   ``Pendulum-v1``, the same ``[64, 64]`` network, ``torch.set_num_threads(1)``, side by
   side in one process; ``ratio`` = Pendulum's rate / ours (target for PPO <= 1.5).
   ``baselines.speed.speed_probe`` measures the same pair with ``n_steps=256``; this
@@ -67,9 +67,9 @@ from asm_envs.envs import OraclePolicy, make_policy
 from asm_envs.sim import ScrapingSim
 
 RESULTS_VERSION = 2
-ENV_ID = "asm_envs/TiltBoardScraping-v1"
-PRIM3_ID = "asm_envs/TiltBoardScrapingPrim3-v1"
-EPISODIC_ID = "asm_envs/TiltBoardScrapingEpisodic-v1"
+ENV_ID = "asm_envs/TiltBoardScraping-v2"
+PRIM3_ID = "asm_envs/TiltBoardScrapingPrim3-v2"
+EPISODIC_ID = "asm_envs/TiltBoardScrapingEpisodic-v2"
 TARGET_OVERHEAD = 1.2
 TARGET_PPO_RATIO = 1.5
 TARGET_VEC_SCALING = 1.7

@@ -1,7 +1,7 @@
 #!/usr/bin/env python
 """Closed-loop evaluation: nominal vs learned-feedback-adapted vs oracle scraping.
 
-Unrolls asm_envs/TiltBoardScraping-v1 at the trained tilts and at unseen ones, with the
+Unrolls asm_envs/TiltBoardScraping-v2 at the trained tilts and at unseen ones, with the
 coupling term computed online by the learned model (a CouplingPolicy bundle directory, as
 written by scripts/run_pipeline.py), and compares with the nominal plan (no coupling) and
 the privileged oracle. Writes OUT/results.json, OUT/table.md, one PNG per trained setting
@@ -75,7 +75,7 @@ def policy_latency(model_dir: Path, repeats: int = 5000) -> dict[str, float]:
     import asm_envs  # noqa: F401
     from feedback_models.closed_loop import bundle_factory
 
-    env = gym.make("asm_envs/TiltBoardScraping-v1")
+    env = gym.make("asm_envs/TiltBoardScraping-v2")
     policy = bundle_factory(model_dir)(env)
     obs, _ = env.reset(seed=0, options={"roll_deg": 10.0})
     for _ in range(300):  # into primitive 2, where the model runs
@@ -221,7 +221,7 @@ def side_by_side_video(model_dir: Path, out: Path, tilt: float = 10.0, every: in
     stores: dict[str, sbs.FrameStore] = {}
     env_hz = 100.0
     for name, _, _, _ in VIDEO_COLUMNS:
-        env = gym.make("asm_envs/TiltBoardScraping-v1", **kwargs)
+        env = gym.make("asm_envs/TiltBoardScraping-v2", **kwargs)
         env_hz = 1.0 / env.unwrapped.dt
         n_panels = len(env.unwrapped.render_panels)
         store = stores[name] = sbs.FrameStore()

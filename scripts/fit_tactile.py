@@ -77,7 +77,7 @@ from asm_envs.sim.knob_ranges import (
     TACTILE_KNOB_RANGES,
     at_bound,
 )
-from asm_envs.sim.scene import ROBOT_GRASP, SceneConfig
+from asm_envs.sim.scene import ROBOT_GRASP, V1_GRASP, SceneConfig
 from asm_envs.sim.simulator import SimConfig
 from asm_envs.sim.tactile import MAX_COUNT, BioTacArray, TactileConfig, film_response_range
 
@@ -373,9 +373,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--blade", choices=("approach", "vertical"), default="approach",
                     help="with --geometry robot: the blade along the approach axis (default, "
                          "the stated assumption) or straight down (its ablation)")
-    ap.add_argument("--tactile-average", action="store_true",
+    ap.add_argument("--tactile-average", action=argparse.BooleanOptionalAction, default=True,
                     help="record the contact loads averaged over each tactile period "
-                         "(SimConfig.tactile_average) instead of at the sample's instant")
+                         "(SimConfig.tactile_average, the default since -v2), or with "
+                         "--no-tactile-average at the sample's instant (the -v1 sensor)")
     lever = DEMO_KNOB_RANGES["push_lever"]
     ap.add_argument("--push-lever", type=float, default=ROBOT_PUSH_LEVER,
                     help="lever of the teacher's press on the hand [m] with --geometry "
@@ -413,7 +414,7 @@ def main(argv: list[str] | None = None) -> int:
     min_rise = max((v["largest_rise"] for v in patterns.values()), default=0.0)
     base_cfg = SimConfig(tactile_average=args.tactile_average)
     geometry = dict(ROBOT_SCENE, blade_direction=args.blade) if args.geometry == "robot" \
-        else {}
+        else dict(V1_GRASP)
     sim = ScrapingSim(dataclasses.replace(
         base_cfg, scene=dataclasses.replace(base_cfg.scene, **{**geometry, **scene_overrides})))
     teacher = DemonstratorConfig(push_lever=args.push_lever if args.geometry == "robot" else 0.0)

@@ -13,7 +13,7 @@ the host run, in physical units:
 * the default skill regenerated as scripts/fit_skill.py does (seed 0, 15 demos): the
   plan's position [mm] and orientation [deg], the expected traces ``S_expected``
   [counts];
-* closed-loop episodes of TiltBoardScraping-v1 at --tilt-deg: the oracle and an
+* closed-loop episodes of TiltBoardScraping-v2 at --tilt-deg: the oracle and an
   open-loop kernel-weights policy; roll misalignment [deg] per step and the paint
   removed [fraction].
 
@@ -134,13 +134,13 @@ def sim_config_with(gain: str | None):
 
 def _episode(policy_kind: str, tilt: float, seed: int, sim_config: Any = None
              ) -> dict[str, np.ndarray]:
-    """One TiltBoardScraping-v1 episode: the misalignment per step and the paint removed."""
+    """One TiltBoardScraping-v2 episode: the misalignment per step and the paint removed."""
     import gymnasium as gym
 
     import asm_envs  # noqa: F401  (registers the ids)
     from asm_envs.envs.policies import KernelWeightsPolicy, OraclePolicy
 
-    env = gym.make("asm_envs/TiltBoardScraping-v1", sim_config=sim_config)
+    env = gym.make("asm_envs/TiltBoardScraping-v2", sim_config=sim_config)
     if policy_kind == "oracle":
         policy = OraclePolicy(env)
     else:

@@ -50,7 +50,7 @@ from pathlib import Path
 from types import ModuleType
 
 SCRIPTS = Path(__file__).resolve().parent
-ENV_ID = "asm_envs/TiltBoardScraping-v1"
+ENV_ID = "asm_envs/TiltBoardScraping-v2"
 FIGURE_TILT = 10.0
 
 

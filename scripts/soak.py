@@ -1,6 +1,6 @@
 """Soak test of the scraping env: many seeded episodes, counting everything that went wrong.
 
-Runs ``--episodes`` whole episodes of ``asm_envs/TiltBoardScraping-v1`` (primitives 1-3),
+Runs ``--episodes`` whole episodes of ``asm_envs/TiltBoardScraping-v2`` (primitives 1-3),
 cycling through three policies:
 
 * ``random``: uniform actions in the action space (a seeded ``np.random.Generator``);
@@ -65,7 +65,7 @@ from asm_envs.constants import TILT_LIMIT_DEG
 from asm_envs.envs import make_policy
 
 RESULTS_VERSION = 1
-ENV_ID = "asm_envs/TiltBoardScraping-v1"
+ENV_ID = "asm_envs/TiltBoardScraping-v2"
 POLICIES = ("random", "nominal", "oracle")
 #: How many distinct warning messages results.json keeps (each with its count).
 MAX_WARNING_KINDS = 20

@@ -56,7 +56,7 @@ def main(argv: list[str] | None = None) -> int:
     t0 = time.perf_counter()
     dataset = load_dataset(args.dataset)
     models = fit_final_models(dataset, family=args.family, seed=args.seed)
-    env = gym.make("asm_envs/TiltBoardScraping-v1",
+    env = gym.make("asm_envs/TiltBoardScraping-v2",
                    skill=None if args.skill is None else str(args.skill))
     digest = dataset.metadata.get("skill_digest")
     if digest is not None and digest != env.unwrapped.skill.digest():

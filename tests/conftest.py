@@ -340,7 +340,7 @@ def demos_and_pmnn(tmp_path_factory):
         m = PMNN(hidden=(8,), training=TrainingConfig(max_steps=30, eval_every=10), seed=prim)
         m.fit(s, s)
         models[prim] = m
-    env = gym.make("asm_envs/TiltBoardScraping-v1")
+    env = gym.make("asm_envs/TiltBoardScraping-v2")
     bundle = CouplingPolicy(models, env).save(root / "bundle")
     env.close()
     return root / "dataset.h5", bundle

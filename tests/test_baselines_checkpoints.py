@@ -264,7 +264,7 @@ def _bundle_actions(bundle: str) -> np.ndarray:
 
     from feedback_models.policy import CouplingPolicy
 
-    env = gym.make("asm_envs/TiltBoardScraping-v1")
+    env = gym.make("asm_envs/TiltBoardScraping-v2")
     pol = CouplingPolicy.load(bundle, env)
     obs, info = env.reset(seed=3, options={"roll_deg": 12.0})
     out, done, k = [], False, 0

@@ -13,7 +13,7 @@ from rliable import metrics  # noqa: E402
 
 from baselines.stats import TAUS, aggregate, format_table, interval  # noqa: E402
 
-ENV = "asm_envs/TiltBoardScraping-v1"
+ENV = "asm_envs/TiltBoardScraping-v2"
 TRAINED, UNSEEN = [2.5, 5.0], [12.0]
 
 

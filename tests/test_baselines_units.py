@@ -70,7 +70,7 @@ def bundle(tmp_path_factory):
         s = SupervisedSet(ds, p, u, c)
         m.fit(s, s)
         models[prim] = m
-    env = gym.make("asm_envs/TiltBoardScraping-v1")
+    env = gym.make("asm_envs/TiltBoardScraping-v2")
     out = CouplingPolicy(models, env).save(tmp_path_factory.mktemp("b") / "bundle")
     env.close()
     return out
@@ -83,7 +83,7 @@ def observations():
 
     import asm_envs  # noqa: F401
 
-    env = gym.make("asm_envs/TiltBoardScraping-v1")
+    env = gym.make("asm_envs/TiltBoardScraping-v2")
     obs, _ = env.reset(seed=0, options={"roll_deg": 10.0})
     out, done, k = [], False, 0
     while not done:
@@ -102,7 +102,7 @@ def test_pmnn_actor_reproduces_the_coupling_policy_at_initialisation(bundle, obs
     from baselines.ppo_pmnn import PMNNActorCriticPolicy
     from feedback_models.policy import CouplingPolicy
 
-    env = gym.make("asm_envs/TiltBoardScraping-v1")
+    env = gym.make("asm_envs/TiltBoardScraping-v2")
     model = PPO(PMNNActorCriticPolicy, env, seed=0, device="cpu", n_steps=64, batch_size=32,
                 policy_kwargs={"bundle": str(bundle)})
     ref = CouplingPolicy.load(bundle, env)
@@ -124,7 +124,7 @@ def test_residual_is_zero_at_initialisation(bundle, observations):
     from baselines.residual_sac import ResidualPolicy, ResidualWrapper, zero_residual
     from feedback_models.policy import CouplingPolicy
 
-    raw = gym.make("asm_envs/TiltBoardScraping-v1")
+    raw = gym.make("asm_envs/TiltBoardScraping-v2")
     base = CouplingPolicy.load(bundle, raw)
     env = ResidualWrapper(raw, base, alpha=0.3)
     model = SAC("MlpPolicy", env, seed=0, device="cpu", learning_starts=0)
@@ -175,7 +175,7 @@ def test_residual_sac_starts_as_quiet_as_ppo_pmnn(bundle, observations):
     from feedback_models.policy import CouplingPolicy
 
     obs = observations[::3]
-    env = gym.make("asm_envs/TiltBoardScraping-v1")
+    env = gym.make("asm_envs/TiltBoardScraping-v2")
     ppo = build_ppo_pmnn(env, load_hyperparams("ppo_pmnn"), bundle, seed=0)
     acts, _ = ppo.predict(np.tile(obs, (NOISE_SAMPLES, 1)), deterministic=False)
     ppo_std = _sampled_std(acts, len(obs))
@@ -207,7 +207,7 @@ def test_an_ignored_sac_log_std_init_is_an_error(bundle):
     from baselines.residual_sac import ResidualWrapper, build_residual_sac
     from feedback_models.policy import CouplingPolicy
 
-    env = gym.make("asm_envs/TiltBoardScraping-v1")
+    env = gym.make("asm_envs/TiltBoardScraping-v2")
     renv = ResidualWrapper(env, CouplingPolicy.load(bundle, env), 0.2)
     hp = merge(load_hyperparams("residual_sac"), {"policy_kwargs": {"log_std_init": -3.0}})
     with pytest.raises(ConfigError, match=r"log_std_init=-3\.0 has no effect.*use_sde"):
@@ -224,10 +224,10 @@ def test_kernel_weights_policy_matches_the_episodic_env():
 
     # float32: the episodic env's action dtype, and what the searches hand both envs
     w = np.random.default_rng(3).uniform(-0.3, 0.3, 50).astype(np.float32)
-    epi = gym.make("asm_envs/TiltBoardScrapingEpisodic-v1")
+    epi = gym.make("asm_envs/TiltBoardScrapingEpisodic-v2")
     epi.reset(seed=5, options={"roll_deg": 7.5})
     _, _, _, _, info = epi.step(w)
-    env = gym.make("asm_envs/TiltBoardScraping-v1")
+    env = gym.make("asm_envs/TiltBoardScraping-v2")
     rec = rollout_policy(env, KernelWeightsPolicy(w, env), tilt_deg=7.5, seed=5)
     # one class computes the actions in both envs, from the observation's phase, so the
     # episodes are the same bits on any machine (issue 20), not only close

@@ -58,7 +58,7 @@ def test_rl_unit_times_scale_measured_units_by_episodes(bp, tmp_path):
     assert est["durations_s"] == [pytest.approx(10.0 * episodes / 7)] * n_cmaes
     assert est["per_method"]["cmaes"]["units"] == n_cmaes
     assert "cmaes" not in est["missing"] and "ppo" in est["missing"]
-    assert "speed" in est["missing"] and "nominal:asm_envs/TiltBoardScraping-v1" in est["missing"]
+    assert "speed" in est["missing"] and "nominal:asm_envs/TiltBoardScraping-v2" in est["missing"]
 
 
 def test_overhead_probe(bp):

@@ -21,7 +21,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def test_evaluate_closed_loop_writes_tables_figures_and_latency(tmp_path, fitted_model):
 
-    env = gym.make("asm_envs/TiltBoardScraping-v1")
+    env = gym.make("asm_envs/TiltBoardScraping-v2")
     model = fitted_model()
     bundle = CouplingPolicy({2: model, 3: model}, env).save(tmp_path / "bundle")
     env.close()
@@ -69,7 +69,7 @@ def test_side_by_side_video_labels_three_columns(tmp_path, fitted_model, load_sc
     # the default size, each column a title bar over the contact view and tactile panel.
     from asm_envs.envs import side_by_side as sbs
 
-    env = gym.make("asm_envs/TiltBoardScraping-v1")
+    env = gym.make("asm_envs/TiltBoardScraping-v2")
     model = fitted_model()
     bundle = CouplingPolicy({2: model, 3: model}, env).save(tmp_path / "bundle")
     env.close()
@@ -117,7 +117,7 @@ def test_side_by_side_video_labels_three_columns(tmp_path, fitted_model, load_sc
 
 def test_side_by_side_video_takes_env_kwargs(tmp_path, fitted_model, load_script,
                                              gl_context):
-    env = gym.make("asm_envs/TiltBoardScraping-v1")
+    env = gym.make("asm_envs/TiltBoardScraping-v2")
     model = fitted_model()
     bundle = CouplingPolicy({2: model, 3: model}, env).save(tmp_path / "bundle")
     env.close()

@@ -233,7 +233,7 @@ def test_import_asm_envs_does_not_import_dm_env():
     code = (
         "import sys, gymnasium as gym\n"
         "import asm_envs\n"
-        "gym.make('asm_envs/TiltBoardScraping-v1').close()\n"
+        "gym.make('asm_envs/TiltBoardScraping-v2').close()\n"
         "bad = [m for m in ('dm_env', 'dm_control') if m in sys.modules]\n"
         "assert not bad, bad\n"
         "import asm_envs.dm_control\n"

@@ -18,7 +18,7 @@ from stable_baselines3.common.env_checker import check_env as sb3_check_env
 import asm_envs
 from asm_envs.envs import TiltBoardScrapingEnv
 
-MAIN = "asm_envs/TiltBoardScraping-v1"
+MAIN = "asm_envs/TiltBoardScraping-v2"
 INFO_KEYS = {"roll_misalignment_deg", "paint_removed", "flat_contact", "tilt_deg", "primitive",
              "is_success", "reward_paint", "reward_flat_contact", "reward_misalignment",
              "reward_action", "sim_unstable", "action_clipped"}
@@ -61,13 +61,13 @@ def test_registration_in_a_fresh_interpreter():
     code = (
         "import sys, gymnasium as gym\n"
         "assert 'asm_envs' not in sys.modules\n"
-        "env = gym.make('asm_envs:asm_envs/TiltBoardScraping-v1')\n"
+        "env = gym.make('asm_envs:asm_envs/TiltBoardScraping-v2')\n"
         "obs, info = env.reset(seed=0)\n"
         "print(obs.shape, env.spec.id)\n"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True).stdout
-    assert "(43,) asm_envs/TiltBoardScraping-v1" in out
+    assert "(43,) asm_envs/TiltBoardScraping-v2" in out
     code = ("import sys, asm_envs, gymnasium as gym\n"
             "gym.register_envs(asm_envs)\n"
             "heavy = [m for m in sys.modules if m.split('.')[0] in ('torch', 'mujoco')"
@@ -85,7 +85,7 @@ def test_spaces_and_metadata(env):
     assert set(env.metadata["render_modes"]) == {"human", "rgb_array"}
     for coupling, n in (("orientation", 3), ("pose", 6)):
         assert gym.make(MAIN, coupling=coupling).action_space.shape == (n,)
-    ep = gym.make("asm_envs/TiltBoardScrapingEpisodic-v1")
+    ep = gym.make("asm_envs/TiltBoardScrapingEpisodic-v2")
     assert ep.action_space.shape == (2 * 25,)
 
 
@@ -184,7 +184,7 @@ def test_pickle_round_trip(env):
 @pytest.mark.parametrize(("env_id", "kwargs"), [
     (MAIN, dict(coupling="orientation", roll_range_deg=(2.0, 6.0), obs_mode="dict",
                 tactile_scale=50.0, render_mode="rgb_array", width=32, height=24)),
-    ("asm_envs/TiltBoardScrapingEpisodic-v1",
+    ("asm_envs/TiltBoardScrapingEpisodic-v2",
      dict(phase_velocity_modulated=True, episode_primitives=(3,), coupled_primitives=(3,))),
 ])
 def test_pickle_and_deepcopy_rebuild_from_the_kwargs(env_id, kwargs):

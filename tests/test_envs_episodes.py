@@ -11,7 +11,7 @@ from asm_envs.demos import run_episode
 from asm_envs.envs import NominalPolicy, OraclePolicy, make_policy
 from asm_envs.sim import ScrapingSim
 
-MAIN = "asm_envs/TiltBoardScraping-v1"
+MAIN = "asm_envs/TiltBoardScraping-v2"
 #: How far the env's execution of the nominal plan may differ from the plan run directly
 #: [m]: 3x the 6.5e-6 m measured under the other-machine switches (docs/cross_machine.md).
 POSE_AGREEMENT_M = 2e-5
@@ -137,7 +137,7 @@ def test_success_flag_at_zero_tilt(env):
 
 
 def test_single_primitive_variants():
-    e2 = gym.make("asm_envs/TiltBoardScrapingPrim2-v1")
+    e2 = gym.make("asm_envs/TiltBoardScrapingPrim2-v2")
     skill = e2.unwrapped.skill
     obs, info = e2.reset(seed=0, options={"roll_deg": 10.0})
     np.testing.assert_array_equal(obs[40:], [0, 1, 0])
@@ -147,7 +147,7 @@ def test_single_primitive_variants():
     assert out["info"]["is_success"] and abs(out["info"]["roll_misalignment_deg"]) < 1.0
     np.testing.assert_array_equal(out["obs"][40:], [0, 1, 0])  # ends at primitive 2, t = tau
     for lead_in, lo, hi in (("nominal", 8.0, 12.0), ("oracle", -1.0, 1.0)):
-        e3 = gym.make("asm_envs/TiltBoardScrapingPrim3-v1", lead_in=lead_in)
+        e3 = gym.make("asm_envs/TiltBoardScrapingPrim3-v2", lead_in=lead_in)
         obs, info = e3.reset(seed=0, options={"roll_deg": 10.0})
         assert info["primitive"] == 3 and lo < info["roll_misalignment_deg"] < hi
         np.testing.assert_array_equal(obs[40:], [0, 0, 1])
@@ -158,7 +158,7 @@ def test_single_primitive_variants():
 
 
 def test_episodic_env():
-    e = gym.make("asm_envs/TiltBoardScrapingEpisodic-v1")
+    e = gym.make("asm_envs/TiltBoardScrapingEpisodic-v2")
     e.reset(seed=0, options={"roll_deg": 10.0})
     _, r0, term, trunc, info0 = e.step(np.zeros(50, np.float32))
     assert term and not trunc
@@ -172,6 +172,6 @@ def test_episodic_env():
     acts = e.unwrapped.coupling_actions(np.full(50, 0.455))
     assert acts[2].dtype == np.float32
     np.testing.assert_allclose(acts[2], np.float32(0.455), rtol=1e-7)
-    pm = gym.make("asm_envs/TiltBoardScrapingEpisodic-v1", phase_velocity_modulated=True)
+    pm = gym.make("asm_envs/TiltBoardScrapingEpisodic-v2", phase_velocity_modulated=True)
     acts = pm.unwrapped.coupling_actions(np.ones(50))
     assert acts[2][0, 0] == 0.0 and np.abs(acts[2]).max() <= 1.0 + 1e-12

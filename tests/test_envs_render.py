@@ -19,8 +19,8 @@ from gymnasium.utils.env_checker import check_env as gym_check_env
 import asm_envs  # noqa: F401  (registers the ids)
 from asm_envs.envs import TiltBoardScrapingEnv
 
-MAIN = "asm_envs/TiltBoardScraping-v1"
-EPISODIC = "asm_envs/TiltBoardScrapingEpisodic-v1"
+MAIN = "asm_envs/TiltBoardScraping-v2"
+EPISODIC = "asm_envs/TiltBoardScrapingEpisodic-v2"
 
 
 def _blue(img: np.ndarray) -> int:

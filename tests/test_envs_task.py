@@ -13,7 +13,7 @@ from asm_envs.envs.task import ScrapingTask, task_of
 from asm_envs.sim import ScrapingSim
 from asm_envs.skills import load_default_skill
 
-MAIN = "asm_envs/TiltBoardScraping-v1"
+MAIN = "asm_envs/TiltBoardScraping-v2"
 
 
 @pytest.fixture(scope="module")

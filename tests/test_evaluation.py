@@ -27,7 +27,7 @@ from asm_envs.evaluation import (
     summarize,
 )
 
-ENV_ID = "asm_envs/TiltBoardScraping-v1"
+ENV_ID = "asm_envs/TiltBoardScraping-v2"
 
 
 # ---------------------------------------------------------------- module-level factories
@@ -272,7 +272,7 @@ def test_import_does_not_pull_in_torch():
 def test_an_episode_that_loses_the_tool_is_recorded_and_counted():
     """The env truncates an episode whose tool slipped past ``tool_lost_mm``; the record
     and the summary say so (a 0.05 mm threshold: every episode slips about 0.6 mm)."""
-    env = gym.make("asm_envs/TiltBoardScraping-v1", tool_lost_mm=0.05)
+    env = gym.make("asm_envs/TiltBoardScraping-v2", tool_lost_mm=0.05)
     rec = rollout_policy(env, builtin("nominal")(env), tilt_deg=5.0, seed=0, name="nominal")
     env.close()
     assert rec.tool_lost and not rec.unstable and not rec.success

@@ -196,7 +196,7 @@ def test_a_new_baseline_runs_through_the_smoke_preset(registries, tmp_path):
 
     # The one registration line: its train function, hyperparameters and budget.
     register_method(Method(METHOD, "reference", "the nominal plan, as a method",
-                           _train_nominal, {"env_id": "asm_envs/TiltBoardScraping-v1",
+                           _train_nominal, {"env_id": "asm_envs/TiltBoardScraping-v2",
                                             "n_timesteps": 0, "method": {"note": "row"}},
                            budgets={"smoke": 0},
                            factories={"nominal_test": f"{__name__}:NominalFactory"}))

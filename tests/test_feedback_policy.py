@@ -14,7 +14,7 @@ from feedback_models.policy import CouplingPolicy
 
 @pytest.fixture(scope="module")
 def env():
-    e = gym.make("asm_envs/TiltBoardScraping-v1")
+    e = gym.make("asm_envs/TiltBoardScraping-v2")
     yield e
     e.close()
 
@@ -65,7 +65,7 @@ def test_bundle_round_trip_and_bad_bundles(env, tmp_path, fitted_model):
 def test_dict_observations_decode_like_flat_ones(env, fitted_model):
     model = fitted_model(4)
     policy = CouplingPolicy({2: model, 3: model}, env)
-    denv = gym.make("asm_envs/TiltBoardScraping-v1", obs_mode="dict")
+    denv = gym.make("asm_envs/TiltBoardScraping-v2", obs_mode="dict")
     try:
         dpolicy = CouplingPolicy({2: model, 3: model}, denv)
         obs = np.zeros(43, dtype=np.float32)

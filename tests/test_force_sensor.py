@@ -71,7 +71,7 @@ def test_a_registered_subclass_builds_its_base_sensor():
 
 def test_the_skill_and_the_env_take_the_sensor_s_channels(config, skill):
     assert skill.expected_tactile(2).shape[1] == N
-    env = gym.make("asm_envs/TiltBoardScraping-v1", skill=skill, sim_config=config)
+    env = gym.make("asm_envs/TiltBoardScraping-v2", skill=skill, sim_config=config)
     assert env.observation_space.shape == (N + 5,)
     assert isinstance(env.unwrapped.task, ScrapingTask) and env.unwrapped.task.n_channels == N
     obs, info = env.reset(seed=0, options={"roll_deg": 5.0})
@@ -84,7 +84,7 @@ def test_the_skill_and_the_env_take_the_sensor_s_channels(config, skill):
         done = term or trunc
     assert term and not info["sim_unstable"] and n > 900
     env.close()
-    dict_env = gym.make("asm_envs/TiltBoardScraping-v1", skill=skill, sim_config=config,
+    dict_env = gym.make("asm_envs/TiltBoardScraping-v2", skill=skill, sim_config=config,
                         obs_mode="dict")
     obs, _ = dict_env.reset(seed=0)
     assert obs["dS"].shape == obs["tactile"].shape == (N,)
@@ -93,9 +93,9 @@ def test_the_skill_and_the_env_take_the_sensor_s_channels(config, skill):
 
 def test_a_skill_of_another_sensor_is_refused(config, skill):
     with pytest.raises(ValueError, match="channels"):
-        gym.make("asm_envs/TiltBoardScraping-v1", skill=skill)  # BioTac sim, 4-ch skill
+        gym.make("asm_envs/TiltBoardScraping-v2", skill=skill)  # BioTac sim, 4-ch skill
     with pytest.raises(ValueError, match="channels"):
-        gym.make("asm_envs/TiltBoardScraping-v1", sim_config=config)  # 38-ch skill
+        gym.make("asm_envs/TiltBoardScraping-v2", sim_config=config)  # 38-ch skill
 
 
 @pytest.mark.slow
@@ -118,7 +118,7 @@ def test_dataset_and_pmnn_training_with_the_force_sensor(config, skill, tmp_path
                      seed=0)
         model.fit(data, data)
         models[prim] = model
-    env = gym.make("asm_envs/TiltBoardScraping-v1", skill=skill, sim_config=config)
+    env = gym.make("asm_envs/TiltBoardScraping-v2", skill=skill, sim_config=config)
     policy = CouplingPolicy(models, env)
     obs, info = env.reset(seed=1, options={"roll_deg": 5.0})
     done = False

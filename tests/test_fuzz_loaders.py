@@ -268,7 +268,7 @@ def test_a_crafted_skill_cannot_exhaust_memory_through_the_env(tmp_path):
     bad = _resaved(good, tmp_path / "x.npz", p3_n_steps=np.array(3 * 10**9))
     t0 = time.monotonic()
     with pytest.raises(AsmEnvsError, match=r"x\.npz: p3_n_steps: is out of range"):
-        gym.make("asm_envs/TiltBoardScrapingPrim3-v1", skill=str(bad))
+        gym.make("asm_envs/TiltBoardScrapingPrim3-v2", skill=str(bad))
     elapsed = time.monotonic() - t0
     assert elapsed < TIME_LIMIT_S, f"the bad skill was refused after {elapsed:.1f} s " \
         f"({HANG_GUARD}: it must be refused before any simulation)"
@@ -377,7 +377,7 @@ def test_bundle_loader(tmp_path, fitted_model):
 
     from feedback_models.policy import CouplingPolicy
 
-    env = gym.make("asm_envs/TiltBoardScraping-v1")
+    env = gym.make("asm_envs/TiltBoardScraping-v2")
     good = tmp_path / "good_bundle"
     CouplingPolicy({2: fitted_model(seed=0), 3: fitted_model(seed=1)}, env).save(good)
     env.close()

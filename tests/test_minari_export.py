@@ -26,7 +26,7 @@ def test_export_loads_with_matching_spaces(small_dataset, tmp_path, monkeypatch)
     monkeypatch.setenv("MINARI_DATASETS_PATH", str(tmp_path / "minari"))
     name = export_minari(small_dataset, "asm_envs/scraping/test-v0")
     ds = minari.load_dataset(name)
-    env = gym.make("asm_envs/TiltBoardScraping-v1")
+    env = gym.make("asm_envs/TiltBoardScraping-v2")
     assert ds.total_episodes == 4
     assert ds.observation_space == env.observation_space
     assert ds.action_space == env.action_space
@@ -39,7 +39,7 @@ def test_export_loads_with_matching_spaces(small_dataset, tmp_path, monkeypatch)
 
 
 def test_episode_uses_the_env_observation_and_action_functions(small_dataset):
-    env = gym.make("asm_envs/TiltBoardScraping-v1")
+    env = gym.make("asm_envs/TiltBoardScraping-v2")
     base = env.unwrapped
     demo = load_dataset(small_dataset).demos[-1]
     ep = demo_episode(base, demo)

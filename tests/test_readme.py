@@ -637,7 +637,7 @@ then `python scripts/train_policy.py --family not_a_family --out x`; also
 `asm_envs.datasets.no_such_name`, `asm_envs.no_such_module.thing`, `not_a_function(k)`.
 See `--no-such-fragment`, `obs_mode="dict"` and `no_such_kwarg=1`; `tests/no_such_test.py`,
 DESIGN.md.
-Ids: `asm_envs/TiltBoardScraping-v1`, `asm_envs/NoSuchEnv-v0`.
+Ids: `asm_envs/TiltBoardScraping-v2`, `asm_envs/NoSuchEnv-v0`.
 """
 
 
@@ -714,7 +714,7 @@ Examples
 def test_shortening_ends_an_endless_episode_loop():
     block = Block("python", """import gymnasium as gym
 import asm_envs
-env = gym.make("asm_envs/TiltBoardScrapingPrim3-v1", lead_in="nominal")
+env = gym.make("asm_envs/TiltBoardScrapingPrim3-v2", lead_in="nominal")
 obs, info = env.reset(seed=0)
 n, done = 0, False
 while not done:

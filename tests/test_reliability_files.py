@@ -135,7 +135,7 @@ def test_the_lock_dies_with_its_holder(held_lock):
 def env():
     import gymnasium as gym
 
-    e = gym.make("asm_envs/TiltBoardScraping-v1")
+    e = gym.make("asm_envs/TiltBoardScraping-v2")
     yield e
     e.close()
 

@@ -37,8 +37,8 @@ from asm_envs.envs.tactile_panel import (
 from asm_envs.errors import ConfigError
 from asm_envs.sim.tactile import TactileConfig
 
-MAIN = "asm_envs/TiltBoardScraping-v1"
-EPISODIC = "asm_envs/TiltBoardScrapingEpisodic-v1"
+MAIN = "asm_envs/TiltBoardScraping-v2"
+EPISODIC = "asm_envs/TiltBoardScrapingEpisodic-v2"
 W, H = 480, 360
 
 

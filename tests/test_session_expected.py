@@ -262,10 +262,10 @@ def _episode(env: gym.Env, seed: int) -> tuple[np.ndarray, np.ndarray]:
 
 def test_env_takes_ds_against_the_session_s_expected(skill: SkillMemory) -> None:
     kw = {"obs_mode": "dict"}
-    plain = gym.make("asm_envs/TiltBoardScrapingPrim3-v1", **kw)
-    shipped = gym.make("asm_envs/TiltBoardScrapingPrim3-v1", randomize_sessions=True,
+    plain = gym.make("asm_envs/TiltBoardScrapingPrim3-v2", **kw)
+    shipped = gym.make("asm_envs/TiltBoardScrapingPrim3-v2", randomize_sessions=True,
                        session_expected_unrolls=0, **kw)
-    own = gym.make("asm_envs/TiltBoardScrapingPrim3-v1", randomize_sessions=True,
+    own = gym.make("asm_envs/TiltBoardScrapingPrim3-v2", randomize_sessions=True,
                    session_expected_unrolls=1, **kw)
     ds_plain, _ = _episode(plain, 0)
     ds_shipped, tac_shipped = _episode(shipped, 0)

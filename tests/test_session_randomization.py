@@ -188,8 +188,8 @@ def test_env_off_by_default_keeps_one_simulator() -> None:
 
 
 def test_env_with_sessions_runs_and_each_reset_has_its_own_session() -> None:
-    env = gym.make("asm_envs/TiltBoardScrapingPrim3-v1", randomize_sessions=True)
-    plain = gym.make("asm_envs/TiltBoardScrapingPrim3-v1")
+    env = gym.make("asm_envs/TiltBoardScrapingPrim3-v2", randomize_sessions=True)
+    plain = gym.make("asm_envs/TiltBoardScrapingPrim3-v2")
     inner = env.unwrapped
     assert isinstance(inner, TiltBoardScrapingEnv)
     obs0, info0 = env.reset(seed=4)
@@ -218,7 +218,7 @@ def test_env_with_sessions_runs_and_each_reset_has_its_own_session() -> None:
 def test_episodic_env_passes_sessions_through() -> None:
     """The episodic env's reset draws a session in its inner env: the inner simulator runs
     the drawn config, each seed has its own session, and the same seed the same one."""
-    env = gym.make("asm_envs/TiltBoardScrapingEpisodic-v1", randomize_sessions=True,
+    env = gym.make("asm_envs/TiltBoardScrapingEpisodic-v2", randomize_sessions=True,
                    episode_primitives=(3,))
     inner = env.unwrapped.inner
     assert inner.randomize_sessions == SessionRandomization()

@@ -37,8 +37,8 @@ def _trace(env, tilts, n_steps: int) -> list:
     return out
 
 
-@pytest.mark.parametrize("env_id", ["asm_envs/TiltBoardScrapingPrim3-v1",
-                                    "asm_envs/TiltBoardScrapingPrim2-v1"])
+@pytest.mark.parametrize("env_id", ["asm_envs/TiltBoardScrapingPrim3-v2",
+                                    "asm_envs/TiltBoardScrapingPrim2-v2"])
 def test_fast_lead_in_is_bit_identical(env_id):
     # extreme tilts in both directions; not a pitch below about -10 deg, where the edge
     # slides down the board at issue 21's friction and the tool is lost in the lead-in
@@ -56,7 +56,7 @@ def test_fast_lead_in_is_bit_identical(env_id):
 
 
 def test_fast_lead_in_keeps_the_contact_log():
-    envs = [gym.make("asm_envs/TiltBoardScrapingPrim3-v1", fast_lead_in=f) for f in (True, False)]
+    envs = [gym.make("asm_envs/TiltBoardScrapingPrim3-v2", fast_lead_in=f) for f in (True, False)]
     logs = []
     for env in envs:
         env.reset(seed=0)  # the probe runs here, with its own log
@@ -71,7 +71,7 @@ def test_fast_lead_in_keeps_the_contact_log():
 
 
 def test_prefix_stops_before_the_earliest_corner_contact():
-    env = gym.make("asm_envs/TiltBoardScrapingPrim3-v1").unwrapped
+    env = gym.make("asm_envs/TiltBoardScrapingPrim3-v2").unwrapped
     env.reset(seed=0)
     prefix = env._free_air
     assert prefix is not None
@@ -90,14 +90,14 @@ def test_prefix_stops_before_the_earliest_corner_contact():
 
 
 def test_no_prefix_when_primitive_1_is_coupled():
-    env = gym.make("asm_envs/TiltBoardScrapingPrim3-v1", coupled_primitives=(1, 2, 3))
+    env = gym.make("asm_envs/TiltBoardScrapingPrim3-v2", coupled_primitives=(1, 2, 3))
     env.reset(seed=0, options={"roll_deg": 5.0})
     assert env.unwrapped._free_air is None and env.unwrapped._free_air_probed
 
 
 def test_fast_lead_in_is_checked():
     with pytest.raises(ValueError, match="fast_lead_in"):
-        gym.make("asm_envs/TiltBoardScrapingPrim3-v1", fast_lead_in=1)
+        gym.make("asm_envs/TiltBoardScrapingPrim3-v2", fast_lead_in=1)
 
 
 def test_resume_and_capture_guards():

@@ -1,4 +1,4 @@
-"""Export a corrected-demo dataset as a Minari dataset for ``TiltBoardScraping-v1``.
+"""Export a corrected-demo dataset as a Minari dataset for ``TiltBoardScraping-v2``.
 
 Each corrected demo becomes one episode at the env's 100 Hz step rate:
 
@@ -35,7 +35,7 @@ from asm_envs.demos.records import METRIC_NAMES
 from asm_envs.envs.task import ScrapingTask, task_of
 from asm_envs.skills import SkillMemory
 
-ENV_ID = "asm_envs/TiltBoardScraping-v1"
+ENV_ID = "asm_envs/TiltBoardScraping-v2"
 
 
 def demo_episode(env: ScrapingTask | Any, demo: DemoRecord, tactile_every: int = 3, *,

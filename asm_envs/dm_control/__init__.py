@@ -8,7 +8,7 @@ the task, and this module only translates the interface::
     import numpy as np
     from asm_envs import dm_control
 
-    env = dm_control.load(seed=0, roll_deg=5.0)      # asm_envs/TiltBoardScraping-v1
+    env = dm_control.load(seed=0, roll_deg=5.0)      # asm_envs/TiltBoardScraping-v2
     ts = env.reset()                                 # StepType.FIRST
     while not ts.last():
         ts = env.step(np.zeros(env.action_spec().shape, np.float32))

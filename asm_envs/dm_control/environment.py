@@ -171,8 +171,8 @@ def load(env_id: str = DEFAULT_ENV_ID, *, seed: int | None = None,
 
     Parameters
     ----------
-    env_id : str, default "asm_envs/TiltBoardScraping-v1"
-        One of :data:`asm_envs.ENV_IDS`, e.g. ``"asm_envs/TiltBoardScrapingPrim3-v1"`` for
+    env_id : str, default "asm_envs/TiltBoardScraping-v2"
+        One of :data:`asm_envs.ENV_IDS`, e.g. ``"asm_envs/TiltBoardScrapingPrim3-v2"`` for
         primitive-3-only episodes (equivalently ``episode_primitives=(3,)``).
     seed : int, optional
         Non-negative seed of the first episode; later episodes continue the env's RNG

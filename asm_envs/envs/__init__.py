@@ -3,10 +3,10 @@
 Public API
 ----------
 TiltBoardScrapingEnv
-    Step-wise env: coupling-term actions at 100 Hz (ids ``asm_envs/TiltBoardScraping-v1``,
+    Step-wise env: coupling-term actions at 100 Hz (ids ``asm_envs/TiltBoardScraping-v2``,
     ``...Prim2-v0``, ``...Prim3-v0``).
 TiltBoardScrapingEpisodicEnv
-    One-step episodic variant (``asm_envs/TiltBoardScrapingEpisodic-v1``).
+    One-step episodic variant (``asm_envs/TiltBoardScrapingEpisodic-v2``).
 ScrapingTask, task_of
     The task without MuJoCo: spaces, observation and action units, reward, success
     (``env.unwrapped.task``; :func:`task_of` finds an env's).

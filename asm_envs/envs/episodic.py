@@ -145,7 +145,7 @@ class TiltBoardScrapingEpisodicEnv(gym.Env[Observation, Action], EzPickleWithSpe
     def policy(self, action: npt.ArrayLike) -> KernelWeightsPolicy:
         """The step-wise policy the weights ``action`` stand for (weights clipped to [-1, 1]).
 
-        Running it in ``TiltBoardScraping-v1`` with the same seed and tilt reproduces
+        Running it in ``TiltBoardScraping-v2`` with the same seed and tilt reproduces
         this env's episode bit for bit.
         """
         return KernelWeightsPolicy(action, self.inner, primitives=self.prims,

@@ -149,7 +149,7 @@ class TiltBoardScrapingEnv(PanelRendering, gym.Env[Observation, Action], EzPickl
         The skill, or a skill file; None loads the shipped default.
     episode_primitives : tuple of int, default (1, 2, 3)
         Contiguous primitives one episode runs; earlier ones run at reset (the
-        "lead-in"). ``TiltBoardScrapingPrim2-v1`` uses (2,), ``...Prim3-v0`` (3,).
+        "lead-in"). ``TiltBoardScrapingPrim2-v2`` uses (2,), ``...Prim3-v0`` (3,).
     coupled_primitives : tuple of int, default (2, 3)
         Primitives in which the action is applied.
     coupling : {"roll", "orientation", "pose"}, default "roll"
@@ -194,7 +194,7 @@ class TiltBoardScrapingEnv(PanelRendering, gym.Env[Observation, Action], EzPickl
         reaches the counts only through the contact physics. The free-air prefix of the
         lead-in depends on the grasp, so with randomisation ``fast_lead_in`` has no effect
         (the lead-in is simulated). Measured cost per reset: building and settling the
-        session's simulator, about 22 ms (a full ``TiltBoardScraping-v1`` episode steps
+        session's simulator, about 22 ms (a full ``TiltBoardScraping-v2`` episode steps
         for some 340 ms); in ``...Prim2-v0`` / ``...Prim3-v0`` 73 / 94 ms in all, with the
         lead-in simulated (a reset took 31 / 195 ms, and an episode steps 120 / 135 ms);
         plus the session's ``S_expected`` (next).
@@ -211,7 +211,7 @@ class TiltBoardScrapingEnv(PanelRendering, gym.Env[Observation, Action], EzPickl
         default). No effect without ``randomize_sessions``. The cost is explicit: each
         unroll runs the whole 9.9 s plan, measured 0.48 s of wall time (2 cores at load
         4), so the default adds about 1.45 s to every reset; a reset plus its episode
-        then takes 2.0 s instead of 0.6 s (with 0) in ``TiltBoardScraping-v1``, 1.9
+        then takes 2.0 s instead of 0.6 s (with 0) in ``TiltBoardScraping-v2``, 1.9
         instead of 0.35 s in ``...Prim2-v0`` and 2.1 instead of 0.66 s in
         ``...Prim3-v0`` (same machine and load). The default is on because a ``dS``
         against the shipped ``S_expected`` is not what a feedback model trained on a
@@ -269,6 +269,17 @@ class TiltBoardScrapingEnv(PanelRendering, gym.Env[Observation, Action], EzPickl
       electrode saturates within +-10 deg. RF6 now rises and leads, as on the robot.
       Observations, the default skill and every dataset of v0 are stale. New kwargs:
       ``randomize_sessions`` and ``session_expected_unrolls``.
+    * v2 (unreleased): issue 30, the robot's own grasp. The pinch runs across the stroke
+      (world x) with RF at world -x and the fingers along the logged approach axis, 33.6
+      deg below horizontal; the blade is centred and leaves the adapter along the
+      approach; the edge friction is 0.3, inside its published range. The corrected-demo
+      teacher presses down on the hand 0.04 m to the side instead of applying a pure
+      torque, the tactile model reads the contact loads averaged over each 100 Hz period,
+      and the electrode model is refitted on this grasp with matched fingers and every
+      knob inside its sourced range (:data:`asm_envs.sim.knob_ranges.TACTILE_KNOB_RANGES`).
+      Observations, the default skill and every dataset of v1 are stale; the v1 ids are
+      gone (``asm_envs.sim.scene.V1_GRASP`` and ``asm_envs.sim.tactile.V1_TACTILE`` rebuild
+      the v1 simulator for ablations).
     * v0, issue 21 (unreleased): the ``randomize_sessions`` keyword (session-level
       randomisation of the sensor and the grasp, :mod:`asm_envs.sim.session`); off by
       default, where every observation is as before. With it, ``dS`` is the deviation

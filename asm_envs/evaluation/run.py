@@ -19,7 +19,7 @@ from asm_envs.parallel import Job, JobsFailedError, WorkerTraceback, run_jobs
 
 __all__ = ["DEFAULT_ENV_ID", "evaluate"]
 
-DEFAULT_ENV_ID = "asm_envs/TiltBoardScraping-v1"
+DEFAULT_ENV_ID = "asm_envs/TiltBoardScraping-v2"
 
 
 @dataclass(frozen=True)

@@ -21,28 +21,25 @@ pose *is* the TCP pose and a roll turns the edge about its own centre.
 The hand body carries a wrist force/torque sensor (``force`` + ``torque`` sensors at the
 ``wrist`` site, placed at the TCP: a wrist sensor whose wrench is expressed at the tool
 point) and two fingers. Each finger is a slide along the pinch axis with a position
-actuator that squeezes the adapter (grasp compliance). The pinch axis is the hand's y
-(``SceneConfig.pinch_axis``), the stroke and board-roll axis, as a scraper is held between
-thumb and finger across its flat blade: a board's roll then *twists* the tool in the pinch,
-and the fingertips feel it as torsion about their contact faces. That is what the real
-robot's trial shows (its strongest electrodes are lateral ones at diagonal corners of each
-finger, RF11 and RF6 rising where RF1 falls); with the old pinch across the edge
-(``pinch_axis="x"``) the roll shifted pressure along the fingers instead. The fingertip body frame
-*is* the BioTac sensor frame (+x distal = down, contact face -z = toward the adapter), with
-``force`` and ``torque`` sensors at its origin (the fingertip's total contact wrench, for
-the shear and torsion terms of the electrode model). Its skin is a set of small sphere pads at
+actuator that squeezes the adapter (grasp compliance). Each fingertip body frame *is* the
+BioTac sensor frame (+x distal, contact face -z toward the adapter), with ``force`` and
+``torque`` sensors at its origin (the fingertip's total contact wrench, for the shear and
+torsion terms of the electrode model). Its skin is a set of small sphere pads at
 :func:`asm_envs.sim.tactile.default_pad_layout` points, each inside a site of the same name.
 
-**The robot's grasp** (issue 30; ``docs/robot_grasp.md``). The paper robot's own
-kinematics pinch across the stroke, with the hand tilted forward:
-``SceneConfig(pinch_axis="x", approach_deg=ROBOT_APPROACH_DEG, blade_offset=0.0)`` builds
-that grasp. The fingers' distal axis (the palm's approach axis, :func:`approach_axis`)
-points forward and 33.6 deg below horizontal, as the real trials' logged palm pose does;
-finger 0 sits at world -x, where the robot's RF is; the adapter's long axis lies along the
+**The robot's grasp** (issue 30, the default since env ids -v2; ``docs/robot_grasp.md``).
+The paper robot's own kinematics pinch across the stroke, along world x
+(``SceneConfig.pinch_axis="x"``), with the hand tilted forward: the fingers' distal axis
+(the palm's approach axis, :func:`approach_axis`) points forward and
+:data:`ROBOT_APPROACH_DEG` (33.6 deg) below horizontal, as the real trials' logged palm
+pose does. Finger 0 sits at world -x, where the robot's RF is, so a board's roll tilts the
+tool *inside* the pinch plane, as on the robot. The adapter's long axis lies along the
 approach, and the blade leaves it along the approach (``blade_direction="approach"``, a
-straight tool) or straight down (``"vertical"``). The TCP stays the centre of the edge and
-the hand frame stays world-aligned at the nominal pose, so the skill, the controller and the
-coupling term are the same in both grasps. The defaults are still the -v1 grasp above.
+straight tool) or straight down (``"vertical"``, an ablation). The TCP stays the centre
+of the edge and the hand frame stays world-aligned at the nominal pose, so the skill, the
+controller and the coupling term live in the same frame in every grasp. :data:`V1_GRASP`
+is the -v1 scene (the pinch along the stroke with the fingers straight down), kept for
+ablations.
 
 The tool
 --------
@@ -95,6 +92,14 @@ CONTACT_CAMERA_EYE = (0.05, -0.12, 0.04)
 CONTACT_CAMERA_TARGET = (0.0, 0.012, 0.006)
 #: Vertical field of view of the ``contact`` camera [deg].
 CONTACT_CAMERA_FOVY_DEG = 34.0
+
+
+#: The paper robot's palm approach axis below horizontal [deg]: the mean over primitives
+#: 2 and 3 (the contact primitives) of both shipped real trials' logged palm orientation,
+#: each (trial, primitive) weighted equally (34.3, 32.5, 34.6, 32.9 deg; primitive 1 is
+#: 32.2-32.6). The logged pose is forward kinematics of the logged joints
+#: (docs/robot_grasp.md; ``tests/test_robot_grasp.py`` recomputes it from the trials).
+ROBOT_APPROACH_DEG = 33.6
 
 
 @dataclass(frozen=True)
@@ -157,23 +162,21 @@ class SceneConfig:
     edge_mass: float = 0.001  # per segment [kg]
     edge_armature: float = 0.001  # [kg], adds inertia to keep the spring stable at dt
     edge_travel: float = 0.003  # max flex of a segment [m]
-    # Steel on a glossy board under dry-erase paint, whose release agent lubricates: 0.02,
-    # fitted with the sensor on the real trials' electrode pattern (issue 21; at issue 10's
-    # 0.3 the edge sticks laterally in primitive 2 and pre-twists the tool in the grasp,
-    # which makes the wrong electrodes fall; docs/tactile_pattern.md). Its physical range
-    # is 0.2-0.7 (asm_envs.sim.knob_ranges.SCENE_KNOB_RANGES, with the source): 0.02 lies
-    # below it, a finding of issue 30 (docs/robot_grasp.md).
-    edge_friction: float = 0.02
+    # Steel on a painted board: 0.3, inside the published 0.2-0.7 for the materials
+    # (asm_envs.sim.knob_ranges.SCENE_KNOB_RANGES, with the source), chosen before any
+    # result (knob_ranges.ROBOT_EDGE_FRICTION; issue 30). The -v1 scene's 0.02 was fitted
+    # on the other grasp and lay below that range (V1_GRASP; docs/robot_grasp.md).
+    edge_friction: float = 0.3
     blade_height: float = 0.040  # edge to adapter bottom [m]
     blade_thickness: float = 0.001
     adapter_half: tuple[float, float, float] = (0.008, 0.006, 0.015)  # half sizes [m]
     adapter_center_z: float = 0.055  # above the TCP [m]
     tool_mass: float = 0.2  # adapter + blade [kg]
     # Blade (and so the tool's mass below the grasp) off the adapter's centre along the pinch
-    # axis, toward finger 1 when positive [m]: an asymmetric grasp. -6 mm: the blade sits in
-    # the adapter's face on finger 0's (RF's) side, where issue 21's fit on the real trials'
-    # pattern put it (the bound of the adapter; docs/tactile_pattern.md).
-    blade_offset: float = -0.006
+    # axis, toward finger 1 when positive [m]: an asymmetric grasp. 0: the edge centred
+    # between the fingers, the robot grasp's stated assumption (the logs cannot tell;
+    # docs/robot_grasp.md). The -v1 scene put it at -6 mm, the adapter's face on RF's side.
+    blade_offset: float = 0.0
     blade_mass_fraction: float = 0.6  # metal scraper below the grasp, light printed adapter
     # Fingers / skin
     pad_n_along: int = 5
@@ -188,11 +191,14 @@ class SceneConfig:
     finger_kp: float = 400.0
     finger_damping: float = 4.0
     grip_force: float = 6.0
-    pinch_axis: str = "y"
+    # The pinch runs along world x, across the stroke, with finger 0 (RF) at world -x, as
+    # the robot's kinematics give it (docs/robot_grasp.md); "y" (along the stroke and the
+    # roll axis) is the -v1 scene, kept as an ablation (V1_GRASP).
+    pinch_axis: str = "x"
     # The palm's approach axis (the fingers' distal axis) below horizontal, in the stroke's
-    # vertical plane, pointing forward (+y) [deg]: 90 hangs the fingers straight down (the
-    # -v1 scene); the robot's logged palm pose gives ROBOT_APPROACH_DEG.
-    approach_deg: float = 90.0
+    # vertical plane, pointing forward (+y) [deg]: the robot's logged palm pose
+    # (ROBOT_APPROACH_DEG, 33.6); 90 hangs the fingers straight down (the -v1 scene).
+    approach_deg: float = ROBOT_APPROACH_DEG
     # Which way the blade leaves the adapter: along the approach axis ("approach", a
     # straight tool) or straight down to meet the board square ("vertical"). The same at
     # approach_deg = 90.
@@ -339,18 +345,18 @@ PINCH_AXES = ("x", "y")
 #: Allowed :attr:`SceneConfig.blade_direction`.
 BLADE_DIRECTIONS = ("approach", "vertical")
 
-#: The paper robot's palm approach axis below horizontal [deg]: the mean over primitives
-#: 2 and 3 (the contact primitives) of both shipped real trials' logged palm orientation,
-#: each (trial, primitive) weighted equally (34.3, 32.5, 34.6, 32.9 deg; primitive 1 is
-#: 32.2-32.6). The logged pose is forward kinematics of the logged joints
-#: (docs/robot_grasp.md; ``tests/test_robot_grasp.py`` recomputes it from the trials).
-ROBOT_APPROACH_DEG = 33.6
 #: The SceneConfig fields of the robot's own grasp (docs/robot_grasp.md): the pinch across
 #: the stroke with finger 0 (RF) at world -x, the fingers along the logged approach axis,
 #: the edge centred between the fingers. ``dataclasses.replace(SceneConfig(),
 #: **ROBOT_GRASP)`` builds it.
 ROBOT_GRASP: Mapping[str, Any] = MappingProxyType(
     {"pinch_axis": "x", "approach_deg": ROBOT_APPROACH_DEG, "blade_offset": 0.0})
+#: The -v1 scene's fields that issue 30 changed (env ids -v1, asm-envs 0.2 unreleased):
+#: the pinch along the stroke with the fingers straight down, the blade in the adapter's
+#: face on RF's side and the edge friction issue 21 fitted below its published range.
+#: ``dataclasses.replace(SceneConfig(), **V1_GRASP)`` builds it, for ablations.
+V1_GRASP: Mapping[str, Any] = MappingProxyType(
+    {"pinch_axis": "y", "approach_deg": 90.0, "blade_offset": -0.006, "edge_friction": 0.02})
 
 
 def approach_axis(approach_deg: float = 90.0) -> np.ndarray:
@@ -679,6 +685,7 @@ __all__ = [
     "PINCH_AXES",
     "ROBOT_APPROACH_DEG",
     "ROBOT_GRASP",
+    "V1_GRASP",
     "SceneConfig",
     "approach_axis",
     "board_quat",

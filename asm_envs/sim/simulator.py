@@ -110,7 +110,7 @@ class SimConfig:
         sample's instant. The skin and fluid respond to the load over the period, not at
         the instant of the 100 Hz reading, and an instant sample aliases contact
         vibrations above 50 Hz (the sprung edge's stick-slip near 80 Hz) into the counts
-        (docs/robot_grasp.md). Default False, the -v1 sensor.
+        (docs/robot_grasp.md). Default True since -v2; False is the -v1 sensor.
     """
 
     scene: SceneConfig = field(default_factory=SceneConfig)
@@ -122,7 +122,7 @@ class SimConfig:
     edge_load_threshold: float = 0.01
     paint_length: float = 0.065
     paint_width: float = 0.009
-    tactile_average: bool = False
+    tactile_average: bool = True
 
     def __post_init__(self) -> None:
         # The sub-configs first: a dict in their place would fail later with an

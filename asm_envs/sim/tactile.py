@@ -56,9 +56,11 @@ from __future__ import annotations
 
 import csv
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from importlib import resources
+from types import MappingProxyType
+from typing import Any
 
 import numpy as np
 
@@ -160,15 +162,17 @@ class TactileConfig:
     """Parameters of the electrode model, fitted to the authors' real trial.
 
     The defaults of the gains, film, divider, kernel width, filter, noise, drift and the
-    fingers' sensitivity are the result of issue 21's calibration, ``python
-    scripts/fit_tactile.py --out runs/fit_tactile_v5 --start runs/fit_tactile_v3/fit.json
-    --sigma 0.12 --demos 4 --unrolls 5 --iterations 50 --popsize 10 --set
-    scene.blade_offset=-0.006 --set scene.edge_friction=0.02`` (itself started from
-    ``runs/fit_tactile_v3`` and ``v1``, the same command with 60 and 40 iterations from the
-    defaults of issue 10), rounded to 3 digits: CMA-ES on the distance between the real and
-    simulated statistics tables of :mod:`asm_envs.calibration` plus the miss of issue 21's
-    pattern targets on both real trials (``asm_envs.calibration.pattern``). Each knob is
-    physical, and each reason below says what in the real trials pins it.
+    baselines are issue 30's calibration on the robot's grasp (env ids -v2), rounded to 3
+    digits: ``docs/records/fit_tactile_v6/fit_friction_0.3_averaged.json``, made by
+    ``python scripts/fit_tactile.py --tactile-average --demos 4 --unrolls 5
+    --iterations 80 --popsize 10 --sigma 0.25 --start ...`` at the edge friction 0.3, the
+    teacher's press at 0.04 m and matched fingers (docs/robot_grasp.md has the chain of
+    starts). It is CMA-ES, inside the sourced ranges below, on the distance between the
+    real and simulated statistics tables of :mod:`asm_envs.calibration` plus the miss of
+    issue 30's pattern targets on the real trials' sound channels
+    (``asm_envs.calibration.pattern``). Two knobs sit at their low bounds, the kernel width
+    and the filter: findings, reported in docs/robot_grasp.md, not reasons to widen a
+    range. :data:`V1_TACTILE` holds the -v1 knobs, fitted on the other grasp.
 
     Ranges
     ------
@@ -183,48 +187,45 @@ class TactileConfig:
     rate_hz : float
         Sample rate [Hz]; the BioTac electrodes are read at 100 Hz.
     kernel_sigma_m : float
-        Width of the spatial pressure kernel [m]. 4.6 mm, a little more than the electrode
-        spacing: a pad loads the electrodes next to it, not the whole face.
+        Width of the spatial pressure kernel [m]. 2.01 mm, at the low bound of its range:
+        a pad loads only the electrode under it (the fit's finding; -v1: 4.65 mm).
         Range 2-7 mm: the electrode spacing to the skin radius.
     normal_power : float
         Exponent ``gamma`` on the electrode/pad normal alignment.
     normal_gain : float
-        ``g_n``: counts per newton of kernel-weighted pad force. 13: the 6 N grip drives
-        the face electrodes by some 80 counts, far from closing their film (``G`` = 581),
-        so no electrode sits at saturation at any tilt within +-10 deg (issue 21; issue
-        10's 382 pinned 19-21 channels) and the face electrodes carry little of the
-        deviation, as the real face electrodes 17-19 do.
+        ``g_n``: counts per newton of kernel-weighted pad force. 144: the grip is felt,
+        and no electrode sits within 2 % of a rail at any tilt within +-10 deg.
         Range 60-1000 counts/N: the BioTac's 0.01 N resolution at the trials'
         noise, to the largest real rise under the grip. The -v1 value, 13, is
         below it.
     shear_gain : float
         ``g_s``: counts per newton of tangential fingertip force on an electrode whose
         normal lies in the tangential plane. Signed: which way a drag moves the fluid film
-        over an electrode is not known a priori; -684 (the film over an electrode thins
-        when the skin is dragged away from it) makes the tool's weight, seen sideways
-        once the hand rolls to the board, raise RF's lateral electrodes 1, 4 and 6, as on
-        the robot.
+        over an electrode is not known a priori; 115 (a drag of the skin toward an
+        electrode raises it): on the robot's grasp the teacher's press pushes the tool
+        up against the middle finger's side of both fingertips, which then raises the
+        upper electrodes RF6 and LF16 at either tilt sign, as on the robot (-v1: -684
+        on the other grasp).
         Range +-1645 counts/N: a 1 N drag moves no electrode beyond the largest
         real rise.
     film_counts : float
         ``G``: the drive that closes the fluid film over an electrode [counts] (see the
-        module docstring, step 4). 581: with ``divider_ratio`` it sets the largest rise
-        (2818 counts) above rest, which must exceed the largest rise a real electrode
+        module docstring, step 4). 944: with ``divider_ratio`` it sets the largest rise
+        (1789 counts) above rest, which must exceed the largest rise a real electrode
         shows (1645 counts, the second real trial): a measured lower bound.
         Range 100-1500 counts, with the largest rise at least the real one and
         the whole range inside the ADC.
     divider_ratio : float
         ``kappa``: the divider's reference against the open film's impedance; it sets
         how convex the response is (the largest rise is ``kappa`` times the deepest
-        fall). 3.85: rises dominate falls, as in the real trials (RF6 rises, the
-        electrodes the same load relieves fall little).
+        fall). 0.895: close to a symmetric film (-v1: 3.85).
         Range 0.3-10.
     torsion_gain : float
         ``g_t``: counts per N m of torsion about the contact face's normal, for an
         electrode whose normal lies along the skin's rotational drag at one skin radius
-        from the contact centre. 64200: with the shear, it makes RF6 (proximal, on the
-        -y side, the longest lever from the patch centre) the strongest electrode, with
-        0.55-0.76 of the power (real 0.69-0.96).
+        from the contact centre. -15000: the opposite sign to the shear's, as the
+        ablation on the robot's grasp asks (a twist that raises the proximal-upper and
+        distal-lower corners; docs/robot_grasp.md; -v1: 64200).
         Range +-3.3e5 counts/(N m): a 0.005 N m twist moves no electrode beyond
         the largest real rise.
     torsion_about : {"patch_centre", "pressure_centre"}
@@ -238,21 +239,23 @@ class TactileConfig:
     baseline_counts : (float, float)
         Range of the per-electrode resting values [counts]; the electrode's whole range
         (``-G (1 + kappa) / kappa`` to ``+G (1 + kappa)`` about rest) must fit the ADC.
+        (1999, 2199): as low as the film's deepest fall allows (1998.7 counts), 200 counts
+        wide, as the fit rests them.
     sensor_id : int
         Identity of the physical sensor pair; fixes the baselines (not the episode seed).
     lowpass_hz : float
-        Cut-off of the first-order filter [Hz]. 49.5 Hz, at the 50 Hz Nyquist limit: the
-        fit found no filtering needed once the sensor responds to the contact's shear and
-        torsion; the strokes of primitive 3 then reach the top electrode (its share of
-        fluctuation above 1 Hz is 0.04-0.07, inside issue 21's 0.03-0.3).
+        Cut-off of the first-order filter [Hz]. 5.01 Hz, at the low bound of its range:
+        the fit smooths the stroke's 1-5 Hz variation of the fingertip loads, which is
+        stronger in the simulation than the real top electrode's fluctuation says (a
+        finding; docs/robot_grasp.md; -v1: 49.5 Hz).
         Range 5-50 Hz: up to the Nyquist limit of the 100 Hz sampling.
     noise_std_counts : float
-        Standard deviation of the white electronic noise [counts]. 0.31: the rest of the
+        Standard deviation of the white electronic noise [counts]. 0.18: the rest of the
         real trial's first-difference noise (0.62-0.70 counts) comes from the contact and
         the 1-count ADC rounding.
         Range 0-0.70 counts: at most the real trials' white noise.
     drift_std_counts : float
-        Stationary standard deviation of the slow baseline drift [counts]. 0.48: a
+        Stationary standard deviation of the slow baseline drift [counts]. 0.197: a
         per-demo offset this small keeps the pooled PCA at the real trial's few
         dimensions.
         Range 0-2 counts; no measurement on the shipped trials bounds it.
@@ -265,10 +268,9 @@ class TactileConfig:
         same load moves one sensor's film more than the other's. ``(1.0, 1.0)`` is a
         matched pair; the calibration fits it to the real trials' finger asymmetry
         (RF6 against its mirror LF16, issue 21). A finger beyond the tuple's length
-        uses 1.0. Default ``(1.0, 0.229)``: the left BioTac passes 0.23 of what the right
-        one does, which gives RF6 / LF16 = 10-15 (real 4-15); the fit bounds it by the
-        real trials' largest ratio. Whether the robot's asymmetry is the sensors' or the
-        grasp's the two trials cannot tell (docs/tactile_pattern.md).
+        uses 1.0. Default ``(1.0, 1.0)``: no measurement on a sound finger supports
+        another value (issue 30; the -v1 ``(1.0, 0.229)`` was fitted in part to the
+        hand-208 trial's faulty LF channels).
     electrode_gain : tuple of float, optional
         Per channel (finger-major, ``n_fingers * 19``), a further factor on the drive,
         dimensionless in (0, 10]: the skin's local thickness over each electrode. None
@@ -288,21 +290,21 @@ class TactileConfig:
     """
 
     rate_hz: float = 100.0
-    kernel_sigma_m: float = 0.00465
+    kernel_sigma_m: float = 0.00201
     normal_power: float = 1.0
-    normal_gain: float = 13.0
-    shear_gain: float = -684.0
-    torsion_gain: float = 64200.0
-    film_counts: float = 581.0
-    divider_ratio: float = 3.85
-    baseline_counts: tuple[float, float] = (732.0, 932.0)
+    normal_gain: float = 144.0
+    shear_gain: float = 115.0
+    torsion_gain: float = -15000.0
+    film_counts: float = 944.0
+    divider_ratio: float = 0.895
+    baseline_counts: tuple[float, float] = (1999.0, 2199.0)
     sensor_id: int = 0
-    lowpass_hz: float = 49.5
-    noise_std_counts: float = 0.313
-    drift_std_counts: float = 0.484
+    lowpass_hz: float = 5.01
+    noise_std_counts: float = 0.18
+    drift_std_counts: float = 0.197
     drift_time_constant_s: float = 60.0
     torsion_about: str = "patch_centre"
-    finger_sensitivity: tuple[float, ...] = (1.0, 0.229)
+    finger_sensitivity: tuple[float, ...] = (1.0, 1.0)
     electrode_gain: tuple[float, ...] | None = None
     baseline_offset_counts: tuple[float, ...] | None = None
     mounting: str = "barrett"
@@ -371,6 +373,15 @@ class TactileConfig:
 TORSION_CENTRES = ("patch_centre", "pressure_centre")
 #: Allowed :attr:`TactileConfig.mounting`.
 MOUNTINGS = ("barrett", "mirrored")
+
+#: The -v1 electrode model (issue 21's calibration on the -v1 grasp, env ids -v1): the
+#: TactileConfig fields issue 30 changed. ``dataclasses.replace(TactileConfig(),
+#: **V1_TACTILE)`` builds it, for ablations.
+V1_TACTILE: Mapping[str, Any] = MappingProxyType({
+    "kernel_sigma_m": 0.00465, "normal_gain": 13.0, "shear_gain": -684.0,
+    "torsion_gain": 64200.0, "film_counts": 581.0, "divider_ratio": 3.85,
+    "baseline_counts": (732.0, 932.0), "lowpass_hz": 49.5, "noise_std_counts": 0.313,
+    "drift_std_counts": 0.484, "finger_sensitivity": (1.0, 0.229)})
 
 
 def film_response_range(film_counts: float, divider_ratio: float) -> tuple[float, float]:
