@@ -49,6 +49,23 @@ class _Killed(BaseException):
     so no handler of the code under test can swallow it)."""
 
 
+def _episode_steps() -> int:
+    """Env steps of one full-skill episode of the default env: measured, not assumed (the
+    skill's length moves with the simulator version)."""
+    import gymnasium as gym
+
+    import asm_envs  # noqa: F401
+
+    env = gym.make("asm_envs/TiltBoardScraping-v2")
+    env.reset(seed=0)
+    steps, done = 0, False
+    while not done:
+        _, _, term, trunc, _ = env.step(np.zeros(env.action_space.shape, np.float32))
+        steps, done = steps + 1, term or trunc
+    env.close()
+    return steps
+
+
 def _stop_after(monkeypatch, module, saves: int):
     """Make ``module.save_checkpoint`` raise :class:`_Killed` after its ``saves``-th write."""
     real = module.save_checkpoint
@@ -322,7 +339,7 @@ def test_sb3_run_resumes_counts_curve_and_replay_buffer(tmp_path, monkeypatch):
     from baselines.common import load_sb3
     from baselines.registry import get_method
 
-    ep = 985
+    ep = _episode_steps()
     kw = {"episodes": 6, "curve_points": 2, "curve_tilts": (12.0,),
           # gradient steps only after the resume, from the restored buffer
           "override": {"learning_starts": 5 * ep + 800, "batch_size": 32}}
@@ -397,7 +414,7 @@ def test_residual_sac_budget_counts_the_prefill_episodes(tmp_path, demos_and_pmn
     from baselines.registry import get_method
 
     _, bundle = demos_and_pmnn
-    ep = 985
+    ep = _episode_steps()
     kw = {"episodes": 4, "curve_points": 2, "curve_tilts": (12.0,), "tilt_deg": 12.0,
           "pmnn_bundle": bundle,
           "override": {"learning_starts": 4 * ep, "batch_size": 32,

@@ -61,7 +61,10 @@ def test_pairs_are_phase_aligned_and_start_at_rest_phase(skill, demo10):
         # dS is the recorded counts minus the expected trace at the same instant.
         start = primitive_bounds(demo10)[prim - 1][0] // 3
         expected = skill.expected_tactile(prim)[: len(pp.t)]
-        np.testing.assert_allclose(pp.dS, demo10.tactile[start:start + len(pp.t)] - expected)
+        # the same subtraction up to the order of operations (1e-9 counts, far below the
+        # 1-count ADC step)
+        np.testing.assert_allclose(pp.dS, demo10.tactile[start:start + len(pp.t)] - expected,
+                                   rtol=1e-12, atol=1e-9)
 
 
 def test_dataset_holds_every_demo_with_pairs(dataset):

@@ -14,8 +14,8 @@ from asm_envs.sim.knob_ranges import (
     KnobRange,
     at_bound,
 )
-from asm_envs.sim.scene import SceneConfig
-from asm_envs.sim.tactile import TactileConfig
+from asm_envs.sim.scene import V1_GRASP, SceneConfig
+from asm_envs.sim.tactile import V1_TACTILE, TactileConfig
 
 
 @pytest.mark.parametrize("table, cls", [(TACTILE_KNOB_RANGES, TactileConfig),
@@ -46,7 +46,18 @@ def test_at_bound_flags_values_at_either_end() -> None:
 
 
 def test_the_v1_calibration_lies_outside_two_ranges() -> None:
-    """A finding kept visible: the -v1 defaults' normal gain and edge friction are below
-    their physical ranges (docs/robot_grasp.md)."""
-    assert not TACTILE_KNOB_RANGES["normal_gain"].contains(TactileConfig().normal_gain)
-    assert not SCENE_KNOB_RANGES["edge_friction"].contains(SceneConfig().edge_friction)
+    """A finding kept visible: the -v1 calibration's normal gain and edge friction are
+    below their physical ranges (docs/robot_grasp.md)."""
+    assert not TACTILE_KNOB_RANGES["normal_gain"].contains(V1_TACTILE["normal_gain"])
+    assert not SCENE_KNOB_RANGES["edge_friction"].contains(V1_GRASP["edge_friction"])
+
+
+def test_the_v2_defaults_lie_inside_every_range() -> None:
+    """Issue 30, item 3: every knob of the -v2 defaults that has a sourced range is inside
+    it (the fit's values at a bound are inside, and reported as findings)."""
+    tactile, scene = TactileConfig(), SceneConfig()
+    for name, r in TACTILE_KNOB_RANGES.items():
+        assert r.contains(getattr(tactile, name)), (name, getattr(tactile, name))
+    for name, r in SCENE_KNOB_RANGES.items():
+        assert r.contains(getattr(scene, name)), (name, getattr(scene, name))
+    assert tactile.finger_sensitivity == (1.0, 1.0)

@@ -34,7 +34,7 @@ from asm_envs.sim import (
     sample_session,
     session_values,
 )
-from asm_envs.sim.scene import pad_layout
+from asm_envs.sim.scene import PINCH_AXES, pad_layout
 from asm_envs.sim.session import resolve_session_randomization
 from asm_envs.sim.tactile import BioTacArray
 from asm_envs.skills import load_default_skill
@@ -94,7 +94,9 @@ def test_draws_are_around_the_given_config() -> None:
                                     baseline_offset_counts=(100.0,) * N_TACTILE_CHANNELS))
     pos, nrm = pad_layout(plain.scene)
     rest = BioTacArray(pos, nrm, plain.tactile, n_fingers=2, compiled=False).baseline.ravel()
-    lowest = plain.tactile.response_range[1] - rest  # the smallest offset kept (clip)
+    top, bottom = plain.tactile.response_range
+    lowest = bottom - rest  # the smallest offset kept (clip)
+    highest = ADC_MAX_COUNTS - top - rest  # the largest
     for seed in range(5):
         a, b = _draw(plain, seed), _draw(given, seed)
         np.testing.assert_allclose(b.scene.grip_force / a.scene.grip_force,
@@ -106,9 +108,10 @@ def test_draws_are_around_the_given_config() -> None:
                                              a.tactile.electrode_gain), 2.0)
         # offsets: +100 on top of the same draw, where the plain draw was not clipped
         a_off = np.array(a.tactile.baseline_offset_counts)
-        free = a_off > lowest + 1e-3
-        assert free.sum() > 20 and np.all(a_off >= lowest)
-        shift = np.subtract(b.tactile.baseline_offset_counts, a_off)
+        b_off = np.array(b.tactile.baseline_offset_counts)
+        free = (a_off > lowest + 1e-3) & (b_off < highest - 1e-3)
+        assert free.sum() > 20 and np.all(a_off >= lowest) and np.all(b_off <= highest)
+        shift = b_off - a_off
         np.testing.assert_allclose(shift[free], 100.0)
 
 
@@ -116,7 +119,7 @@ def test_draws_are_around_the_given_config() -> None:
 def test_drawn_values_stay_valid(ranges: SessionRandomization) -> None:
     config = SimConfig()
     pos, nrm = pad_layout(config.scene)
-    half = config.scene.adapter_half[1]  # the pinch axis is the hand's y
+    half = config.scene.adapter_half[PINCH_AXES.index(config.scene.pinch_axis)]
     lo, hi = ranges.grip_force_scale_range
     grip = config.scene.grip_force
     for seed in range(60):

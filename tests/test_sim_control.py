@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from asm_envs.demos import collect_demos, nominal_trajectory, run_episode
+from asm_envs.demos.demonstrator import DemonstratorConfig
 from asm_envs.sim import ForceControlConfig, PIForceController, ScrapingSim
 
 
@@ -19,6 +20,15 @@ def sim() -> ScrapingSim:
 @pytest.fixture(scope="module")
 def corrected10(sim: ScrapingSim):
     return collect_demos((10.0,), n_demos=2, seed=11, mode="corrected", progress=False, sim=sim)
+
+
+@pytest.fixture(scope="module")
+def corrected10_torque(sim: ScrapingSim):
+    """Corrected demos whose teacher pushes with a pure torque (the -v1 teacher): the board
+    carries the force loop's 1 N alone (the -v2 teacher's press adds to it, which
+    test_teacher_press.py checks)."""
+    return collect_demos((10.0,), n_demos=2, seed=11, mode="corrected", progress=False,
+                         sim=sim, config=DemonstratorConfig(push_lever=0.0))
 
 
 @pytest.fixture(scope="module")
@@ -54,7 +64,7 @@ def test_pi_force_controller_drives_error_to_zero_on_a_spring() -> None:
     assert ctrl.update(force, False) == 0.0
 
 
-@pytest.mark.parametrize("which", ["flat0", "corrected10"])
+@pytest.mark.parametrize("which", ["flat0", "corrected10_torque"])
 def test_z_force_tracks_1N_in_steady_scraping(which: str, request) -> None:
     demos = request.getfixturevalue(which)
     demos = demos if isinstance(demos, list) else [demos]
@@ -62,9 +72,15 @@ def test_z_force_tracks_1N_in_steady_scraping(which: str, request) -> None:
         s = _steady(demo)
         ft = demo.metric("contact_force_z")[s]
         true = demo.metric("normal_force")[s]
+        # what the loop measures stays within 0.3 N of its set point ...
         assert np.all(np.abs(ft - 1.0) < 0.3), (ft.min(), ft.max())
+        # ... and the edge's true load averages 1 N
         assert abs(np.mean(true) - 1.0) < 0.1
-        assert np.mean(np.abs(true - 1.0) < 0.3) > 0.95
+        # The edge sticks and slips on the board at the published friction (0.3, -v2):
+        # the true load chatters about its mean (std 0.21 N in primitive 2 of flat0,
+        # 0.002 at -v1's 0.02) and leaves the 0.3 N band 11 % of the time. A regression
+        # pin of that measurement (0.89 inside, flat0), not a property of the controller.
+        assert np.mean(np.abs(true - 1.0) < 0.3) > 0.85
 
 
 def test_roll_correction_aligns_blade_at_10deg(corrected10, rigid10) -> None:

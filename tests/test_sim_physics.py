@@ -75,7 +75,11 @@ def test_grasp_settles_and_wrench_is_gravity_compensated(sim: ScrapingSim) -> No
     for _ in range(300):
         sim.step(home, force_control=False, roll_compliance=False)
     assert not sim.sim_unstable
-    assert sim.grasp_slip < 1e-4  # < 0.1 mm hanging still in the grasp
+    # Hanging still, MuJoCo's soft friction lets the tool creep in the grasp: in the robot's
+    # grasp (-v2; fingers 33.6 deg below horizontal) 0.114 mm in this 1 s, steadily (0.38
+    # mm/s measured over 5 s), against 0.010 mm in the -v1 grasp. A regression pin of that
+    # measurement with a 1.75x margin; an episode's slip, on the board, is 0.34 mm at 5 deg.
+    assert sim.grasp_slip < 2e-4
     np.testing.assert_allclose(sim.wrench, 0.0, atol=2e-3)
     # the grip: each finger presses the adapter with about the configured force
     grip = sim.pad_forces.sum(axis=1)

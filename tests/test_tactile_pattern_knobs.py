@@ -1,7 +1,7 @@
 """The physics knobs of issue 21's ablation: an asymmetric grasp and where torsion is taken.
 
-Both are off by default, so every shipped number stays as it is; these tests check that
-each does what its docstring says.
+Both are off by default since -v2 (the blade centred, torsion about the patch centre);
+these tests check that each does what its docstring says, on both grasps.
 """
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from asm_envs.errors import ConfigError
-from asm_envs.sim.scene import SceneConfig, build_spec, pad_layout
+from asm_envs.sim.scene import PINCH_AXES, V1_GRASP, SceneConfig, build_spec, pad_layout
 from asm_envs.sim.tactile import BioTacArray, TactileConfig
 
 
@@ -23,21 +23,34 @@ def _edge_positions(cfg: SceneConfig) -> np.ndarray:
                                                       f"edge{k}")] for k in range(cfg.n_edge)])
 
 
-def test_blade_offset_moves_the_blade_along_the_pinch_axis_only():
-    centred = SceneConfig(blade_offset=0.0)
+@pytest.mark.parametrize("grasp", [{}, dict(V1_GRASP)], ids=["robot", "v1"])
+def test_blade_offset_moves_the_blade_along_the_pinch_axis_only(grasp):
+    centred = dataclasses.replace(SceneConfig(**grasp), blade_offset=0.0)
+    axis = PINCH_AXES.index(centred.pinch_axis)
     moved = dataclasses.replace(centred, blade_offset=-0.004)
     d = _edge_positions(moved) - _edge_positions(centred)
-    np.testing.assert_allclose(d, np.tile([0.0, -0.004, 0.0], (centred.n_edge, 1)), atol=1e-15)
-    # a centred blade builds the same model as before the knob existed: no offset anywhere
-    assert np.all(_edge_positions(centred)[:, 1] == 0.0)
-    # the calibrated default (issue 21) sits at the adapter's face on finger 0's side
-    assert np.allclose(_edge_positions(SceneConfig())[:, 1], -0.006, atol=1e-15)
+    step = np.zeros(3)
+    step[axis] = -0.004
+    np.testing.assert_allclose(d, np.tile(step, (centred.n_edge, 1)), atol=1e-15)
+    # the -v1 calibration sits at the adapter's face on finger 0's side
+    if grasp:
+        assert np.allclose(_edge_positions(SceneConfig(**grasp))[:, 1], -0.006, atol=1e-15)
+
+
+def test_the_default_edge_is_centred_between_the_fingers():
+    """-v2: the edge centred along the pinch (world x), its 7 spheres symmetric about 0."""
+    x = _edge_positions(SceneConfig())[:, 0]
+    np.testing.assert_allclose(x, -x[::-1], atol=1e-15)
 
 
 @pytest.mark.parametrize("offset", [0.0061, -0.007, float("nan")])
 def test_a_blade_outside_the_adapter_is_refused(offset):
+    # the -v1 pinch along y: the adapter's half width there is 6 mm
     with pytest.raises(ConfigError, match="blade_offset"):
-        SceneConfig(blade_offset=offset)
+        SceneConfig(**{**V1_GRASP, "blade_offset": offset})
+    # across the stroke it is 8 mm
+    with pytest.raises(ConfigError, match="blade_offset"):
+        SceneConfig(blade_offset=offset + np.sign(offset) * 0.002)
 
 
 def _array(about: str, compiled: bool = False) -> BioTacArray:
@@ -91,14 +104,18 @@ def test_a_bad_torsion_centre_is_refused():
         TactileConfig(torsion_about="centroid")
 
 
-def test_the_paint_lies_under_the_edge_whatever_the_blade_offset():
+@pytest.mark.parametrize("grasp", [{}, dict(V1_GRASP)], ids=["robot", "v1"])
+def test_the_paint_lies_under_the_edge_whatever_the_blade_offset(grasp):
     """The demonstrator scrapes the strip with the edge: a blade off the adapter's centre
-    moves the strip with it, so an oracle scrapes all of it at any offset (issue 21)."""
+    moves the strip with it along the pinch, so an oracle scrapes all of it at any offset
+    (issue 21). The strip's (x0, y0); the pinch runs along x in the robot's grasp."""
     from asm_envs.sim.simulator import ScrapingSim, SimConfig
 
     strips = {}
     for off in (0.0, -0.006):
-        sim = ScrapingSim(SimConfig(scene=SceneConfig(blade_offset=off)))
-        strips[off] = (sim.paint.y0, sim.paint.x0)
-    assert strips[-0.006][0] - strips[0.0][0] == pytest.approx(-0.006, abs=1e-12)
-    assert strips[-0.006][1] == strips[0.0][1]
+        sim = ScrapingSim(SimConfig(scene=SceneConfig(**{**grasp, "blade_offset": off})))
+        strips[off] = np.array([sim.paint.x0, sim.paint.y0])
+    along = PINCH_AXES.index(SceneConfig(**grasp).pinch_axis)
+    shift = np.zeros(2)
+    shift[along] = -0.006
+    np.testing.assert_allclose(strips[-0.006] - strips[0.0], shift, atol=1e-12)

@@ -17,6 +17,7 @@ from asm_envs.demos.collect import collect_demo
 from asm_envs.demos.demonstrator import DemonstratorConfig, RollTeacher
 from asm_envs.demos.records import METRIC_NAMES
 from asm_envs.sim import ScrapingSim
+from asm_envs.sim.knob_ranges import ROBOT_PUSH_LEVER
 
 
 def test_press_force_is_the_torque_over_the_lever() -> None:
@@ -25,7 +26,10 @@ def test_press_force_is_the_torque_over_the_lever() -> None:
     t = RollTeacher(0.1, 0, 100, 1 / 300, cfg, rng)
     assert t.press_force(0.1) == pytest.approx(2.5)
     assert t.press_force(-0.1) == pytest.approx(2.5)  # either side presses down
-    assert RollTeacher(0.1, 0, 100, 1 / 300, DemonstratorConfig(), rng).press_force(0.1) == 0.0
+    pure = DemonstratorConfig(push_lever=0.0)
+    assert RollTeacher(0.1, 0, 100, 1 / 300, pure, rng).press_force(0.1) == 0.0
+    # the -v2 teacher presses by default, at the robot's lever
+    assert DemonstratorConfig().push_lever == ROBOT_PUSH_LEVER
     with pytest.raises(ValueError, match="push_lever"):
         DemonstratorConfig(push_lever=-0.01)
     with pytest.raises(ValueError, match="push_lever"):
@@ -48,15 +52,16 @@ def test_the_board_carries_the_press_at_either_tilt_sign(tilt: float) -> None:
     assert press.mean() > 0.05 and press.max() > 0.4
     assert np.mean(fn) - 1.0 == pytest.approx(press.mean(), abs=0.03)
     # a pure torque leaves the normal force at the set point
-    plain = collect_demo(tilt, 0, seed=0, mode="corrected", sim=sim)
+    plain = collect_demo(tilt, 0, seed=0, mode="corrected", sim=sim,
+                         config=DemonstratorConfig(push_lever=0.0))
     fn0 = plain.metrics[b1:, METRIC_NAMES.index("normal_force")]
     assert np.mean(fn0[sel]) == pytest.approx(1.0, abs=0.03)
 
 
 def test_tactile_average_feeds_the_mean_of_the_periods_loads() -> None:
     """``SimConfig(tactile_average=True)``: each sample's loads are the mean over its three
-    control steps, read by the numpy reference at every step (the -v1 default samples the
-    instant)."""
+    control steps, read by the numpy reference at every step (the -v2 default; the -v1
+    sensor, ``tactile_average=False``, samples the instant)."""
     import dataclasses
 
     from asm_envs.sim.simulator import SimConfig
