@@ -378,11 +378,12 @@ def main(argv: list[str] | None = None) -> int:
                          "(SimConfig.tactile_average, the default since -v2), or with "
                          "--no-tactile-average at the sample's instant (the -v1 sensor)")
     lever = DEMO_KNOB_RANGES["push_lever"]
-    ap.add_argument("--push-lever", type=float, default=ROBOT_PUSH_LEVER,
+    ap.add_argument("--push-lever", type=float, default=DemonstratorConfig().push_lever,
                     help="lever of the teacher's press on the hand [m] with --geometry "
-                         f"robot (default {ROBOT_PUSH_LEVER:g}; within "
-                         f"{lever.low:g}-{lever.high:g}: "
-                         f"{lever.source})")
+                         f"robot: 0 for a pure torque (the default teacher, "
+                         f"{DemonstratorConfig().push_lever:g}), else within "
+                         f"{lever.low:g}-{lever.high:g} ({lever.source}; the candidate "
+                         f"mechanism of the ablation, {ROBOT_PUSH_LEVER:g})")
     ap.add_argument("--set", action="append", default=[], metavar="scene.FIELD=VALUE",
                     help="override a numeric SceneConfig field for the recording, e.g. "
                          "scene.blade_offset=-0.005 (repeatable; not fitted)")
@@ -398,8 +399,8 @@ def main(argv: list[str] | None = None) -> int:
         if group != "scene" or field not in {f.name for f in dataclasses.fields(SceneConfig)}:
             ap.error(f"--set {item!r}: allowed: scene.FIELD=NUMBER with FIELD a SceneConfig "
                      "field")
-    if not lever.contains(args.push_lever):
-        ap.error(f"--push-lever={args.push_lever} is out of range; allowed: "
+    if args.push_lever != 0.0 and not lever.contains(args.push_lever):
+        ap.error(f"--push-lever={args.push_lever} is out of range; allowed: 0 or "
                  f"[{lever.low:g}, {lever.high:g}] m")
     if not args.pattern_weight >= 0.0 or not math.isfinite(args.pattern_weight):
         ap.error(f"--pattern-weight={args.pattern_weight} must be a finite number >= 0")

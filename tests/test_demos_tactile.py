@@ -6,7 +6,6 @@ import numpy as np
 import pytest
 
 from asm_envs.demos import Demo, collect_demos, nominal_trajectory, run_episode
-from asm_envs.demos.demonstrator import DemonstratorConfig
 from asm_envs.sim import ScrapingSim
 
 SETTINGS = (0.0, 2.5, 5.0, 7.5, 10.0)
@@ -42,17 +41,12 @@ def data():
     expected = [run_episode(sim, plan, roll_deg=0.0, seed=1000 + i) for i in range(N_DEMOS)]
     corrected = collect_demos(SETTINGS, n_demos=N_DEMOS, seed=3, mode="corrected",
                               plan=plan, progress=False, sim=sim)
-    # the same with a teacher who pushes with a pure torque: the protocol's roll-torque
-    # loop without the press
-    torque = collect_demos((0.0, 10.0), n_demos=N_DEMOS, seed=3, mode="corrected",
-                           plan=plan, progress=False, sim=sim,
-                           config=DemonstratorConfig(push_lever=0.0))
-    return expected, corrected, torque
+    return expected, corrected
 
 
 @pytest.mark.slow
 def test_ridge_from_tactile_deviation_predicts_tilt(data) -> None:
-    expected, corrected, _ = data
+    expected, corrected = data
     s_exp = np.mean([_feature(d) for d in expected], axis=0)
     x = np.array([_feature(d) for d in corrected]) - s_exp
     y = np.array([d.roll_deg for d in corrected])
@@ -66,25 +60,15 @@ def test_zero_tilt_deviation_is_small_against_the_tilt_signal(data) -> None:
 
     The corrected demos run the roll-torque loop, the unrolls do not (as on the real robot,
     whose trial shows a constant offset that the protocol may cause), so even at 0 deg the
-    torsion the fingertips feel changes slightly; with a pure-torque teacher it stays far
-    below what a tilt does. The -v2 teacher also presses down on the hand whenever it
-    pushes, and its torque noise makes it push at 0 deg too: the press then carries a
-    deviation of about 10 counts at 0 deg, 0.6 of the one at 10 deg (a finding,
-    docs/robot_grasp.md), and the deviation still grows with the tilt.
+    torsion the fingertips feel changes slightly; it must stay far below what a tilt does.
     """
-    expected, corrected, torque = data
+    expected, corrected = data
     f_exp = np.array([_feature(d) for d in expected])
     mean, sd = f_exp.mean(0), f_exp.std(0, ddof=1)
-
-    def rms_of(demos, settings):
-        dev = {s: np.array([_feature(d) for d in demos if d.roll_deg == s]) - mean
-               for s in settings}
-        return {s: float(np.sqrt(np.mean(v**2))) for s, v in dev.items()}, dev
-
-    pure, _ = rms_of(torque, (0.0, 10.0))
-    assert pure[0.0] <= 0.25 * pure[10.0], pure
-    rms, dev = rms_of(corrected, SETTINGS)
-    assert rms[0.0] < rms[10.0], rms
+    dev = {s: np.array([_feature(d) for d in corrected if d.roll_deg == s]) - mean
+           for s in SETTINGS}
+    rms = {s: float(np.sqrt(np.mean(v**2))) for s, v in dev.items()}
+    assert rms[0.0] <= 0.25 * rms[10.0], rms
     # the deviation grows with the tilt
     assert rms[2.5] < rms[5.0] < rms[7.5] < rms[10.0], rms
     # ... and at 10 deg the most affected channels leave the unrolls' noise band in every demo

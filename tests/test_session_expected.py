@@ -52,13 +52,9 @@ from asm_envs.skills import SkillMemory, default_skill_path, load_default_skill
 #: The factor either way that a session's own-reference dS RMS may differ from the
 #: non-randomised one at 0 deg (see the module docstring).
 SAME_ORDER = 3.0
-#: Below this ratio the shipped reference would not show the defect (measured 12x in the
-#: env's episode on -v2; 7-31x on -v1).
+#: Below this ratio the shipped reference would not show the defect (measured 7-31x on
+#: -v1, 12x in the env's episode on -v2).
 DEFECT_RATIO = 5.0
-#: The same for corrected demos at 0 deg: -v2's teacher presses on the hand there too, which
-#: adds 10-15 counts to every demo's dS against either reference, so the ratio is smaller
-#: (measured 2.5-3.2 on -v2); a regression pin of that measurement with a margin.
-DEMO_DEFECT_RATIO = 2.0
 #: RMS difference [counts] per primitive allowed between the default session's own
 #: S_expected (3 unrolls) and the shipped one: test_skills_default.py's cross-machine
 #: tolerance of the shipped file (0.1, 1.5, 10) plus 1 count of 3-unroll fit noise.
@@ -217,7 +213,7 @@ def test_session_demo_ds_at_0deg_is_of_the_plain_order(datasets_0deg: tuple[Path
             assert ref / SAME_ORDER < own < SAME_ORDER * ref, (prim, demo.demo_id, own, ref,
                                                                STALE)
             shipped = _shipped_reference_rms(demo, skill, prim)
-            assert shipped > DEMO_DEFECT_RATIO * ref, (prim, demo.demo_id, shipped, ref)
+            assert shipped > DEFECT_RATIO * ref, (prim, demo.demo_id, shipped, ref)
     stats = session_statistics(sessions)
     assert stats is not None and stats["dS_reference"] == "session"
     assert "its own session's S_expected" in format_session_statistics(stats)

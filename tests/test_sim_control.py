@@ -8,7 +8,6 @@ import numpy as np
 import pytest
 
 from asm_envs.demos import collect_demos, nominal_trajectory, run_episode
-from asm_envs.demos.demonstrator import DemonstratorConfig
 from asm_envs.sim import ForceControlConfig, PIForceController, ScrapingSim
 
 
@@ -20,15 +19,6 @@ def sim() -> ScrapingSim:
 @pytest.fixture(scope="module")
 def corrected10(sim: ScrapingSim):
     return collect_demos((10.0,), n_demos=2, seed=11, mode="corrected", progress=False, sim=sim)
-
-
-@pytest.fixture(scope="module")
-def corrected10_torque(sim: ScrapingSim):
-    """Corrected demos whose teacher pushes with a pure torque (the -v1 teacher): the board
-    carries the force loop's 1 N alone (the -v2 teacher's press adds to it, which
-    test_teacher_press.py checks)."""
-    return collect_demos((10.0,), n_demos=2, seed=11, mode="corrected", progress=False,
-                         sim=sim, config=DemonstratorConfig(push_lever=0.0))
 
 
 @pytest.fixture(scope="module")
@@ -64,7 +54,7 @@ def test_pi_force_controller_drives_error_to_zero_on_a_spring() -> None:
     assert ctrl.update(force, False) == 0.0
 
 
-@pytest.mark.parametrize("which", ["flat0", "corrected10_torque"])
+@pytest.mark.parametrize("which", ["flat0", "corrected10"])
 def test_z_force_tracks_1N_in_steady_scraping(which: str, request) -> None:
     demos = request.getfixturevalue(which)
     demos = demos if isinstance(demos, list) else [demos]

@@ -28,8 +28,8 @@ def test_press_force_is_the_torque_over_the_lever() -> None:
     assert t.press_force(-0.1) == pytest.approx(2.5)  # either side presses down
     pure = DemonstratorConfig(push_lever=0.0)
     assert RollTeacher(0.1, 0, 100, 1 / 300, pure, rng).press_force(0.1) == 0.0
-    # the -v2 teacher presses by default, at the robot's lever
-    assert DemonstratorConfig().push_lever == ROBOT_PUSH_LEVER
+    # the default teacher pushes with a pure torque; the press is the ablation's candidate
+    assert DemonstratorConfig().push_lever == 0.0 < ROBOT_PUSH_LEVER
     with pytest.raises(ValueError, match="push_lever"):
         DemonstratorConfig(push_lever=-0.01)
     with pytest.raises(ValueError, match="push_lever"):

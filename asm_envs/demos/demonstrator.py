@@ -82,14 +82,17 @@ class DemonstratorConfig:
     lag_s: tuple[float, float] = (0.08, 0.16)  # perception delay, uniform
     noise_std: float = 0.004  # [N m]
     noise_tau: float = 0.3  # [s]
-    # How the push reaches the hand. A lever d > 0 [m]: the teacher presses *down* on the
-    # hand at d to the side of the roll axis, on whichever side rolls it toward flat, so
-    # the same torque comes with a downward force |tau| / d that the wrist sensor sees and
-    # the z force loop answers by pressing the edge harder on the board -- whichever way
-    # the board tilts (issue 30, item 4). 0.04 (default, since -v2): between the spreading
-    # fingers' axes and their knuckles (asm_envs.sim.knob_ranges.ROBOT_PUSH_LEVER, inside
-    # DEMO_KNOB_RANGES["push_lever"]). 0: a pure torque about world y, the -v1 teacher.
-    push_lever: float = 0.04
+    # How the push reaches the hand. 0 (default): a pure torque about world y. A lever d
+    # > 0 [m]: the teacher presses *down* on the hand at d to the side of the roll axis,
+    # on whichever side rolls it toward flat, so the same torque comes with a downward
+    # force |tau| / d that the wrist sensor sees and the z force loop answers by pressing
+    # the edge harder on the board -- whichever way the board tilts (issue 30, item 4;
+    # knob_ranges.ROBOT_PUSH_LEVER, 0.04, in the ablation). The press is not the default:
+    # it exists only while a human corrects, so a model trained on it meets a different
+    # dS when it corrects alone, where the paper's robot shows the closed loop's dS close
+    # to the demos' ("Unrolling the Learned Feedback Model on the Robot", its figure
+    # fig:robot_coupling_terms_vs_sensor_traces; docs/robot_grasp.md).
+    push_lever: float = 0.0
 
     def __post_init__(self) -> None:
         if not 0 <= self.duration_jitter < 1:

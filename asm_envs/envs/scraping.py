@@ -272,11 +272,10 @@ class TiltBoardScrapingEnv(PanelRendering, gym.Env[Observation, Action], EzPickl
     * v2 (unreleased): issue 30, the robot's own grasp. The pinch runs across the stroke
       (world x) with RF at world -x and the fingers along the logged approach axis, 33.6
       deg below horizontal; the blade is centred and leaves the adapter along the
-      approach; the edge friction is 0.3, inside its published range. The corrected-demo
-      teacher presses down on the hand 0.04 m to the side instead of applying a pure
-      torque, the tactile model reads the contact loads averaged over each 100 Hz period,
-      and the electrode model is refitted on this grasp with matched fingers and every
-      knob inside its sourced range (:data:`asm_envs.sim.knob_ranges.TACTILE_KNOB_RANGES`).
+      approach; the edge friction is 0.3, inside its published range. The tactile model
+      reads the contact loads averaged over each 100 Hz period, and the electrode model is
+      refitted on this grasp with matched fingers and every knob inside its sourced range
+      (:data:`asm_envs.sim.knob_ranges.TACTILE_KNOB_RANGES`).
       Observations, the default skill and every dataset of v1 are stale; the v1 ids are
       gone (``asm_envs.sim.scene.V1_GRASP`` and ``asm_envs.sim.tactile.V1_TACTILE`` rebuild
       the v1 simulator for ablations).

@@ -163,16 +163,17 @@ class TactileConfig:
 
     The defaults of the gains, film, divider, kernel width, filter, noise, drift and the
     baselines are issue 30's calibration on the robot's grasp (env ids -v2), rounded to 3
-    digits: ``docs/records/fit_tactile_v6/fit_friction_0.3_averaged.json``, made by
-    ``python scripts/fit_tactile.py --tactile-average --demos 4 --unrolls 5
-    --iterations 80 --popsize 10 --sigma 0.25 --start ...`` at the edge friction 0.3, the
-    teacher's press at 0.04 m and matched fingers (docs/robot_grasp.md has the chain of
-    starts). It is CMA-ES, inside the sourced ranges below, on the distance between the
-    real and simulated statistics tables of :mod:`asm_envs.calibration` plus the miss of
-    issue 30's pattern targets on the real trials' sound channels
-    (``asm_envs.calibration.pattern``). Two knobs sit at their low bounds, the kernel width
-    and the filter: findings, reported in docs/robot_grasp.md, not reasons to widen a
-    range. :data:`V1_TACTILE` holds the -v1 knobs, fitted on the other grasp.
+    digits: ``docs/records/fit_tactile_v7/fit_pure_torque.json``, made by ``python
+    scripts/fit_tactile.py --out runs/fit_v7_torque --start
+    docs/records/fit_tactile_v6/fit_friction_0.3_averaged.json --demos 4 --unrolls 5
+    --iterations 80 --popsize 10 --sigma 0.08`` at the edge friction 0.3, a pure-torque
+    teacher, averaged loads and matched fingers. It is CMA-ES, inside the sourced ranges
+    below, on the distance between the real and simulated statistics tables of
+    :mod:`asm_envs.calibration` plus the miss of issue 30's pattern targets on the real
+    trials' sound channels (``asm_envs.calibration.pattern``). The filter sits at its low
+    bound: a finding, reported in docs/robot_grasp.md with the pattern it misses, not a
+    reason to widen a range. :data:`V1_TACTILE` holds the -v1 knobs, fitted on the other
+    grasp.
 
     Ranges
     ------
@@ -187,13 +188,13 @@ class TactileConfig:
     rate_hz : float
         Sample rate [Hz]; the BioTac electrodes are read at 100 Hz.
     kernel_sigma_m : float
-        Width of the spatial pressure kernel [m]. 2.01 mm, at the low bound of its range:
-        a pad loads only the electrode under it (the fit's finding; -v1: 4.65 mm).
+        Width of the spatial pressure kernel [m]. 2.41 mm, near the low bound of its
+        range: a pad loads mostly the electrode under it (-v1: 4.65 mm).
         Range 2-7 mm: the electrode spacing to the skin radius.
     normal_power : float
         Exponent ``gamma`` on the electrode/pad normal alignment.
     normal_gain : float
-        ``g_n``: counts per newton of kernel-weighted pad force. 144: the grip is felt,
+        ``g_n``: counts per newton of kernel-weighted pad force. 496: the grip is felt,
         and no electrode sits within 2 % of a rail at any tilt within +-10 deg.
         Range 60-1000 counts/N: the BioTac's 0.01 N resolution at the trials'
         noise, to the largest real rise under the grip. The -v1 value, 13, is
@@ -201,29 +202,27 @@ class TactileConfig:
     shear_gain : float
         ``g_s``: counts per newton of tangential fingertip force on an electrode whose
         normal lies in the tangential plane. Signed: which way a drag moves the fluid film
-        over an electrode is not known a priori; 115 (a drag of the skin toward an
-        electrode raises it): on the robot's grasp the teacher's press pushes the tool
-        up against the middle finger's side of both fingertips, which then raises the
-        upper electrodes RF6 and LF16 at either tilt sign, as on the robot (-v1: -684
-        on the other grasp).
+        over an electrode is not known a priori; 91.9: a drag of the skin toward an
+        electrode raises it, the sign the ablation on the robot's grasp asks for
+        (docs/robot_grasp.md; -v1: -684 on the other grasp).
         Range +-1645 counts/N: a 1 N drag moves no electrode beyond the largest
         real rise.
     film_counts : float
         ``G``: the drive that closes the fluid film over an electrode [counts] (see the
-        module docstring, step 4). 944: with ``divider_ratio`` it sets the largest rise
-        (1789 counts) above rest, which must exceed the largest rise a real electrode
+        module docstring, step 4). 918: with ``divider_ratio`` it sets the largest rise
+        (1854 counts) above rest, which must exceed the largest rise a real electrode
         shows (1645 counts, the second real trial): a measured lower bound.
         Range 100-1500 counts, with the largest rise at least the real one and
         the whole range inside the ADC.
     divider_ratio : float
         ``kappa``: the divider's reference against the open film's impedance; it sets
         how convex the response is (the largest rise is ``kappa`` times the deepest
-        fall). 0.895: close to a symmetric film (-v1: 3.85).
+        fall). 1.02: a nearly symmetric film (-v1: 3.85).
         Range 0.3-10.
     torsion_gain : float
         ``g_t``: counts per N m of torsion about the contact face's normal, for an
         electrode whose normal lies along the skin's rotational drag at one skin radius
-        from the contact centre. -15000: the opposite sign to the shear's, as the
+        from the contact centre. -22800: the opposite sign to the shear's, as the
         ablation on the robot's grasp asks (a twist that raises the proximal-upper and
         distal-lower corners; docs/robot_grasp.md; -v1: 64200).
         Range +-3.3e5 counts/(N m): a 0.005 N m twist moves no electrode beyond
@@ -239,23 +238,23 @@ class TactileConfig:
     baseline_counts : (float, float)
         Range of the per-electrode resting values [counts]; the electrode's whole range
         (``-G (1 + kappa) / kappa`` to ``+G (1 + kappa)`` about rest) must fit the ADC.
-        (1999, 2199): as low as the film's deepest fall allows (1998.7 counts), 200 counts
+        (1819, 2019): as low as the film's deepest fall allows (1818 counts), 200 counts
         wide, as the fit rests them.
     sensor_id : int
         Identity of the physical sensor pair; fixes the baselines (not the episode seed).
     lowpass_hz : float
-        Cut-off of the first-order filter [Hz]. 5.01 Hz, at the low bound of its range:
+        Cut-off of the first-order filter [Hz]. 5.11 Hz, at the low bound of its range:
         the fit smooths the stroke's 1-5 Hz variation of the fingertip loads, which is
         stronger in the simulation than the real top electrode's fluctuation says (a
         finding; docs/robot_grasp.md; -v1: 49.5 Hz).
         Range 5-50 Hz: up to the Nyquist limit of the 100 Hz sampling.
     noise_std_counts : float
-        Standard deviation of the white electronic noise [counts]. 0.18: the rest of the
+        Standard deviation of the white electronic noise [counts]. 0.0825: the rest of the
         real trial's first-difference noise (0.62-0.70 counts) comes from the contact and
         the 1-count ADC rounding.
         Range 0-0.70 counts: at most the real trials' white noise.
     drift_std_counts : float
-        Stationary standard deviation of the slow baseline drift [counts]. 0.197: a
+        Stationary standard deviation of the slow baseline drift [counts]. 0.0734: a
         per-demo offset this small keeps the pooled PCA at the real trial's few
         dimensions.
         Range 0-2 counts; no measurement on the shipped trials bounds it.
@@ -290,18 +289,18 @@ class TactileConfig:
     """
 
     rate_hz: float = 100.0
-    kernel_sigma_m: float = 0.00201
+    kernel_sigma_m: float = 0.00241
     normal_power: float = 1.0
-    normal_gain: float = 144.0
-    shear_gain: float = 115.0
-    torsion_gain: float = -15000.0
-    film_counts: float = 944.0
-    divider_ratio: float = 0.895
-    baseline_counts: tuple[float, float] = (1999.0, 2199.0)
+    normal_gain: float = 496.0
+    shear_gain: float = 91.9
+    torsion_gain: float = -22800.0
+    film_counts: float = 918.0
+    divider_ratio: float = 1.02
+    baseline_counts: tuple[float, float] = (1819.0, 2019.0)
     sensor_id: int = 0
-    lowpass_hz: float = 5.01
-    noise_std_counts: float = 0.18
-    drift_std_counts: float = 0.197
+    lowpass_hz: float = 5.11
+    noise_std_counts: float = 0.0825
+    drift_std_counts: float = 0.0734
     drift_time_constant_s: float = 60.0
     torsion_about: str = "patch_centre"
     finger_sensitivity: tuple[float, ...] = (1.0, 1.0)
