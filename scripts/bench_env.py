@@ -257,7 +257,7 @@ def bench_prim3_resets(n: int, seed: int) -> dict[str, float]:
 
 
 def bench_episodic(n: int, seed: int) -> float:
-    """``Episodic-v0`` episodes per second with random weights (first episode untimed)."""
+    """``Episodic-v2`` episodes per second with random weights (first episode untimed)."""
     env = gym.make(EPISODIC_ID)
     env.action_space.seed(seed)
     env.reset(seed=seed)
@@ -285,7 +285,7 @@ def make_reference_env(env_id: str = PRIM3_ID) -> gym.Env:
 
 
 def rl_probe(steps: int, sac_steps: int, seed: int) -> dict[str, Any]:
-    """SB3 PPO and SAC training steps/s on Prim3-v0 and Pendulum-v1, side by side.
+    """SB3 PPO and SAC training steps/s on Prim3-v2 and Pendulum-v1, side by side.
 
     PPO: ``MlpPolicy``, ``n_steps=1024``; SAC: ``MlpPolicy``, 100 warm-up steps; both
     with a ``[64, 64]`` network, on CPU, ``torch.set_num_threads(1)``. Per algorithm the
@@ -336,7 +336,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--resets", type=int, default=8,
                     help="timed Prim3 resets per lead-in mode (default 8)")
     ap.add_argument("--episodic-episodes", type=int, default=3,
-                    help="timed Episodic-v0 episodes (default 3)")
+                    help="timed Episodic-v2 episodes (default 3)")
     ap.add_argument("--rl-steps", type=int, default=2048,
                     help="PPO training steps per env in the RL probe; 0 skips the probe")
     ap.add_argument("--sac-steps", type=int, default=600,
@@ -443,14 +443,14 @@ def main(argv: list[str] | None = None) -> int:
         ("  reset speed-up", f"{prim3['reset_speedup']:.2f}", ""),
         ("Prim3 episode steps/s, resets counted",
          f"{prim3['episode_steps_per_s_with_resets']:.0f}", ""),
-        ("Episodic-v0 episodes/s", f"{episodic:.2f}", ""),
+        ("Episodic-v2 episodes/s", f"{episodic:.2f}", ""),
     ]
     if rl is not None:
         for algo in ("ppo", "sac"):
             if algo in rl:
                 r = rl[algo]
                 rows += [
-                    (f"{algo.upper()} train steps/s, Prim3-v0", f"{r['ours_steps_per_s']:.0f}",
+                    (f"{algo.upper()} train steps/s, Prim3-v2", f"{r['ours_steps_per_s']:.0f}",
                      ""),
                     (f"{algo.upper()} train steps/s, Pendulum-v1",
                      f"{r['pendulum_steps_per_s']:.0f}", ""),
@@ -459,7 +459,7 @@ def main(argv: list[str] | None = None) -> int:
                 ]
                 if "reference_steps_per_s" in r:
                     rows += [
-                        (f"{algo.upper()} train steps/s, Prim3-v0 before (numpy sim, full "
+                        (f"{algo.upper()} train steps/s, Prim3-v2 before (numpy sim, full "
                          "lead-in)", f"{r['reference_steps_per_s']:.0f}", ""),
                         (f"  {algo.upper()} speed-up over before",
                          f"{r['speedup_over_reference']:.2f}", ""),

@@ -4,7 +4,7 @@ Public API
 ----------
 TiltBoardScrapingEnv
     Step-wise env: coupling-term actions at 100 Hz (ids ``asm_envs/TiltBoardScraping-v2``,
-    ``...Prim2-v0``, ``...Prim3-v0``).
+    ``...Prim2-v2``, ``...Prim3-v2``).
 TiltBoardScrapingEpisodicEnv
     One-step episodic variant (``asm_envs/TiltBoardScrapingEpisodic-v2``).
 ScrapingTask, task_of

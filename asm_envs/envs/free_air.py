@@ -1,6 +1,6 @@
 """The lead-in's free-air prefix: the state before the tool can touch the board, probed once.
 
-``TiltBoardScrapingPrim2/3-v0`` run primitive 1 (and 2) at every reset. Until the tool
+``TiltBoardScrapingPrim2/3-v2`` run primitive 1 (and 2) at every reset. Until the tool
 touches the board, nothing the physics computes depends on the tilt (it only moves the
 board) or on the seed (it only drives the tactile noise), and primitive 1, uncoupled,
 commands the same poses at every tilt. So the state some steps before the first board

@@ -149,7 +149,7 @@ class TiltBoardScrapingEnv(PanelRendering, gym.Env[Observation, Action], EzPickl
         The skill, or a skill file; None loads the shipped default.
     episode_primitives : tuple of int, default (1, 2, 3)
         Contiguous primitives one episode runs; earlier ones run at reset (the
-        "lead-in"). ``TiltBoardScrapingPrim2-v2`` uses (2,), ``...Prim3-v0`` (3,).
+        "lead-in"). ``TiltBoardScrapingPrim2-v2`` uses (2,), ``...Prim3-v2`` (3,).
     coupled_primitives : tuple of int, default (2, 3)
         Primitives in which the action is applied.
     coupling : {"roll", "orientation", "pose"}, default "roll"
