@@ -35,7 +35,7 @@ def test_tiny_run_writes_consistent_results(tmp_path, capsys, load_script):
     assert doc["rl_probe"] is None
     assert doc["policies"]["oracle"]["success_rate"] == 1.0
     out = capsys.readouterr().out
-    assert "Prim3 reset" in out and "Episodic-v0 episodes/s" in out
+    assert "Prim3 reset" in out and "Episodic-v2 episodes/s" in out
 
 
 def test_the_three_replays_do_the_same_physics(load_script, monkeypatch):
