@@ -25,10 +25,17 @@ class by the ``family`` id each family class registers when it is defined.
 :class:`CouplingPolicy` turns fitted models (one per coupled primitive) into a policy of
 ``asm_envs/TiltBoardScraping-v2``.
 
-This package imports torch; ``asm_envs`` does not.
+This package imports torch; ``asm_envs`` does not. Without torch, importing it raises an
+ImportError that names the extra to install.
 """
 
 from __future__ import annotations
+
+try:
+    import torch  # noqa: F401  (every family below needs it)
+except ModuleNotFoundError as exc:  # the package's users act on the extra, not the module
+    raise ImportError('feedback_models needs torch, which is not installed: '
+                      'pip install "asm-envs[models]"') from exc
 
 from .data import EvalRecord, Normalizer, SupervisedSet, TrainingHistory
 from .ffnn import FFNN
