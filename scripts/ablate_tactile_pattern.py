@@ -195,9 +195,10 @@ def variant(row: str, args: argparse.Namespace) -> tuple[Any, Any, bool]:
     scene: dict[str, Any] = {}
     tact: dict[str, Any] = {}
     lever = args.push_lever
-    average = True
+    sim_kw: dict[str, Any] = {}  # the SimConfig defaults: -v2's averaged tactile loads
     if args.geometry == "v1" or row == "issue21":
-        scene, tact, lever, average = dict(V1_GRASP), dict(V1_TACTILE), 0.0, False
+        scene, tact, lever = dict(V1_GRASP), dict(V1_TACTILE), 0.0
+        sim_kw["tactile_average"] = False
     if args.offset_mm is not None:
         scene["blade_offset"] = args.offset_mm * 1e-3
     if args.edge_friction is not None:
@@ -240,7 +241,7 @@ def variant(row: str, args: argparse.Namespace) -> tuple[Any, Any, bool]:
             knobs["baseline_counts"] = (bottom, min(bottom + spread, 4095.0 - top))
         tcfg = dataclasses.replace(TactileConfig(), **knobs)
         cfg = SimConfig(scene=dataclasses.replace(SceneConfig(), **{**extra["scene"], **scene}),
-                        tactile=tcfg, tactile_average=average)
+                        tactile=tcfg, **sim_kw)
     except TypeError as exc:  # an unknown field name
         raise SystemExit(f"error: --set: {exc}") from None
     except ValueError as exc:

@@ -72,18 +72,13 @@ from asm_envs.demos.demonstrator import DemonstratorConfig
 from asm_envs.sim import ScrapingSim
 from asm_envs.sim.knob_ranges import (
     DEMO_KNOB_RANGES,
-    ROBOT_EDGE_FRICTION,
     ROBOT_PUSH_LEVER,
     TACTILE_KNOB_RANGES,
     at_bound,
 )
-from asm_envs.sim.scene import ROBOT_GRASP, V1_GRASP, SceneConfig
+from asm_envs.sim.scene import V1_GRASP, SceneConfig
 from asm_envs.sim.simulator import SimConfig
 from asm_envs.sim.tactile import MAX_COUNT, BioTacArray, TactileConfig, film_response_range
-
-#: The robot's grasp for the recording (docs/robot_grasp.md), the edge friction inside its
-#: published range.
-ROBOT_SCENE = {**ROBOT_GRASP, "edge_friction": ROBOT_EDGE_FRICTION}
 
 #: Knobs of TactileConfig that the fit moves, with their search bounds: the physical ranges
 #: of asm_envs.sim.knob_ranges, each with its source. There is no per-finger sensitivity:
@@ -414,8 +409,8 @@ def main(argv: list[str] | None = None) -> int:
     patterns = real_patterns() if args.objective == "stats+pattern" else {}
     min_rise = max((v["largest_rise"] for v in patterns.values()), default=0.0)
     base_cfg = SimConfig(tactile_average=args.tactile_average)
-    geometry = dict(ROBOT_SCENE, blade_direction=args.blade) if args.geometry == "robot" \
-        else dict(V1_GRASP)
+    # the default scene is the robot's grasp (docs/robot_grasp.md)
+    geometry = {"blade_direction": args.blade} if args.geometry == "robot" else dict(V1_GRASP)
     sim = ScrapingSim(dataclasses.replace(
         base_cfg, scene=dataclasses.replace(base_cfg.scene, **{**geometry, **scene_overrides})))
     teacher = DemonstratorConfig(push_lever=args.push_lever if args.geometry == "robot" else 0.0)

@@ -22,7 +22,6 @@ from asm_envs.calibration.real_trial import SHIPPED_TRIALS, load_real_trial
 from asm_envs.sim import ScrapingSim
 from asm_envs.sim.scene import (
     ROBOT_APPROACH_DEG,
-    ROBOT_GRASP,
     SceneConfig,
     approach_axis,
     finger_sensor_rotation,
@@ -30,7 +29,8 @@ from asm_envs.sim.scene import (
 from asm_envs.sim.simulator import SimConfig
 from asm_envs.sim.tactile import load_electrodes
 
-ROBOT = ROBOT_GRASP
+#: The robot's grasp: the default scene since -v2 (docs/robot_grasp.md).
+ROBOT = {"pinch_axis": "x", "approach_deg": ROBOT_APPROACH_DEG, "blade_offset": 0.0}
 
 
 def _quat_to_matrix(q: np.ndarray) -> np.ndarray:

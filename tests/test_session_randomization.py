@@ -34,7 +34,7 @@ from asm_envs.sim import (
     sample_session,
     session_values,
 )
-from asm_envs.sim.scene import PINCH_AXES, pad_layout
+from asm_envs.sim.scene import pad_layout
 from asm_envs.sim.session import resolve_session_randomization
 from asm_envs.sim.tactile import BioTacArray
 from asm_envs.skills import load_default_skill
@@ -119,7 +119,7 @@ def test_draws_are_around_the_given_config() -> None:
 def test_drawn_values_stay_valid(ranges: SessionRandomization) -> None:
     config = SimConfig()
     pos, nrm = pad_layout(config.scene)
-    half = config.scene.adapter_half[PINCH_AXES.index(config.scene.pinch_axis)]
+    half = config.scene.pinch_half_width
     lo, hi = ranges.grip_force_scale_range
     grip = config.scene.grip_force
     for seed in range(60):

@@ -74,6 +74,7 @@ import mujoco
 import numpy as np
 
 from asm_envs._checks import check_choice, check_finite, check_int, fail, require
+from asm_envs.sim.knob_ranges import ROBOT_EDGE_FRICTION
 from asm_envs.sim.tactile import default_pad_layout
 
 HAND_JOINTS = ("hand_x", "hand_y", "hand_z", "hand_yaw", "hand_pitch", "hand_roll")
@@ -164,9 +165,9 @@ class SceneConfig:
     edge_travel: float = 0.003  # max flex of a segment [m]
     # Steel on a painted board: 0.3, inside the published 0.2-0.7 for the materials
     # (asm_envs.sim.knob_ranges.SCENE_KNOB_RANGES, with the source), chosen before any
-    # result (knob_ranges.ROBOT_EDGE_FRICTION; issue 30). The -v1 scene's 0.02 was fitted
-    # on the other grasp and lay below that range (V1_GRASP; docs/robot_grasp.md).
-    edge_friction: float = 0.3
+    # result (issue 30). The -v1 scene's 0.02 was fitted on the other grasp and lay below
+    # that range (V1_GRASP; docs/robot_grasp.md).
+    edge_friction: float = ROBOT_EDGE_FRICTION
     blade_height: float = 0.040  # edge to adapter bottom [m]
     blade_thickness: float = 0.001
     adapter_half: tuple[float, float, float] = (0.008, 0.006, 0.015)  # half sizes [m]
@@ -234,8 +235,7 @@ class SceneConfig:
             check_finite(name, getattr(self, name), low=0.0, high=high, low_open=True)
         # within the adapter: the blade must stay between the fingers
         check_finite("blade_offset", self.blade_offset,
-                     low=-self.adapter_half[PINCH_AXES.index(self.pinch_axis)],
-                     high=self.adapter_half[PINCH_AXES.index(self.pinch_axis)])
+                     low=-self.pinch_half_width, high=self.pinch_half_width)
         for name, high in (("board_friction", 10.0), ("edge_friction", 10.0),
                            ("pad_friction", 10.0), ("edge_armature", 1.0),
                            ("finger_damping", 1e4)):
@@ -261,6 +261,12 @@ class SceneConfig:
                 "90 with pinch_axis='y' (the finger axis must be perpendicular to the pinch)")
         require("touch_sensors", self.touch_sensors, isinstance(self.touch_sensors, bool),
                 "True or False")
+
+    @property
+    def pinch_half_width(self) -> float:
+        """The adapter's half size along the pinch axis [m]: how far the blade may sit off
+        its centre (``blade_offset``) and stay between the fingers."""
+        return self.adapter_half[PINCH_AXES.index(self.pinch_axis)]
 
 
 def _check_vector(name: str, value: Any, n: int, *, low: float, high: float,
@@ -345,12 +351,6 @@ PINCH_AXES = ("x", "y")
 #: Allowed :attr:`SceneConfig.blade_direction`.
 BLADE_DIRECTIONS = ("approach", "vertical")
 
-#: The SceneConfig fields of the robot's own grasp (docs/robot_grasp.md): the pinch across
-#: the stroke with finger 0 (RF) at world -x, the fingers along the logged approach axis,
-#: the edge centred between the fingers. ``dataclasses.replace(SceneConfig(),
-#: **ROBOT_GRASP)`` builds it.
-ROBOT_GRASP: Mapping[str, Any] = MappingProxyType(
-    {"pinch_axis": "x", "approach_deg": ROBOT_APPROACH_DEG, "blade_offset": 0.0})
 #: The -v1 scene's fields that issue 30 changed (env ids -v1, asm-envs 0.2 unreleased):
 #: the pinch along the stroke with the fingers straight down, the blade in the adapter's
 #: face on RF's side and the edge friction issue 21 fitted below its published range.
@@ -684,7 +684,6 @@ __all__ = [
     "HAND_JOINTS",
     "PINCH_AXES",
     "ROBOT_APPROACH_DEG",
-    "ROBOT_GRASP",
     "V1_GRASP",
     "SceneConfig",
     "approach_axis",

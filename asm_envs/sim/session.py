@@ -65,7 +65,7 @@ import numpy as np
 
 from asm_envs._checks import check_finite, fail, require
 from asm_envs.constants import ADC_MAX_COUNTS, N_FINGERS, N_TACTILE_CHANNELS
-from asm_envs.sim.scene import PINCH_AXES, SceneConfig, pad_layout
+from asm_envs.sim.scene import SceneConfig, pad_layout
 from asm_envs.sim.simulator import SimConfig
 from asm_envs.sim.tactile import BioTacArray, TactileConfig
 
@@ -139,7 +139,8 @@ class SessionRandomization:
         Standard deviation of the shift of the blade along the pinch axis [m], in
         [0, 0.01]; clipped to the adapter's half width. Default 0.001. A judgement: the
         tool is put in the hand by eye each session, to about a millimetre; the adapter
-        is 12 mm across the pinch, so 3 standard deviations stay well inside it.
+        is 16 mm across the pinch (12 mm in the -v1 grasp), so 3 standard deviations stay
+        well inside it.
     clip_sigma : float
         The Gaussian draws are truncated (clipped) at this many standard deviations, in
         (0, 10]. Default 3.
@@ -313,7 +314,7 @@ def sample_session(config: SimConfig, rng: np.random.Generator,
     if (lo, hi) != (1.0, 1.0):
         grip = scene.grip_force * (lo + (hi - lo) * u_grip)
     if ranges.blade_offset_std_m > 0.0:
-        half = scene.adapter_half[PINCH_AXES.index(scene.pinch_axis)]
+        half = scene.pinch_half_width
         shifted = scene.blade_offset + ranges.blade_offset_std_m * z_blade
         blade = min(max(shifted, -half), half)
     if (grip, blade) != (scene.grip_force, scene.blade_offset):
