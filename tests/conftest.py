@@ -470,3 +470,23 @@ def press_on_board(sim: Any, roll_deg: float, hold_steps: int = 450,
     pose = np.r_[home[0], home[1], -0.0005, 1.0, 0, 0, 0]
     for _ in range(hold_steps):
         sim.step(pose, force_control=True, roll_compliance=False)
+
+
+@functools.cache
+def zero_action_episode_steps(env_id: str, seed: int = 0, roll_deg: float | None = None
+                              ) -> int:
+    """Env steps of one zero-action episode of ``env_id`` through Gymnasium, measured (an
+    episode's length follows the default skill, so tests measure it rather than write it
+    down). Cached per argument set."""
+    import gymnasium as gym
+
+    import asm_envs  # noqa: F401  (registers the ids)
+
+    env = gym.make(env_id)
+    env.reset(seed=seed, options=None if roll_deg is None else {"roll_deg": roll_deg})
+    steps, done = 0, False
+    while not done:
+        _, _, term, trunc, _ = env.step(np.zeros(env.action_space.shape, np.float32))
+        steps, done = steps + 1, term or trunc
+    env.close()
+    return steps

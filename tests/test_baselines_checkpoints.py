@@ -26,6 +26,8 @@ import pytest
 pytest.importorskip("stable_baselines3")
 pytest.importorskip("cma")
 
+from conftest import zero_action_episode_steps  # noqa: E402
+
 from asm_envs.errors import ConfigError, DataError  # noqa: E402
 from baselines.common import load_checkpoint, save_checkpoint  # noqa: E402
 
@@ -47,23 +49,6 @@ class _Evil:
 class _Killed(BaseException):
     """Stands in for a kill right after a checkpoint was written (not an ``Exception``,
     so no handler of the code under test can swallow it)."""
-
-
-def _episode_steps() -> int:
-    """Env steps of one full-skill episode of the default env: measured, not assumed (the
-    skill's length moves with the simulator version)."""
-    import gymnasium as gym
-
-    import asm_envs  # noqa: F401
-
-    env = gym.make("asm_envs/TiltBoardScraping-v2")
-    env.reset(seed=0)
-    steps, done = 0, False
-    while not done:
-        _, _, term, trunc, _ = env.step(np.zeros(env.action_space.shape, np.float32))
-        steps, done = steps + 1, term or trunc
-    env.close()
-    return steps
 
 
 def _stop_after(monkeypatch, module, saves: int):
@@ -339,7 +324,7 @@ def test_sb3_run_resumes_counts_curve_and_replay_buffer(tmp_path, monkeypatch):
     from baselines.common import load_sb3
     from baselines.registry import get_method
 
-    ep = _episode_steps()
+    ep = zero_action_episode_steps("asm_envs/TiltBoardScraping-v2")
     kw = {"episodes": 6, "curve_points": 2, "curve_tilts": (12.0,),
           # gradient steps only after the resume, from the restored buffer
           "override": {"learning_starts": 5 * ep + 800, "batch_size": 32}}
@@ -414,7 +399,7 @@ def test_residual_sac_budget_counts_the_prefill_episodes(tmp_path, demos_and_pmn
     from baselines.registry import get_method
 
     _, bundle = demos_and_pmnn
-    ep = _episode_steps()
+    ep = zero_action_episode_steps("asm_envs/TiltBoardScraping-v2")
     kw = {"episodes": 4, "curve_points": 2, "curve_tilts": (12.0,), "tilt_deg": 12.0,
           "pmnn_bundle": bundle,
           "override": {"learning_starts": 4 * ep, "batch_size": 32,

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import functools
 import subprocess
 import sys
 import unittest
@@ -11,6 +10,7 @@ import dm_env
 import gymnasium as gym
 import numpy as np
 import pytest
+from conftest import zero_action_episode_steps
 from dm_env import specs, test_utils
 
 import asm_envs
@@ -19,19 +19,11 @@ from asm_envs import dm_control
 MAIN, PRIM2, PRIM3 = asm_envs.ENV_IDS[:3]
 
 
-@functools.lru_cache(maxsize=1)
 def _gym_prim2_steps() -> int:
     """Env steps of a zero-action Prim2 episode through Gymnasium: the dm_env adapter's
     episode must have the same length (it depends on the default skill, so it is measured,
     not written down)."""
-    env = gym.make(PRIM2)
-    env.reset(seed=0, options={"roll_deg": 5.0})
-    n, done = 0, False
-    while not done:
-        _, _, term, trunc, _ = env.step(np.zeros(env.action_space.shape, np.float32))
-        n, done = n + 1, term or trunc
-    env.close()
-    return n
+    return zero_action_episode_steps(PRIM2, seed=0, roll_deg=5.0)
 
 
 def _zero_action(env: dm_env.Environment) -> np.ndarray:
