@@ -7,7 +7,7 @@ values are never clipped silently.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -154,4 +154,41 @@ class TiltDistribution:
         else:
             roll = float(self.settings_deg[int(rng.integers(len(self.settings_deg)))])
         pitch = float(rng.uniform(*self.pitch_range_deg))
+        return roll, pitch
+
+    def draw(self, rng: np.random.Generator, options: Any = None) -> tuple[float, float]:
+        """The tilt of a reset ``(roll_deg, pitch_deg)``: drawn, or set by ``options``.
+
+        The draw always happens (so a seed gives the same generator state whether or not
+        the options set the tilt), then ``options["roll_deg"]`` / ``["pitch_deg"]``
+        replace its parts.
+
+        Parameters
+        ----------
+        rng : numpy.random.Generator
+            The env's generator.
+        options : dict, optional
+            ``reset``'s options: only the keys ``roll_deg`` and ``pitch_deg`` [deg], each
+            within [-20, 20].
+
+        Raises
+        ------
+        ConfigError
+            Options that are not a dict, have other keys, or a tilt out of range.
+        """
+        if options is not None and not isinstance(options, Mapping):
+            raise fail("options", options, "None or a dict with keys 'roll_deg', 'pitch_deg'",
+                       problem="is not supported")
+        options = dict(options or {})
+        unknown = sorted(map(str, set(options) - {"roll_deg", "pitch_deg"}))
+        if unknown:
+            raise fail("options", options, "keys 'roll_deg', 'pitch_deg'",
+                       problem=f"has unknown keys {unknown}")
+        roll, pitch = self.sample(rng)
+        if "roll_deg" in options:
+            roll = check_finite("options['roll_deg']", options["roll_deg"], low=-TILT_LIMIT_DEG,
+                                high=TILT_LIMIT_DEG)
+        if "pitch_deg" in options:
+            pitch = check_finite("options['pitch_deg']", options["pitch_deg"],
+                                 low=-TILT_LIMIT_DEG, high=TILT_LIMIT_DEG)
         return roll, pitch

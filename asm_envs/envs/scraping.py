@@ -9,8 +9,6 @@ episode: the tilt draw, the lead-in (with the free-air prefix of
 
 from __future__ import annotations
 
-import math
-from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -19,8 +17,7 @@ import numpy as np
 import numpy.typing as npt
 
 from asm_envs._checks import check_int, fail, require
-from asm_envs.constants import TILT_LIMIT_DEG
-from asm_envs.demos.skill_build import DEFAULT_SESSION_UNROLLS, session_expected_skill
+from asm_envs.demos.skill_build import DEFAULT_SESSION_UNROLLS
 from asm_envs.envs.config import (
     TiltDistribution,
     check_choice,
@@ -29,6 +26,8 @@ from asm_envs.envs.config import (
 from asm_envs.envs.free_air import FREE_AIR_MARGIN_STEPS, probe_free_air_prefix
 from asm_envs.envs.pickling import EzPickleWithSpec
 from asm_envs.envs.rendering import PanelRendering, RenderFrame, check_render_args
+from asm_envs.envs.sessions import new_session
+from asm_envs.envs.step_info import privileged_state, step_info
 from asm_envs.envs.task import (
     TACTILE_MAX_COUNTS,
     TACTILE_SCALE_RANGE,
@@ -40,12 +39,7 @@ from asm_envs.envs.task import (
     load_skill,
     u_min,
 )
-from asm_envs.sim.session import (
-    SessionRandomization,
-    resolve_session_randomization,
-    sample_session,
-    session_values,
-)
+from asm_envs.sim.session import SessionRandomization, resolve_session_randomization
 from asm_envs.sim.simulator import TOOL_LOST_SLIP_MM, FreeAirState, ScrapingSim, SimConfig
 from asm_envs.skills import SkillMemory, SkillStepper
 
@@ -66,12 +60,6 @@ __all__ = [
 
 
 _LEAD_INS = ("nominal", "oracle")
-_INFO_KEYS = (
-    "roll_misalignment_deg", "paint_removed", "flat_contact", "tilt_deg", "pitch_deg",
-    "primitive", "is_success", "reward_paint", "reward_flat_contact", "reward_misalignment",
-    "reward_action", "sim_unstable", "action_clipped", "action_clipped_total", "time",
-    "tool_slip_mm", "tool_lost", "coupling", "dS",
-)
 
 
 class _FromTask:
@@ -109,17 +97,11 @@ class TiltBoardScrapingEnv(PanelRendering, gym.Env[Observation, Action], EzPickl
     --------------------------
     The env's :attr:`task` (:class:`~asm_envs.envs.task.ScrapingTask`, no MuJoCo) defines
     them; its docstring has the tables. In short: the action is the normalised coupling
-    term, ``Box(-1, 1, (n_act,))`` (1 entry for ``coupling="roll"``: ``C = action *
-    orientation_scale`` rad about world y), clipped and counted (``info["action_clipped"]``;
-    NaN or inf raises ``ValueError``), without effect or cost in uncoupled primitives. The
-    flat observation is ``dS / tactile_scale`` (38 channels with the BioTacs; the sensor
-    of ``sim_config.tactile`` sets the count ``n``), the phase ``(p, u)`` and the one-hot
-    primitive: ``Box(float32, (n + 5,))``; ``obs_mode="dict"`` adds the raw counts, pose,
-    wrench and time. The dense reward pays the paint removed and flat contact and charges
-    the roll misalignment and the action; every term is in ``info``. ``info["is_success"]``
-    (separate from the reward, set on the last step): at least ``success_paint_fraction``
-    of the path scraped and a mean ``|misalignment|`` over primitive 3 within
-    ``success_misalignment_deg`` (an episode ending with primitive 2: its final one).
+    term (``Box(-1, 1, (n_act,))``, clipped and counted in ``info["action_clipped"]``; NaN
+    or inf raises ``ValueError``); the flat observation is ``dS / tactile_scale``, the
+    phase ``(p, u)`` and the one-hot primitive (``obs_mode="dict"`` adds the raw counts,
+    pose, wrench and time); the dense reward pays paint and flat contact and charges the
+    misalignment and the action; ``info["is_success"]`` is set on the last step.
 
     The env's methods of the same names (:meth:`decode_observation`,
     :meth:`action_from_coupling`, :meth:`coupling_from_action`, :meth:`reward_terms`,
@@ -193,11 +175,8 @@ class TiltBoardScrapingEnv(PanelRendering, gym.Env[Observation, Action], EzPickl
         simulator, bit for bit as before. The draw does not read the tilt: the tilt still
         reaches the counts only through the contact physics. The free-air prefix of the
         lead-in depends on the grasp, so with randomisation ``fast_lead_in`` has no effect
-        (the lead-in is simulated). Measured cost per reset: building and settling the
-        session's simulator, about 22 ms (a full ``TiltBoardScraping-v2`` episode steps
-        for some 340 ms); in ``...Prim2-v0`` / ``...Prim3-v0`` 73 / 94 ms in all, with the
-        lead-in simulated (a reset took 31 / 195 ms, and an episode steps 120 / 135 ms);
-        plus the session's ``S_expected`` (next).
+        (the lead-in is simulated). What a session costs per reset is measured in
+        :mod:`asm_envs.envs.sessions`.
     session_expected_unrolls : int, default 3
         With ``randomize_sessions``, the observation's ``dS`` is taken against the
         session's own ``S_expected``, as on the robot and as in the datasets collected
@@ -206,19 +185,11 @@ class TiltBoardScrapingEnv(PanelRendering, gym.Env[Observation, Action], EzPickl
         (:func:`asm_envs.demos.session_expected_skill`, seeded from the session's seed;
         the plan and the phase stay the skill's). ``0`` keeps the skill's ``S_expected``
         for every session: then ``dS`` also carries the session's gains on the whole
-        nominal contact response (measured at 0 deg, zero action, ``...Prim3-v0``: RMS
-        92-124 counts over 3 sessions, against 6.0 without sessions and 5.2-8.7 with the
-        default). No effect without ``randomize_sessions``. The cost is explicit: each
-        unroll runs the whole 9.9 s plan, measured 0.48 s of wall time (2 cores at load
-        4), so the default adds about 1.45 s to every reset; a reset plus its episode
-        then takes 2.0 s instead of 0.6 s (with 0) in ``TiltBoardScraping-v2``, 1.9
-        instead of 0.35 s in ``...Prim2-v0`` and 2.1 instead of 0.66 s in
-        ``...Prim3-v0`` (same machine and load). The default is on because a ``dS``
-        against the shipped ``S_expected`` is not what a feedback model trained on a
-        session dataset reads; pass 0 where only the speed matters (e.g. RL that does
-        not compare with the demos' ``dS``). 1 unroll costs a third and misses a
-        15-unroll fit by 0.44-0.70 counts RMS, 3 by 0.30-0.37
-        (:data:`asm_envs.demos.skill_build.DEFAULT_SESSION_UNROLLS`). The task's
+        nominal contact response. No effect without ``randomize_sessions``. The default
+        is on because a ``dS`` against the shipped ``S_expected`` is not what a feedback
+        model trained on a session dataset reads; pass 0 where only the speed matters (the
+        cost, about 0.5 s per unroll, and the accuracy of 1, 3 or 15 unrolls are in
+        :mod:`asm_envs.envs.sessions`). The task's
         :attr:`~asm_envs.envs.task.ScrapingTask.expected_skill` is the session's skill,
         :attr:`session_seed` its seed. An unroll that goes numerically unstable raises
         ``RuntimeError`` at the reset (the session is not usable; none did in the ranges
@@ -247,42 +218,10 @@ class TiltBoardScrapingEnv(PanelRendering, gym.Env[Observation, Action], EzPickl
     copy is rebuilt from the constructor arguments (and keeps ``spec``), not from the
     MuJoCo state; reset it before stepping.
 
-    Reset options
-    -------------
-    ``reset(seed=..., options={"roll_deg": r, "pitch_deg": q})`` sets the tilt
-    [deg] (each within [-20, 20]) instead of drawing it.
-
     Version history
     ---------------
-    * v0: initial release (asm-envs 0.1).
-    * v0, asm-envs 0.2 (unreleased): the tactile calibration against the authors' real
-      trial changes what the observations carry, at the same ids. The pinch now runs along
-      the stroke/roll axis, so a board's roll twists the tool in the grasp; the electrode
-      model gains torsion, a signed shear and a thin-film response, with gains, filter,
-      noise and drift fitted to the real trial's statistics (``scripts/fit_tactile.py``);
-      the teacher's plan starts at the hand's rest pose, which removes primitive 1's
-      0.19 m swing from the default skill. Old datasets and skills are stale.
-    * v1 (unreleased): issue 21's recalibration against both real robot trials. The
-      blade sits 6 mm toward finger 0 (RF) in the adapter and the edge slides on the
-      board with friction 0.02; the electrode model responds mainly to the contact's
-      shear and torsion, the left sensor passes 0.23 of the right one's drive, and no
-      electrode saturates within +-10 deg. RF6 now rises and leads, as on the robot.
-      Observations, the default skill and every dataset of v0 are stale. New kwargs:
-      ``randomize_sessions`` and ``session_expected_unrolls``.
-    * v2 (unreleased): issue 30, the robot's own grasp. The pinch runs across the stroke
-      (world x) with RF at world -x and the fingers along the logged approach axis, 33.6
-      deg below horizontal; the blade is centred and leaves the adapter along the
-      approach; the edge friction is 0.3, inside its published range. The tactile model
-      reads the contact loads averaged over each 100 Hz period, and the electrode model is
-      refitted on this grasp with matched fingers and every knob inside its sourced range
-      (:data:`asm_envs.sim.knob_ranges.TACTILE_KNOB_RANGES`).
-      Observations, the default skill and every dataset of v1 are stale; the v1 ids are
-      gone (``asm_envs.sim.scene.V1_GRASP`` and ``asm_envs.sim.tactile.V1_TACTILE`` rebuild
-      the v1 simulator for ablations).
-    * v0, issue 21 (unreleased): the ``randomize_sessions`` keyword (session-level
-      randomisation of the sensor and the grasp, :mod:`asm_envs.sim.session`); off by
-      default, where every observation is as before. With it, ``dS`` is the deviation
-      from the session's own ``S_expected`` (``session_expected_unrolls``, default 3).
+    v2, the robot's own grasp (issue 30). The ids' history is in the package docstring
+    (``help(asm_envs)``, "Version history").
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 100}
@@ -447,22 +386,7 @@ class TiltBoardScrapingEnv(PanelRendering, gym.Env[Observation, Action], EzPickl
             The step info keys with zero reward terms.
         """
         super().reset(seed=seed)
-        if options is not None and not isinstance(options, Mapping):
-            raise fail("options", options, "None or a dict with keys 'roll_deg', 'pitch_deg'",
-                       problem="is not supported")
-        options = dict(options or {})
-        unknown = sorted(map(str, set(options) - {"roll_deg", "pitch_deg"}))
-        if unknown:
-            raise fail("options", options, "keys 'roll_deg', 'pitch_deg'",
-                       problem=f"has unknown keys {unknown}")
-        roll, pitch = self.tilt.sample(self.np_random)
-        if "roll_deg" in options:
-            roll = check_finite("options['roll_deg']", options["roll_deg"], low=-TILT_LIMIT_DEG,
-                                high=TILT_LIMIT_DEG)
-        if "pitch_deg" in options:
-            pitch = check_finite("options['pitch_deg']", options["pitch_deg"],
-                                 low=-TILT_LIMIT_DEG, high=TILT_LIMIT_DEG)
-        self._tilt_deg = (roll, pitch)
+        roll, pitch = self._tilt_deg = self.tilt.draw(self.np_random, options)
         self.episode_id += 1
         sim_seed = int(self.np_random.integers(2**32))
         if self.randomize_sessions is not None:
@@ -514,22 +438,17 @@ class TiltBoardScrapingEnv(PanelRendering, gym.Env[Observation, Action], EzPickl
         released; the window reopens on the next render.
         """
         assert self.randomize_sessions is not None  # only called with randomisation on
-        config = sample_session(self.base_sim_config, np.random.default_rng(seed),
-                                self.randomize_sessions)
         compiled = self.sim.compiled
         if self._window is not None:
             self._window.close()
             self._window = None
         self.sim.close()
-        self.sim = ScrapingSim(config, compiled=compiled)
-        self.session = session_values(config)
+        self.sim, self.session, expected = new_session(
+            self.base_sim_config, seed, self.randomize_sessions, compiled=compiled,
+            skill=self.skill, expected_unrolls=self.session_expected_unrolls)
         self.session_seed = seed
-        if self.session_expected_unrolls:
-            # the session's own expectation of the touch for the same plan, unrolled in the
-            # new simulator (each unroll resets it; the episode's reset follows)
-            self.task.set_expected_traces(session_expected_skill(
-                self.skill, config, seed=seed, n_unrolls=self.session_expected_unrolls,
-                sim=self.sim))
+        if expected is not None:
+            self.task.set_expected_traces(expected)
 
     def _free_air_prefix(self) -> FreeAirState | None:
         """The lead-in's free-air prefix, probed once; None where it does not apply.
@@ -646,59 +565,21 @@ class TiltBoardScrapingEnv(PanelRendering, gym.Env[Observation, Action], EzPickl
 
     def _info(self, reward_terms: tuple[float, float, float, float], n_clipped: int,
               primitive: int, success: bool, obs: Observation) -> dict[str, Any]:
-        sim = self.sim
-        r_paint, r_flat, r_mis, r_act = reward_terms
-        return {
-            "roll_misalignment_deg": float(sim.misalignment_deg),
-            "paint_removed": float(sim.paint_fraction),
-            "flat_contact": float(sim.flat_contact_fraction),
-            "tilt_deg": self._tilt_deg[0],
-            "pitch_deg": self._tilt_deg[1],
-            "primitive": int(primitive),
-            "is_success": bool(success),
-            "reward_paint": float(r_paint),
-            "reward_flat_contact": float(r_flat),
-            "reward_misalignment": float(r_mis),
-            "reward_action": float(r_act),
-            "sim_unstable": bool(sim.sim_unstable),
-            "action_clipped": int(n_clipped),
-            "action_clipped_total": int(self._clipped_total),
-            "time": float(sim.time),
-            "tool_slip_mm": float(sim.tool_slip_mm),
-            "tool_lost": bool(sim.tool_slip_mm > self.tool_lost_mm),
-            "coupling": np.array(self._coupling, dtype=np.float64),
-            "dS": self.task.ds_counts(obs),
-        }
+        return step_info(self.sim, self.task, obs, reward_terms=reward_terms,
+                         n_clipped=n_clipped, clipped_total=self._clipped_total,
+                         primitive=primitive, success=success, tilt_deg=self._tilt_deg,
+                         tool_lost_mm=self.tool_lost_mm, coupling=self._coupling)
 
     # ------------------------------------------------------------------ privileged
     def privileged_state(self) -> dict[str, Any]:
         """Ground truth for reference controllers (the oracle); not part of the observation.
 
-        Returns
-        -------
-        dict
-            ``roll``, ``pitch``: board tilt [rad]; ``misalignment``: true roll
-            misalignment of the blade [rad]; ``goal_offset``: (3,) rotation vector
-            [rad] of the evolving goal relative to the primitive's steady-state goal
-            (what the DMP's own spring still pulls towards); ``primitive``; ``coupled``;
-            ``time_coupled``: time since the first coupled primitive of the skill started
-            [s] (lead-in included; 0 before it).
+        :func:`asm_envs.envs.step_info.privileged_state`: the tilt, the true misalignment
+        and the goal offset [rad], the primitive, whether it is coupled, and the time since
+        the first coupled primitive started [s].
         """
-        st = self.stepper
-        prim = st.primitive
-        t_couple = 0.0
-        if self.coupled_primitives:
-            start = self.skill.primitive_starts()[self.coupled_primitives[0] - 1]
-            t_couple = max(0.0, self.sim.time - start * self.skill.dt)
-        return {
-            "time_coupled": t_couple,
-            "roll": math.radians(self._tilt_deg[0]),
-            "pitch": math.radians(self._tilt_deg[1]),
-            "misalignment": math.radians(self.sim.misalignment_deg),
-            "goal_offset": st.goal_offset(),
-            "primitive": prim,
-            "coupled": prim in self.coupled_primitives and not st.done,
-        }
+        return privileged_state(self.sim, self.stepper, self.skill, self.coupled_primitives,
+                                self._tilt_deg)
 
     def decode_observation(self, obs: Any) -> tuple[np.ndarray, float, float, int]:
         """``(dS [counts] (n,) float64, p, u, primitive)``: the observation in the paper's units.
