@@ -29,7 +29,7 @@ sysdeps:  ## Debian packages for headless rendering (EGL/OSMesa), installed only
 install: sysdeps $(STAMP)  ## create .venv and install the project with all extras
 
 demo: install  ## the whole pipeline with its defaults (demos, skill, dataset, PMNN, closed loop)
-	$(VPY) scripts/run_pipeline.py
+	$(VENV)/bin/asm-envs demo
 
 test: install  ## the whole test suite (slow tests included)
 	$(VPY) -m pytest
@@ -51,10 +51,10 @@ lint: install  ## ruff on everything, mypy on asm_envs and feedback_models
 	$(VPY) -m mypy
 
 bench: install  ## the speed benchmarks; results under runs/bench
-	$(VPY) scripts/bench_dmp.py --out runs/bench/dmp
-	$(VPY) scripts/bench_sim.py --out runs/bench/sim
-	$(VPY) scripts/study_sim_cost.py --out runs/study/sim_cost --episodes 3
-	$(VPY) scripts/bench_env.py --out runs/bench/env
+	$(VENV)/bin/asm-envs bench dmp --out runs/bench/dmp
+	$(VENV)/bin/asm-envs bench sim --out runs/bench/sim
+	$(VENV)/bin/asm-envs bench sim-cost --out runs/study/sim_cost --episodes 3
+	$(VENV)/bin/asm-envs bench env --out runs/bench/env
 
 clean:  ## remove the venv and run outputs
 	rm -rf $(VENV) runs .pytest_cache .ruff_cache

@@ -48,7 +48,7 @@ def output_lock(directory: str | os.PathLike[str]) -> Iterator[Path]:
     Not re-entrant: ``flock`` locks belong to an open file description, so a second
     :func:`output_lock` on the same directory conflicts even within one process. Lock at
     one level: library writers that own a directory (``collect_dataset``) lock it
-    themselves, and scripts lock only directories no library call below them locks.
+    themselves, and subcommands lock only directories no library call below them locks.
 
     Parameters
     ----------
@@ -90,12 +90,12 @@ def output_lock(directory: str | os.PathLike[str]) -> Iterator[Path]:
 
 def run_locked(directory: str | os.PathLike[str], run: Callable[[], int], *,
                failures: Mapping[type[BaseException], int] | None = None) -> int:
-    """A script's work under :func:`output_lock`, as an exit status.
+    """A subcommand's work under :func:`output_lock`, as an exit status.
 
     Parameters
     ----------
     directory : path-like
-        The script's output directory.
+        The subcommand's output directory.
     run : callable
         The work; returns the exit status.
     failures : mapping of exception type to exit status, optional

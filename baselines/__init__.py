@@ -21,6 +21,14 @@ residual_sac  residual SAC on the PMNN
 retrain_loop  the authors' PI2 + retraining loop (Sutanto et al., arXiv 2007.00450)
 stats         normalised scores, rliable statistics, the headline table, figures
 benchmark     presets x methods x seeds as resumable run units
+benchmark_run the whole benchmark of a preset (``asm-envs rl benchmark``): demo PMNN,
+              units, statistics, table, figures, results.json
+single_run    one run of a method (``asm-envs rl train``): train or reload, evaluate,
+              result.json and curve.png
+distillation_study  the PI2 + retraining loop under each distillation option
+              (``asm-envs distillation``)
+parallel_bench  the execution layer's scaling, measured and projected
+              (``asm-envs bench parallel``)
 
 See ``docs/baselines.md``.
 """

@@ -360,7 +360,7 @@ def load_checkpoint(path: Path) -> dict[str, Any] | None:
         if legacy.exists():
             raise DataError(legacy, "is a pickle checkpoint of an older version; it is never "
                                     "loaded (unpickling can run arbitrary code): delete it, "
-                                    "or start the run afresh (train_rl.py --fresh)")
+                                    "or start the run afresh (asm-envs rl train --fresh)")
         return None
     arrays = read_npz(p)
     doc = _state_document(p, arrays.pop(_STATE_ENTRY, None))

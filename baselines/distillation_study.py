@@ -25,9 +25,15 @@ from typing import Any
 
 import numpy as np
 
+from asm_envs.atomic import atomic_write_json, atomic_write_text
+from asm_envs.errors import ConfigError
+from asm_envs.parallel import DEFAULT_BACKEND, Job, run_jobs
+
+from .config import get_preset
+from .pmnn import resolve_demo_pmnn
 from .retrain_loop import kept_share
 
-__all__ = ["OPTIONS", "LABELS", "planned_episodes", "run_option", "summarize",
+__all__ = ["OPTIONS", "LABELS", "planned_episodes", "run_option", "run_study", "summarize",
            "format_table", "plot_kept"]
 
 #: Distillation options: ``LoopConfig`` knobs over the authors' loop.
@@ -229,3 +235,89 @@ def plot_kept(rows: Sequence[Mapping[str, Any]], path: Path) -> Path:
         fig.savefig(tmp, dpi=120, format="png")
     plt.close(fig)
     return path
+
+
+def run_study(out: Path, *, options: Sequence[str] | None = None,
+              seeds: Sequence[int] = (0, 1, 2), tilt_deg: float = 12.0,
+              stages: Sequence[Sequence[int]] = ((2, 3),), iterations: int = 2,
+              eval_seeds: int = 10, pmnn: Path | None = None, dataset: Path | None = None,
+              cache: Path = Path("runs/baselines_cache"), backend: str = DEFAULT_BACKEND,
+              workers: int = 2, ray_address: str | None = None, progress: bool = True
+              ) -> dict[str, Any]:
+    """Run (or resume) the study and write ``results.json``, ``table.md`` and ``kept.png``.
+
+    Each (option, seed) loop run is a job of :func:`asm_envs.parallel.run_jobs`
+    (:func:`run_option`) that writes ``out/units/<option>/seed<k>/result.json``
+    atomically when it finishes; a rerun skips finished runs.
+
+    Parameters
+    ----------
+    out : Path
+        Output directory.
+    options : sequence of str, optional
+        Keys of :data:`OPTIONS` (default: all, in their order).
+    seeds : sequence of int
+        Training seeds (distinct, >= 0).
+    tilt_deg : float
+        Board roll of the new setting [deg].
+    stages : sequence of sequence of int
+        The loop's stages, each a set of coupled primitives (2, 3) improved together.
+    iterations : int
+        Iterations per stage.
+    eval_seeds : int
+        Env seeds of each retrained PMNN's evaluation.
+    pmnn, dataset : Path, optional
+        The demo PMNN bundle and its dataset (default: the ``standard`` RL benchmark's,
+        :func:`baselines.pmnn.resolve_demo_pmnn`, trained into ``cache`` if needed).
+    cache : Path
+        Cache of the demo dataset and PMNN.
+    backend : {"serial", "process", "ray"}
+    workers : int
+        Loop runs at once.
+    ray_address : str, optional
+    progress : bool
+
+    Returns
+    -------
+    dict
+        The ``results.json`` document: the settings, the bundle and dataset used,
+        ``rows`` (:func:`summarize`), ``runs`` (option, seed, episodes, wall time [s]),
+        ``table``, ``figure``, ``backend``, ``workers`` and ``wall_time_s`` [s].
+
+    Raises
+    ------
+    asm_envs.errors.ConfigError
+        If no dataset is given or found (the loop retrains on the demos).
+    asm_envs.parallel.JobsFailedError
+        If some runs raised; the finished ones are stored.
+    """
+    names = list(OPTIONS) if options is None else list(options)
+    seeds = list(seeds)
+    stages = [list(s) for s in stages]
+    t0 = time.perf_counter()
+    bundle, data = resolve_demo_pmnn(get_preset("standard"), cache=cache, pmnn=pmnn,
+                                     dataset=dataset, progress=progress)
+    if data is None:
+        raise ConfigError("the loop retrains on the demos: pass --dataset PATH")
+    jobs = [Job(run_option, {"option": o, "seed": k, "tilt_deg": tilt_deg,
+                             "stages": stages, "iterations": iterations,
+                             "out_dir": str(out / "units" / o / f"seed{k}"),
+                             "pmnn": str(bundle), "dataset": str(data),
+                             "eval_seeds": eval_seeds},
+                out / "units" / o / f"seed{k}" / "result.json", name=f"{o} seed {k}")
+            for o in names for k in seeds]
+    runs = run_jobs(jobs, backend, workers=workers, ray_address=ray_address,
+                    progress=progress, desc="distillation study")
+    rows = summarize(runs)
+    table = format_table(rows)
+    figure = plot_kept(rows, out / "kept.png")
+    doc = {"tilt_deg": tilt_deg, "seeds": seeds, "stages": stages,
+           "iterations": iterations, "eval_seeds": eval_seeds,
+           "pmnn_bundle": str(bundle), "dataset": str(data), "rows": rows,
+           "runs": [{k: r[k] for k in ("option", "seed", "episodes", "wall_time_s")}
+                    for r in runs],
+           "table": table, "figure": str(figure), "backend": backend,
+           "workers": workers, "wall_time_s": time.perf_counter() - t0}
+    atomic_write_json(out / "results.json", doc)
+    atomic_write_text(out / "table.md", table + "\n")
+    return doc

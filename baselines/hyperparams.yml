@@ -5,10 +5,10 @@
 # kwargs go under `method:` (read by the method's module).
 #
 # Every method's own hyperparameters are in its row in baselines/registry.py. An entry here
-# (or in a file passed as `--hyperparams FILE` to scripts/train_rl.py and
-# scripts/benchmark_rl.py) is merged over them: `method` and `policy_kwargs` key by key,
+# (or in a file passed as `--hyperparams FILE` to `asm-envs rl train` and
+# `asm-envs rl benchmark`) is merged over them: `method` and `policy_kwargs` key by key,
 # every other field replaced. `n_timesteps` is the budget when no benchmark preset gives
-# one (scripts/train_rl.py without --episodes). This file overrides nothing; for example
+# one (`asm-envs rl train` without --episodes). This file overrides nothing; for example
 #
 #   cmaes:
 #     method:

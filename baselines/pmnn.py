@@ -2,8 +2,8 @@
 
 * :func:`ensure_demo_pmnn` returns a ``CouplingPolicy`` bundle of PMNN-100 trained on the
   corrected demos (``feedback_models.final.fit_final_models``, as
-  ``scripts/train_policy.py`` does), collecting the dataset first
-  (``asm_envs.datasets.collect_dataset``, as ``scripts/collect_demos.py`` does) when
+  ``asm-envs train-policy`` does), collecting the dataset first
+  (``asm_envs.datasets.collect_dataset``, as ``asm-envs collect`` does) when
   there is none. Both are cached under ``cache_dir`` and reused when their skill digest
   matches the env's skill.
 * :class:`PMNNHead` is a torch module computing exactly what ``CouplingPolicy`` computes
@@ -113,7 +113,7 @@ def ensure_demo_pmnn(cache_dir: str | os.PathLike, *, dataset: str | os.PathLike
         ds_path = Path(dataset)
         if not ds_path.is_file():
             raise ValueError(f"dataset={str(ds_path)!r}: no such file (collect it with "
-                             "scripts/collect_demos.py, or leave it out to collect one)")
+                             "asm-envs collect, or leave it out to collect one)")
     digest = read_metadata(ds_path).get("skill_digest")
     if digest != skill.digest():
         raise ValueError(f"{ds_path}: recorded with skill {str(digest)[:12]}, the env runs "
@@ -242,7 +242,7 @@ def resolve_demo_pmnn(preset: Any, *, cache: str | os.PathLike,
     preset : baselines.config.Preset
         Its ``name``, ``demo_demos_per_setting`` and ``demo_pmnn_steps``.
     cache : path-like
-        Cache root (``runs/baselines_cache`` in the scripts).
+        Cache root (``runs/baselines_cache`` in the commands).
     pmnn : path-like, optional
         A CouplingPolicy bundle to use as it is.
     dataset : path-like, optional

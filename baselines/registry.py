@@ -276,7 +276,7 @@ _BUILTIN = (
             # iteration, primitive 2 then 3, 5 iterations each, retrained from the
             # initial PMNN); "authors_more_improved" retrains on 24 improved rollouts
             # instead of 8 (81 per iteration), chosen on issue 22's first measurement
-            # (retrain_loop's presets). At -v1, scripts/study_distillation.py finds the
+            # (retrain_loop's presets). At -v1, asm-envs distillation finds the
             # new-setting weighting keeps more; not switched, as that study ran at the
             # benchmark's own tilt (docs/baselines.md)
             "method": {"preset": "authors_more_improved"}},

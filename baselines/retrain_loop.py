@@ -40,8 +40,8 @@ repeating them), and whether early stopping watches the new setting only
 
 The method's row (``baselines.registry``) runs :data:`AUTHORS_MORE_IMPROVED`, the
 authors' loop with 24 improved rollouts: in issue 22's first measurement it kept the most
-of PI2's gain (none kept all of it). ``scripts/study_distillation.py`` measures the
-options again (``baselines.distillation_study``); at ``-v1`` it finds the new-setting
+of PI2's gain (none kept all of it). ``asm-envs distillation`` measures the options
+again (``baselines.distillation_study``); at ``-v1`` it finds the new-setting
 weighting (``new_share=0.5``) keeps more in primitive 3 (docs/baselines.md).
 
 Every iteration's PMNN is saved as a ``CouplingPolicy`` bundle (``OUT/iter{k}/bundle``)
@@ -298,7 +298,7 @@ SMOKE = LoopConfig(closed_loop_rollouts=1, open_loop_rollouts=1, samples=2,
 #: deg, seed 0, two iterations on primitive 2, issue 10's physics: 65 % and 68 % of the
 #: gain kept, against 56 % and 1 % with 8). At -v1, 3 seeds on primitives 2 and 3
 #: together, it keeps 41 % and 33 % of primitive 3's gain and the new-setting weighting
-#: 56 % and 51 % (scripts/study_distillation.py, docs/baselines.md).
+#: 56 % and 51 % (asm-envs distillation, docs/baselines.md).
 AUTHORS_MORE_IMPROVED = dataclasses.replace(AUTHORS, improved_rollouts=24)
 LOOP_PRESETS: dict[str, LoopConfig] = {"authors": AUTHORS,
                                        "authors_more_improved": AUTHORS_MORE_IMPROVED,

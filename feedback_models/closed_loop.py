@@ -5,7 +5,8 @@ with the coupling term computed online by a learned model, and compare with the 
 plan (zero coupling) and the privileged oracle. The evaluation itself (episodes, worker
 processes, metrics, summaries) is :mod:`asm_envs.evaluation`, which knows nothing of
 torch; this module only adapts a :class:`~feedback_models.policy.CouplingPolicy` bundle
-to it as a picklable policy factory::
+to it as a picklable policy factory (``asm-envs closed-loop`` runs the whole evaluation:
+:mod:`feedback_models.closed_loop_run`)::
 
     from asm_envs.evaluation import builtin, evaluate, summarize
     from feedback_models.closed_loop import bundle_factory

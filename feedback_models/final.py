@@ -2,21 +2,33 @@
 
 The leave-one-demo-out benchmark measures generalization; the model that then drives the
 robot is trained on every demo. Rows are shuffled (seeded) and 85 % train it while 15 %
-serve early stopping, as in the benchmark's train/validation split.
+serve early stopping, as in the benchmark's train/validation split
+(:func:`fit_final_models`). :func:`train_policy` fits them on a dataset file and saves them
+as a :class:`~feedback_models.policy.CouplingPolicy` bundle (``asm-envs train-policy``).
 """
 
 from __future__ import annotations
 
+import os
+import time
 from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+import asm_envs  # noqa: F401  (registers the env ids)
 from asm_envs.constants import ROLL_AXIS
+from asm_envs.datasets.hdf5 import load_dataset
 
 from .bench.protocol import DEFAULT_BUDGET, Budget, make_model
 from .data import SupervisedSet
 from .model import FeedbackModel
+from .policy import CouplingPolicy
+
+#: The env a trained policy bundle is made for.
+POLICY_ENV_ID = "asm_envs/TiltBoardScraping-v2"
 
 
 def fit_final_models(
@@ -69,4 +81,76 @@ def fit_final_models(
     return models
 
 
-__all__ = ["fit_final_models"]
+@dataclass(frozen=True)
+class TrainedPolicy:
+    """What :func:`train_policy` wrote.
+
+    Attributes
+    ----------
+    path : Path
+        The bundle directory.
+    models : dict of int to FeedbackModel
+        The fitted model of each primitive.
+    skill_mismatch : str or None
+        A warning when the dataset was recorded with another skill than the env runs.
+    wall_s : float
+        Wall time of the load, fit and save [s].
+    """
+
+    path: Path
+    models: dict[int, FeedbackModel]
+    skill_mismatch: str | None
+    wall_s: float
+
+    def describe(self) -> str:
+        """One line per primitive (class, best validation NMSE) and where it went."""
+        lines = []
+        for prim, model in sorted(self.models.items()):
+            h = model.history
+            best = None if h is None else h.best_val_nmse
+            lines.append(f"primitive {prim}: {type(model).__name__}, best validation NMSE "
+                         f"{best}")
+        lines.append(f"wrote {self.path} in {self.wall_s:.1f} s")
+        return "\n".join(lines)
+
+
+def train_policy(dataset_path: str | os.PathLike[str], out: str | os.PathLike[str], *,
+                 family: str = "pmnn_100", skill: str | os.PathLike[str] | None = None,
+                 seed: int = 0) -> TrainedPolicy:
+    """Fit ``family`` on every demo of a dataset file and save it as a policy bundle.
+
+    Parameters
+    ----------
+    dataset_path : path-like
+        A corrected dataset (:func:`asm_envs.datasets.load_dataset`).
+    out : path-like
+        The bundle directory to write (:meth:`CouplingPolicy.save`).
+    family : str
+        Family id (:data:`feedback_models.registry.FAMILIES`).
+    skill : path-like, optional
+        The skill the dataset was recorded with (default: the shipped one).
+    seed : int
+        Seed of the shuffle and of the models.
+
+    Returns
+    -------
+    TrainedPolicy
+    """
+    import gymnasium as gym
+
+    t0 = time.perf_counter()
+    dataset = load_dataset(dataset_path)
+    models = fit_final_models(dataset, family=family, seed=seed)
+    env = gym.make(POLICY_ENV_ID, skill=None if skill is None else str(skill))
+    base: Any = env.unwrapped
+    digest = dataset.metadata.get("skill_digest")
+    mismatch = None
+    if digest is not None and digest != base.skill.digest():
+        mismatch = (f"{dataset_path} was recorded with skill {digest[:12]}, the env runs "
+                    f"{base.skill.digest()[:12]}; pass --skill")
+    path = CouplingPolicy(models, env).save(out)
+    env.close()
+    return TrainedPolicy(Path(path), models, mismatch, time.perf_counter() - t0)
+
+
+__all__ = ["POLICY_ENV_ID", "TrainedPolicy", "fit_final_models", "train_policy"]

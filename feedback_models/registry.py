@@ -2,8 +2,8 @@
 
 A *family* is a configured model: a class with fixed architecture kwargs (``pmnn_100`` is
 :class:`~feedback_models.pmnn.PMNN` with ``hidden=(100,)``). Its :class:`Family` row holds
-whatever the benchmark (:mod:`feedback_models.bench`), ``scripts/tune_models.py``,
-``scripts/sim_to_real.py`` and the deployable policy need to know about it -- the class,
+whatever the benchmark (:mod:`feedback_models.bench`), the tuning (:mod:`feedback_models.tune`),
+``asm-envs sim-to-real`` and the deployable policy need to know about it -- the class,
 what a training budget trains (:attr:`Family.trains`), how the benchmark picks among the
 candidates of a fit (:attr:`Family.selector`), its hyperparameter search space
 (:attr:`Family.search_space`) -- so they dispatch through the row and never on the
@@ -81,7 +81,7 @@ class Family:
         protocols (:mod:`feedback_models.selection`; default: over the evaluations a
         monitor sees, which suits any family).
     search_space : tuple of Knob
-        The knobs ``scripts/tune_models.py`` searches (:mod:`feedback_models.search_space`);
+        The knobs ``asm-envs tune`` searches (:mod:`feedback_models.search_space`);
         empty: the family is not tuned.
     """
 

@@ -2,11 +2,11 @@
 
 A family's search space is a tuple of :class:`Knob` s, a field of its registry row
 (:attr:`feedback_models.registry.Family.search_space`; empty: the family is not tuned).
-``scripts/tune_models.py`` turns the knobs into a Ray Tune space (:meth:`Knob.domain`)
-and a trial's sampled values into the ``{"model": ..., "training": ...}`` overrides that
-``benchmark_models.py --config`` reads (:func:`to_overrides`). Declaring them here, as
-plain data, keeps Ray out of ``import feedback_models`` and puts each family's space in
-its row, next to the architecture it varies.
+``asm-envs tune`` (:mod:`feedback_models.tune`) turns the knobs into a Ray Tune space
+(:meth:`Knob.domain`) and a trial's sampled values into the ``{"model": ..., "training":
+...}`` overrides that ``asm-envs benchmark --config`` reads (:func:`to_overrides`).
+Declaring them here, as plain data, keeps Ray out of ``import feedback_models`` and puts
+each family's space in its row, next to the architecture it varies.
 """
 
 from __future__ import annotations

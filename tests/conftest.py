@@ -8,8 +8,6 @@ gl_context
     Skips the test where no OpenGL context can be made (checked in a subprocess).
 x_display
     ``DISPLAY`` of a private Xvfb server; skips only where Xvfb cannot be started.
-load_script
-    Import a file of ``scripts/`` as a module.
 fitted_dmps
     Position and quaternion DMPs fitted to a smooth demonstration.
 fitted_model
@@ -20,7 +18,6 @@ from __future__ import annotations
 
 import copy
 import functools
-import importlib
 import os
 import select
 import shutil
@@ -28,7 +25,6 @@ import subprocess
 import sys
 from collections.abc import Callable, Iterator
 from pathlib import Path
-from types import ModuleType
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -42,9 +38,6 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 os.environ.setdefault("PYOPENGL_PLATFORM", os.environ["MUJOCO_GL"])
 
 ROOT = Path(__file__).resolve().parents[1]
-# The scripts are top-level modules, as when run as ``python scripts/NAME.py`` (Python
-# puts a script's folder first on sys.path): a test imports one by name.
-sys.path.insert(0, str(ROOT / "scripts"))
 
 # ---------------------------------------------------------------- rendering
 _GL_PROBE = """
@@ -143,19 +136,7 @@ def x_display(xvfb_server: str, monkeypatch: pytest.MonkeyPatch) -> str:
     return xvfb_server
 
 
-# ---------------------------------------------------------------- scripts, fitted objects
-@pytest.fixture(scope="session")
-def load_script() -> Callable[[str], ModuleType]:
-    """Import a file of ``scripts/`` as a module, so a test can call its ``main(argv)``.
-
-    Returns
-    -------
-    callable
-        ``load_script(name) -> module`` of ``scripts/{name}.py``.
-    """
-    return importlib.import_module
-
-
+# ---------------------------------------------------------------- fitted objects
 @pytest.fixture
 def fitted_dmps() -> tuple[Any, Any, float]:
     """Position and quaternion DMPs fitted to a smooth 2 s demonstration.

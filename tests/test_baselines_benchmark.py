@@ -1,4 +1,5 @@
-"""benchmark_rl.py end to end: a run killed mid-way and resumed gives the same results."""
+"""``asm-envs rl benchmark`` end to end: a run killed mid-way and resumed gives the same
+results; bad arguments are usage errors; the help lists the registered presets and methods."""
 
 from __future__ import annotations
 
@@ -16,14 +17,14 @@ import pytest
 pytest.importorskip("stable_baselines3")
 
 ROOT = Path(__file__).resolve().parents[1]
-SCRIPT = ROOT / "scripts" / "benchmark_rl.py"
+COMMAND = [sys.executable, "-m", "asm_envs", "rl", "benchmark"]
 METHODS = ["cmaes", "pi2"]
 # wall-clock fields, the table (it has a wall-time column) and the figure paths
 WALL = re.compile(r"wall|latency|speed|^table$|^figures$")
 
 
 def _cmd(out: Path) -> list[str]:
-    return [sys.executable, str(SCRIPT), "--preset", "smoke", "--out", str(out), "--methods",
+    return [*COMMAND, "--preset", "smoke", "--out", str(out), "--methods",
             *METHODS, "--no-progress", "--workers", "1", "--no-speed"]
 
 
@@ -67,19 +68,50 @@ def test_bad_arguments_give_clear_errors(tmp_path):
                       (["--preset", "smoke", "--methods", "dqn"], "not a method"),
                       (["--preset", "smoke", "--pmnn", str(tmp_path / "nope")],
                        "no such file")):
-        r = subprocess.run([sys.executable, str(SCRIPT), *args, "--out", str(tmp_path / "o")],
+        r = subprocess.run([*COMMAND, *args, "--out", str(tmp_path / "o")],
                            env=_env(), cwd=ROOT, capture_output=True, text=True)
         assert r.returncode == 2 and msg in r.stderr, r.stderr
+        assert "asm-envs rl benchmark: error:" in r.stderr, r.stderr  # its own usage
+    assert not (tmp_path / "o").exists()  # refused before anything was written
+
+
+def test_the_help_lists_the_registered_presets_and_methods(capsys):
+    """The help texts name the presets and methods, the registries' own in their order,
+    and building the parsers imports no baselines module (nor yaml, of the rl extra)."""
+    from asm_envs.cli import main
+    from asm_envs.cli.rl import METHOD_NAMES, PRESET_NAMES
+    from baselines.config import PRESETS
+    from baselines.registry import METHODS
+
+    assert PRESET_NAMES == tuple(PRESETS)
+    assert METHOD_NAMES == tuple(METHODS)
+    texts = {}
+    for kind in ("benchmark", "train"):
+        with pytest.raises(SystemExit) as info:
+            main(["rl", kind, "--help"])
+        assert info.value.code == 0
+        texts[kind] = " ".join(capsys.readouterr().out.split())  # argparse wraps it
+        assert f"usage: asm-envs rl {kind}" in texts[kind]
+        assert ", ".join(METHODS) in texts[kind]
+    assert f"--preset PRESET one of {', '.join(PRESETS)}" in texts["benchmark"]
+    code = ("import sys; from asm_envs.cli.main import subcommand_parser; "
+            "from asm_envs.cli.registry import get_subcommand; "
+            "subcommand_parser(get_subcommand('rl')); "
+            "print(sorted(m for m in sys.modules if m.split('.')[0] in "
+            "('baselines', 'yaml', 'torch', 'feedback_models')))")
+    r = subprocess.run([sys.executable, "-c", code], env=_env(), cwd=ROOT,
+                       capture_output=True, text=True, check=True)
+    assert r.stdout.strip() == "[]"
 
 
 @pytest.mark.slow
 def test_the_smoke_preset_runs_every_method_end_to_end(tmp_path):
-    """The CI run of ``benchmark_rl.py --preset smoke``: every registered method trains
+    """The CI run of ``asm-envs rl benchmark --preset smoke``: every registered method trains
     for one tiny iteration and is evaluated, and the outputs exist."""
     from baselines.registry import METHODS as ALL
 
     out = tmp_path / "smoke"
-    res = subprocess.run([sys.executable, str(SCRIPT), "--preset", "smoke", "--out", str(out),
+    res = subprocess.run([*COMMAND, "--preset", "smoke", "--out", str(out),
                           "--cache", str(tmp_path / "cache"), "--no-progress"],  # cold, as in CI
                          env=_env(), cwd=ROOT, capture_output=True, text=True)
     assert res.returncode == 0, res.stderr[-3000:]

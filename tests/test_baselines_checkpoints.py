@@ -5,7 +5,7 @@ Each method kind is stopped right after one of its checkpoints (in-process, by a
 ``save_checkpoint`` that raises once it has written) and resumed from the file alone:
 per tilt (CMA-ES, PI-BB) and fine-tuning (PI2 + retraining) bit for bit against an
 uninterrupted run, from scratch (SB3 SAC) continuing its counts, curve and replay buffer.
-``train_rl.py`` is also killed with SIGKILL and resumed.
+``asm-envs rl train`` is also killed with SIGKILL and resumed.
 """
 
 from __future__ import annotations
@@ -28,11 +28,12 @@ pytest.importorskip("cma")
 
 from conftest import zero_action_episode_steps  # noqa: E402
 
+from asm_envs.cli import main  # noqa: E402
 from asm_envs.errors import ConfigError, DataError  # noqa: E402
 from baselines.common import load_checkpoint, save_checkpoint  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
-TRAIN_RL = ROOT / "scripts" / "train_rl.py"
+TRAIN_RL = [sys.executable, "-m", "asm_envs", "rl", "train"]
 MARKER = "unpickled.txt"
 
 
@@ -188,20 +189,20 @@ def test_damaged_checkpoints_load_exactly_or_are_refused(tmp_path):
     assert outcomes["refused"] > 0 and sum(outcomes.values()) == len(blobs)
 
 
-def test_train_rl_refuses_a_pickle_checkpoint_with_a_message(tmp_path, load_script, capsys):
+def test_train_rl_refuses_a_pickle_checkpoint_with_a_message(tmp_path, capsys):
     marker = tmp_path / MARKER
     out = tmp_path / "run"
     out.mkdir()
     (out / "checkpoint.npz").write_bytes(pickle.dumps(_Evil(marker)))
-    rc = load_script("train_rl").main(["--method", "cmaes", "--tilt", "12", "--out", str(out),
-                                       "--episodes", "2", "--no-progress"])
+    rc = main(["rl", "train", "--method", "cmaes", "--tilt", "12", "--out", str(out),
+               "--episodes", "2", "--no-progress"])
     err = capsys.readouterr().err
     assert rc == 1 and "error: " in err and "is a pickle, which is never loaded" in err
     # an older version's run record (its policy in output.pkl) is refused by --eval-only
     (out / "run.json").write_text(json.dumps({"method": "cmaes", "seed": 0}))
     (out / "output.pkl").write_bytes(pickle.dumps(_Evil(marker)))
-    rc = load_script("train_rl").main(["--method", "cmaes", "--tilt", "12", "--out", str(out),
-                                       "--eval-only", "--no-progress"])
+    rc = main(["rl", "train", "--method", "cmaes", "--tilt", "12", "--out", str(out),
+               "--eval-only", "--no-progress"])
     err = capsys.readouterr().err
     assert rc == 1 and "output.pkl is never loaded" in err
     assert not marker.exists()
@@ -350,7 +351,7 @@ def test_sb3_run_resumes_counts_curve_and_replay_buffer(tmp_path, monkeypatch):
 
 # ------------------------------------------------------------------- a real SIGKILL
 def _train_rl(out: Path, hp: Path, *extra: str) -> list[str]:
-    return [sys.executable, str(TRAIN_RL), "--method", "cmaes", "--tilt", "12", "--seed", "0",
+    return [*TRAIN_RL, "--method", "cmaes", "--tilt", "12", "--seed", "0",
             "--out", str(out), "--episodes", "8", "--hyperparams", str(hp), "--eval-tilts",
             "12", "--eval-seeds", "1", "--curve-points", "2", "--workers", "1",
             "--no-progress", *extra]

@@ -1,4 +1,4 @@
-"""Tests of the leave-one-demo-out benchmark (feedback_models.bench and its script).
+"""Tests of the leave-one-demo-out benchmark (feedback_models.bench and asm-envs benchmark).
 
 Properties: the fold construction never leaks a held-out demo and splits 85/7.5/7.5;
 a --quick run on a small synthetic dataset file writes the full results schema with
@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import math
+import shlex
 from pathlib import Path
 
 import numpy as np
@@ -18,16 +19,21 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from asm_envs.cli import main, subcommand_parser
+from asm_envs.cli.registry import get_subcommand
 from asm_envs.datasets import load_dataset
 from feedback_models.bench import (
+    DEFAULT_BUDGET,
     PAPER_TABLE_I,
     QUICK_BUDGET,
     SPLIT_FRACTIONS,
     SPLITS,
     Budget,
+    budget_for,
     build_jobs,
     dominant_feature_mask,
     fold_rows,
+    folds_to_run,
     job_seed,
     make_model,
     optimistic_ridge_path,
@@ -165,16 +171,15 @@ def test_dominant_feature_mask_marks_the_top_k_of_each_row():
 
 
 @pytest.fixture(scope="module")
-def runs(tiny_dataset, tmp_path_factory, load_script):
-    mod = load_script("benchmark_models")
+def runs(tiny_dataset, tmp_path_factory):
     out = {}
     # The paper-protocol run needs only one gradient-trained and one closed-form family:
     # every run computes both protocols, so the honest run checks <= for all families.
     for name, extra in (("honest", []),
                         ("paper", ["--paper-protocol", "--families", "pmnn_100", "pca_rbf"])):
         d = tmp_path_factory.mktemp(f"bench_{name}")
-        rc = mod.main(["--quick", "--dataset", str(tiny_dataset), "--out", str(d),
-                       "--no-progress", "--workers", "2", *extra])
+        rc = main(["benchmark", "--quick", "--dataset", str(tiny_dataset), "--out", str(d),
+                   "--no-progress", "--workers", "2", *extra])
         assert rc == 0
         out[name] = (d, json.loads((d / "results.json").read_text()))
     return out
@@ -202,6 +207,14 @@ def test_quick_run_writes_the_full_schema_with_finite_values(runs):
     assert md["dataset"]["path"].endswith("dataset.h5")
     assert len(md["dataset"]["metadata_digest"]) == 64 and md["dataset"]["synthetic"]
     assert md["wall_time_s"] > 0 and md["seed"] == 0
+    # The recorded command line parses back to the run's options (a rerun redoes it).
+    words = shlex.split(md["command"])
+    assert words[:2] == ["asm-envs", "benchmark"]
+    _, parser = subcommand_parser(get_subcommand("benchmark"))
+    again = parser.parse_args(words[2:])
+    assert (again.quick, again.dataset, again.out, again.workers, again.no_progress) == (
+        True, Path(md["dataset"]["path"]), d, 2, True)
+    assert again.families is None and again.seed == 0  # the defaults are left out
     assert set(md["seeds"]["per_prim_fold"]) == {f"{p}/{k}" for p in (2, 3) for k in range(3)}
     for prim in ("2", "3"):
         pca = doc["pca_dimensions"][prim]
@@ -266,16 +279,53 @@ def test_paper_protocol_is_optimistic_and_labelled(runs):
     assert "honest" in protocol_line and "optimistic" not in protocol_line.lower()
 
 
-def test_missing_dataset_is_reported_clearly(tmp_path, capsys, load_script):
-    mod = load_script("benchmark_models")
-    rc = mod.main(["--dataset", str(tmp_path / "nope" / "dataset.h5"), "--no-collect",
-                   "--out", str(tmp_path / "out"), "--no-progress"])
+def test_the_budget_and_fold_options(tiny_dataset):
+    assert budget_for() == DEFAULT_BUDGET and budget_for(True) == QUICK_BUDGET
+    assert budget_for(True, max_steps=None, lr=0.5) == Budget(
+        max_steps=600, eval_every=50, patience=12, batch_size=128, ae_max_steps=300, lr=0.5)
+    with pytest.raises(ValueError, match="patience=0"):
+        budget_for(patience=0)
+    # K = 4: all folds by default, 3 with --quick, never more than K
+    assert folds_to_run(tiny_dataset) is None
+    assert folds_to_run(tiny_dataset, quick=True) == 3
+    assert folds_to_run(tiny_dataset, 2, quick=True) == 2
+    assert folds_to_run(tiny_dataset, 10) == 4
+
+
+@pytest.mark.parametrize(("args", "message"), [
+    (["--lr", "0"], "--lr=0.0 must be > 0"),
+    (["--folds", "0"], "--folds=0 must be >= 1"),
+    (["--patience", "0"], "--patience=0 must be >= 1"),
+    (["--families", "svm"], "invalid choice: 'svm'"),
+])
+def test_bad_options_are_usage_errors(args, message, tmp_path, capsys):
+    with pytest.raises(SystemExit) as exit_info:
+        main(["benchmark", "--synthetic", "--out", str(tmp_path / "out"), *args])
+    assert exit_info.value.code == 2 and message in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()  # refused before anything was written
+
+
+def test_a_config_for_a_family_not_run_is_a_usage_error(tmp_path, capsys):
+    from feedback_models.bench import write_config
+
+    cfg = write_config(tmp_path / "c.json", {"pca_rbf": {"model": {"variance": 0.95}}})
+    with pytest.raises(SystemExit) as exit_info:
+        main(["benchmark", "--synthetic", "--out", str(tmp_path / "out"), "--config",
+              str(cfg), "--families", "pmnn_100"])
+    assert exit_info.value.code == 2
+    assert "overrides ['pca_rbf'], which are not among --families pmnn_100" in \
+        capsys.readouterr().err
+
+
+def test_missing_dataset_is_reported_clearly(tmp_path, capsys):
+    rc = main(["benchmark", "--dataset", str(tmp_path / "nope" / "dataset.h5"),
+               "--no-collect", "--out", str(tmp_path / "out"), "--no-progress"])
     assert rc == 2
     err = capsys.readouterr().err
-    assert "missing" in err and "collect_demos.py" in err
+    assert "missing" in err and "asm-envs collect --out" in err
     # Only the default file name can be collected automatically; the reason is printed.
-    rc = mod.main(["--dataset", str(tmp_path / "mine.h5"), "--out", str(tmp_path / "out"),
-                   "--no-progress"])
+    rc = main(["benchmark", "--dataset", str(tmp_path / "mine.h5"), "--out",
+               str(tmp_path / "out"), "--no-progress"])
     assert rc == 2 and "dataset.h5" in capsys.readouterr().err
 
 

@@ -1,11 +1,11 @@
-"""The electrode-pattern statistics (``asm_envs.calibration.pattern``) and their script rows.
+"""The electrode-pattern statistics (``asm_envs.calibration.pattern``) and their command rows.
 
 Properties: on synthetic signals of known structure every statistic returns its derived
 value (cosine, power share, ratio, RMS, fluctuation share, pinned fraction); channel
 orders are matched by name; on the authors' two published real trials the statistics
 equal the same statistics computed in plain numpy from the files, and stay at the numbers
 of issue 21, which this code measured (regression pins: the inputs are the authors', the
-numbers are ours); ``scripts/calibrate_tactile.py`` prints and stores the pattern rows for each
+numbers are ours); ``asm-envs calibrate`` prints and stores the pattern rows for each
 real trial, with "no simulated demos at this tilt" where the dataset has none.
 
 The fluctuation share. Issue 21 defines it as RMS(x - its 1 s centred moving average) /
@@ -45,6 +45,7 @@ from asm_envs.calibration import (
     pinned_fractions,
 )
 from asm_envs.calibration.dataset_stats import real_recording
+from asm_envs.cli import main
 from asm_envs.safe_io import file_sha256
 
 RF6, LF16 = CHANNEL_NAMES.index("RF6"), CHANNEL_NAMES.index("LF16")
@@ -304,23 +305,28 @@ def test_the_issues_fluctuation_numbers_are_300_hz_rows_read_as_100_hz(real_tria
         assert fluctuation_share(rows, rate_hz=300.0) == pytest.approx(defined, abs=0.01)
 
 
-# ---------------------------------------------------------------------------- script
+# ---------------------------------------------------------------------------- command
 @pytest.fixture(scope="module")
-def dataset_two_tilts(tmp_path_factory, load_script):
+def dataset_two_tilts(tmp_path_factory):
+    from asm_envs.datasets.collection import collect_dataset
+    from asm_envs.skills import load_default_skill
+
     out = tmp_path_factory.mktemp("pattern_tiny")
-    rc = load_script("collect_demos").main(
-        ["--settings-deg", "2.5", "6.25", "--demos-per-setting", "1", "--out", str(out),
-         "--no-progress", "--backend", "serial"])
-    assert rc == 0
-    return out / "dataset.h5"
+    path = collect_dataset(out, settings_deg=(2.5, 6.25), demos_per_setting=1, seed=0,
+                           skill=load_default_skill(), progress=False, backend="serial")
+    assert path == out / "dataset.h5"
+    return path
 
 
-def test_calibrate_script_prints_the_pattern_rows(dataset_two_tilts, tmp_path, capsys,
-                                                  load_script):
-    mod = load_script("calibrate_tactile")
+def calibrate(*argv: str) -> int:
+    """``asm-envs calibrate ARGV...``, in this process; its exit status."""
+    return main(["calibrate", *argv])
+
+
+def test_calibrate_prints_the_pattern_rows(dataset_two_tilts, tmp_path, capsys):
     out = tmp_path / "cal"
-    assert mod.main(["--out", str(out), "--dataset", str(dataset_two_tilts),
-                     "--no-collect"]) == 0
+    assert calibrate("--out", str(out), "--dataset", str(dataset_two_tilts),
+                     "--no-collect") == 0
     printed = capsys.readouterr().out
     assert "| statistic | prim | real | simulated | band | inside |" in printed  # issue 10
     assert printed.count("| pattern statistic | prim | real | simulated | target |") == 2
@@ -352,50 +358,45 @@ def test_calibrate_script_prints_the_pattern_rows(dataset_two_tilts, tmp_path, c
     assert doc["pattern_all_inside"] == expected
     png = (out / "calibration.png").read_bytes()
     assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10_000
-    rc = mod.main(["--out", str(out), "--dataset", str(dataset_two_tilts), "--strict-pattern",
-                   "--no-collect"])
+    rc = calibrate("--out", str(out), "--dataset", str(dataset_two_tilts), "--strict-pattern",
+                   "--no-collect")
     assert rc == (0 if expected else 1)
 
 
-def test_calibrate_script_without_demos_at_a_trials_tilt(dataset_two_tilts, tmp_path,
-                                                         capsys, load_script):
-    mod = load_script("calibrate_tactile")
+def test_calibrate_without_demos_at_a_trials_tilt(dataset_two_tilts, tmp_path, capsys):
     out = tmp_path / "cal"
     argv = ["--out", str(out), "--dataset", str(dataset_two_tilts),
             "--trial", f"{HAND208_TRIAL_PATH}@7.5", "--no-collect"]
-    assert mod.main(argv) == 0
+    assert calibrate(*argv) == 0
     printed = capsys.readouterr().out
     assert "vs no simulated demos at 7.5 deg" in printed
     (trial,) = json.loads((out / "results.json").read_text())["pattern"]["trials"]
     assert trial["simulated"] is None and trial["roll_text"] == "+7.5 deg"
     assert all(r["simulated"] is None and "no simulated demos at this tilt" in r["note"]
                for r in trial["rows"])
-    assert mod.main([*argv, "--strict-pattern"]) == 1  # not measured is not met
+    assert calibrate(*argv, "--strict-pattern") == 1  # not measured is not met
 
 
-def test_calibrate_script_rejects_bad_trials(dataset_two_tilts, tmp_path, capsys,
-                                             load_script):
-    mod = load_script("calibrate_tactile")
+def test_calibrate_rejects_bad_trials(dataset_two_tilts, tmp_path, capsys):
     base = ["--out", str(tmp_path / "cal"), "--dataset", str(dataset_two_tilts), "--no-collect"]
-    assert mod.main([*base, "--trial", str(tmp_path / "nope.npz")]) == 2
+    assert calibrate(*base, "--trial", str(tmp_path / "nope.npz")) == 2
     assert "nope.npz is missing" in capsys.readouterr().err
     other = tmp_path / "other.npz"
     other.write_bytes(DEFAULT_TRIAL_PATH.read_bytes() + b"\0")  # not a shipped file
-    assert mod.main([*base, "--trial", str(other)]) == 2
+    assert calibrate(*base, "--trial", str(other)) == 2
     assert f"--trial {other}@DEG" in capsys.readouterr().err
-    assert mod.main([*base, "--sim-dataset", str(tmp_path / "nope.h5")]) == 2
+    assert calibrate(*base, "--sim-dataset", str(tmp_path / "nope.h5")) == 2
     assert "nope.h5 is missing" in capsys.readouterr().err
     assert not (tmp_path / "cal" / "results.json").exists()
 
 
-def test_calibrate_script_collects_the_settings_no_dataset_holds(dataset_two_tilts, tmp_path,
-                                                                 capsys, load_script):
+def test_calibrate_collects_the_settings_no_dataset_holds(dataset_two_tilts, tmp_path,
+                                                          capsys):
     """The plain command measures every target: a tilt the datasets lack (here -5 deg for
     the pinning rows) is collected with the default skill into OUT/pattern_demos."""
-    mod = load_script("calibrate_tactile")
     out = tmp_path / "cal"
-    assert mod.main(["--out", str(out), "--dataset", str(dataset_two_tilts),
-                     "--pattern-settings", "-5", "--pattern-demos", "1"]) == 0
+    assert calibrate("--out", str(out), "--dataset", str(dataset_two_tilts),
+                     "--pattern-settings", "-5", "--pattern-demos", "1") == 0
     printed = capsys.readouterr().out
     assert "collecting 1 corrected demos at [-5.0] deg" in printed
     from asm_envs.datasets.hdf5 import load_dataset
@@ -406,7 +407,23 @@ def test_calibrate_script_collects_the_settings_no_dataset_holds(dataset_two_til
     assert -5.0 in [p["roll_deg"] for p in pinned]
     # nothing missing: nothing collected
     again = tmp_path / "cal2"
-    assert mod.main(["--out", str(again), "--dataset", str(dataset_two_tilts),
-                     "--pattern-settings", "2.5"]) == 0
+    assert calibrate("--out", str(again), "--dataset", str(dataset_two_tilts),
+                     "--pattern-settings", "2.5") == 0
     assert "collecting" not in capsys.readouterr().out
     assert not (again / "pattern_demos").exists()
+
+
+def test_calibrate_refuses_bad_pattern_options_before_any_work(tmp_path, capsys):
+    from asm_envs.errors import ConfigError
+    from asm_envs.studies.calibrate import run_calibration
+
+    for flags, message in ((["--pattern-demos", "0"], "--pattern-demos=0 is out of range"),
+                           (["--pattern-settings", "30"], "--pattern-settings [30.0] is out")):
+        with pytest.raises(SystemExit) as exc:
+            calibrate("--out", str(tmp_path / "cal"), *flags)
+        assert exc.value.code == 2 and message in capsys.readouterr().err
+    with pytest.raises(ConfigError, match="pattern_demos=0"):
+        run_calibration(tmp_path / "cal", pattern_demos=0)
+    with pytest.raises(ConfigError, match=r"pattern_settings=\[-25\.0\]"):
+        run_calibration(tmp_path / "cal", pattern_settings=[-25.0])
+    assert not (tmp_path / "cal").exists()

@@ -1,11 +1,12 @@
-"""Tactile calibration statistics: the real trial, synthetic data, the comparison script.
+"""Tactile calibration statistics: the real trial, synthetic data, the comparison command.
 
 Properties: the real trial's statistics equal the same statistics computed in plain numpy
 from the authors' file, and stay at the values first measured (regression pins); on
 synthetic data of known structure the statistics return the known values; simulated demo
-records map onto recordings row for row with the pairs; ``scripts/calibrate_tactile.py``
+records map onto recordings row for row with the pairs; ``asm-envs calibrate``
 runs end to end on a tiny simulated dataset and the data card prints the same table; a
-missing dataset is a clear error.
+missing dataset is a clear error; the tactile fit's objective and knobs
+(``asm-envs fit-tactile``, :mod:`asm_envs.studies.tactile_objective`).
 """
 
 from __future__ import annotations
@@ -30,6 +31,8 @@ from asm_envs.calibration.dataset_stats import (
     simulated_statistics,
 )
 from asm_envs.calibration.tactile_stats import TactileRecording, tactile_statistics
+from asm_envs.cli import main
+from asm_envs.studies.calibrate import run_calibration
 
 
 # ---------------------------------------------------------------------------- real trial
@@ -39,7 +42,7 @@ def real():
 
 
 #: Regression pins, not published values: the real trial's statistics as this code
-#: measured them (``real_statistics``, the real column of ``scripts/calibrate_tactile.py``'s
+#: measured them (``real_statistics``, the real column of ``asm-envs calibrate``'s
 #: table) when the table was added, commit fecebeb; the authors publish none of them.
 #: Per primitive ``(rms, top_share, pc1_share, white_noise)`` with their tolerances, and
 #: the primitive-1 loading's largest excursion [counts]. The independent check is
@@ -254,22 +257,24 @@ def test_compare_rows_cover_the_table(real):
     assert "var_ground_truth" in table and "RF6+" in table
 
 
-# ---------------------------------------------------------------------------- scripts
+# ---------------------------------------------------------------------------- commands
 @pytest.fixture(scope="module")
-def tiny_dataset(tmp_path_factory, load_script):
+def tiny_dataset(tmp_path_factory):
+    from asm_envs.datasets.collection import collect_dataset
+    from asm_envs.skills import load_default_skill
+
     out = tmp_path_factory.mktemp("calib_tiny")
-    rc = load_script("collect_demos").main(
-        ["--settings-deg", "2.5", "5", "--demos-per-setting", "2", "--out", str(out),
-         "--no-progress"])
-    assert rc == 0
-    return out / "dataset.h5"
+    path = collect_dataset(out, settings_deg=(2.5, 5.0), demos_per_setting=2, seed=0,
+                           skill=load_default_skill(), progress=False)
+    assert path == out / "dataset.h5"
+    return path
 
 
 # About 10 s with the dataset (4 simulated demos), so not marked slow.
-def test_calibrate_script_end_to_end(tiny_dataset, tmp_path, capsys, load_script):
-    mod = load_script("calibrate_tactile")
+def test_calibrate_end_to_end(tiny_dataset, tmp_path, capsys):
     out = tmp_path / "cal"
-    assert mod.main(["--out", str(out), "--dataset", str(tiny_dataset), "--no-collect"]) == 0
+    assert main(["calibrate", "--out", str(out), "--dataset", str(tiny_dataset),
+                 "--no-collect"]) == 0
     printed = capsys.readouterr().out
     assert "| statistic | prim | real | simulated | band | inside |" in printed
     doc = json.loads((out / "results.json").read_text())
@@ -278,10 +283,11 @@ def test_calibrate_script_end_to_end(tiny_dataset, tmp_path, capsys, load_script
     assert doc["all_inside"] == all(r["inside"] for r in doc["rows"] if r["inside"] is not None)
     png = (out / "calibration.png").read_bytes()
     assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10_000
-    # --strict turns a missed band into exit status 1
-    rc = mod.main(["--out", str(out), "--dataset", str(tiny_dataset), "--strict",
-                   "--no-collect"])
+    # --strict turns a missed band into exit status 1; the library function the pipeline
+    # calls (asm-envs demo's calibration stage) is the same run
+    rc = run_calibration(out=out, dataset=tiny_dataset, strict=True, collect=False)
     assert rc == (0 if doc["all_inside"] else 1)
+    assert json.loads((out / "results.json").read_text()) == doc
 
     # The data card computes the same table from the dataset.
     from asm_envs.datasets.datacard import calibration_table
@@ -291,14 +297,14 @@ def test_calibrate_script_end_to_end(tiny_dataset, tmp_path, capsys, load_script
     assert rows == doc["rows"]
 
 
-def test_missing_dataset_is_a_clear_error(tmp_path, capsys, monkeypatch, load_script):
-    mod = load_script("calibrate_tactile")
-    rc = mod.main(["--out", str(tmp_path / "out"), "--dataset", str(tmp_path / "nope.h5")])
+def test_missing_dataset_is_a_clear_error(tmp_path, capsys, monkeypatch):
+    rc = main(["calibrate", "--out", str(tmp_path / "out"), "--dataset",
+               str(tmp_path / "nope.h5")])
     assert rc == 2
     err = capsys.readouterr().err
-    assert "nope.h5 is missing" in err and "python scripts/collect_demos.py" in err
+    assert "nope.h5 is missing" in err and "`asm-envs collect`" in err
     monkeypatch.chdir(tmp_path)  # the default path, relative to the working directory
-    assert mod.main(["--out", str(tmp_path / "out")]) == 2
+    assert main(["calibrate", "--out", str(tmp_path / "out")]) == 2
     assert "runs/dataset/dataset.h5 is missing" in capsys.readouterr().err
     assert not (tmp_path / "out" / "results.json").exists()
 
@@ -315,13 +321,15 @@ def test_dataset_stats_does_not_import_the_demos_or_datasets_package():
     assert out == "False"
 
 
-def test_fit_distance_is_smallest_at_the_real_table_and_grows_away_from_it(load_script):
-    fit = load_script("fit_tactile")
-    real = fit.real_statistics()
+def test_fit_distance_is_smallest_at_the_real_table_and_grows_away_from_it():
+    from asm_envs.calibration.tactile_stats import band_report
+    from asm_envs.studies.tactile_objective import distance
+
+    real = real_statistics()
     # at the real table only the band terms remain (the real trial's one-demo PCA needs 10
     # dimensions, above the primitive-2 band of the pooled simulated data)
-    base = fit.distance(real, real)
-    outside = [r for r in fit.band_report(real) if not r["inside"]]
+    base = distance(real, real)
+    outside = [r for r in band_report(real) if not r["inside"]]
     assert (base == pytest.approx(0.0, abs=1e-12)) == (not outside)
     import copy
 
@@ -329,19 +337,33 @@ def test_fit_distance_is_smallest_at_the_real_table_and_grows_away_from_it(load_
     off["primitives"][2]["rms"] *= 2.0
     worse = copy.deepcopy(off)
     worse["primitives"][2]["rms"] *= 2.0
-    assert base < fit.distance(off, real) < fit.distance(worse, real)
+    assert base < distance(off, real) < distance(worse, real)
     # too many pooled PCA dimensions are penalised beyond the band
     wide = copy.deepcopy(real)
     wide["primitives"][3]["dims_pooled"] = 30
-    assert fit.distance(wide, real) > base + 1.0
+    assert distance(wide, real) > base + 1.0
 
 
-def test_fit_script_rejects_bad_arguments(capsys, load_script):
-    fit = load_script("fit_tactile")
+def test_fit_tactile_rejects_bad_arguments(capsys, tmp_path):
     with pytest.raises(SystemExit) as exc:
-        fit.main(["--iterations", "0"])
+        main(["fit-tactile", "--out", str(tmp_path / "fit"), "--iterations", "0"])
     assert exc.value.code == 2
     assert "--iterations must be >= 1" in capsys.readouterr().err
+    bad = tmp_path / "bad.json"
+    bad.write_text("{}")
+    with pytest.raises(SystemExit) as exc:  # refused before the recording, not after it
+        main(["fit-tactile", "--out", str(tmp_path / "fit"), "--start", str(bad)])
+    assert exc.value.code == 2
+    assert f"--start {bad}: not a readable fit.json" in capsys.readouterr().err
+    # the library refuses the same, naming its keyword
+    from asm_envs.errors import ConfigError
+    from asm_envs.studies.fit_tactile import fit_tactile
+
+    with pytest.raises(ConfigError, match="iterations=0"):
+        fit_tactile(tmp_path / "fit", iterations=0)
+    with pytest.raises(ConfigError, match="push_lever=0.2"):
+        fit_tactile(tmp_path / "fit", push_lever=0.2)
+    assert not (tmp_path / "fit").exists()
 
 
 def _pattern_case(cos=0.9, share=0.8, fl=0.1, rms_ratio=1.0, strongest="RF6",
@@ -357,51 +379,64 @@ def _pattern_case(cos=0.9, share=0.8, fl=0.1, rms_ratio=1.0, strongest="RF6",
     return sim, real
 
 
-def test_pattern_penalty_is_zero_when_every_target_is_met_and_grows_with_each_miss(load_script):
-    fit = load_script("fit_tactile")
-    assert fit.pattern_penalty(*_pattern_case()) == pytest.approx(0.0)
-    met = fit.pattern_penalty(*_pattern_case())
+def test_pattern_penalty_is_zero_when_every_target_is_met_and_grows_with_each_miss():
+    from asm_envs.studies.tactile_objective import pattern_penalty
+
+    assert pattern_penalty(*_pattern_case()) == pytest.approx(0.0)
+    met = pattern_penalty(*_pattern_case())
     for kw in ({"cos": 0.6}, {"share": 0.3}, {"fl": 0.005}, {"fl": 0.6},
                {"rms_ratio": 3.0}, {"strongest": "LF6"}, {"mean": -100.0}, {"pinned": 0.5},
                {"negative_rf6": -20.0}):
-        assert fit.pattern_penalty(*_pattern_case(**kw)) > met + 0.1, kw
+        assert pattern_penalty(*_pattern_case(**kw)) > met + 0.1, kw
     # farther from a target costs more
-    assert fit.pattern_penalty(*_pattern_case(cos=0.5)) > fit.pattern_penalty(
+    assert pattern_penalty(*_pattern_case(cos=0.5)) > pattern_penalty(
         *_pattern_case(cos=0.65))
-    assert fit.pattern_penalty(*_pattern_case(negative_rf6=-80.0)) > fit.pattern_penalty(
+    assert pattern_penalty(*_pattern_case(negative_rf6=-80.0)) > pattern_penalty(
         *_pattern_case(negative_rf6=-20.0))
     # the first trial's RMS is issue 10's band (in the statistics distance), not a ratio here
     sim, real = _pattern_case()
     for p in (2, 3):
         sim["tilts"][2.5]["primitives"][p]["rms"] = 40.0
-    assert fit.pattern_penalty(sim, real) == pytest.approx(0.0)
+    assert pattern_penalty(sim, real) == pytest.approx(0.0)
 
 
-def test_fit_knobs_are_the_sourced_ranges_without_a_finger_sensitivity(load_script):
+def test_fit_knobs_are_the_sourced_ranges_without_a_finger_sensitivity():
     from asm_envs.sim.knob_ranges import TACTILE_KNOB_RANGES
+    from asm_envs.studies.tactile_knobs import FIT_BASE, KNOBS
 
-    fit = load_script("fit_tactile")
-    assert fit.KNOBS == {k: (r.low, r.high) for k, r in TACTILE_KNOB_RANGES.items()}
-    assert "lf_sensitivity" not in fit.KNOBS and fit.KNOBS["torsion_gain"][0] < 0
-    assert fit.FIT_BASE["finger_sensitivity"] == (1.0, 1.0)
+    assert KNOBS == {k: (r.low, r.high) for k, r in TACTILE_KNOB_RANGES.items()}
+    assert "lf_sensitivity" not in KNOBS and KNOBS["torsion_gain"][0] < 0
+    assert FIT_BASE["finger_sensitivity"] == (1.0, 1.0)
 
 
-def test_real_patterns_mask_the_faulty_channels(load_script):
-    fit = load_script("fit_tactile")
-    real = fit.real_patterns()
+def test_real_patterns_mask_the_faulty_channels():
+    from asm_envs.studies.tactile_objective import real_patterns
+
+    real = real_patterns()
     assert real[2.5]["sound"].all()
-    bad = [n for n, ok in zip(fit.SIM_CHANNEL_NAMES, real[6.25]["sound"], strict=True)
+    bad = [n for n, ok in zip(SIM_CHANNEL_NAMES, real[6.25]["sound"], strict=True)
            if not ok]
     assert "LF16" in bad and all(n.startswith("LF") for n in bad) and len(bad) == 18
 
 
-def test_real_patterns_hold_both_trials_and_their_largest_rise(load_script):
-    fit = load_script("fit_tactile")
-    real = fit.real_patterns()
+def test_real_patterns_hold_both_trials_and_their_largest_rise():
+    from asm_envs.studies.tactile_objective import real_patterns
+
+    real = real_patterns()
     assert sorted(real) == [2.5, 6.25]
     for r in real.values():
         assert r["pattern"][3].shape == (38,)
         # RF6 rises on the robot in both trials
-        assert r["pattern"][3][fit.SIM_CHANNEL_NAMES.index("RF6")] > 0
+        assert r["pattern"][3][SIM_CHANNEL_NAMES.index("RF6")] > 0
     # the second trial's electrodes rise far above the first trial's 600 counts of range
     assert real[6.25]["largest_rise"] > 1000.0 > real[2.5]["largest_rise"]
+
+
+def test_fit_tactile_needs_cma_only_for_cma_es():
+    from asm_envs.cli import fit_tactile
+    from asm_envs.cli.main import subcommand_parser
+    from asm_envs.cli.registry import get_subcommand
+
+    _, parser = subcommand_parser(get_subcommand("fit-tactile"))
+    assert fit_tactile.needed_extras(parser.parse_args([])) == ("calibration",)
+    assert fit_tactile.needed_extras(parser.parse_args(["--method", "nelder-mead"])) == ()

@@ -1,4 +1,5 @@
-"""The resumable collection pipeline on the real simulator (nominal mode needs no skill)."""
+"""The resumable collection pipeline on the real simulator (nominal mode needs no skill),
+and ``asm-envs collect`` run as a user would (in a subprocess)."""
 
 from __future__ import annotations
 
@@ -17,8 +18,8 @@ from asm_envs.datasets.collection import collect_dataset
 from asm_envs.datasets.hdf5 import DatasetError, load_dataset, read_demos
 from asm_envs.skills import load_default_skill
 
-ROOT = Path(__file__).resolve().parents[1]
-SCRIPT = ROOT / "scripts" / "collect_demos.py"
+#: ``asm-envs collect``, as a fresh process runs it.
+COLLECT = [sys.executable, "-m", "asm_envs", "collect"]
 
 
 def assert_datasets_equal(a: Path, b: Path) -> None:
@@ -55,11 +56,11 @@ def test_rerun_reuses_parts_and_refuses_a_foreign_collection(tmp_path):
 
 
 def test_killed_collection_resumes_to_the_uninterrupted_result(tmp_path):
-    args = [sys.executable, str(SCRIPT), "--nominal", "--demos-per-setting", "4", "--seed",
+    args = [*COLLECT, "--nominal", "--demos-per-setting", "4", "--seed",
             "7", "--no-progress"]
     env = dict(os.environ, PYTHONUNBUFFERED="1")
     killed = tmp_path / "killed"
-    proc = subprocess.Popen([*args, "--out", str(killed)], env=env, cwd=ROOT,
+    proc = subprocess.Popen([*args, "--out", str(killed)], env=env, cwd=tmp_path,
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and proc.poll() is None:
@@ -72,7 +73,7 @@ def test_killed_collection_resumes_to_the_uninterrupted_result(tmp_path):
     done_before = len(list((killed / "parts").glob("*.h5")))
     assert 2 <= done_before < 4 and not (killed / "dataset.h5").exists()
     for out in (killed, tmp_path / "whole"):
-        res = subprocess.run([*args, "--out", str(out)], env=env, cwd=ROOT,
+        res = subprocess.run([*args, "--out", str(out)], env=env, cwd=tmp_path,
                              capture_output=True, text=True)
         assert res.returncode == 0, res.stderr[-2000:]
     whole = tmp_path / "whole"
@@ -87,9 +88,10 @@ def test_bad_arguments_are_rejected(tmp_path):
         collect_dataset(tmp_path, settings_deg=(25.0,), mode="nominal", progress=False)
     with pytest.raises(ValueError, match="demos_per_setting"):
         collect_dataset(tmp_path, demos_per_setting=0, mode="nominal", progress=False)
-    out = subprocess.run([sys.executable, str(SCRIPT), "--settings-deg", "30"], cwd=ROOT,
+    out = subprocess.run([*COLLECT, "--settings-deg", "30"], cwd=tmp_path,
                          capture_output=True, text=True)
     assert out.returncode == 2 and "[-20, 20]" in out.stderr
+    assert not (tmp_path / "runs").exists()  # refused before the default --out was made
 
 
 def _overwrite_first_value(part: Path, dataset: str, value: float) -> None:

@@ -1,9 +1,10 @@
-"""baselines.distillation_study and scripts/study_distillation.py (issue 22, item 1).
+"""baselines.distillation_study and ``asm-envs distillation`` (issue 22, item 1).
 
 Properties: the pooled share of PI2's gain kept is the ratio of the seed means and is
 undefined (None) when PI2 found no gain; a real loop run under an option spends exactly
 the episodes ``planned_episodes`` gives, and its log's ``kept`` is ``(c - r) / (c - o)``
-of its own groups; the script refuses bad arguments with a clear message.
+of its own groups; the command refuses bad arguments with a clear message, and its help
+lists the study's own options.
 """
 
 from __future__ import annotations
@@ -83,10 +84,32 @@ def test_a_loop_run_spends_its_planned_episodes_and_logs_its_gain(tmp_path, demo
     (["--seeds", "1", "1"], "distinct non-negative integers"),
     (["--pmnn", "/nonexistent/bundle"], "no such file or directory"),
 ])
-def test_the_script_refuses_bad_arguments(argv, message, tmp_path, load_script, capsys):
-    script = load_script("study_distillation")
+def test_the_command_refuses_bad_arguments(argv, message, tmp_path, capsys):
+    from asm_envs.cli import main
+
     with pytest.raises(SystemExit) as info:
-        script.parse_args(["--out", str(tmp_path / "o"), *argv])
+        main(["distillation", "--out", str(tmp_path / "o"), *argv])
     assert info.value.code == 2
-    assert message in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert message in err and "asm-envs distillation: error:" in err
     assert not (tmp_path / "o").exists()  # nothing written
+
+
+def test_the_help_lists_the_distillation_options(capsys):
+    """The help names the options without importing the study (torch); the names are
+    :data:`OPTIONS`'s own, in its order, and the default is all of them."""
+    from asm_envs.cli import main
+    from asm_envs.cli.distillation import OPTION_NAMES, check_arguments
+    from asm_envs.cli.main import subcommand_parser
+    from asm_envs.cli.registry import get_subcommand
+
+    assert OPTION_NAMES == tuple(OPTIONS)
+    with pytest.raises(SystemExit) as info:
+        main(["distillation", "--help"])
+    assert info.value.code == 0
+    text = " ".join(capsys.readouterr().out.split())  # argparse wraps the help text
+    assert f"distillation options (default: all): {', '.join(OPTIONS)}" in text
+    _, parser = subcommand_parser(get_subcommand("distillation"))
+    args = parser.parse_args(["--out", "o"])
+    check_arguments(args, parser)
+    assert args.options == list(OPTIONS) and args.stages == [[2, 3]]

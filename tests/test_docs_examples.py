@@ -1,11 +1,12 @@
 """The examples of ``docs/architecture.md``, section "How to add...", run as they stand.
 
 Each ``###`` subsection (an env variant, a feedback-model family, an RL baseline, a
-sensor) is one test: its fenced ``python`` blocks run in order, as one program, in a fresh
-interpreter started in a temporary directory with the repository on ``sys.path`` and
-``MUJOCO_GL=egl``. The program is compiled under the file name ``docs/architecture.md``
-with the document's line numbers, so a traceback points at the line that failed. The
-section must name, for each kind, the file to write and the line that registers it.
+subcommand, a sensor) is one test: its fenced ``python`` blocks run in order, as one
+program, in a fresh interpreter started in a temporary directory with the repository on
+``sys.path`` and ``MUJOCO_GL=egl``. The program is compiled under the file name
+``docs/architecture.md`` with the document's line numbers, so a traceback points at the
+line that failed. The section must name, for each kind, the file to write and the line
+that registers it.
 """
 
 from __future__ import annotations
@@ -21,12 +22,15 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 DOC = ROOT / "docs" / "architecture.md"
 SECTION = "## How to add"
-KINDS = ("An env variant", "A feedback-model family", "An RL baseline", "A sensor")
+KINDS = ("An env variant", "A feedback-model family", "An RL baseline", "A subcommand",
+         "A sensor")
 TIMEOUT_S = 600
 
-#: Runs the program read from stdin as ``docs/architecture.md`` (line numbers kept).
+#: Runs the program read from stdin as ``docs/architecture.md`` (line numbers kept), in the
+#: real ``__main__`` module as a script runs, so that what it defines is that module's
+#: (the subcommand example registers ``"__main__"`` as its module).
 RUNNER = ("import sys; src = sys.stdin.read(); "
-          "exec(compile(src, sys.argv[1], 'exec'), {'__name__': '__main__'})")
+          "exec(compile(src, sys.argv[1], 'exec'), sys.modules['__main__'].__dict__)")
 
 
 def subsections(text: str) -> dict[str, tuple[str, list[tuple[int, str]]]]:

@@ -5,7 +5,7 @@ Properties: a feedback-model family that is not torch-trained and not an RBF (a 
 defined here, and one ``register_family`` line) runs through the benchmark's job path
 (:func:`feedback_models.bench.run_job` and :func:`~feedback_models.bench.run_benchmark`,
 with the quick budget), is tunable through its row's search space
-(``scripts/tune_models.py``), trains and predicts in ``scripts/sim_to_real.py``, and its
+(``asm-envs tune``), trains and predicts in ``asm-envs sim-to-real``, and its
 files load through the class registry; an RL baseline (a ``train`` function defined here,
 and one ``register_method`` line carrying its hyperparameters and its budget) runs
 through :func:`baselines.benchmark.run_benchmark` with the smoke preset, with no entry in
@@ -143,10 +143,11 @@ def test_a_new_family_runs_through_the_benchmark_job_path(mean_family, dataset, 
 
 
 def test_a_new_family_is_tuned_and_run_sim_to_real_through_its_row(mean_family, dataset,
-                                                                     tmp_path, load_script):
+                                                                     tmp_path):
+    from asm_envs.cli import main
+    from feedback_models import tune
     from feedback_models.bench import check_overrides
 
-    tune = load_script("tune_models")
     assert FAMILY in tune.tunable_families()
     overrides = tune.to_overrides(FAMILY, {"shrink": np.float64(0.25)})
     assert overrides == {"model": {"shrink": 0.25}, "training": {}}
@@ -157,11 +158,10 @@ def test_a_new_family_is_tuned_and_run_sim_to_real_through_its_row(mean_family, 
 
     assert isinstance(tune.search_space(FAMILY)["shrink"], Float)
 
-    s2r = load_script("sim_to_real")
     out = tmp_path / "s2r"
-    assert s2r.main(["--out", str(out), "--dataset", str(dataset), "--no-collect", "--quick",
-                     "--no-randomized",
-                     "--families", FAMILY, "--no-figures", "--no-progress"]) == 0
+    assert main(["sim-to-real", "--out", str(out), "--dataset", str(dataset), "--no-collect",
+                 "--quick", "--no-randomized", "--families", FAMILY, "--no-figures",
+                 "--no-progress"]) == 0
     doc = json.loads((out / "results.json").read_text())
     assert doc["family_labels"] == {FAMILY: "Mean C"}
     for prim in ("2", "3"):
@@ -212,7 +212,7 @@ def test_a_new_baseline_runs_through_the_smoke_preset(registries, tmp_path):
     assert [r["tilt_deg"] for r in run["records"]] == [5.0, 12.0]
     for r in run["records"]:  # the same policy at the same tilt and seed
         assert r["misalignment_p3_mean_deg"] == nominal[(r["tilt_deg"], r["seed"])]
-    # Its run record (train_rl.py's run.json) rebuilds its own factory, through its row.
+    # Its run record (asm-envs rl train's run.json) rebuilds its own factory, through its row.
     from baselines.common import TrainOutput
     from baselines.runner import load_run, save_run
 

@@ -44,7 +44,13 @@ FLOORS: tuple[tuple[str, ...], ...] = (
     ("datasets",),  # supervised pairs, HDF5 format, collection, data card, Minari
     ("evaluation",),  # closed-loop evaluation of any policy
     ("dm_control",),  # dm_env interface over the Gymnasium task
+    ("studies",),  # calibration, tactile fit, ablation, soak, drift, speed benchmarks
+    # the ``asm-envs`` command: parses options and calls the floors below, feedback_models
+    # and baselines; the top floor of the whole project (``python -m asm_envs`` runs it)
+    ("cli", "__main__"),
 )
+#: The command's floor keys: they sit above ``feedback_models`` and ``baselines`` too.
+COMMAND_KEYS = ("cli", "__main__")
 FLOOR_OF = {name: level for level, names in enumerate(FLOORS) for name in names}
 #: Top-level distributions ``asm_envs`` must never import, at any floor.
 FORBIDDEN = ("feedback_models", "baselines", "torch")
@@ -105,7 +111,7 @@ def import_violations(modules: dict[str, Path]) -> list[str]:
             continue
         for target, line in _imports(module, path):
             top = target.split(".")[0]
-            if top in FORBIDDEN:
+            if top in FORBIDDEN and own not in COMMAND_KEYS:
                 bad.append(f"{module}:{line} imports {target} (asm_envs never imports {top})")
                 continue
             if top != PACKAGE or target == PACKAGE:
@@ -170,19 +176,52 @@ def _top_imports(path: Path) -> list[tuple[str, int]]:
     return out
 
 
+def _command_files(root: Path) -> list[Path]:
+    return sorted((root / PACKAGE / "cli").rglob("*.py")) + [root / PACKAGE / "__main__.py"]
+
+
+def _imports_the_command(path: Path) -> list[int]:
+    """Lines where ``path`` imports the ``asm_envs.cli`` room."""
+    lines = []
+    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"), str(path))):
+        if isinstance(node, ast.Import):
+            lines += [node.lineno for a in node.names if a.name.startswith(f"{PACKAGE}.cli")]
+        elif isinstance(node, ast.ImportFrom) and not node.level and node.module:
+            if (node.module == f"{PACKAGE}.cli" or node.module.startswith(f"{PACKAGE}.cli.")
+                    or (node.module == PACKAGE and any(a.name == "cli" for a in node.names))):
+                lines.append(node.lineno)
+    return lines
+
+
 def test_top_level_floors_import_only_down():
+    """asm_envs < feedback_models < baselines < the ``asm_envs.cli`` room."""
     root = PACKAGE_DIR.parent
+    command = set(_command_files(root))
     bad = []
     for level, top in enumerate(TOP_FLOORS):
         files = sorted((root / top).rglob("*.py"))
         if top != "baselines":
             assert files, f"no modules under {top}/"
         for path in files:
+            if path in command:
+                continue
             for name, line in _top_imports(path):
                 if name in TOP_FLOORS and TOP_FLOORS.index(name) > level:
                     bad.append(f"{path.relative_to(root)}:{line} imports {name}, a higher "
                                f"floor than {top}")
+            bad += [f"{path.relative_to(root)}:{line} imports asm_envs.cli, the top floor"
+                    for line in _imports_the_command(path)]
     assert not bad, "\n".join(bad)
+
+
+def test_the_checker_catches_an_import_of_the_command(tmp_path):
+    fake = tmp_path / "x.py"
+    for code in ("from asm_envs.cli.main import main", "import asm_envs.cli",
+                 "from asm_envs import cli"):
+        fake.write_text(code + "\n", encoding="utf-8")
+        assert _imports_the_command(fake) == [1], code
+    fake.write_text("from asm_envs.client import x\n", encoding="utf-8")
+    assert _imports_the_command(fake) == []
 
 
 # ----------------------------------------------------------------- circles and lazy imports
@@ -351,7 +390,10 @@ def test_the_project_import_graph_has_no_circle():
 
 def test_no_library_module_imports_a_project_module_inside_a_function():
     modules = _project_modules(_root())
-    libraries = {m: p for m, p in modules.items() if m.split(".")[0] in LIBRARIES}
+    # the command room imports its logic inside ``run`` on purpose (``asm-envs --help``
+    # loads nothing heavy), so it is held to the circle rule only, as baselines is
+    libraries = {m: p for m, p in modules.items() if m.split(".")[0] in LIBRARIES
+                 and _floor_key(m) not in COMMAND_KEYS}
     bad = lazy_import_violations(libraries, modules, LAZY_IMPORTS)
     assert not bad, "\n".join(bad)
 

@@ -292,19 +292,22 @@ def test_bad_arguments_give_clear_errors(tmp_path):
     assert not list(tmp_path.glob("*.json"))  # nothing ran
 
 
-@pytest.mark.parametrize("script", ["benchmark_models", "collect_demos", "benchmark_rl"])
-def test_scripts_reject_a_bad_backend_or_address(script, tmp_path, load_script, capsys):
-    mod = load_script(script)
-    extra = ["--preset", "smoke", "--out", str(tmp_path)] if script == "benchmark_rl" else []
+@pytest.mark.parametrize("command", [["benchmark"], ["collect"], ["rl", "benchmark"]])
+def test_commands_reject_a_bad_backend_or_address(command, tmp_path, capsys):
+    from asm_envs.cli import main
+
+    extra = ["--preset", "smoke"] if command[0] == "rl" else []
+    extra += ["--out", str(tmp_path / "out")]
     for args, msg in ((["--backend", "dask"], "invalid choice: 'dask'"),
                       (["--ray-address", "auto"], "--ray-address='auto' needs --backend ray"),
                       (["--workers", "0"], "--workers=0 is out of range")):
         with pytest.raises(SystemExit) as exit_info:
-            mod.parse_args([*extra, *args])
+            main([*command, *extra, *args])
         assert exit_info.value.code == 2
         assert msg in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()  # refused before any work
     with pytest.raises(SystemExit) as exit_info:
-        mod.parse_args(["--help"])
+        main([*command, "--help"])
     assert exit_info.value.code == 0
     text = " ".join(capsys.readouterr().out.split())  # argparse wraps the help text
     assert "--backend {serial,process,ray}" in text

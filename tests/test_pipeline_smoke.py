@@ -1,4 +1,5 @@
-"""`make demo` in miniature: the whole pipeline with --quick, end to end on the real stack."""
+"""`make demo` in miniature: ``asm-envs demo --quick`` (feedback_models.pipeline), end to end
+on the real stack."""
 
 from __future__ import annotations
 
@@ -33,7 +34,7 @@ def assert_image(path: Path, min_bytes: int = 10_000) -> None:
 def test_quick_pipeline_runs_end_to_end(tmp_path):
     out = tmp_path / "pipeline"
     res = subprocess.run(
-        [sys.executable, str(ROOT / "scripts" / "run_pipeline.py"), "--quick", "--out",
+        [sys.executable, "-m", "asm_envs", "demo", "--quick", "--out",
          str(out), "--no-progress"],
         cwd=ROOT, capture_output=True, text=True, env=dict(os.environ), timeout=900,
     )
@@ -51,16 +52,14 @@ def test_quick_pipeline_runs_end_to_end(tmp_path):
     assert loop["oracle"]["10"]["misalignment_p3_mean_deg"] < 1.0
     assert (out / "policy_pmnn_100" / "policy.json").exists()
 
-    # Figures: the NMSE figure, the 10 deg traces and the calibration figure (if its script
-    # is there); the GIF is skipped in --quick. Every listed path is printed and valid.
+    # Figures: the NMSE figure, the 10 deg traces and the calibration figure; the GIF is
+    # skipped in --quick. Every listed path is printed and valid.
     figures = [Path(f) for f in doc["figures"]]
     expected = [out / "benchmark" / "nmse_and_dominant_features.png",
-                out / "traces_10deg.png"]
-    if (ROOT / "scripts" / "calibrate_tactile.py").exists():
-        expected.append(out / "calibration" / "calibration.png")
-    else:
-        assert "calibration figure skipped" in res.stdout
+                out / "traces_10deg.png", out / "calibration" / "calibration.png"]
     assert sorted(figures) == sorted(expected)
+    assert "calibration figure skipped" not in res.stdout
+    assert "calibration" not in doc["figures_skipped"]
     for f in figures:
         assert_image(f)
         assert str(f) in res.stdout
@@ -69,8 +68,49 @@ def test_quick_pipeline_runs_end_to_end(tmp_path):
         assert not (out / f"side_by_side_10deg{suffix}").exists()
 
 
-def test_missing_script_is_none_and_figures_can_be_turned_off(load_script):
-    mod = load_script("run_pipeline")
-    assert mod.load_script("no_such_script_here") is None
-    args = mod.parse_args(["--quick", "--no-figures"])
-    assert args.quick and args.no_figures
+def test_a_failing_calibration_is_skipped_with_a_note(tmp_path, monkeypatch, capsys):
+    from feedback_models import pipeline
+
+    def broken(out, dataset):
+        raise RuntimeError("no real trial here")
+
+    monkeypatch.setattr(pipeline, "run_calibration", broken)
+    fig, why = pipeline.calibration_figure(tmp_path / "cal", tmp_path / "dataset.h5")
+    assert fig is None and "RuntimeError: no real trial here" in why
+    assert "note: calibration figure skipped: run_calibration failed" in capsys.readouterr().out
+    # a non-zero status, or no figure written, is skipped too
+    calls = []
+    monkeypatch.setattr(pipeline, "run_calibration",
+                        lambda out, dataset: calls.append((out, dataset)) or 1)
+    fig, why = pipeline.calibration_figure(tmp_path / "cal", tmp_path / "dataset.h5")
+    assert fig is None and calls == [(tmp_path / "cal", tmp_path / "dataset.h5")]
+    assert "returned 1 and wrote no" in why and why in capsys.readouterr().out
+    monkeypatch.setattr(pipeline, "run_calibration", lambda out, dataset: 0)
+    fig, why = pipeline.calibration_figure(tmp_path / "cal", tmp_path / "dataset.h5")
+    assert fig is None and why.endswith(f"returned 0 and wrote no {tmp_path / 'cal'}"
+                                        "/calibration.png")
+    (tmp_path / "cal" / "calibration.png").write_bytes(PNG_MAGIC)
+    assert pipeline.calibration_figure(tmp_path / "cal", tmp_path / "d.h5") == (
+        tmp_path / "cal" / "calibration.png", None)
+
+
+def test_figures_can_be_turned_off_and_need_no_viz_extra():
+    from asm_envs.cli import pipeline as demo
+    from asm_envs.cli import subcommand_parser
+    from asm_envs.cli.registry import get_subcommand
+
+    module, parser = subcommand_parser(get_subcommand("demo"))
+    assert module is demo
+    args = parser.parse_args(["--quick", "--no-figures"])
+    assert args.quick and args.no_figures and args.out == Path("runs/pipeline")
+    assert demo.needed_extras(args) == ("models",)
+    assert demo.needed_extras(parser.parse_args([])) == ("models", "viz")
+
+
+def test_bad_workers_is_a_usage_error(tmp_path, capsys):
+    from asm_envs.cli import main
+
+    with pytest.raises(SystemExit) as exit_info:
+        main(["demo", "--workers", "0", "--out", str(tmp_path / "out")])
+    assert exit_info.value.code == 2 and "--workers must be >= 1" in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()

@@ -13,13 +13,15 @@ What is checked, for ``README.md`` at the repository root:
   made env ends after that many steps through ``truncated``. The budget reaches the runner
   through the variable ``README_TEST_MAX_EPISODE_STEPS``, which only this file sets
   (0 runs the blocks unshortened).
-- **Scripts**: every ``python scripts/...`` command, in code blocks and in inline code
-  anywhere (headings and tables included): the script exists, ``--help`` exits 0, and every
-  flag of the command is an option in that ``--help`` output, with a value where the option
-  takes one, within its choices where it has some, and with the options ``--help`` marks
-  required. Inline code that is only flags (``--report``, ``--family ffnn --out ...``)
-  must be options of a script named in the same section. Every ``scripts/*.py`` exits 0 on
-  ``--help`` (the README says every script explains itself with it).
+- **Commands**: every ``asm-envs ...`` (or ``python -m asm_envs ...``) command, in code
+  blocks and in inline code anywhere (headings and tables included): the subcommand (and,
+  for ``bench`` and ``rl``, its kind) exists, its ``--help`` exits 0, and every flag of the
+  command is an option in that ``--help`` output, with a value where the option takes one,
+  within its choices where it has some, and with the options ``--help`` marks required.
+  Inline code that is only flags (``--report``, ``--family ffnn --out ...``) must be
+  options of a command named in the same section. Every subcommand and kind exits 0 on
+  ``--help`` (the README says every command explains itself with it). A ``scripts/*.py``
+  path the text names must exist.
 - **Make**: every ``make TARGET`` (bash blocks and inline code) names a Makefile target.
 - **Library names**: every inline ``asm_envs.x.y`` / ``feedback_models.x.y`` resolves by
   import and attribute access, every inline call ``name(...)`` names a function of the
@@ -30,7 +32,7 @@ What is checked, for ``README.md`` at the repository root:
   top-level ``NAME.md`` it cites; every ``asm_envs/Name-vN`` is a registered env id.
 
 The last tests run the extractors on small synthetic READMEs, to show that a broken import,
-an unknown flag, a bad choice, a missing script, an unknown make target and an unknown name
+an unknown flag, a bad choice, an unknown subcommand, an unknown make target and an unknown name
 are caught, and that the shortening ends an endless episode loop.
 """
 
@@ -194,10 +196,11 @@ def command_spans(text: str) -> list[Span]:
 
 @dataclass(frozen=True)
 class Command:
-    script: str  # e.g. "scripts/fit_skill.py"; "" for a flags-only fragment
+    #: e.g. "asm-envs fit-skill" or "asm-envs bench sim"; "" for a flags-only fragment
+    script: str
     args: tuple[str, ...]
     where: str
-    #: For a flags-only fragment (``--report``): the scripts of its section, one of which
+    #: For a flags-only fragment (``--report``): the commands of its section, one of which
     #: must take it. Empty for a whole command.
     candidates: tuple[str, ...] = ()
 
@@ -207,7 +210,32 @@ class Command:
 
 
 _OPERATOR = re.compile(r"^(?:&&|\|\||[|;&]|[0-9]?>>?.*|<.*|#.*)$")
-_SCRIPT_CMD = re.compile(r"(?:^|[\s/])python3?\s+(scripts/[\w./-]+\.py)(.*)$")
+#: ``asm-envs ...`` or ``python -m asm_envs ...``: group 1 is what follows the command.
+_SCRIPT_CMD = re.compile(r"(?:^|[\s/])(?:asm-envs|python3?\s+-m\s+asm_envs)(?=\s|$)(.*)$")
+
+
+@functools.cache
+def nested_subcommands() -> dict[str, tuple[str, ...]]:
+    """Subcommands with kinds of their own (``bench sim``): their module's ``KINDS``."""
+    from asm_envs.cli.registry import SUBCOMMANDS
+
+    out = {}
+    for sub in SUBCOMMANDS:
+        kinds = getattr(importlib.import_module(f"asm_envs.cli.{sub.module}"), "KINDS", None)
+        if kinds:
+            out[sub.name] = tuple(kinds)
+    return out
+
+
+def command_key(tokens: list[str]) -> tuple[str, list[str]]:
+    """``["bench", "sim", "--out", "x"]`` -> ``("asm-envs bench sim", ["--out", "x"])``."""
+    if not tokens or _is_flag(tokens[0]):
+        return "asm-envs", tokens
+    key, rest = ["asm-envs", tokens[0]], tokens[1:]
+    if tokens[0] in nested_subcommands() and rest and not _is_flag(rest[0]):
+        key.append(rest[0])
+        rest = rest[1:]
+    return " ".join(key), rest
 
 
 def _shell_tokens(s: str) -> list[str]:
@@ -224,7 +252,7 @@ def _shell_tokens(s: str) -> list[str]:
 
 
 def script_commands(text: str) -> list[Command]:
-    """Every ``python scripts/X.py ...`` command, and every flags-only inline fragment."""
+    """Every ``asm-envs ...`` command, and every flags-only inline fragment."""
     cmds, per_section = [], section_scripts(text)
     for span in command_spans(text):
         where = f"README.md:{span.line}"
@@ -232,7 +260,8 @@ def script_commands(text: str) -> list[Command]:
             part = part.strip()
             m = _SCRIPT_CMD.search(part)
             if m:
-                cmds.append(Command(m.group(1), tuple(_shell_tokens(m.group(2))), where))
+                key, rest = command_key(_shell_tokens(m.group(1)))
+                cmds.append(Command(key, tuple(rest), where))
             elif part.startswith("--"):
                 cmds.append(Command("", tuple(_shell_tokens(part)), where,
                                     tuple(per_section[span.section])))
@@ -240,9 +269,13 @@ def script_commands(text: str) -> list[Command]:
 
 
 def section_scripts(text: str) -> list[list[str]]:
-    """The script paths named in each section (in order, no repeats)."""
-    return [list(dict.fromkeys(re.findall(r"scripts/[\w./-]+\.py", body)))
-            for _, body in sections(text)]
+    """The commands named in each section (in order, no repeats)."""
+    out = []
+    for _, body in sections(text):
+        keys = [command_key(m.group(1).split())[0] for m in re.finditer(
+            r"(?:asm-envs|python3?\s+-m\s+asm_envs)((?:\s+[\w-]+){0,2})", body)]
+        out.append(list(dict.fromkeys(k for k in keys if k != "asm-envs")))
+    return out
 
 
 def script_paths(text: str) -> list[tuple[str, int]]:
@@ -333,7 +366,7 @@ def _is_flag(tok: str) -> bool:
 def command_problems(cmd: Command, cli: ScriptCLI) -> list[str]:
     """What is wrong with a command's arguments, given its script's ``--help``."""
     problems, seen, positionals, i, args = [], set(), 0, 0, cmd.args
-    name = f"{cmd.where}: `{' '.join(('python', cmd.script) + args)}`" if cmd.complete \
+    name = f"{cmd.where}: `{' '.join((cmd.script,) + args)}`" if cmd.complete \
         else f"{cmd.where}: `{' '.join(args)}`"
     while i < len(args):
         tok = args[i]
@@ -367,10 +400,12 @@ def command_problems(cmd: Command, cli: ScriptCLI) -> list[str]:
 
 
 @functools.cache
-def script_help(script: str) -> subprocess.CompletedProcess:
-    """``python SCRIPT --help`` from the repository root (cached per script)."""
-    return subprocess.run([sys.executable, script, "--help"], cwd=ROOT, env=_env(),
-                          capture_output=True, text=True, timeout=HELP_TIMEOUT_S)
+def script_help(command: str) -> subprocess.CompletedProcess:
+    """``COMMAND --help`` (``asm-envs SUB [KIND]``, run as ``python -m asm_envs``) from the
+    repository root (cached per command)."""
+    words = command.split()[1:]
+    return subprocess.run([sys.executable, "-m", "asm_envs", *words, "--help"], cwd=ROOT,
+                          env=_env(), capture_output=True, text=True, timeout=HELP_TIMEOUT_S)
 
 
 def _env(**extra: str) -> dict[str, str]:
@@ -385,7 +420,7 @@ def script_problems(text: str) -> list[str]:
                 if not (ROOT / path).is_file()]
     cmds = script_commands(text)
     named = {c.script for c in cmds} | {s for c in cmds for s in c.candidates}
-    scripts = sorted(s for s in named if s and (ROOT / s).is_file())
+    scripts = sorted(s for s in named if s)
     with ThreadPoolExecutor(max_workers=2) as pool:
         list(pool.map(script_help, scripts))
     clis = {}
@@ -404,7 +439,7 @@ def script_problems(text: str) -> list[str]:
         fits = [command_problems(cmd, clis[s]) for s in cmd.candidates if s in clis]
         if not fits:
             problems.append(f"{cmd.where}: `{' '.join(cmd.args)}`: its section names no "
-                            "script whose option it could be")
+                            "command whose option it could be")
         elif all(fits):
             problems += [f"{p} (nor of {', '.join(cmd.candidates)})" if len(fits) > 1 else p
                          for p in fits[0]]
@@ -580,14 +615,17 @@ def test_python_block_runs(block):
 
 
 def test_script_commands_and_flags():
-    assert script_commands(TEXT), "README.md names no `python scripts/...` command"
+    assert script_commands(TEXT), "README.md names no `asm-envs ...` command"
     problems = script_problems(TEXT)
     assert not problems, "\n".join(problems)
 
 
-def test_every_script_explains_itself_with_help():
-    scripts = sorted(str(p.relative_to(ROOT)) for p in (ROOT / "scripts").glob("*.py")
-                     if not p.name.startswith("_"))
+def test_every_subcommand_explains_itself_with_help():
+    from asm_envs.cli.registry import SUBCOMMANDS
+
+    scripts = ["asm-envs"] + [f"asm-envs {sub.name}" for sub in SUBCOMMANDS]
+    scripts += [f"asm-envs {name} {kind}" for name, kinds in nested_subcommands().items()
+                for kind in kinds]
     with ThreadPoolExecutor(max_workers=2) as pool:
         results = dict(zip(scripts, pool.map(script_help, scripts), strict=True))
     failed = {s: r.stderr[-1000:] for s, r in results.items() if r.returncode != 0
@@ -631,9 +669,9 @@ make demo
 make no-such-target
 ```
 
-Run `python scripts/fit_skill.py --no-such-flag 3` or `python scripts/no_such_script.py`,
-then `python scripts/train_policy.py --family not_a_family --out x`; also
-`python scripts/calibrate_tactile.py`, and `python scripts/fit_skill.py --seed`.
+Run `asm-envs fit-skill --no-such-flag 3` or `asm-envs no-such-command`, scripts/no_such_script.py,
+then `asm-envs train-policy --family not_a_family --out x`; also
+`asm-envs rl benchmark --out x`, and `python -m asm_envs fit-skill --seed`.
 `asm_envs.datasets.no_such_name`, `asm_envs.no_such_module.thing`, `not_a_function(k)`.
 See `--no-such-fragment`, `obs_mode="dict"` and `no_such_kwarg=1`; `tests/no_such_test.py`,
 DESIGN.md.
@@ -649,10 +687,11 @@ def test_checkers_catch_a_broken_readme():
     assert "ImportError" in res.stderr and 'File "README.md", line 6' in res.stderr
 
     problems = "\n".join(script_problems(SYNTHETIC))
-    assert "--no-such-flag is not an option in scripts/fit_skill.py --help" in problems
+    assert "--no-such-flag is not an option in asm-envs fit-skill --help" in problems
+    assert "asm-envs no-such-command --help exits 2" in problems
     assert "scripts/no_such_script.py does not exist" in problems
     assert "'not_a_family' is not one of" in problems
-    assert "misses the required option --out" in problems  # calibrate_tactile's --out
+    assert "misses the required option --preset" in problems  # rl benchmark's --preset
     assert "--seed expects 1 value(s), got 0" in problems
     assert "--no-such-fragment is not an option" in problems
     assert "--family ffnn" not in problems
@@ -669,19 +708,19 @@ def test_checkers_catch_a_broken_readme():
     assert keyword_problems(SYNTHETIC, {"obs_mode"}) == [
         "README.md:18: `no_such_kwarg=1`: 'no_such_kwarg' is no keyword of the env "
         "constructors"]
-    assert path_problems(SYNTHETIC) == ["README.md:14: scripts/no_such_script.py does not exist",
-                                        "README.md:18: tests/no_such_test.py does not exist",
+    # (scripts/ is gone, so the path check skips it; the command check flags it above)
+    assert path_problems(SYNTHETIC) == ["README.md:18: tests/no_such_test.py does not exist",
                                         "README.md:19: DESIGN.md does not exist"]
 
 
 def test_checkers_pass_a_good_readme():
-    good = """## Steps (`python scripts/train_policy.py --family pmnn_100 --out runs/p`)
+    good = """## Steps (`asm-envs train-policy --family pmnn_100 --out runs/p`)
 
-The same with `--family ffnn --out runs/f`; `make test-fast`; `scripts/fit_skill.py`
-and `python scripts/fit_skill.py --out skill.npz
+The same with `--family ffnn --out runs/f`; `make test-fast`; `asm-envs bench sim --help`
+and `asm-envs fit-skill --out skill.npz
 --seed 3` (a span over a line break).
 """
-    assert len(script_commands(good)) == 3
+    assert len(script_commands(good)) == 4
     assert script_problems(good) == []
     assert make_problems(good, MAKEFILE.read_text()) == []
 

@@ -20,6 +20,7 @@ import pytest
 from conftest import make_demo_record
 
 from asm_envs.atomic import atomic_write_text, remove_stale_temps
+from asm_envs.cli import main
 from asm_envs.datasets.hdf5 import DatasetError, load_dataset, write_dataset
 from asm_envs.errors import AsmEnvsError, DataError, OutputLockedError
 from asm_envs.output_lock import output_lock
@@ -84,7 +85,7 @@ def held_lock(tmp_path):
     proc.wait()
 
 
-def test_a_second_writer_fails_at_once_naming_the_holder(held_lock, load_script, capsys):
+def test_a_second_writer_fails_at_once_naming_the_holder(held_lock, capsys):
     out, proc = held_lock
     t0 = time.monotonic()
     with pytest.raises(OutputLockedError, match=rf"{out}.*pid {proc.pid}"):
@@ -95,8 +96,8 @@ def test_a_second_writer_fails_at_once_naming_the_holder(held_lock, load_script,
     with pytest.raises(OutputLockedError, match=f"pid {proc.pid}"):
         collect_dataset(out, settings_deg=(0.0,), demos_per_setting=1, mode="nominal",
                         progress=False)
-    rc = load_script("collect_demos").main(["--nominal", "--out", str(out),
-                                            "--demos-per-setting", "1", "--no-progress"])
+    rc = main(["collect", "--nominal", "--out", str(out), "--demos-per-setting", "1",
+               "--no-progress"])
     assert rc == 2 and f"pid {proc.pid}" in capsys.readouterr().err
     # A hang guard, not a speed target: the three refusals take about 0.02 s together, so
     # 10 s is a margin of well over 100x; exceeding it means something waited on the lock
@@ -107,17 +108,22 @@ def test_a_second_writer_fails_at_once_naming_the_holder(held_lock, load_script,
     assert not (out / "parts").exists()
 
 
-@pytest.mark.parametrize(("script", "args"), [
-    ("benchmark_models", ["--synthetic", "--quick"]),
+@pytest.mark.parametrize(("command", "args"), [
+    ("benchmark", ["--synthetic", "--quick"]),
+    ("tune", ["--family", "pca_rbf", "--synthetic"]),
+    ("closed-loop", ["--model", "."]),  # an existing path: the lock is checked first
+    ("demo", ["--quick"]),
     ("soak", ["--episodes", "1"]),
-    ("calibrate_tactile", ["--dataset", "missing.h5"]),
-    ("train_rl", ["--method", "cmaes", "--tilt", "12", "--episodes", "1"]),
-    ("benchmark_rl", ["--preset", "smoke", "--methods", "cmaes", "--no-speed"]),
+    ("calibrate", ["--dataset", "missing.h5"]),
+    ("ablate", ["--rows", "base", "--demos", "1", "--trials", "1", "--no-progress"]),
+    ("rl", ["train", "--method", "cmaes", "--tilt", "12", "--episodes", "1"]),
+    ("rl", ["benchmark", "--preset", "smoke", "--methods", "cmaes", "--no-speed"]),
+    ("distillation", ["--options", "authors", "--seeds", "0"]),
+    ("bench", ["parallel", "--synthetic", "--backends"]),
 ])
-def test_every_writing_script_refuses_a_locked_out_dir(held_lock, load_script, capsys,
-                                                        script, args):
+def test_every_writing_subcommand_refuses_a_locked_out_dir(held_lock, capsys, command, args):
     out, proc = held_lock
-    assert load_script(script).main([*args, "--out", str(out)]) == 2
+    assert main([command, *args, "--out", str(out)]) == 2
     assert f"pid {proc.pid}" in capsys.readouterr().err
     assert sorted(p.name for p in out.iterdir()) == [".asm_envs.lock"]  # nothing written
 

@@ -22,15 +22,15 @@ The bounds, from measurements (corrected demos and env episodes at 0 deg):
 from __future__ import annotations
 
 import pickle
-from collections.abc import Callable
 from pathlib import Path
-from types import ModuleType
 
 import gymnasium as gym
 import numpy as np
 import pytest
 
 import asm_envs  # noqa: F401  (registers the env ids)
+from asm_envs.cli import main, subcommand_parser
+from asm_envs.cli.registry import get_subcommand
 from asm_envs.datasets.collection import collect_dataset
 from asm_envs.datasets.datacard import format_session_statistics, session_statistics
 from asm_envs.datasets.hdf5 import DemoRecord, load_dataset
@@ -61,7 +61,7 @@ DEFECT_RATIO = 5.0
 SHIPPED_RMS_TOL_COUNTS = (1.1, 2.5, 11.0)
 #: Why a comparison with the shipped skill's S_expected fails on a changed simulator.
 STALE = ("if tests/test_skills_default.py fails too, the shipped skill is stale for this "
-         "simulator: python scripts/fit_skill.py --seed 0 --n-demos 15 "
+         "simulator: asm-envs fit-skill --seed 0 --n-demos 15 "
          "--out asm_envs/data/default_skill.npz")
 
 
@@ -293,11 +293,12 @@ def test_env_takes_ds_against_the_session_s_expected(skill: SkillMemory) -> None
         env.close()
 
 
-def test_collect_demos_script_takes_the_unrolls(load_script: Callable[[str], ModuleType]
-                                                ) -> None:
-    script = load_script("collect_demos")
-    args = script.parse_args(["--randomize-sessions", "--session-expected-unrolls", "2"])
+def test_collect_command_takes_the_unrolls(capsys: pytest.CaptureFixture[str]) -> None:
+    _, parser = subcommand_parser(get_subcommand("collect"))
+    args = parser.parse_args(["--randomize-sessions", "--session-expected-unrolls", "2"])
     assert args.session_expected_unrolls == 2
-    assert script.parse_args([]).session_expected_unrolls is None  # collect_dataset's default
-    with pytest.raises(SystemExit):
-        script.parse_args(["--randomize-sessions", "--session-expected-unrolls", "0"])
+    assert parser.parse_args([]).session_expected_unrolls is None  # collect_dataset's default
+    with pytest.raises(SystemExit) as exc:
+        main(["collect", "--randomize-sessions", "--session-expected-unrolls", "0"])
+    assert exc.value.code == 2
+    assert "--session-expected-unrolls=0 must be >= 1" in capsys.readouterr().err

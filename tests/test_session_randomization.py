@@ -3,16 +3,15 @@
 from __future__ import annotations
 
 import json
-from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
-from types import ModuleType
 
 import gymnasium as gym
 import numpy as np
 import pytest
 
 import asm_envs  # noqa: F401  (registers the env ids)
+from asm_envs.cli import main
 from asm_envs.constants import ADC_MAX_COUNTS, N_TACTILE_CHANNELS
 from asm_envs.datasets.collection import collect_dataset
 from asm_envs.datasets.datacard import (
@@ -319,21 +318,19 @@ def test_scale_statistics_of_a_plain_dataset(plain_dataset: Path,
     assert rows[0]["resting_spread_counts"] < 1.0 < sessions[0]["resting_spread_counts"]
 
 
-def test_collect_demos_script_with_sessions(tmp_path: Path,
-                                           load_script: Callable[[str], ModuleType]) -> None:
-    script = load_script("collect_demos")
+def test_collect_command_with_sessions(tmp_path: Path) -> None:
     out = tmp_path / "run"
-    rc = script.main(["--settings-deg", "2.5", "--demos-per-setting", "2", "--seed", "2",
-                      "--randomize-sessions", "--backend", "serial", "--out", str(out),
-                      "--no-progress", "--report"])
+    rc = main(["collect", "--settings-deg", "2.5", "--demos-per-setting", "2", "--seed", "2",
+               "--randomize-sessions", "--backend", "serial", "--out", str(out),
+               "--no-progress", "--report"])
     assert rc == 0
     summary = json.loads((out / "collect_summary.json").read_text())
     assert summary["randomize_sessions"] is True
     assert summary["session_randomization"]["drawn"]["demos"] == 2
     again = tmp_path / "again"
-    assert script.main(["--settings-deg", "2.5", "--demos-per-setting", "2", "--seed", "2",
-                        "--randomize-sessions", "--backend", "serial", "--out", str(again),
-                        "--no-progress"]) == 0
+    assert main(["collect", "--settings-deg", "2.5", "--demos-per-setting", "2", "--seed", "2",
+                 "--randomize-sessions", "--backend", "serial", "--out", str(again),
+                 "--no-progress"]) == 0
     a, b = load_dataset(out / "dataset.h5"), load_dataset(again / "dataset.h5")
     assert a.metadata["session_randomization"] == b.metadata["session_randomization"]
     for x, y in zip(a.demos, b.demos, strict=True):

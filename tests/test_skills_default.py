@@ -1,4 +1,4 @@
-"""The shipped default skill is what scripts/fit_skill.py regenerates with the same seed,
+"""The shipped default skill is what ``asm-envs fit-skill`` regenerates with the same seed,
 within the tolerances measured across machines."""
 
 from __future__ import annotations
@@ -31,9 +31,9 @@ def test_default_skill_is_complete():
 
 # Agreement with a file made on another machine: bit-exactness is a promise for one machine
 # only, so the shipped skill is compared within tolerances measured across machines
-# (docs/cross_machine.md; `python scripts/measure_machine_drift.py --out runs/drift
-# --with-sensitivity`). Measured: this skill file, regenerated on an AMD EPYC (AVX2) from
-# the file made on the committing machine, differs by 0.0011 mm and 1.9e-5 deg in the plan
+# (docs/cross_machine.md; `asm-envs drift --out runs/drift --with-sensitivity`). Measured:
+# this skill file, regenerated on an AMD EPYC (AVX2) from the file made on the committing
+# machine, differs by 0.0011 mm and 1.9e-5 deg in the plan
 # and by 0.015 / 0.33 / 2.6 counts RMS in S_expected (primitives 1-3); the emulated machines
 # (numba generic, OpenBLAS Prescott/SandyBridge) by < 1e-11 mm. A real change, a controller
 # gain up 1 % (hand impedance, z force loop), moves the plan by 0.0066-0.0085 mm and
@@ -49,7 +49,7 @@ PLAN_ORIENTATION_TOL_DEG = 1e-4
 EXPECTED_RMS_TOL_COUNTS = (0.1, 1.5, 10.0)
 
 HINT = ("the shipped default skill is stale (did the simulator or the demonstrator "
-        "change?); regenerate it: python scripts/fit_skill.py --seed 0 --n-demos 15 "
+        "change?); regenerate it: asm-envs fit-skill --seed 0 --n-demos 15 "
         "--out asm_envs/data/default_skill.npz")
 
 
@@ -71,9 +71,9 @@ def mismatches(diff: dict) -> list[str]:
 
 
 def test_regenerated_skill_matches_shipped_file(tmp_path):
-    """Run the script as a user would (~20 s) and compare with the package data."""
+    """Run the command as a user would (~20 s) and compare with the package data."""
     out = tmp_path / "skill.npz"
-    subprocess.run([sys.executable, str(ROOT / "scripts" / "fit_skill.py"), "--seed", "0",
+    subprocess.run([sys.executable, "-m", "asm_envs", "fit-skill", "--seed", "0",
                     "--n-demos", "15", "--out", str(out), "--no-progress",
                     "--summary-json", str(tmp_path / "summary.json")],
                    check=True, cwd=ROOT, capture_output=True)

@@ -1,7 +1,7 @@
-"""scripts/tune_models.py end to end (smoke) and the --config file it writes.
+"""``asm-envs tune`` (feedback_models.tune) end to end (smoke) and the --config file it writes.
 
 Properties: a tiny Ray Tune + Optuna search on a synthetic dataset writes a best
-configuration that ``benchmark_models.py --config`` reads and applies (recorded in
+configuration that ``asm-envs benchmark --config`` reads and applies (recorded in
 results.json, and changing the numbers); the objective never builds the test split or
 the held-out demos; bad configuration files are rejected with clear messages.
 """
@@ -18,15 +18,17 @@ import pytest
 pytest.importorskip("ray")
 pytest.importorskip("optuna")
 
+from asm_envs.cli import main  # noqa: E402
 from asm_envs.errors import ConfigError, DataError  # noqa: E402
 from feedback_models.bench import read_config, write_config  # noqa: E402
+from feedback_models.tune import tuning_sets  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def test_tune_smoke_writes_a_config_the_benchmark_applies(tmp_path, load_script):
+def test_tune_smoke_writes_a_config_the_benchmark_applies(tmp_path):
     out = tmp_path / "tune"
-    r = subprocess.run([sys.executable, str(ROOT / "scripts" / "tune_models.py"), "--family",
+    r = subprocess.run([sys.executable, "-m", "asm_envs", "tune", "--family",
                         "pca_rbf", "--synthetic", "--quick", "--samples", "2", "--folds", "1",
                         "--primitives", "2", "--workers", "2", "--out", str(out)],
                        cwd=ROOT, capture_output=True, text=True, timeout=600)
@@ -40,15 +42,15 @@ def test_tune_smoke_writes_a_config_the_benchmark_applies(tmp_path, load_script)
     assert len(trials) == 2 and all(t["val_nmse"] >= 0 for t in trials)
     best = doc["tuning"]["best"]["pca_rbf"]
     assert best["val_nmse"] == min(t["val_nmse"] for t in trials)
+    assert f"wrote {out / 'best_config.json'} and {out / 'trials.json'}" in r.stdout
     # The benchmark reads it, applies it and records it.
-    bench = load_script("benchmark_models")
     runs = {}
     for name, extra in (("default", []), ("tuned", ["--config", str(out / "best_config.json")])):
         d = tmp_path / name
-        rc = bench.main(["--dataset", str(out / "synthetic_dataset.h5"), "--out", str(d),
-                         "--families", "pca_rbf", "--primitives", "2", "--folds", "2",
-                         "--quick", "--no-progress", "--no-figures", "--backend", "serial",
-                         *extra])
+        rc = main(["benchmark", "--dataset", str(out / "synthetic_dataset.h5"), "--out",
+                   str(d), "--families", "pca_rbf", "--primitives", "2", "--folds", "2",
+                   "--quick", "--no-progress", "--no-figures", "--backend", "serial",
+                   *extra])
         assert rc == 0
         runs[name] = json.loads((d / "results.json").read_text())
     tuned = runs["tuned"]["metadata"]["overrides"]
@@ -58,16 +60,15 @@ def test_tune_smoke_writes_a_config_the_benchmark_applies(tmp_path, load_script)
             != runs["default"]["results"]["pca_rbf"]["2"]["gen"]["folds"])
 
 
-def test_the_objective_never_builds_test_or_generalization_rows(tmp_path, load_script):
+def test_the_objective_never_builds_test_or_generalization_rows(tmp_path):
     from feedback_models.bench import write_synthetic_dataset
 
-    mod = load_script("tune_models")
     data = write_synthetic_dataset(tmp_path / "d.h5", settings_deg=(2.5, 10.0),
                                    demos_per_setting=3, durations_s=(0.5, 1.0, 1.0))
     from asm_envs.datasets import load_dataset
 
     ds = load_dataset(data)
-    items = mod.tuning_sets(data, [2], [0, 1], 0)
+    items = tuning_sets(data, [2], [0, 1], 0)
     for item in items:
         assert set(item["sets"]) == {"train", "val"}
         _, held = ds.leave_one_demo_out(item["fold"])
@@ -100,3 +101,17 @@ def test_bad_config_files_are_rejected(tmp_path):
         p.write_text(json.dumps(doc))
         with pytest.raises(exc, match=msg):
             read_config(p)
+
+
+@pytest.mark.parametrize(("args", "message"), [
+    (["--family", "ae_rbf"], "invalid choice: 'ae_rbf'"),  # not tunable
+    (["--family", "pca_rbf", "--samples", "0"], "--samples=0 is out of range"),
+    (["--family", "pca_rbf", "--ray-address", " "], "--ray-address='' is out of range"),
+    (["--family", "pca_rbf", "--dataset", "no/such.h5"], "no such file (collect it with "
+                                                         "asm-envs collect"),
+])
+def test_bad_options_are_usage_errors(args, message, tmp_path, capsys):
+    with pytest.raises(SystemExit) as exit_info:
+        main(["tune", "--out", str(tmp_path / "out"), *args])
+    assert exit_info.value.code == 2 and message in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()

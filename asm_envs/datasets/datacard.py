@@ -348,7 +348,7 @@ def session_statistics(ds: FeedbackDataset) -> dict[str, Any] | None:
     ----------
     ds : FeedbackDataset
         A corrected dataset; collected with ``randomize_sessions``
-        (``scripts/collect_demos.py --randomize-sessions``), its metadata holds
+        (``asm-envs collect --randomize-sessions``), its metadata holds
         ``session_randomization``.
 
     Returns

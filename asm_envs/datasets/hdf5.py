@@ -391,7 +391,7 @@ def _open_checked(path: Path) -> Iterator[_Reader]:
         if r.version < FORMAT_VERSION:
             warnings.warn(f"{path}: dataset format version {r.version} carries no checksums, "
                           "so damage cannot be detected; re-create it with "
-                          "scripts/collect_demos.py to upgrade", UserWarning, stacklevel=4)
+                          "asm-envs collect to upgrade", UserWarning, stacklevel=4)
         text = r.attr(f, "metadata", "", "str")
         try:
             meta = json.loads(text)
@@ -621,7 +621,7 @@ def load_dataset(path: str | os.PathLike) -> FeedbackDataset:
     Parameters
     ----------
     path : path-like
-        A file written by :func:`write_dataset` (e.g. by ``scripts/collect_demos.py``).
+        A file written by :func:`write_dataset` (e.g. by ``asm-envs collect``).
 
     Returns
     -------

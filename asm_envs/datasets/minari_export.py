@@ -118,7 +118,7 @@ def export_minari(dataset_path: str | Path, name: str, *, skill: SkillMemory | N
     Parameters
     ----------
     dataset_path : path-like
-        A corrected dataset (``OUT/dataset.h5`` of ``scripts/collect_demos.py``).
+        A corrected dataset (``OUT/dataset.h5`` of ``asm-envs collect``).
     name : str
         Minari dataset id, e.g. ``"asm_envs/scraping/corrected-v0"``.
     skill : SkillMemory, optional

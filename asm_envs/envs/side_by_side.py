@@ -22,7 +22,7 @@ frames at 400 x 600 px are 430 MB raw, a few tens of MB compressed (the panels a
 flat colour).
 
 Only numpy, Pillow and (for the MP4) imageio are used; the env's policies and rollouts are
-the caller's (``scripts/evaluate_closed_loop.py``, ``side_by_side_video``).
+the caller's (``asm-envs closed-loop``: ``feedback_models.closed_loop_video``).
 """
 
 from __future__ import annotations

@@ -7,7 +7,7 @@ of three backends and gives the same results on each:
 
 ``"serial"``
     In this process, one job after the other (debugging, profiling).
-``"process"`` (the default of the scripts)
+``"process"`` (the default of the subcommands)
     A local pool of ``workers`` spawned processes.
 ``"ray"``
     Ray tasks, on a local Ray instance of ``workers`` CPUs or on an existing cluster
@@ -60,7 +60,7 @@ Modules
 ``run``
     :func:`run_jobs`, :data:`BACKENDS`, :data:`DEFAULT_BACKEND`.
 ``cli``
-    The scripts' ``--backend`` / ``--workers`` / ``--ray-address`` options.
+    The subcommands' ``--backend`` / ``--workers`` / ``--ray-address`` options.
 
 This folder is its own floor, just above the package root's helpers (``docs/architecture.md``,
 section "Floors"): it imports only ``asm_envs._checks``, ``atomic`` and ``errors``.

@@ -1,4 +1,4 @@
-"""The scripts' ``--backend``, ``--workers`` and ``--ray-address`` options."""
+"""The subcommands' ``--backend``, ``--workers`` and ``--ray-address`` options."""
 
 from __future__ import annotations
 

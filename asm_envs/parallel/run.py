@@ -27,7 +27,7 @@ BACKENDS: tuple[str, ...] = ("serial", "process", "ray")
 """The execution backends of :func:`run_jobs`."""
 
 DEFAULT_BACKEND = "process"
-"""The backend the scripts use unless told otherwise (a local process pool)."""
+"""The backend the subcommands use unless told otherwise (a local process pool)."""
 
 #: Individual warnings about stored results that are not reused; the rest are counted.
 _MAX_INVALID_WARNINGS = 5

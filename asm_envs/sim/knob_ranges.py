@@ -3,7 +3,7 @@
 Each row says what the knob is physically, the range it may take and where that range
 comes from: the BioTac's documentation, a materials table, the robot's model, or a
 measurement on the shipped real trials (rest levels, white noise, the largest rise). A
-calibration searches inside these ranges only (``scripts/fit_tactile.py``), and a fitted
+calibration searches inside these ranges only (``asm-envs fit-tactile``), and a fitted
 value at a range's bound is a finding that the fit reports, never a reason to widen it.
 
 Measured on the shipped trials (``asm_envs.calibration``; ``asm_envs/data/real_robot/``):

@@ -39,7 +39,7 @@ Signal chain, per finger ``f`` and electrode ``k`` (all steps are array operatio
    ``sensor_id``, not from the episode seed), the drift is an Ornstein-Uhlenbeck process
    with a slow time constant whose state is drawn per episode.
 
-The defaults are a scripted fit (``scripts/fit_tactile.py``) of the gains, film, filter,
+The defaults are a scripted fit (``asm-envs fit-tactile``) of the gains, film, filter,
 noise, drift and the fingers' sensitivity to the statistics of the authors' two real
 corrected trials (``asm_envs.calibration``: issue 10's sign-blind statistics and issue
 21's electrode pattern): a calibration against measurements, never against a learning
@@ -163,8 +163,8 @@ class TactileConfig:
 
     The defaults of the gains, film, divider, kernel width, filter, noise, drift and the
     baselines are issue 30's calibration on the robot's grasp (env ids -v2), rounded to 3
-    digits: ``docs/records/fit_tactile_v7/fit_pure_torque.json``, made by ``python
-    scripts/fit_tactile.py --out runs/fit_v7_torque --start
+    digits: ``docs/records/fit_tactile_v7/fit_pure_torque.json``, made by ``asm-envs
+    fit-tactile --out runs/fit_v7_torque --start
     docs/records/fit_tactile_v6/fit_friction_0.3_averaged.json --demos 4 --unrolls 5
     --iterations 80 --popsize 10 --sigma 0.08`` at the edge friction 0.3, a pure-torque
     teacher, averaged loads and matched fingers. It is CMA-ES, inside the sourced ranges
@@ -179,7 +179,7 @@ class TactileConfig:
     ------
     Every knob a calibration moves has a physical range with its source in
     :data:`asm_envs.sim.knob_ranges.TACTILE_KNOB_RANGES` (issue 30); each entry below
-    names it. A fitted value at a bound is a finding, reported by ``scripts/fit_tactile.py``.
+    names it. A fitted value at a bound is a finding, reported by ``asm-envs fit-tactile``.
     There is no per-finger sensitivity in that table: no measurement on a sound finger
     supports one.
 

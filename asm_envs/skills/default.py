@@ -1,6 +1,6 @@
 """The shipped default skill (``asm_envs/data/default_skill.npz``): its path and loader.
 
-Regenerate the file with ``scripts/fit_skill.py`` (which runs
+Regenerate the file with ``asm-envs fit-skill`` (which runs
 :func:`asm_envs.demos.build_skill`, pipeline steps 1-4).
 """
 
@@ -22,9 +22,9 @@ def default_skill_path() -> Path:
 
 
 def load_default_skill() -> SkillMemory:
-    """Load the shipped default skill (regenerate it with ``scripts/fit_skill.py``)."""
+    """Load the shipped default skill (regenerate it with ``asm-envs fit-skill``)."""
     path = default_skill_path()
     if not path.exists():
         raise FileNotFoundError(f"default skill file {str(path)!r} is missing; regenerate it "
-                                "with: python scripts/fit_skill.py --out " + str(path))
+                                "with: asm-envs fit-skill --out " + str(path))
     return SkillMemory.load(path)

@@ -4,7 +4,7 @@ The project's results are bit-exact on one machine, not across machines: another
 rounds differently (docs/cross_machine.md), and contact amplifies the last bits. A
 comparison with a file made elsewhere (the shipped default skill, say) therefore asks
 how far apart two results are in millimetres, degrees and counts, and holds that to a
-tolerance measured across machines (``scripts/measure_machine_drift.py``).
+tolerance measured across machines (``asm-envs drift``).
 """
 
 from __future__ import annotations

@@ -179,7 +179,7 @@ def read_skill_file(path: str | os.PathLike) -> dict[str, np.ndarray]:
     if version not in READABLE_VERSIONS:
         raise DataError(path, f"is not supported; this asm_envs reads versions "
                               f"{READABLE_VERSIONS} (regenerate the file with "
-                              "scripts/fit_skill.py)", field="version", value=version)
+                              "asm-envs fit-skill)", field="version", value=version)
     if version >= 2:
         try:
             checksums = json.loads(z.text(_CHECKSUMS))

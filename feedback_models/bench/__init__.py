@@ -7,8 +7,9 @@ Split by job:
 * :mod:`.jobs` -- one (family, primitive, fold) fit per :class:`Job`, run and
   resumed through :func:`asm_envs.parallel.run_jobs` (:func:`run_benchmark_jobs`);
 * :mod:`.report` -- the statistics over folds, the Markdown tables, the figure;
-* :mod:`.run` -- :func:`run_benchmark`, the driver behind
-  ``scripts/benchmark_models.py``, and :func:`ensure_dataset`;
+* :mod:`.run` -- :func:`run_benchmark`, the driver behind ``asm-envs benchmark``,
+  :func:`benchmark_dataset` and :func:`ensure_dataset` (which dataset a run uses) and
+  :func:`folds_to_run`;
 * :mod:`.synthetic` -- a synthetic dataset for smoke runs and tests.
 
 The families themselves are listed in :mod:`feedback_models.registry`.
@@ -37,6 +38,7 @@ from .protocol import (
     Budget,
     FoldRows,
     GeneralizationTracker,
+    budget_for,
     check_overrides,
     fold_rows,
     job_seed,
@@ -59,10 +61,11 @@ from .report import (
     paired_comparisons,
     plot_nmse_and_dominant_features,
 )
-from .run import RESULTS_VERSION, ensure_dataset, run_benchmark
-from .synthetic import synthetic_demos, write_synthetic_dataset
+from .run import RESULTS_VERSION, benchmark_dataset, ensure_dataset, folds_to_run, run_benchmark
+from .synthetic import BENCHMARK_SYNTHETIC, synthetic_demos, write_synthetic_dataset
 
 __all__ = [
+    "BENCHMARK_SYNTHETIC",
     "BENCH_PRIMITIVES",
     "CONFIG_VERSION",
     "DEFAULT_BUDGET",
@@ -83,11 +86,14 @@ __all__ = [
     "JobResult",
     "JobResultStore",
     "aggregate",
+    "benchmark_dataset",
+    "budget_for",
     "build_jobs",
     "check_overrides",
     "dominant_feature_mask",
     "ensure_dataset",
     "fold_rows",
+    "folds_to_run",
     "format_tables",
     "job_key",
     "job_seed",

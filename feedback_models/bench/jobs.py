@@ -59,7 +59,7 @@ class Job:
     overrides : mapping
         Per-family knob overrides of this job's family, ``{"model": {...},
         "training": {...}}`` (:func:`~feedback_models.bench.protocol.make_model`;
-        the format of ``benchmark_models.py --config``). Empty: the registry's.
+        the format of ``asm-envs benchmark --config``). Empty: the registry's.
     """
 
     family: str
@@ -161,7 +161,7 @@ def build_jobs(dataset: Any, families: Sequence[str], prims: Sequence[int],
     budget : Budget
     overrides : mapping, optional
         Knob overrides per family id (``{family: {"model": {...}, "training": {...}}}``,
-        the ``families`` table of ``benchmark_models.py --config``).
+        the ``families`` table of ``asm-envs benchmark --config``).
 
     Returns
     -------

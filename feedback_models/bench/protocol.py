@@ -87,6 +87,7 @@ __all__ = [
     "Budget",
     "FoldRows",
     "GeneralizationTracker",
+    "budget_for",
     "check_overrides",
     "fold_rows",
     "job_seed",
@@ -187,9 +188,30 @@ QUICK_BUDGET = Budget(max_steps=600, eval_every=50, patience=12, batch_size=128,
                       ae_max_steps=300, lr=1e-2)
 
 
+def budget_for(quick: bool = False, **knobs: Any) -> Budget:
+    """The benchmark's budget: :data:`QUICK_BUDGET` or :data:`DEFAULT_BUDGET`, with ``knobs``.
+
+    Parameters
+    ----------
+    quick : bool
+        Start from the smoke budget (``--quick``: max 600 steps, evaluation every 50,
+        patience 12, autoencoder max 300 steps) instead of the default one.
+    **knobs
+        :class:`Budget` fields to replace (``max_steps``, ``eval_every``, ``patience``,
+        ``ae_max_steps``, ``lr``, ``batch_size``); a None value keeps the budget's.
+
+    Returns
+    -------
+    Budget
+        Checked (:meth:`Budget.__post_init__`: a value out of range raises ValueError).
+    """
+    budget = QUICK_BUDGET if quick else DEFAULT_BUDGET
+    return replace(budget, **{k: v for k, v in knobs.items() if v is not None})
+
+
 CONFIG_VERSION = 1
-"""Version of the knob-override file (``benchmark_models.py --config``, written by
-``scripts/tune_models.py``)."""
+"""Version of the knob-override file (``asm-envs benchmark --config``, written by
+``asm-envs tune``, :mod:`feedback_models.tune`)."""
 
 #: Constructor parameters that are not knobs (set by the benchmark itself).
 _NOT_KNOBS = ("self", "seed", "num_threads", "training")
@@ -274,7 +296,7 @@ def overrides_to_json(overrides: Mapping[str, Any]) -> dict[str, Any]:
 
 
 def read_config(path: str | Path) -> dict[str, dict[str, dict[str, Any]]]:
-    """The per-family knob overrides of a ``benchmark_models.py --config`` file.
+    """The per-family knob overrides of an ``asm-envs benchmark --config`` file.
 
     The file is a JSON object ``{"config_version": 1, "families": {family_id:
     {"model": {...}, "training": {...}}}, ...}`` (other top-level keys, such as the

@@ -1,11 +1,12 @@
 """The driver of the leave-one-demonstration-out benchmark: :func:`run_benchmark`.
 
-Section "Experiments" of Sutanto et al., ICRA 2018, made runnable; the script
-``scripts/benchmark_models.py`` is a thin command line over :func:`run_benchmark`,
+Section "Experiments" of Sutanto et al., ICRA 2018, made runnable; the command
+``asm-envs benchmark`` is a thin command line over :func:`run_benchmark`,
 which builds the jobs (:mod:`.jobs`) of the protocol (:mod:`.protocol`), runs them
-and writes what :mod:`.report` makes of them. :func:`ensure_dataset` collects the
-default dataset through :func:`asm_envs.datasets.collect_dataset` when it is
-missing.
+and writes what :mod:`.report` makes of them. :func:`benchmark_dataset` finds the
+dataset the command's options name: the synthetic one, or the default dataset, which
+:func:`ensure_dataset` collects through :func:`asm_envs.datasets.collect_dataset` when
+it is missing; :func:`folds_to_run` says how many folds a run covers.
 """
 
 from __future__ import annotations
@@ -50,8 +51,10 @@ from .report import (
     paired_comparisons,
     plot_nmse_and_dominant_features,
 )
+from .synthetic import BENCHMARK_SYNTHETIC, write_synthetic_dataset
 
-__all__ = ["RESULTS_VERSION", "ensure_dataset", "run_benchmark"]
+__all__ = ["RESULTS_VERSION", "benchmark_dataset", "ensure_dataset", "folds_to_run",
+           "run_benchmark"]
 
 RESULTS_VERSION = 1
 
@@ -87,7 +90,7 @@ def ensure_dataset(path: Path, *, collect: bool = True, progress: bool = True) -
     path = Path(path)
     if path.exists():
         return path
-    hint = ("collect it with: python scripts/collect_demos.py --out " + str(path.parent))
+    hint = ("collect it with: asm-envs collect --out " + str(path.parent))
     if not collect:
         raise FileNotFoundError(f"dataset {str(path)!r} is missing; {hint}")
     if path.name != DATASET_FILE:
@@ -99,13 +102,74 @@ def ensure_dataset(path: Path, *, collect: bool = True, progress: bool = True) -
         raise FileNotFoundError(
             f"dataset {str(path)!r} is missing and cannot be collected: the default skill "
             f"or the simulator is unavailable ({type(exc).__name__}: {exc}). Build the skill "
-            f"(scripts/fit_skill.py), then {hint}") from exc
+            f"(asm-envs fit-skill), then {hint}") from exc
     print(f"dataset {path} is missing: collecting it with the defaults (this runs the "
           f"simulator; a few minutes) ...", flush=True)
     out = Path(collect_dataset(path.parent, skill=skill, progress=progress))
     if out.resolve() != path.resolve():
         raise FileNotFoundError(f"collect_dataset wrote {out}, expected {path}")
     return out
+
+
+def benchmark_dataset(out_dir: Path, dataset: Path, *, synthetic: bool = False,
+                      collect: bool = True, progress: bool = True) -> Path:
+    """The dataset file a benchmark run uses (``asm-envs benchmark``'s ``--dataset``).
+
+    Parameters
+    ----------
+    out_dir : Path
+        The run's output directory.
+    dataset : Path
+        The dataset file (ignored with ``synthetic``); collected by
+        :func:`ensure_dataset` if it is missing and ``collect``.
+    synthetic : bool
+        Write and use the SYNTHETIC dataset of :data:`~.synthetic.BENCHMARK_SYNTHETIC`
+        (4 settings x 15 demos) as ``out_dir/synthetic_dataset.h5``: a smoke run without
+        the simulator, not a result.
+    collect : bool
+        Collect a missing ``dataset`` (else raise).
+    progress : bool
+        Progress bar of a collection.
+
+    Returns
+    -------
+    Path
+
+    Raises
+    ------
+    FileNotFoundError
+        See :func:`ensure_dataset`.
+    """
+    if synthetic:
+        return write_synthetic_dataset(Path(out_dir) / "synthetic_dataset.h5",
+                                       **BENCHMARK_SYNTHETIC)
+    return ensure_dataset(dataset, collect=collect, progress=progress)
+
+
+def folds_to_run(dataset_path: Path, folds: int | None = None, *,
+                 quick: bool = False) -> int | None:
+    """How many folds a run covers (``--folds``, ``--quick``), at most the dataset's ``K``.
+
+    Parameters
+    ----------
+    dataset_path : Path
+        The dataset file (its ``K`` is read).
+    folds : int, optional
+        Run only the first ``folds`` folds (>= 1); default all of them, or 3 with
+        ``quick``.
+    quick : bool
+        The smoke run's default of 3 folds.
+
+    Returns
+    -------
+    int or None
+        None for all ``K`` folds (:func:`run_benchmark`'s default).
+    """
+    n_folds = folds if folds is not None else (3 if quick else None)
+    K = load_dataset(dataset_path).n_folds
+    if n_folds is not None and n_folds > K:
+        n_folds = K
+    return n_folds
 
 
 def _mode(values: Sequence[int]) -> int:
@@ -164,7 +228,7 @@ def run_benchmark(dataset_path: Path, out_dir: Path, *,
     overrides : mapping, optional
         Per-family knob overrides, ``{family: {"model": {...}, "training": {...}}}``
         (:func:`~feedback_models.bench.protocol.check_overrides`; the ``families``
-        table of ``benchmark_models.py --config``). Recorded in the metadata.
+        table of ``asm-envs benchmark --config``). Recorded in the metadata.
     paper_protocol : bool
         Report the optimistic paper protocol under ``results`` (both protocols
         are always in ``results_by_protocol``).

@@ -1,7 +1,7 @@
 """A synthetic corrected-demo dataset with a learnable ground truth, for smoke runs and tests.
 
-``scripts/benchmark_models.py --synthetic`` benchmarks on it without the
-simulator; the tests use it as a small dataset file. It says nothing about the
+``asm-envs benchmark --synthetic`` (:data:`BENCHMARK_SYNTHETIC`) benchmarks on it
+without the simulator; the tests use it as a small dataset file. It says nothing about the
 simulator. Built only with the public API of :mod:`asm_envs.datasets`.
 """
 
@@ -19,7 +19,12 @@ from asm_envs.datasets.hdf5 import demo_id_for
 from asm_envs.demos import METRIC_NAMES
 from asm_envs.dmp import CanonicalSystem
 
-__all__ = ["synthetic_demos", "write_synthetic_dataset"]
+__all__ = ["BENCHMARK_SYNTHETIC", "synthetic_demos", "write_synthetic_dataset"]
+
+#: The :func:`synthetic_demos` arguments of ``asm-envs benchmark --synthetic``: the
+#: default 4 settings x 15 demos, primitives of 2.6, 3.7 and 3.6 s.
+BENCHMARK_SYNTHETIC: dict[str, Any] = {"demos_per_setting": 15,
+                                       "durations_s": (2.6, 3.7, 3.6)}
 
 
 def synthetic_demos(settings_deg: Sequence[float] = (2.5, 5.0, 7.5, 10.0),
