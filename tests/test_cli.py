@@ -178,25 +178,27 @@ def test_a_locked_output_directory_names_its_holder(tmp_path, capsys):
 @pytest.mark.slow
 def test_ctrl_c_exits_130_and_the_same_command_resumes(tmp_path):
     """SIGINT during a collection: exit 130, the finished demos kept, and the rerun only
-    collects the rest (about 1 min)."""
+    collects the rest (about 20 s). Twelve demos of about 0.5 s each, so the signal,
+    sent once the first part is on disk, lands well before the run could finish."""
     out = tmp_path / "data"
+    n_demos = 12
     argv = [sys.executable, "-m", "asm_envs", "collect", "--settings-deg", "5",
-            "--demos-per-setting", "3", "--backend", "serial", "--out", str(out),
+            "--demos-per-setting", str(n_demos), "--backend", "serial", "--out", str(out),
             "--no-progress"]
     proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     parts = out / "parts"
     deadline = time.monotonic() + 600
     while time.monotonic() < deadline and proc.poll() is None:
-        if parts.is_dir() and any(parts.iterdir()):
+        if parts.is_dir() and any(p.suffix == ".h5" for p in parts.iterdir()):
             break
-        time.sleep(0.2)
+        time.sleep(0.05)
     assert proc.poll() is None, f"finished before it could be interrupted: {proc.stderr}"
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=300)
     assert proc.returncode == 130, err
     assert "interrupted" in err
     kept = sorted(p.name for p in parts.iterdir() if p.suffix == ".h5")
-    assert 1 <= len(kept) < 3, kept
+    assert 1 <= len(kept) < n_demos, kept
     mtimes = {p.name: p.stat().st_mtime_ns for p in parts.iterdir() if p.suffix == ".h5"}
     rerun = subprocess.run(argv, capture_output=True, text=True, timeout=900)
     assert rerun.returncode == 0, rerun.stderr
