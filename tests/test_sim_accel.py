@@ -122,6 +122,58 @@ def test_paint_kernel_matches_python_loop():
     np.testing.assert_array_equal(fast.mask, slow.mask)
 
 
+@needs_numba
+def test_load_averaging_kernels_match_the_numpy_period_means():
+    """accumulate_loads + average_loads over a period equal the numpy path's sums and mean,
+    bit for bit, on random contact lists (the whole-episode test above covers simulated
+    ones)."""
+    rng = np.random.default_rng(5)
+    n_f, n_pads, n_edge, n_geom = 2, 10, 7, 40
+    n_roles = n_f * n_pads + n_edge
+    role_lut = rng.integers(-1, n_roles, n_geom)
+    finger_ids = np.array([3, 5])
+    force_adr, torque_adr = np.array([0, 6]), np.array([3, 9])
+    weight = 9.81 * 0.02
+    sums = [np.zeros((n_f, n_pads)), np.zeros((n_f, 3)), np.zeros((n_f, 3))]
+    ref = [np.zeros((n_f, n_pads)), np.zeros((n_f, 3)), np.zeros((n_f, 3))]
+    loads, shear, torque = np.zeros(n_roles), np.zeros((n_f, 3)), np.zeros((n_f, 3))
+    k = 3
+    for step in range(k):
+        ncon = int(rng.integers(0, 30))
+        geom = rng.integers(0, n_geom, (ncon, 2))
+        adr = rng.integers(0, 90, ncon)
+        efc = rng.random(90) * 10.0 ** rng.uniform(-3, 1, 90)
+        xmat, sensor = rng.normal(size=(8, 9)), rng.normal(size=12)
+        # the numpy path of ScrapingSim._numpy_loads
+        role = np.maximum(role_lut[geom[:, 0]], role_lut[geom[:, 1]])
+        keep = role >= 0
+        want = np.bincount(role[keep], weights=efc[adr[keep]], minlength=n_roles)
+        want_shear = np.stack([xmat[b, 6:9] * weight - sensor[a:a + 3]
+                               for b, a in zip(finger_ids, force_adr, strict=True)])
+        want_torque = np.stack([-sensor[a:a + 3] for a in torque_adr])
+        if step < k - 1:  # a step between samples: added to the sums
+            _kernel.accumulate_loads(geom, adr, efc, role_lut, loads, xmat, sensor, finger_ids,
+                                     force_adr, torque_adr, weight, shear, torque, *sums)
+            np.testing.assert_array_equal(loads, want)
+            ref[0] += want[: n_f * n_pads].reshape(n_f, n_pads)
+            ref[1] += want_shear
+            ref[2] += want_torque
+            for got, exp in zip(sums, ref, strict=True):
+                np.testing.assert_array_equal(got, exp)
+        else:  # the sample's step: its own loads, then the period's mean
+            loads[:] = want
+            shear[:] = want_shear
+            torque[:] = want_torque
+            _kernel.average_loads(loads, shear, torque, *sums, float(k))
+            np.testing.assert_array_equal(
+                loads[: n_f * n_pads],
+                ((ref[0] + want[: n_f * n_pads].reshape(n_f, n_pads)) / k).ravel())
+            np.testing.assert_array_equal(shear, (ref[1] + want_shear) / k)
+            np.testing.assert_array_equal(torque, (ref[2] + want_torque) / k)
+            np.testing.assert_array_equal(loads[n_f * n_pads:], want[n_f * n_pads:])
+            assert all(not a.any() for a in sums)  # reset for the next period
+
+
 def test_pairwise_sum_is_numpys_order():
     # the kernel's summation (compiled when numba is there), against np.sum
     rng = np.random.default_rng(1)

@@ -22,6 +22,10 @@ simulated loads):
   the same too.
 * :func:`paint_scrape` is the Python loop of ``PaintGrid.scrape`` over the loaded edge
   points (integer cell bounds from the same float expressions).
+* :func:`accumulate_loads` is, at the control steps between two tactile samples with
+  ``tactile_average``, the numpy path's loads (the same sums as :func:`contact_pass`)
+  added to the period's sums; :func:`average_loads` their mean at the sample, ``(sum +
+  last) / k`` element by element, as the numpy path divides.
 
 numba compiles no fused multiply-add unless ``fastmath`` allows it (it is off here), so
 ``a * b + c`` rounds twice, as in numpy.
@@ -38,7 +42,8 @@ import numpy as np
 
 from asm_envs.dmp._accel import _HAVE_NUMBA, enabled, numba
 
-__all__ = ["contact_pass", "enabled", "paint_scrape", "tactile_sample"]
+__all__ = ["accumulate_loads", "average_loads", "contact_pass", "enabled", "paint_scrape",
+           "tactile_sample"]
 
 
 def _pairwise_sum_src(a, lo, n):  # pragma: no cover - also compiled
@@ -122,6 +127,59 @@ def _contact_pass(geom, efc_address, efc_force, role_lut, loads, n_pad_roles, th
         if warn_number[warn_index[i]] != warn0[i]:
             bad = True
     return n_loaded, normal_force, bad
+
+
+def _loads_into(geom, efc_address, efc_force, role_lut, loads, xmat, sensordata, finger_ids,
+                force_adr, torque_adr, finger_weight, shear,
+                torque):  # pragma: no cover - also compiled
+    """The loads of :func:`_contact_pass` (fingertip shear and torque, normal force per
+    role), in place, in its order."""
+    for s in range(finger_ids.shape[0]):
+        b = finger_ids[s]
+        fa = force_adr[s]
+        ta = torque_adr[s]
+        for i in range(3):
+            shear[s, i] = xmat[b, 6 + i] * finger_weight - sensordata[fa + i]
+            torque[s, i] = -sensordata[ta + i]
+    loads[:] = 0.0
+    for i in range(geom.shape[0]):
+        r0 = role_lut[geom[i, 0]]
+        r1 = role_lut[geom[i, 1]]
+        role = r0 if r0 > r1 else r1
+        if role >= 0:
+            loads[role] += efc_force[efc_address[i]]
+
+
+def _accumulate_loads(geom, efc_address, efc_force, role_lut, loads, xmat, sensordata,
+                      finger_ids, force_adr, torque_adr, finger_weight, shear, torque,
+                      pad_sum, shear_sum, torque_sum):  # pragma: no cover - also compiled
+    """This control step's loads (:func:`_loads_into`) added to the tactile period's sums:
+    ``pad_sum`` (n_fingers, n_pads) from the first ``n_fingers * n_pads`` roles,
+    ``shear_sum`` and ``torque_sum`` (n_fingers, 3)."""
+    _loads_into(geom, efc_address, efc_force, role_lut, loads, xmat, sensordata, finger_ids,
+                force_adr, torque_adr, finger_weight, shear, torque)
+    n_f, n_pads = pad_sum.shape
+    for a in range(n_f):
+        for p in range(n_pads):
+            pad_sum[a, p] += loads[a * n_pads + p]
+        for i in range(3):
+            shear_sum[a, i] += shear[a, i]
+            torque_sum[a, i] += torque[a, i]
+
+
+def _average_loads(loads, shear, torque, pad_sum, shear_sum, torque_sum,
+                   k):  # pragma: no cover - also compiled
+    """The sample's loads become their period's mean, ``(sum + last) / k``; sums reset."""
+    n_f, n_pads = pad_sum.shape
+    for a in range(n_f):
+        for p in range(n_pads):
+            loads[a * n_pads + p] = (pad_sum[a, p] + loads[a * n_pads + p]) / k
+            pad_sum[a, p] = 0.0
+        for i in range(3):
+            shear[a, i] = (shear_sum[a, i] + shear[a, i]) / k
+            torque[a, i] = (torque_sum[a, i] + torque[a, i]) / k
+            shear_sum[a, i] = 0.0
+            torque_sum[a, i] = 0.0
 
 
 def _tactile_sample(pad_f, shear, torque, pressure_k, shear_k, torsion_k, centres, faces,
@@ -212,3 +270,6 @@ _pairwise_sum = _jit(_pairwise_sum_src)
 contact_pass = _jit(_contact_pass)
 tactile_sample = _jit(_tactile_sample)
 paint_scrape = _jit(_paint_scrape)
+_loads_into = _jit(_loads_into)
+accumulate_loads = _jit(_accumulate_loads)
+average_loads = _jit(_average_loads)

@@ -717,6 +717,16 @@ class ScrapingSim:
     def _accumulate_loads(self, pads: np.ndarray, shear: np.ndarray, torque: np.ndarray
                           ) -> None:
         """Add this control step's tactile loads to the period's sums (tactile_average)."""
+        if self.compiled:
+            # one kernel call: the loads of _numpy_loads (contact_pass's sums) added in
+            d = self.data
+            con = d.contact
+            mgf = -_GRAVITY * self._finger_mass
+            _kernel.accumulate_loads(
+                con.geom, con.efc_address, d.efc_force, self._role_lut, self._loads,
+                self._xmat, self._sensordata, self._finger_ids_a, self._ff_adr, self._ft_adr,
+                -mgf, self._shear, self._finger_torque, pads, shear, torque)
+            return
         self._numpy_loads()
         pads += self._pad_forces
         shear += self._shear
@@ -726,6 +736,10 @@ class ScrapingSim:
                        ) -> None:
         """Replace the sample's loads by their mean over the tactile period, then reset."""
         k = float(self.tactile_every)
+        if self.compiled:
+            _kernel.average_loads(self._loads, self._shear, self._finger_torque, pads, shear,
+                                  torque, k)
+            return
         self._pad_forces[:] = (pads + self._pad_forces) / k
         self._shear[:] = (shear + self._shear) / k
         self._finger_torque[:] = (torque + self._finger_torque) / k
