@@ -8,6 +8,8 @@ metrics and the filter and drift state of the electronics.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -172,6 +174,56 @@ def test_load_averaging_kernels_match_the_numpy_period_means():
             np.testing.assert_array_equal(torque, (ref[2] + want_torque) / k)
             np.testing.assert_array_equal(loads[n_f * n_pads:], want[n_f * n_pads:])
             assert all(not a.any() for a in sums)  # reset for the next period
+
+
+@needs_numba
+def test_control_targets_kernel_matches_the_python_step_arithmetic():
+    """control_targets is quat_to_zxy and the two PI updates of ScrapingSim.step's Python
+    path, bit for bit, through saturation, the off path and unnormalised quaternions."""
+    from asm_envs.sim.controllers import (
+        ForceControlConfig,
+        PIForceController,
+        PIRollTorqueController,
+        RollControlConfig,
+    )
+    from asm_envs.sim.simulator import quat_to_zxy
+
+    rng = np.random.default_rng(11)
+    dt = 1.0 / 300.0
+    py = [PIForceController(ForceControlConfig(), dt), PIRollTorqueController(RollControlConfig(),
+                                                                              dt)]
+    state = np.zeros((2, 4))
+    params = np.stack([c.params for c in py])
+    home, z_ff = np.array([0.01, -0.03, 0.09]), 0.0123
+    ctrl = np.zeros(8)
+    saturated = off = 0
+    for i in range(400):
+        pose = np.r_[rng.normal(0, 0.05, 3), rng.normal(size=4) * rng.uniform(0.5, 1.5)]
+        fz = rng.normal(0, 400.0 if i % 7 == 0 else 1.0)
+        tau = rng.normal(0, 2.0 if i % 5 == 0 else 0.05)
+        f_on, r_on = bool(rng.random() < 0.8), bool(rng.random() < 0.7)
+        assert _kernel.control_targets(pose, home, z_ff, params, state, fz, tau, f_on, r_on,
+                                       ctrl)
+        x, y, z, qw, qx, qy, qz = pose.tolist()
+        n2 = qw * qw + qx * qx + qy * qy + qz * qz
+        if abs(n2 - 1.0) > 1e-12:
+            inv = 1.0 / math.sqrt(n2)
+            qw, qx, qy, qz = qw * inv, qx * inv, qy * inv, qz * inv
+        yaw, pitch, roll = quat_to_zxy(qw, qx, qy, qz)
+        z += py[0].update(fz, f_on)
+        roll += py[1].update(tau, r_on)
+        want = [x - home[0], y - home[1], z - home[2] + z_ff, yaw, pitch, roll]
+        assert ctrl[:6].tolist() == want, i
+        for c, row in zip(py, state, strict=True):
+            assert row.tolist() == [c.meas, c.integral, c.offset, float(c.active)], i
+        saturated += sum(abs(c.offset) == c.limit for c in py)
+        off += not f_on
+    assert saturated > 5 and off > 20  # both branches ran
+    bad = np.r_[0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+    before = ctrl.copy()
+    assert not _kernel.control_targets(bad, home, z_ff, params, state, 0.0, 0.0, True, True,
+                                       ctrl)
+    np.testing.assert_array_equal(ctrl, before)  # nothing written for a bad pose
 
 
 def test_pairwise_sum_is_numpys_order():

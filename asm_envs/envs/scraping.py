@@ -475,7 +475,7 @@ class TiltBoardScrapingEnv(PanelRendering, gym.Env[Observation, Action], EzPickl
         force = prim >= 2
         sim, st = self.sim, self.stepper
         for _ in range(self.substeps):
-            sim.step(st.pose(), force_control=force, roll_compliance=False)
+            sim.step(st.pose_view(), force_control=force, roll_compliance=False)
             st.step(*c)
             if sim.sim_unstable:
                 break

@@ -26,6 +26,12 @@ simulated loads):
   ``tactile_average``, the numpy path's loads (the same sums as :func:`contact_pass`)
   added to the period's sums; :func:`average_loads` their mean at the sample, ``(sum +
   last) / k`` element by element, as the numpy path divides.
+* :func:`control_targets` is ``ScrapingSim.step``'s Python arithmetic before ``mj_step``:
+  the desired pose's quaternion renormalised, ``quat_to_zxy``, the z force and roll
+  torque PI updates (``controllers._PI.update``) and the actuator targets; and
+  :func:`wrench` is ``ScrapingSim._update_wrench`` after it. Python floats are IEEE
+  doubles and ``math.asin``/``atan2``/``sqrt`` are the C library's in both, so these
+  agree bit for bit too.
 
 numba compiles no fused multiply-add unless ``fastmath`` allows it (it is off here), so
 ``a * b + c`` rounds twice, as in numpy.
@@ -42,8 +48,8 @@ import numpy as np
 
 from asm_envs.dmp._accel import _HAVE_NUMBA, enabled, numba
 
-__all__ = ["accumulate_loads", "average_loads", "contact_pass", "enabled", "paint_scrape",
-           "tactile_sample"]
+__all__ = ["accumulate_loads", "average_loads", "contact_pass", "control_targets", "enabled",
+           "paint_scrape", "tactile_sample", "wrench"]
 
 
 def _pairwise_sum_src(a, lo, n):  # pragma: no cover - also compiled
@@ -182,6 +188,83 @@ def _average_loads(loads, shear, torque, pad_sum, shear_sum, torque_sum,
             torque_sum[a, i] = 0.0
 
 
+def _pi_update(par, st, measurement, on):  # pragma: no cover - also compiled
+    """``controllers._PI.update`` on a parameter row ``par`` (kp, ki, target, limit, dt,
+    alpha, sign) and a state row ``st`` (meas, integral, offset, active), in place."""
+    meas = st[0] + par[5] * (measurement - st[0])
+    st[0] = meas
+    if not on:
+        st[3] = 0.0
+        st[1] = 0.0
+        st[2] = 0.0
+        return 0.0
+    st[3] = 1.0
+    err = par[2] - meas
+    integral = st[1] + err * par[4]
+    lim = par[3]
+    out = par[6] * (par[0] * err + par[1] * integral)
+    if -lim < out < lim:
+        st[1] = integral
+    else:
+        out = lim if out > 0 else -lim
+    st[2] = out
+    return out
+
+
+def _control_targets(pose, home, z_ff, par, st, fz_world, roll_torque, force_on, roll_on,
+                     ctrl):  # pragma: no cover - also compiled
+    """The actuator targets ``ctrl[:6]`` of one control step; False for a bad pose.
+
+    ``pose`` (7,) is the desired ``[x, y, z, qw, qx, qy, qz]``; ``par`` and ``st`` (2, 7)
+    and (2, 4) the force and roll controllers' rows. Nothing is written for a bad pose
+    (not finite, or a zero quaternion).
+    """
+    x, y, z = pose[0], pose[1], pose[2]
+    qw, qx, qy, qz = pose[3], pose[4], pose[5], pose[6]
+    n2 = qw * qw + qx * qx + qy * qy + qz * qz
+    if not math.isfinite(x + y + z + n2) or n2 < 1e-12:
+        return False
+    if abs(n2 - 1.0) > 1e-12:
+        inv = 1.0 / math.sqrt(n2)
+        qw, qx, qy, qz = qw * inv, qx * inv, qy * inv, qz * inv
+    # quat_to_zxy
+    r21 = 2.0 * (qy * qz + qw * qx)
+    r20 = 2.0 * (qx * qz - qw * qy)
+    r22 = 1.0 - 2.0 * (qx * qx + qy * qy)
+    r01 = 2.0 * (qx * qy - qw * qz)
+    r11 = 1.0 - 2.0 * (qx * qx + qz * qz)
+    pitch = math.asin(max(-1.0, min(1.0, r21)))
+    roll = math.atan2(-r20, r22)
+    yaw = math.atan2(-r01, r11)
+    z += _pi_update(par[0], st[0], fz_world, force_on)
+    roll += _pi_update(par[1], st[1], roll_torque, roll_on)
+    ctrl[0] = x - home[0]
+    ctrl[1] = y - home[1]
+    ctrl[2] = z - home[2] + z_ff
+    ctrl[3] = yaw
+    ctrl[4] = pitch
+    ctrl[5] = roll
+    return True
+
+
+def _wrench(ft, zrow, mg, com, out):  # pragma: no cover - also compiled
+    """``ScrapingSim._update_wrench``: the external wrench at the TCP (hand frame) into
+    ``out`` (6,) from the wrist sensor ``ft`` (6,), the hand's world-z row ``zrow`` and
+    the payload's weight ``mg`` and centre of mass ``com``; returns its world z force."""
+    fx, fy, fz, tx, ty, tz = ft[0], ft[1], ft[2], ft[3], ft[4], ft[5]
+    r6, r7, r8 = zrow[0], zrow[1], zrow[2]
+    gx, gy, gz = mg * r6, mg * r7, mg * r8
+    cx, cy, cz = com[0], com[1], com[2]
+    ex, ey, ez = -fx - gx, -fy - gy, -fz - gz
+    out[0] = ex
+    out[1] = ey
+    out[2] = ez
+    out[3] = -tx - (cy * gz - cz * gy)
+    out[4] = -ty - (cz * gx - cx * gz)
+    out[5] = -tz - (cx * gy - cy * gx)
+    return r6 * ex + r7 * ey + r8 * ez
+
+
 def _tactile_sample(pad_f, shear, torque, pressure_k, shear_k, torsion_k, centres, faces,
                     baseline, drift, filtered, z, primed, film, ratio, span, decay, step,
                     alpha, noise, max_count, out):  # pragma: no cover - also compiled
@@ -273,3 +356,6 @@ paint_scrape = _jit(_paint_scrape)
 _loads_into = _jit(_loads_into)
 accumulate_loads = _jit(_accumulate_loads)
 average_loads = _jit(_average_loads)
+_pi_update = _jit(_pi_update)
+control_targets = _jit(_control_targets)
+wrench = _jit(_wrench)

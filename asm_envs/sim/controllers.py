@@ -18,6 +18,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
 from asm_envs._checks import check_finite
 
 
@@ -89,24 +91,70 @@ class RollControlConfig:
         check_finite("filter_hz", self.filter_hz, low=0.0, high=1e4, low_open=True)
 
 
-class _PI:
-    """Discrete PI with a first-order measurement filter and integrator clamping."""
+#: Columns of a controller's parameter row (:attr:`_PI.params`), the compiled control
+#: step's layout (``asm_envs.sim._kernel.control_targets``).
+PARAM_FIELDS = ("kp", "ki", "target", "limit", "dt", "alpha", "sign")
+#: Columns of a controller's state row (:attr:`_PI.state`); ``active`` is 0.0 or 1.0.
+STATE_FIELDS = ("meas", "integral", "offset", "active")
 
-    __slots__ = ("kp", "ki", "target", "limit", "dt", "alpha", "sign", "meas", "integral",
-                 "offset", "active")
+
+class _PI:
+    """Discrete PI with a first-order measurement filter and integrator clamping.
+
+    The parameters and the state are rows of float64 arrays (:attr:`params`,
+    :attr:`state`; columns :data:`PARAM_FIELDS`, :data:`STATE_FIELDS`), which the compiled
+    control step of :class:`~asm_envs.sim.ScrapingSim` updates in place; the attributes of
+    the same names read and write them. ``state`` may be a row of the caller's array.
+    """
 
     def __init__(self, kp: float, ki: float, target: float, limit: float, filter_hz: float,
-                 dt: float, sign: float) -> None:
+                 dt: float, sign: float, *, state: np.ndarray | None = None) -> None:
+        alpha = 1.0 - math.exp(-2.0 * math.pi * filter_hz * dt)
+        self.params = np.array([kp, ki, target, limit, dt, alpha, sign], dtype=np.float64)
         self.kp, self.ki, self.target, self.limit, self.dt = kp, ki, target, limit, dt
-        self.alpha = 1.0 - math.exp(-2.0 * math.pi * filter_hz * dt)
+        self.alpha = alpha
         self.sign = sign
+        self.state = np.zeros(len(STATE_FIELDS)) if state is None else state
         self.reset()
 
+    @property
+    def meas(self) -> float:
+        """Filtered measurement."""
+        return float(self.state[0])
+
+    @meas.setter
+    def meas(self, value: float) -> None:
+        self.state[0] = value
+
+    @property
+    def integral(self) -> float:
+        """Integral of the error (only while unsaturated)."""
+        return float(self.state[1])
+
+    @integral.setter
+    def integral(self, value: float) -> None:
+        self.state[1] = value
+
+    @property
+    def offset(self) -> float:
+        """The last target offset."""
+        return float(self.state[2])
+
+    @offset.setter
+    def offset(self, value: float) -> None:
+        self.state[2] = value
+
+    @property
+    def active(self) -> bool:
+        """Whether the loop ran at the last update."""
+        return bool(self.state[3])
+
+    @active.setter
+    def active(self, value: bool) -> None:
+        self.state[3] = 1.0 if value else 0.0
+
     def reset(self) -> None:
-        self.meas = 0.0
-        self.integral = 0.0
-        self.offset = 0.0
-        self.active = False
+        self.state[:] = 0.0
 
     def update(self, measurement: float, on: bool) -> float:
         """Filter ``measurement``; when ``on``, return the new target offset (else 0)."""
@@ -141,9 +189,10 @@ class PIForceController(_PI):
         Control period [s].
     """
 
-    def __init__(self, config: ForceControlConfig, dt: float) -> None:
+    def __init__(self, config: ForceControlConfig, dt: float, *,
+                 state: np.ndarray | None = None) -> None:
         super().__init__(config.kp, config.ki, config.target_force, config.max_offset,
-                         config.filter_hz, dt, sign=-1.0)
+                         config.filter_hz, dt, sign=-1.0, state=state)
         self.config = config
 
 
@@ -155,14 +204,17 @@ class PIRollTorqueController(_PI):
     hand comply with it.
     """
 
-    def __init__(self, config: RollControlConfig, dt: float) -> None:
+    def __init__(self, config: RollControlConfig, dt: float, *,
+                 state: np.ndarray | None = None) -> None:
         # err = target - tau; offset = -(kp err + ki int err) moves *with* the torque.
         super().__init__(config.kp, config.ki, config.target_torque, config.max_offset,
-                         config.filter_hz, dt, sign=-1.0)
+                         config.filter_hz, dt, sign=-1.0, state=state)
         self.config = config
 
 
 __all__ = [
+    "PARAM_FIELDS",
+    "STATE_FIELDS",
     "ForceControlConfig",
     "PIForceController",
     "PIRollTorqueController",

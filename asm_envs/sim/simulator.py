@@ -380,8 +380,12 @@ class ScrapingSim:
                                cell_m=0.001, x_center_m=edge_shift[0],
                                y_start_m=-half_path + edge_shift[1], compiled=self.compiled)
         self._edge_hw = edge_half_width(scfg.edge_width, scfg.n_edge)
-        self.force_ctrl = PIForceController(cfg.force, self.dt)
-        self.roll_ctrl = PIRollTorqueController(cfg.roll, self.dt)
+        #: The z force and roll-torque controllers' state rows (meas, integral, offset,
+        #: active), which the compiled control step updates in place.
+        self._pi_state = np.zeros((2, 4))
+        self.force_ctrl = PIForceController(cfg.force, self.dt, state=self._pi_state[0])
+        self.roll_ctrl = PIRollTorqueController(cfg.roll, self.dt, state=self._pi_state[1])
+        self._pi_params = np.stack([self.force_ctrl.params, self.roll_ctrl.params])
 
         # preallocated outputs
         self._tactile = np.zeros(self.tactile_model.n_channels, dtype=np.int32)
@@ -407,7 +411,7 @@ class ScrapingSim:
             (np.zeros_like(self._pad_forces), np.zeros((2, 3)), np.zeros((2, 3)))
             if cfg.tactile_average else None)
         self._paint_phase = 0
-        self._wrench = [0.0] * 6
+        self._wrench = np.zeros(6)
         self._prev_edge_xy: np.ndarray | None = None
         self._edge_world: np.ndarray | None = None  # world edge points behind _prev_edge_xy
         self._settled: dict[str, np.ndarray] | None = None
@@ -466,6 +470,7 @@ class ScrapingSim:
         self._payload_mass = m_sub + m_tool
         self._payload_weight = -_GRAVITY * self._payload_mass
         self._payload_com = (rot.T @ (com - org)).tolist()
+        self._payload_com_a = np.array(self._payload_com)
         # Tool pose in the hand frame: the reference for slip.
         self._tool_ref = rot.T @ (d.xpos[self._tool_id] - org)
         return state
@@ -567,7 +572,7 @@ class ScrapingSim:
         ex, ey, ez = self._tool_x.tolist()
         return FreeAirState(
             n_steps=self.step_count, physics=physics, controllers=ctrls,
-            wrench=tuple(self._wrench), fz_world=self._fz_world, loads=self._loads.copy(),
+            wrench=tuple(self._wrench.tolist()), fz_world=self._fz_world, loads=self._loads.copy(),
             shear=self._shear.copy(), torque=self._finger_torque.copy(),
             samples=tuple((a.copy(), b.copy(), c.copy()) for a, b, c in samples),
             paint_phase=self._paint_phase,
@@ -602,7 +607,7 @@ class ScrapingSim:
         for c, (meas, integral, offset, active) in zip(
                 (self.force_ctrl, self.roll_ctrl), state.controllers, strict=True):
             c.meas, c.integral, c.offset, c.active = meas, integral, offset, active
-        self._wrench = list(state.wrench)
+        self._wrench[:] = state.wrench
         self._fz_world = state.fz_world
         self._loads[:] = state.loads
         self._shear[:] = state.shear
@@ -666,6 +671,10 @@ class ScrapingSim:
         """
         if self.sim_unstable:
             return
+        if self.compiled:
+            self._step_compiled(desired_pose, force_control, roll_compliance,
+                                external_roll_torque, external_press_force)
+            return
         if isinstance(desired_pose, np.ndarray):
             x, y, z, qw, qx, qy, qz = desired_pose.tolist()
         else:
@@ -682,6 +691,31 @@ class ScrapingSim:
         roll += self.roll_ctrl.update(self._wrench[4], roll_compliance)
         h = self._home_l
         self._ctrl[:6] = (x - h[0], y - h[1], z - h[2] + self._z_ff, yaw, pitch, roll)
+        self._external_loads(external_roll_torque, external_press_force)
+        self._advance_physics()
+
+    def _step_compiled(self, desired_pose: np.ndarray | Sequence[float], force_control: bool,
+                       roll_compliance: bool, external_roll_torque: float,
+                       external_press_force: float) -> None:
+        """:meth:`step` with its arithmetic in two kernel calls around ``mj_step``
+        (``_kernel.control_targets``, ``_kernel.wrench``; bit for bit the Python path)."""
+        pose = desired_pose
+        if not (isinstance(pose, np.ndarray) and pose.dtype == np.float64
+                and pose.shape == (7,)):
+            pose = np.asarray(desired_pose, dtype=np.float64)
+            if pose.shape != (7,):
+                raise ValueError(f"desired_pose={desired_pose!r} is not a pose of 7 numbers")
+        if not _kernel.control_targets(pose, self._home, self._z_ff, self._pi_params,
+                                       self._pi_state, self._fz_world, self._wrench[4],
+                                       force_control, roll_compliance, self._ctrl):
+            raise ValueError(f"desired_pose={desired_pose!r} is not a finite pose with a "
+                             "nonzero quaternion")
+        self._external_loads(external_roll_torque, external_press_force)
+        self._advance_physics()
+
+    def _external_loads(self, external_roll_torque: float, external_press_force: float
+                        ) -> None:
+        """Apply a demonstrator's torque and press where they changed."""
         if external_roll_torque != self._push:
             self._push = float(external_roll_torque)
             self.data.xfrc_applied[self._hand_id, 4] = self._push
@@ -691,6 +725,9 @@ class ScrapingSim:
                                  "range; allowed: >= 0 N")
             self._press = float(external_press_force)
             self.data.xfrc_applied[self._hand_id, 2] = -self._press
+
+    def _advance_physics(self) -> None:
+        """The substeps, the wrench, and at the tactile rate the contact pass and sample."""
         d = self.data
         t0 = d.time
         mujoco.mj_step(self.model, d, self.n_substeps)
@@ -748,6 +785,11 @@ class ScrapingSim:
         torque[:] = 0.0
 
     def _update_wrench(self) -> None:
+        if self.compiled:
+            self._fz_world = _kernel.wrench(self._ft_view, self._hand_zrow,
+                                            self._payload_weight, self._payload_com_a,
+                                            self._wrench)
+            return
         fx, fy, fz, tx, ty, tz = self._ft_view.tolist()
         r6, r7, r8 = self._hand_zrow.tolist()  # world z in the hand frame (row 2 of R)
         mg = self._payload_weight
@@ -756,10 +798,10 @@ class ScrapingSim:
         # The sensor reports the parent's wrench on the hand subtree; external = -(that) -
         # gravity (quasi-static balance of hand subtree + tool).
         ex, ey, ez = -fx - gx, -fy - gy, -fz - gz
-        self._wrench = [
+        self._wrench[:] = (
             ex, ey, ez,
             -tx - (cy * gz - cz * gy), -ty - (cz * gx - cx * gz), -tz - (cx * gy - cy * gx),
-        ]
+        )
         self._fz_world = r6 * ex + r7 * ey + r8 * ez
 
     def _check_warnings(self) -> None:

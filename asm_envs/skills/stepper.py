@@ -169,6 +169,15 @@ class SkillStepper:
         y, q = self._y, self._q
         return (y[0], y[1], y[2], q[0], q[1], q[2], q[3])
 
+    def pose_view(self) -> np.ndarray:
+        """:meth:`pose` as a (7,) float64 array: a read-only view of the compiled state (no
+        copy; the next :meth:`step` changes it), or a new array on the Python path."""
+        if self.compiled:
+            view = self._s[:7]
+            view.flags.writeable = False
+            return view
+        return np.array(self.pose())
+
     def pose_array(self) -> np.ndarray:
         """:meth:`pose` as a new (7,) float64 array."""
         return np.array(self.pose())
