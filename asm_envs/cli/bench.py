@@ -7,6 +7,7 @@ Each kind is its own subcommand with its own options, results under its --out:
   asm-envs bench sim-cost --out runs/study/sim_cost  where the simulator's time goes
   asm-envs bench env --out runs/bench/env            env steps/s, against Gymnasium's Pusher-v5
   asm-envs bench parallel --out runs/bench/parallel  the job backends' scaling
+  asm-envs bench profile --out runs/bench/profile    where one env step's time goes
 
 `make bench` runs the first four.
 """
@@ -25,6 +26,7 @@ KINDS: dict[str, str] = {
     "sim-cost": "bench_sim_cost",
     "env": "bench_env",
     "parallel": "bench_parallel",
+    "profile": "bench_profile",
 }
 
 
