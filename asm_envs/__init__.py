@@ -58,14 +58,18 @@ from gymnasium.envs.registration import register, registry
 __version__ = "0.1.0"
 
 _STEP_ENV = "asm_envs.envs.scraping:TiltBoardScrapingEnv"
+_EPISODIC_ENV = "asm_envs.envs.episodic:TiltBoardScrapingEpisodicEnv"
+#: The vector entry points (``gym.make_vec(id, n, vectorization_mode="vector_entry_point")``:
+#: ``n`` envs in one process, ``asm_envs.envs.vector``), by entry point.
+_VECTOR = {_STEP_ENV: "asm_envs.envs.vector:make_scraping_vector_env",
+           _EPISODIC_ENV: "asm_envs.envs.vector:make_episodic_vector_env"}
 #: Every env id: its entry point (a string, so nothing loads before ``gym.make``) and the
 #: constructor kwargs that make the variant. One row per variant.
 _ENTRY: dict[str, tuple[str, dict]] = {
     "asm_envs/TiltBoardScraping-v2": (_STEP_ENV, {}),
     "asm_envs/TiltBoardScrapingPrim2-v2": (_STEP_ENV, {"episode_primitives": (2,)}),
     "asm_envs/TiltBoardScrapingPrim3-v2": (_STEP_ENV, {"episode_primitives": (3,)}),
-    "asm_envs/TiltBoardScrapingEpisodic-v2": (
-        "asm_envs.envs.episodic:TiltBoardScrapingEpisodicEnv", {}),
+    "asm_envs/TiltBoardScrapingEpisodic-v2": (_EPISODIC_ENV, {}),
 }
 ENV_IDS = tuple(_ENTRY)
 
@@ -74,7 +78,8 @@ def _register_all() -> None:
     for env_id, (entry_point, kwargs) in _ENTRY.items():
         if env_id not in registry:  # importlib.reload must not raise
             # Episodes end by themselves (termination at skill completion), so no TimeLimit.
-            register(id=env_id, entry_point=entry_point, kwargs=kwargs)
+            register(id=env_id, entry_point=entry_point, kwargs=kwargs,
+                     vector_entry_point=_VECTOR[entry_point])
 
 
 _register_all()

@@ -185,7 +185,10 @@ def test_ctrl_c_exits_130_and_the_same_command_resumes(tmp_path):
     argv = [sys.executable, "-m", "asm_envs", "collect", "--settings-deg", "5",
             "--demos-per-setting", str(n_demos), "--backend", "serial", "--out", str(out),
             "--no-progress"]
-    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    # SIGINT back to its default in the child: a shell starts background jobs with it
+    # ignored, and Python then installs no KeyboardInterrupt handler (CI may run so)
+    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     parts = out / "parts"
     deadline = time.monotonic() + 600
     while time.monotonic() < deadline and proc.poll() is None:

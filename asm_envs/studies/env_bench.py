@@ -14,7 +14,11 @@ Measured in one run:
 * ``pusher_v5_steps_per_s``: Gymnasium's ``Pusher-v5`` with random actions.
 * ``policies``: the reference ``nominal`` and ``oracle`` policies at the comparison's roll.
 * ``async_vec_steps_per_s`` at 1 and 2 workers and their ratio ``async_vec_scaling``.
+* ``entry_point_vec_steps_per_s`` of the ids' vector entry point (the envs in this
+  process): 1 env, 2 envs in one thread, 2 envs on 2 threads; ``entry_point_vec_scaling``
+  is 2 threads against 1 for the 2 envs.
 * ``prim3_resets``: Prim3-v2 resets with and without the cached free-air prefix.
+* ``reset_costs``: a Prim2-v2 and a Prim3-v2 reset against one of their env steps (ms).
 * ``episodic_episodes_per_s``: ``TiltBoardScrapingEpisodic-v2`` episodes per second.
 * ``rl_probe``: whatever the ``rl_probe`` callable returns (``asm-envs bench env`` passes
   ``baselines.env_speed.rl_probe``, SB3 PPO and SAC), or None.
@@ -40,6 +44,8 @@ from asm_envs.studies.env_speed import (
     bench_episodic,
     bench_prim3_resets,
     bench_pusher,
+    bench_reset_costs,
+    bench_vector_entry_point,
     compare_policies,
     record_episode,
     time_interleaved,
@@ -113,8 +119,12 @@ def bench_env(out: str | os.PathLike[str], *, episodes: int = 5, block_steps: in
     pusher = bench_pusher(pusher_blocks, 500, seed)
     vec1 = bench_async(vec_steps, seed, 1)
     vec2 = bench_async(vec_steps, seed, 2)
+    ep1 = bench_vector_entry_point(vec_steps, seed, 1)
+    ep2 = bench_vector_entry_point(vec_steps, seed, 2)
+    ep2t = bench_vector_entry_point(vec_steps, seed, 2, threads=2)
     env.close()
     prim3 = bench_prim3_resets(resets, seed)
+    reset_costs = bench_reset_costs(max(1, resets // 2), seed)
     episodic = bench_episodic(episodic_episodes, seed)
     rl = rl_probe() if rl_probe is not None else None
 
@@ -134,7 +144,10 @@ def bench_env(out: str | os.PathLike[str], *, episodes: int = 5, block_steps: in
         "async_vec2_steps_per_s": vec2,
         "async_vec_steps_per_s": {"1": vec1, "2": vec2},
         "async_vec_scaling": vec2 / vec1,
+        "entry_point_vec_steps_per_s": {"1": ep1, "2": ep2, "2_threads": ep2t},
+        "entry_point_vec_scaling": ep2t / ep2,
         "prim3_resets": prim3,
+        "reset_costs": reset_costs,
         "episodic_episodes_per_s": episodic,
         "rl_probe": rl,
         "sim_only_overhead_ratio": float(np.median(sim_ratio_episodes)),
@@ -150,7 +163,8 @@ def bench_env(out: str | os.PathLike[str], *, episodes: int = 5, block_steps: in
         "roll_deg": roll_deg,
         "targets": {"overhead_ratio": f"<= {TARGET_OVERHEAD}",
                     "rl_probe.ppo.ratio": f"<= {TARGET_PPO_RATIO}",
-                    "async_vec_scaling": f">= {TARGET_VEC_SCALING}"},
+                    "async_vec_scaling": f">= {TARGET_VEC_SCALING}",
+                    "entry_point_vec_scaling": f">= {TARGET_VEC_SCALING}"},
         "mujoco": mujoco.__version__,
         "gymnasium": gym.__version__,
         "python": sys.version.split()[0],
@@ -206,12 +220,23 @@ def format_env_tables(results: dict[str, Any]) -> str:
         ("async vec steps/s, 1 worker", f"{vec1:.0f}", ""),
         ("async vec steps/s, 2 workers", f"{vec2:.0f}", ""),
         ("  scaling 2 / 1 workers", f"{vec2 / vec1:.2f}", f">= {TARGET_VEC_SCALING}"),
+        ("vector entry point steps/s, 1 env",
+         f"{results['entry_point_vec_steps_per_s']['1']:.0f}", ""),
+        ("vector entry point steps/s, 2 envs, 1 thread",
+         f"{results['entry_point_vec_steps_per_s']['2']:.0f}", ""),
+        ("vector entry point steps/s, 2 envs, 2 threads",
+         f"{results['entry_point_vec_steps_per_s']['2_threads']:.0f}", ""),
+        ("  scaling 2 / 1 threads", f"{results['entry_point_vec_scaling']:.2f}",
+         f">= {TARGET_VEC_SCALING}"),
         ("Prim3 reset [ms], free-air prefix (median)", f"{prim3['reset_s_fast'] * 1e3:.0f}",
          ""),
         ("Prim3 reset [ms], full lead-in (median)", f"{prim3['reset_s_full'] * 1e3:.0f}", ""),
         ("  reset speed-up", f"{prim3['reset_speedup']:.2f}", ""),
         ("Prim3 episode steps/s, resets counted",
          f"{prim3['episode_steps_per_s_with_resets']:.0f}", ""),
+        *((f"{k} reset [ms] / env step [ms] (medians)",
+           f"{v['reset_ms']:.0f} / {v['step_ms']:.2f}", f"= {v['reset_in_steps']:.0f} steps")
+          for k, v in results["reset_costs"].items()),
         ("Episodic-v2 episodes/s", f"{results['episodic_episodes_per_s']:.2f}", ""),
     ]
     if results["rl_probe"] is not None:

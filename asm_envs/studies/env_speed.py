@@ -23,6 +23,7 @@ __all__ = ["ENV_ID", "EPISODIC_ID", "PRIM3_ID", "bench_async", "bench_episodic",
            "record_episode", "time_interleaved"]
 
 ENV_ID = "asm_envs/TiltBoardScraping-v2"
+PRIM2_ID = "asm_envs/TiltBoardScrapingPrim2-v2"
 PRIM3_ID = "asm_envs/TiltBoardScrapingPrim3-v2"
 EPISODIC_ID = "asm_envs/TiltBoardScrapingEpisodic-v2"
 
@@ -230,6 +231,25 @@ def bench_async(n_steps: int, seed: int, n_envs: int = 2) -> float:
         venv.close()
 
 
+def bench_vector_entry_point(n_steps: int, seed: int, n_envs: int = 2,
+                             threads: int = 1) -> float:
+    """Env steps per second (all envs counted) of the ids' vector entry point: ``n_envs``
+    envs in this process, stepped by ``threads`` threads (``asm_envs.envs.vector``)."""
+    venv = gym.make_vec(ENV_ID, n_envs, vectorization_mode="vector_entry_point",
+                        threads=threads)
+    try:
+        venv.reset(seed=seed)
+        a = np.full((n_envs, 1), 0.3, dtype=np.float32)
+        for _ in range(20):  # warm-up (the first reset, numba's first calls)
+            venv.step(a)
+        t0 = time.perf_counter()
+        for _ in range(n_steps):
+            venv.step(a)
+        return n_envs * n_steps / (time.perf_counter() - t0)
+    finally:
+        venv.close()
+
+
 def bench_prim3_resets(n: int, seed: int) -> dict[str, float]:
     """Prim3 resets/s with and without the free-air prefix, alternating; episode steps/s.
 
@@ -268,6 +288,42 @@ def bench_prim3_resets(n: int, seed: int) -> dict[str, float]:
     fast, full = float(np.median(times["fast"])), float(np.median(times["full"]))
     return {"reset_s_fast": fast, "reset_s_full": full, "reset_speedup": full / fast,
             "resets": n, "episode_steps_per_s_with_resets": ep_rate}
+
+
+def bench_reset_costs(n: int, seed: int) -> dict[str, dict[str, float]]:
+    """What a ``Prim2-v2`` and a ``Prim3-v2`` reset cost against one of their env steps.
+
+    Each id's first reset (the free-air probe, numba's first calls) is not timed; then
+    ``n`` resets at env-drawn tilts, each followed by its whole zero-action episode, whose
+    steps are timed one by one.
+
+    Returns
+    -------
+    dict
+        Per id (``"Prim2"``, ``"Prim3"``): ``reset_ms`` and ``step_ms`` (medians) and
+        ``reset_in_steps`` (their ratio: how many env steps a reset costs).
+    """
+    out: dict[str, dict[str, float]] = {}
+    a = np.zeros(1, dtype=np.float32)
+    for name, env_id in (("Prim2", PRIM2_ID), ("Prim3", PRIM3_ID)):
+        env = gym.make(env_id)
+        env.reset(seed=seed)
+        resets, steps = [], []
+        for i in range(n):
+            t0 = time.perf_counter()
+            env.reset(seed=seed + 1 + i)
+            resets.append(time.perf_counter() - t0)
+            done = False
+            while not done:
+                t0 = time.perf_counter()
+                _, _, term, trunc, _ = env.step(a)
+                steps.append(time.perf_counter() - t0)
+                done = term or trunc
+        env.close()
+        reset_ms, step_ms = 1e3 * float(np.median(resets)), 1e3 * float(np.median(steps))
+        out[name] = {"reset_ms": reset_ms, "step_ms": step_ms,
+                     "reset_in_steps": reset_ms / step_ms}
+    return out
 
 
 def bench_episodic(n: int, seed: int) -> float:
