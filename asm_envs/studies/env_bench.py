@@ -187,6 +187,17 @@ def _rl_rows(rl: dict[str, Any]) -> list[tuple[str, str, str]]:
                 (f"  {algo.upper()} ratio Pendulum / ours", f"{r['ratio']:.2f}",
                  f"<= {TARGET_PPO_RATIO}" if algo == "ppo" else ""),
             ]
+            if "bound_steps_per_s" in r:
+                rows += [
+                    (f"{algo.upper()} bound: no-op env steps/s", f"{r['noop_steps_per_s']:.0f}",
+                     ""),
+                    ("  our physics per env step, resets counted [us]",
+                     f"{r['physics_us_per_step']:.0f}", ""),
+                    (f"  {algo.upper()} bound steps/s (our Python at zero cost)",
+                     f"{r['bound_steps_per_s']:.0f}", ""),
+                    (f"  {algo.upper()} share of the bound", f"{r['share_of_bound']:.2f}",
+                     ">= 0.8"),
+                ]
             if "reference_steps_per_s" in r:
                 rows += [
                     (f"{algo.upper()} train steps/s, Prim3-v2 before (numpy sim, full "
