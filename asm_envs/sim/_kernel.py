@@ -27,11 +27,13 @@ simulated loads):
   added to the period's sums; :func:`average_loads` their mean at the sample, ``(sum +
   last) / k`` element by element, as the numpy path divides.
 * :func:`control_targets` is ``ScrapingSim.step``'s Python arithmetic before ``mj_step``:
-  the desired pose's quaternion renormalised, ``quat_to_zxy``, the z force and roll
-  torque PI updates (``controllers._PI.update``) and the actuator targets; and
-  :func:`wrench` is ``ScrapingSim._update_wrench`` after it. Python floats are IEEE
-  doubles and ``math.asin``/``atan2``/``sqrt`` are the C library's in both, so these
-  agree bit for bit too.
+  the desired pose's quaternion renormalised, :func:`quat_to_zxy`, the z force and roll
+  torque PI updates (:func:`pi_update`) and the actuator targets; and :func:`wrench` is
+  ``ScrapingSim._update_wrench`` after it. ``quat_to_zxy`` and ``pi_update`` are one
+  source each, which the Python path runs as Python (``simulator.quat_to_zxy``,
+  ``controllers._PI.update``) and the kernels compiled. Python floats are IEEE doubles
+  and ``math.asin``/``atan2``/``sqrt`` are the C library's in both, so these agree bit
+  for bit too.
 
 numba compiles no fused multiply-add unless ``fastmath`` allows it (it is off here), so
 ``a * b + c`` rounds twice, as in numpy.
@@ -49,7 +51,7 @@ import numpy as np
 from asm_envs.dmp._accel import _HAVE_NUMBA, enabled, numba
 
 __all__ = ["accumulate_loads", "average_loads", "contact_pass", "control_targets", "enabled",
-           "paint_scrape", "tactile_sample", "wrench"]
+           "paint_scrape", "pi_update", "quat_to_zxy", "tactile_sample", "wrench"]
 
 
 def _pairwise_sum_src(a, lo, n):  # pragma: no cover - also compiled
@@ -107,20 +109,8 @@ def _contact_pass(geom, efc_address, efc_force, role_lut, loads, n_pad_roles, th
     * ``bad``: a MuJoCo warning counter at ``warn_index`` moved off ``warn0``, or
       ``qpos[0]`` or ``qacc[0]`` is not finite.
     """
-    for s in range(finger_ids.shape[0]):
-        b = finger_ids[s]
-        fa = force_adr[s]
-        ta = torque_adr[s]
-        for i in range(3):
-            shear[s, i] = xmat[b, 6 + i] * finger_weight - sensordata[fa + i]
-            torque[s, i] = -sensordata[ta + i]
-    loads[:] = 0.0
-    for i in range(geom.shape[0]):
-        r0 = role_lut[geom[i, 0]]
-        r1 = role_lut[geom[i, 1]]
-        role = r0 if r0 > r1 else r1
-        if role >= 0:
-            loads[role] += efc_force[efc_address[i]]
+    _loads_into(geom, efc_address, efc_force, role_lut, loads, xmat, sensordata, finger_ids,
+                force_adr, torque_adr, finger_weight, shear, torque)
     n_edge = loads.shape[0] - n_pad_roles
     n_loaded = 0
     for i in range(n_edge):
@@ -135,11 +125,12 @@ def _contact_pass(geom, efc_address, efc_force, role_lut, loads, n_pad_roles, th
     return n_loaded, normal_force, bad
 
 
-def _loads_into(geom, efc_address, efc_force, role_lut, loads, xmat, sensordata, finger_ids,
-                force_adr, torque_adr, finger_weight, shear,
-                torque):  # pragma: no cover - also compiled
-    """The loads of :func:`_contact_pass` (fingertip shear and torque, normal force per
-    role), in place, in its order."""
+def _loads_into_src(geom, efc_address, efc_force, role_lut, loads, xmat, sensordata,
+                    finger_ids, force_adr, torque_adr, finger_weight, shear,
+                    torque):  # pragma: no cover - also compiled
+    """The loads of a control step in place: the fingertips' shear and torque from their
+    sensors, and the normal force per role (``np.bincount``'s sequential sums, in contact
+    order, from 0); :func:`_contact_pass` and :func:`_accumulate_loads` start with it."""
     for s in range(finger_ids.shape[0]):
         b = finger_ids[s]
         fa = force_adr[s]
@@ -188,12 +179,36 @@ def _average_loads(loads, shear, torque, pad_sum, shear_sum, torque_sum,
             torque_sum[a, i] = 0.0
 
 
-def _pi_update(par, st, measurement, on):  # pragma: no cover - also compiled
-    """``controllers._PI.update`` on a parameter row ``par`` (kp, ki, target, limit, dt,
-    alpha, sign) and a state row ``st`` (meas, integral, offset, active), in place."""
+def quat_to_zxy(qw: float, qx: float, qy: float, qz: float) -> tuple[float, float, float]:
+    """(yaw, pitch, roll) [rad] with ``R = R_z(yaw) R_x(pitch) R_y(roll)`` from a quaternion.
+
+    Plain Python (``asm_envs.sim.simulator.quat_to_zxy`` is this function) and compiled for
+    :func:`_control_targets`.
+    """
+    r21 = 2.0 * (qy * qz + qw * qx)
+    r20 = 2.0 * (qx * qz - qw * qy)
+    r22 = 1.0 - 2.0 * (qx * qx + qy * qy)
+    r01 = 2.0 * (qx * qy - qw * qz)
+    r11 = 1.0 - 2.0 * (qx * qx + qz * qz)
+    pitch = math.asin(max(-1.0, min(1.0, r21)))
+    roll = math.atan2(-r20, r22)
+    yaw = math.atan2(-r01, r11)
+    return yaw, pitch, roll
+
+
+def pi_update(par, st, measurement, on):  # pragma: no cover - also compiled
+    """One discrete PI update with its measurement filter and clamping, in place.
+
+    ``par`` is a controller's parameter row (kp, ki, target, limit, dt, alpha, sign) and
+    ``st`` its state row (meas, integral, offset, active); returns the target offset (0
+    when ``on`` is False, which also clears the loop). Plain Python for
+    ``controllers._PI.update``, compiled for :func:`_control_targets`.
+    """
     meas = st[0] + par[5] * (measurement - st[0])
     st[0] = meas
     if not on:
+        # hand back smoothly: keeping the last offset while off would fight the plan, so
+        # the loop restarts from zero integral each time it is switched on
         st[3] = 0.0
         st[1] = 0.0
         st[2] = 0.0
@@ -204,7 +219,7 @@ def _pi_update(par, st, measurement, on):  # pragma: no cover - also compiled
     lim = par[3]
     out = par[6] * (par[0] * err + par[1] * integral)
     if -lim < out < lim:
-        st[1] = integral
+        st[1] = integral  # integrate only while unsaturated (anti-windup)
     else:
         out = lim if out > 0 else -lim
     st[2] = out
@@ -227,15 +242,7 @@ def _control_targets(pose, home, z_ff, par, st, fz_world, roll_torque, force_on,
     if abs(n2 - 1.0) > 1e-12:
         inv = 1.0 / math.sqrt(n2)
         qw, qx, qy, qz = qw * inv, qx * inv, qy * inv, qz * inv
-    # quat_to_zxy
-    r21 = 2.0 * (qy * qz + qw * qx)
-    r20 = 2.0 * (qx * qz - qw * qy)
-    r22 = 1.0 - 2.0 * (qx * qx + qy * qy)
-    r01 = 2.0 * (qx * qy - qw * qz)
-    r11 = 1.0 - 2.0 * (qx * qx + qz * qz)
-    pitch = math.asin(max(-1.0, min(1.0, r21)))
-    roll = math.atan2(-r20, r22)
-    yaw = math.atan2(-r01, r11)
+    yaw, pitch, roll = _quat_to_zxy(qw, qx, qy, qz)
     z += _pi_update(par[0], st[0], fz_world, force_on)
     roll += _pi_update(par[1], st[1], roll_torque, roll_on)
     ctrl[0] = x - home[0]
@@ -353,9 +360,10 @@ _pairwise_sum = _jit(_pairwise_sum_src)
 contact_pass = _jit(_contact_pass)
 tactile_sample = _jit(_tactile_sample)
 paint_scrape = _jit(_paint_scrape)
-_loads_into = _jit(_loads_into)
+_loads_into = _jit(_loads_into_src)
 accumulate_loads = _jit(_accumulate_loads)
 average_loads = _jit(_average_loads)
-_pi_update = _jit(_pi_update)
+_pi_update = _jit(pi_update)
+_quat_to_zxy = _jit(quat_to_zxy)
 control_targets = _jit(_control_targets)
 wrench = _jit(_wrench)

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from asm_envs._checks import check_finite
+from asm_envs.sim._kernel import pi_update
 
 
 @dataclass(frozen=True)
@@ -157,26 +158,12 @@ class _PI:
         self.state[:] = 0.0
 
     def update(self, measurement: float, on: bool) -> float:
-        """Filter ``measurement``; when ``on``, return the new target offset (else 0)."""
-        self.meas += self.alpha * (measurement - self.meas)
-        if not on:
-            # Hand back smoothly: keep the last offset while off would fight the plan, so
-            # the loop restarts from zero integral each time it is switched on.
-            self.active = False
-            self.integral = 0.0
-            self.offset = 0.0
-            return 0.0
-        self.active = True
-        err = self.target - self.meas
-        integral = self.integral + err * self.dt
-        lim = self.limit
-        out = self.sign * (self.kp * err + self.ki * integral)
-        if -lim < out < lim:
-            self.integral = integral  # only integrate while unsaturated (anti-windup)
-        else:
-            out = lim if out > 0 else -lim
-        self.offset = out
-        return out
+        """Filter ``measurement``; when ``on``, return the new target offset (else 0).
+
+        :func:`asm_envs.sim._kernel.pi_update` on this controller's rows, run as Python
+        (the compiled control step runs the same function compiled).
+        """
+        return float(pi_update(self.params, self.state, measurement, on))
 
 
 class PIForceController(_PI):

@@ -36,6 +36,7 @@ import numpy as np
 from asm_envs._checks import check_finite, fail, require
 from asm_envs.constants import TILT_LIMIT_DEG
 from asm_envs.sim import _kernel
+from asm_envs.sim._kernel import quat_to_zxy
 from asm_envs.sim.controllers import (
     ForceControlConfig,
     PIForceController,
@@ -169,19 +170,6 @@ class Geometry:
     path_start: np.ndarray  # TCP at the start of the stroke, on the surface [m]
     path_end: np.ndarray  # TCP at the end of the stroke [m]
     edge_width: float  # [m]
-
-
-def quat_to_zxy(qw: float, qx: float, qy: float, qz: float) -> tuple[float, float, float]:
-    """(yaw, pitch, roll) [rad] with ``R = R_z(yaw) R_x(pitch) R_y(roll)`` from a quaternion."""
-    r21 = 2.0 * (qy * qz + qw * qx)
-    r20 = 2.0 * (qx * qz - qw * qy)
-    r22 = 1.0 - 2.0 * (qx * qx + qy * qy)
-    r01 = 2.0 * (qx * qy - qw * qz)
-    r11 = 1.0 - 2.0 * (qx * qx + qz * qz)
-    pitch = math.asin(max(-1.0, min(1.0, r21)))
-    roll = math.atan2(-r20, r22)
-    yaw = math.atan2(-r01, r11)
-    return yaw, pitch, roll
 
 
 def zxy_to_quat(yaw: float, pitch: float, roll: float) -> np.ndarray:
