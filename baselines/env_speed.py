@@ -18,7 +18,7 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 
-from asm_envs.studies.env_speed import PRIM3_ID, make_reference_env
+from asm_envs.studies.env_speed import PRIM3_ID, make_reference_env, timed_zero_action_episode
 
 __all__ = ["NoOpScrapingEnv", "physics_s_per_step", "rl_probe"]
 
@@ -66,15 +66,9 @@ def physics_s_per_step(episodes: int, seed: int) -> tuple[float, int]:
     env = gym.make(PRIM3_ID)
     inner: Any = env.unwrapped
     env.reset(seed=seed)  # the free-air probe and numba's first calls, not counted
-    a = np.zeros(env.action_space.shape, env.action_space.dtype)
     physics, steps = 0.0, 0
     for i in range(episodes):
-        env.reset(seed=seed + 1 + i)
-        done = False
-        while not done:
-            _, _, term, trunc, _ = env.step(a)
-            steps += 1
-            done = term or trunc
+        steps += len(timed_zero_action_episode(env, seed + 1 + i)[1])
         physics += float(inner.sim.data.timer[mujoco.mjtTimer.mjTIMER_STEP].duration)
     env.close()
     return physics / steps, round(steps / episodes)

@@ -18,9 +18,10 @@ import asm_envs  # noqa: F401  (registers the ids)
 from asm_envs.envs import OraclePolicy, make_policy
 from asm_envs.sim import ScrapingSim
 
-__all__ = ["ENV_ID", "EPISODIC_ID", "PRIM3_ID", "bench_async", "bench_episodic",
-           "bench_prim3_resets", "bench_pusher", "compare_policies", "make_reference_env",
-           "record_episode", "time_interleaved"]
+__all__ = ["ENV_ID", "EPISODIC_ID", "PRIM2_ID", "PRIM3_ID", "bench_async", "bench_episodic",
+           "bench_prim3_resets", "bench_pusher", "bench_reset_costs",
+           "bench_vector_entry_point", "compare_policies", "make_reference_env",
+           "record_episode", "time_interleaved", "timed_zero_action_episode"]
 
 ENV_ID = "asm_envs/TiltBoardScraping-v2"
 PRIM2_ID = "asm_envs/TiltBoardScrapingPrim2-v2"
@@ -215,20 +216,26 @@ def bench_pusher(n_blocks: int, block: int, seed: int) -> list[float]:
     return out
 
 
-def bench_async(n_steps: int, seed: int, n_envs: int = 2) -> float:
-    """Env steps per second (all envs counted) of an async vector env of ``n_envs``."""
-    venv = gym.make_vec(ENV_ID, n_envs, vectorization_mode="async")
+def _vector_steps_per_s(venv: gym.vector.VectorEnv, n_steps: int, seed: int) -> float:
+    """Env steps per second (all envs counted) of ``venv`` at a constant action, after 20
+    untimed warm-up steps (process start, first reset, numba's first calls); closes it."""
     try:
         venv.reset(seed=seed)
-        a = np.full((n_envs, 1), 0.3, dtype=np.float32)
-        for _ in range(20):  # warm-up (process start, first reset)
+        a = np.full((venv.num_envs, 1), 0.3, dtype=np.float32)
+        for _ in range(20):
             venv.step(a)
         t0 = time.perf_counter()
         for _ in range(n_steps):
             venv.step(a)
-        return n_envs * n_steps / (time.perf_counter() - t0)
+        return venv.num_envs * n_steps / (time.perf_counter() - t0)
     finally:
         venv.close()
+
+
+def bench_async(n_steps: int, seed: int, n_envs: int = 2) -> float:
+    """Env steps per second (all envs counted) of an async vector env of ``n_envs``."""
+    return _vector_steps_per_s(gym.make_vec(ENV_ID, n_envs, vectorization_mode="async"),
+                               n_steps, seed)
 
 
 def bench_vector_entry_point(n_steps: int, seed: int, n_envs: int = 2,
@@ -237,17 +244,7 @@ def bench_vector_entry_point(n_steps: int, seed: int, n_envs: int = 2,
     envs in this process, stepped by ``threads`` threads (``asm_envs.envs.vector``)."""
     venv = gym.make_vec(ENV_ID, n_envs, vectorization_mode="vector_entry_point",
                         threads=threads)
-    try:
-        venv.reset(seed=seed)
-        a = np.full((n_envs, 1), 0.3, dtype=np.float32)
-        for _ in range(20):  # warm-up (the first reset, numba's first calls)
-            venv.step(a)
-        t0 = time.perf_counter()
-        for _ in range(n_steps):
-            venv.step(a)
-        return n_envs * n_steps / (time.perf_counter() - t0)
-    finally:
-        venv.close()
+    return _vector_steps_per_s(venv, n_steps, seed)
 
 
 def bench_prim3_resets(n: int, seed: int) -> dict[str, float]:
@@ -290,6 +287,29 @@ def bench_prim3_resets(n: int, seed: int) -> dict[str, float]:
             "resets": n, "episode_steps_per_s_with_resets": ep_rate}
 
 
+def timed_zero_action_episode(env: gym.Env, seed: int) -> tuple[float, list[float]]:
+    """Reset ``env`` with ``seed`` and run its episode at zero action, timing each call.
+
+    Returns
+    -------
+    (float, list of float)
+        The reset's wall time and each env step's [s].
+    """
+    t0 = time.perf_counter()
+    env.reset(seed=seed)
+    reset_s = time.perf_counter() - t0
+    space = env.action_space
+    assert space.shape is not None  # a Box
+    a = np.zeros(space.shape, dtype=space.dtype)
+    steps, done = [], False
+    while not done:
+        t0 = time.perf_counter()
+        _, _, term, trunc, _ = env.step(a)
+        steps.append(time.perf_counter() - t0)
+        done = term or trunc
+    return reset_s, steps
+
+
 def bench_reset_costs(n: int, seed: int) -> dict[str, dict[str, float]]:
     """What a ``Prim2-v2`` and a ``Prim3-v2`` reset cost against one of their env steps.
 
@@ -304,21 +324,14 @@ def bench_reset_costs(n: int, seed: int) -> dict[str, dict[str, float]]:
         ``reset_in_steps`` (their ratio: how many env steps a reset costs).
     """
     out: dict[str, dict[str, float]] = {}
-    a = np.zeros(1, dtype=np.float32)
     for name, env_id in (("Prim2", PRIM2_ID), ("Prim3", PRIM3_ID)):
         env = gym.make(env_id)
         env.reset(seed=seed)
         resets, steps = [], []
         for i in range(n):
-            t0 = time.perf_counter()
-            env.reset(seed=seed + 1 + i)
-            resets.append(time.perf_counter() - t0)
-            done = False
-            while not done:
-                t0 = time.perf_counter()
-                _, _, term, trunc, _ = env.step(a)
-                steps.append(time.perf_counter() - t0)
-                done = term or trunc
+            reset_s, step_s = timed_zero_action_episode(env, seed + 1 + i)
+            resets.append(reset_s)
+            steps += step_s
         env.close()
         reset_ms, step_ms = 1e3 * float(np.median(resets)), 1e3 * float(np.median(steps))
         out[name] = {"reset_ms": reset_ms, "step_ms": step_ms,
