@@ -124,15 +124,19 @@ def test_no_command_prints_the_listing_and_exits_2(capsys):
     assert "fit-skill" in capsys.readouterr().err
 
 
-def test_a_missing_extra_stops_before_any_work_and_names_it(tmp_path):
-    # torch hidden in a fresh interpreter (sys.modules["torch"] = None: find_spec sees no
-    # torch, as on an install without the extra)
-    out = tmp_path / "bench"
-    code = ("import sys\nsys.modules['torch'] = None\n"
+def _run_without(module: str, argv: list[str]) -> subprocess.CompletedProcess[str]:
+    """``main(argv)`` in a fresh interpreter with ``module`` hidden (``sys.modules[module]
+    = None``: find_spec sees none, as on an install without its extra)."""
+    code = (f"import sys\nsys.modules[{module!r}] = None\n"
             "from asm_envs.cli import main\n"
-            f"sys.exit(main(['benchmark', '--synthetic', '--quick', '--out', {str(out)!r}]))\n")
-    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+            f"sys.exit(main({argv!r}))\n")
+    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                           timeout=120)
+
+
+def test_a_missing_extra_stops_before_any_work_and_names_it(tmp_path):
+    out = tmp_path / "bench"
+    proc = _run_without("torch", ["benchmark", "--synthetic", "--quick", "--out", str(out)])
     assert proc.returncode == 1, proc.stderr
     assert 'pip install "asm-envs[models]"' in proc.stderr, proc.stderr
     assert "torch" in proc.stderr
@@ -141,11 +145,7 @@ def test_a_missing_extra_stops_before_any_work_and_names_it(tmp_path):
 
 def test_backend_ray_without_ray_names_the_dist_extra(tmp_path):
     out = tmp_path / "data"
-    code = ("import sys\nsys.modules['ray'] = None\n"
-            "from asm_envs.cli import main\n"
-            f"sys.exit(main(['collect', '--backend', 'ray', '--out', {str(out)!r}]))\n")
-    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                          timeout=120)
+    proc = _run_without("ray", ["collect", "--backend", "ray", "--out", str(out)])
     assert proc.returncode == 1, proc.stderr
     assert 'pip install "asm-envs[dist]"' in proc.stderr, proc.stderr
     assert not out.exists()
