@@ -19,15 +19,32 @@ from typing import Any
 import yaml
 
 from asm_envs._checks import check_int, fail
+from asm_envs.errors import ConfigError
 
 from .registry import METHODS, get_method
 
 __all__ = ["DEFAULT_HYPERPARAMS", "PRESETS", "Preset", "check_sac_kwargs", "get_preset",
-           "load_hyperparams", "read_overrides"]
+           "load_hyperparams", "read_overrides", "read_yaml"]
 
 DEFAULT_HYPERPARAMS = Path(__file__).resolve().parent / "hyperparams.yml"
 #: Keys of a method's entry that are not SB3 constructor kwargs.
 META_KEYS = ("env_id", "n_timesteps", "policy", "method")
+
+
+def read_yaml(path: Path, what: str) -> Any:
+    """The YAML document at ``path`` (``what`` names the option in the messages).
+
+    Raises
+    ------
+    asm_envs.errors.ConfigError
+        If the file is missing or is not YAML (a ``ValueError``).
+    """
+    if not path.is_file():
+        raise ConfigError(f"{what}={str(path)!r}: no such file")
+    try:
+        return yaml.safe_load(path.read_text(encoding="utf-8"))
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"{path}: not valid YAML ({exc})") from None
 
 
 def read_overrides(path: str | os.PathLike | None = None) -> dict[str, dict[str, Any]]:
@@ -51,12 +68,7 @@ def read_overrides(path: str | os.PathLike | None = None) -> dict[str, dict[str,
         names a method that is not registered.
     """
     p = Path(path) if path is not None else DEFAULT_HYPERPARAMS
-    if not p.is_file():
-        raise ValueError(f"hyperparams={str(p)!r}: no such file")
-    try:
-        doc = yaml.safe_load(p.read_text(encoding="utf-8"))
-    except yaml.YAMLError as exc:
-        raise ValueError(f"{p}: not valid YAML ({exc})") from None
+    doc = read_yaml(p, "hyperparams")
     doc = {} if doc is None else doc
     if not isinstance(doc, dict) or not all(isinstance(v, dict) for v in doc.values()):
         raise ValueError(f"{p}: expected a mapping of method -> hyperparameters")
@@ -167,6 +179,10 @@ class Preset:
         RMSProp steps when the demo PMNN has to be trained.
     speed_steps : int
         Training steps of each side of the speed probe (0 skips it).
+    budgets_of : str or None
+        The preset whose method budgets, per-preset hyperparameters and demo PMNN this
+        one uses (None: its own). The ``validation`` preset names ``standard``, so that a
+        setting chosen on its tilts ran with the test's very budget, knobs and PMNN.
     """
 
     name: str
@@ -182,6 +198,12 @@ class Preset:
     demo_demos_per_setting: int = 15
     demo_pmnn_steps: int = 4000
     speed_steps: int = 2048
+    budgets_of: str | None = None
+
+    @property
+    def base(self) -> str:
+        """The preset name the budgets, hyperparameters and demo PMNN are keyed by."""
+        return self.budgets_of or self.name
 
     def __post_init__(self) -> None:
         for name in ("seeds", "eval_seeds", "curve_seeds"):
@@ -194,18 +216,20 @@ class Preset:
     def budgets(self) -> dict[str, int]:
         """Env episodes per run, by method (the registered rows that give this preset one;
         the others run their ``n_timesteps``)."""
-        return {m.name: m.budgets[self.name] for m in METHODS.values()
-                if self.name in m.budgets}
+        return {m.name: m.budgets[self.base] for m in METHODS.values()
+                if self.base in m.budgets}
 
     @property
     def overrides(self) -> dict[str, dict[str, Any]]:
         """Per method, this preset's hyperparameters, merged over the method's own."""
-        return {m.name: copy.deepcopy(dict(m.preset_hyperparams[self.name]))
-                for m in METHODS.values() if self.name in m.preset_hyperparams}
+        return {m.name: copy.deepcopy(dict(m.preset_hyperparams[self.base]))
+                for m in METHODS.values() if self.base in m.preset_hyperparams}
 
 
 TRAINED = (2.5, 5.0, 7.5, 10.0)
 UNSEEN = (1.25, 6.25, 8.75, 12.0, -5.0)
+#: The validation tilts of the fine-tuners' settings [deg] (issue 33): never scored.
+VALIDATION = (11.0, -4.0)
 
 PRESETS: dict[str, Preset] = {
     "smoke": Preset(
@@ -223,6 +247,14 @@ PRESETS: dict[str, Preset] = {
         finetune_tilts=(12.0, -5.0), episodic_tilts=(10.0, 12.0),
         curve_points=5, curve_tilts=(6.25, 12.0), curve_seeds=10,
         speed_steps=2048),
+    # Issue 33: the tilts every fine-tuner's settings are chosen on (11 and -4 deg), one
+    # degree inside the test's 12 and -5, with the standard preset's seeds, evaluation,
+    # budgets, per-preset knobs and demo PMNN. The test tilts are never run by it.
+    "validation": Preset(
+        name="validation", seeds=3, eval_seeds=10, trained_tilts=TRAINED,
+        unseen_tilts=VALIDATION, finetune_tilts=VALIDATION, episodic_tilts=VALIDATION,
+        curve_points=5, curve_tilts=VALIDATION, curve_seeds=10, speed_steps=0,
+        budgets_of="standard"),
     "full": Preset(
         name="full", seeds=10, eval_seeds=10, trained_tilts=TRAINED, unseen_tilts=UNSEEN,
         finetune_tilts=(12.0, -5.0), episodic_tilts=TRAINED + UNSEEN,

@@ -232,7 +232,7 @@ def resolve_demo_pmnn(preset: Any, *, cache: str | os.PathLike,
                       ) -> tuple[Path, Path | None]:
     """The demo PMNN and its dataset as a benchmark preset uses them.
 
-    ``pmnn`` if given; else the PMNN-100 trained into ``cache/<preset>`` by
+    ``pmnn`` if given; else the PMNN-100 trained into ``cache/<preset.base>`` by
     :func:`ensure_demo_pmnn` from ``dataset``, or, when there is none and the preset is not
     ``smoke``, from ``runs/dataset/dataset.h5`` if that holds the default skill's demos,
     or else from demos collected into the cache.
@@ -263,7 +263,8 @@ def resolve_demo_pmnn(preset: Any, *, cache: str | os.PathLike,
         ds = default
     if pmnn is not None:
         return Path(pmnn), ds
-    return ensure_demo_pmnn(Path(cache) / preset.name, dataset=ds,
+    # a preset that borrows another's budgets (validation) borrows its demo PMNN too
+    return ensure_demo_pmnn(Path(cache) / preset.base, dataset=ds,
                             demos_per_setting=preset.demo_demos_per_setting,
                             max_steps=preset.demo_pmnn_steps, progress=progress)
 

@@ -4,6 +4,13 @@ The SAC actor's mean layer starts at zero, so the deterministic residual is exac
 and the combined policy is the PMNN at initialisation; the replay buffer is prefilled
 with PMNN rollouts (residual 0) before training.
 
+Two knobs keep the actor still until its critic knows something about actions (issue 33,
+item 3): ``method.critic_warmup_steps`` freezes the actor (:class:`CriticWarmup`) for the
+first gradient steps, so that only the critics (and the entropy coefficient) learn; and
+``method.prefill_noise`` fills the replay buffer with the initial policy's noisy actions
+instead of residual 0. A buffer of residual-0 actions only holds one action per state:
+the critic's slope in the action, which the actor follows, is then an extrapolation.
+
 The exploration noise starts as quiet as PPO-PMNN's. SB3's SAC actor ignores
 ``policy_kwargs.log_std_init`` unless gSDE is on: its ``log_std`` is a linear layer of the
 latent, at PyTorch's random initialisation, so the combined action started with a std of
@@ -21,6 +28,7 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
+from stable_baselines3.common.callbacks import BaseCallback
 
 from asm_envs._checks import check_finite, fail
 from feedback_models.policy import CouplingPolicy
@@ -29,9 +37,9 @@ from .common import RunContext, TrainOutput, load_sb3, make_step_env, set_torch_
 from .config import check_sac_kwargs, sb3_kwargs
 from .sb3_run import run_sb3, save_sb3, tb_dir
 
-__all__ = ["ResidualFactory", "ResidualPolicy", "ResidualWrapper", "build_residual_sac",
-           "combine", "init_residual_noise", "residual_log_std", "squashed_std",
-           "train_residual_sac", "zero_residual"]
+__all__ = ["CriticWarmup", "ResidualFactory", "ResidualPolicy", "ResidualWrapper",
+           "build_residual_sac", "combine", "init_residual_noise", "prefill",
+           "residual_log_std", "squashed_std", "train_residual_sac", "zero_residual"]
 
 #: SB3's clamp of the SAC actor's log std (``stable_baselines3.sac.policies``).
 LOG_STD_MIN, LOG_STD_MAX = -20.0, 2.0
@@ -241,19 +249,52 @@ def build_residual_sac(env: gym.Env, hp: dict[str, Any], *, seed: int,
     return model
 
 
-def prefill(model: Any, env: gym.Env, episodes: int, rng: np.random.Generator) -> None:
-    """Put ``episodes`` residual-0 (pure PMNN) episodes into the replay buffer."""
+class CriticWarmup(BaseCallback):
+    """Freeze the SAC actor for the first ``steps`` env steps of training.
+
+    SB3's SAC steps the actor's optimiser after every critic update; with the actor's
+    parameters frozen (``requires_grad`` off) that step changes nothing, while the critics
+    and the entropy coefficient keep learning. ``steps=0`` never freezes it.
+    """
+
+    def __init__(self, steps: int) -> None:
+        super().__init__(verbose=0)
+        self.steps = int(steps)
+
+    def _set(self) -> None:
+        trainable = self.num_timesteps >= self.steps
+        for p in self.model.actor.parameters():
+            p.requires_grad_(trainable)
+
+    def _on_training_start(self) -> None:
+        self._set()
+
+    def _on_step(self) -> bool:
+        self._set()
+        return True
+
+
+def prefill(model: Any, env: gym.Env, episodes: int, rng: np.random.Generator, *,
+            noise: bool = False) -> None:
+    """Put ``episodes`` episodes of the base policy into the replay buffer.
+
+    ``noise=False``: residual 0 (the pure PMNN); True: the initial SAC policy's sampled
+    residual (its mean is 0, its noise the configured initial noise), so the buffer holds
+    several actions per state. The draws come from SB3's seeded torch generator.
+    """
     zero = np.zeros((1, *model.action_space.shape), dtype=np.float32)
     for _ in range(int(episodes)):
         obs, _ = env.reset(seed=int(rng.integers(2**31)))
         done = False
         while not done:
-            nxt, r, term, trunc, info = env.step(zero[0])
+            act = (model.predict(np.asarray(obs)[None], deterministic=False)[0]
+                   .astype(np.float32).reshape(zero.shape) if noise else zero)
+            nxt, r, term, trunc, info = env.step(act[0])
             done = term or trunc
             info = dict(info)
             if trunc and not term:
                 info["TimeLimit.truncated"] = True
-            model.replay_buffer.add(np.asarray(obs)[None], np.asarray(nxt)[None], zero,
+            model.replay_buffer.add(np.asarray(obs)[None], np.asarray(nxt)[None], act,
                                     np.array([r], dtype=np.float32), np.array([done]), [info])
             obs = nxt
 
@@ -279,11 +320,19 @@ def train_residual_sac(ctx: RunContext) -> TrainOutput:
     prefill_env.base = CouplingPolicy.load(bundle, prefill_env)
 
     n_prefill = int(knobs.get("prefill_episodes", 0))
+    noisy = knobs.get("prefill_noise", False)
+    if not isinstance(noisy, bool):
+        raise fail("residual_sac.method.prefill_noise", noisy, "True, False")
+    warm = knobs.get("critic_warmup_steps", 0)
+    if isinstance(warm, bool) or not isinstance(warm, int) or warm < 0:
+        raise fail("residual_sac.method.critic_warmup_steps", warm, "an integer >= 0")
     model, state = run_sb3(
         ctx, algo="sac", env=env, build=build, curve_factory=curve_factory,
         curve_env_id=ctx.env_id, curve_tilts=[float(ctx.tilt_deg)], start_point=True,
         prefill_episodes=n_prefill,
-        before_learn=lambda m: prefill(m, prefill_env, n_prefill, ctx.rng("prefill")))
+        before_learn=lambda m: prefill(m, prefill_env, n_prefill, ctx.rng("prefill"),
+                                       noise=noisy),
+        callbacks=[CriticWarmup(warm)])
     path = ctx.out_dir / "model.zip"
     save_sb3(model, path)
     env.close()

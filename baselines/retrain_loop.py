@@ -81,8 +81,8 @@ from .pi2 import pi2_time_update_cov
 from .pmnn import load_pmnns, warm_start_copy
 
 __all__ = ["AUTHORS", "AUTHORS_MORE_IMPROVED", "COSTS", "LOOP_PRESETS", "SMOKE", "LoopConfig",
-           "distillation_table", "fit_kernel_weights", "floor_covariance", "kept_share",
-           "new_setting_repeat", "record_rollout", "retrain_pmnn", "rollout_summary",
+           "best_samples", "distillation_table", "fit_kernel_weights", "floor_covariance",
+           "kept_share", "new_setting_repeat", "record_rollout", "retrain_pmnn", "rollout_summary",
            "step_costs", "train_pi2_retrain"]
 
 #: Per-step PI2 costs: the squared roll misalignment [deg^2] (the authors' cost: the
@@ -111,6 +111,13 @@ class LoopConfig:
         PI2 samples per update, >= 2 (authors: 38).
     updates : int
         PI2 updates per iteration, >= 1 (authors: 1).
+    reuse_samples : int
+        Earlier samples each PI2 update weighs beside its own, >= 0 (authors: 0): the
+        ``reuse_samples`` lowest-cost samples of the stage so far (earlier updates and
+        iterations), their perturbations taken about the current mean. This is PoWER's
+        importance sampling by the best rollouts (Kober & Peters, "Policy search for motor
+        primitives in robotics", NIPS 2008 / Mach. Learn. 2011, sec. 3.3), which lets an
+        update with few new rollouts stand on more.
     improved_rollouts : int
         Rollouts of the improved coupling term, >= 1: the retraining set (authors: 8).
     retrained_rollouts : int
@@ -173,6 +180,7 @@ class LoopConfig:
     open_loop_rollouts: int = 3
     samples: int = 38
     updates: int = 1
+    reuse_samples: int = 0
     improved_rollouts: int = 8
     retrained_rollouts: int = 8
     reuse_closed_loop: bool = False
@@ -199,7 +207,8 @@ class LoopConfig:
 
     def __post_init__(self) -> None:
         for name, low in (("closed_loop_rollouts", 1), ("open_loop_rollouts", 0),
-                          ("samples", 2), ("updates", 1), ("improved_rollouts", 1),
+                          ("samples", 2), ("updates", 1), ("reuse_samples", 0),
+                          ("improved_rollouts", 1),
                           ("retrained_rollouts", 0), ("iterations", 1),
                           ("retrain_steps", 1), ("retrain_patience", 1),
                           ("retrain_evals", 1)):
@@ -556,38 +565,66 @@ class _Episodes:
         return [self.one(policy) for _ in range(n)]
 
 
+def best_samples(pool: Sequence[Mapping[str, Any]], n: int) -> list[Mapping[str, Any]]:
+    """The ``n`` samples of ``pool`` of lowest summed cost (earliest first on a tie)."""
+    order = sorted(range(len(pool)), key=lambda k: (float(np.sum(pool[k]["cost"])), k))
+    return [pool[k] for k in order[:n]]
+
+
 def _pi2_samples(eps_run: _Episodes, task: ScrapingTask, kp: KernelWeightsPolicy,
                  w_all: np.ndarray, idx: np.ndarray, cov: np.ndarray, prims: Sequence[int],
-                 cfg: LoopConfig) -> tuple[np.ndarray, np.ndarray, list[dict[str, Any]]]:
-    """``cfg.updates`` PI2 updates of ``w_all[idx]``: the new weights, covariance, samples."""
+                 cfg: LoopConfig, pool: Sequence[Mapping[str, Any]] = ()
+                 ) -> tuple[np.ndarray, np.ndarray, list[dict[str, Any]],
+                            list[Mapping[str, Any]]]:
+    """``cfg.updates`` PI2 updates of ``w_all[idx]``.
+
+    Each update draws ``cfg.samples`` perturbations from ``N(0, cov)`` and weighs them
+    with the ``cfg.reuse_samples`` best samples of ``pool`` (``params``: the stage
+    weights a sample ran with, ``cost`` (T_k,), ``acts`` (T_k, n)), their perturbations
+    taken about the current mean.
+
+    Returns
+    -------
+    (theta, cov, rolls, pool)
+        The new weights and covariance, this call's rollouts, and the pool to carry on
+        (the best ``cfg.reuse_samples`` of the old pool and the new samples).
+    """
     theta = w_all[idx].copy()
     rolls: list[dict[str, Any]] = []
+    pool = list(pool)
     stop = max(prims) if cfg.truncate_samples else None
     for _ in range(cfg.updates):
         eps = eps_run.rng.standard_normal((cfg.samples, idx.size)) @ np.linalg.cholesky(cov).T
-        costs, acts = [], []
+        fresh: list[Mapping[str, Any]] = []
         for e in eps:
             w = w_all.copy()
             w[idx] = theta + e
             r = eps_run.one(KernelWeightsPolicy(w, task), stop_after=stop)
             sel = _stage_rows(r, prims)
-            costs.append(step_costs(r, prims, cfg.cost))
-            acts.append(_activations(kp, r["obs"][sel])[:, idx])
+            fresh.append({"params": theta + e, "cost": step_costs(r, prims, cfg.cost),
+                          "acts": _activations(kp, r["obs"][sel])[:, idx]})
             rolls.append(r)
-        T = max(len(c) for c in costs)
-        c_mat = np.zeros((cfg.samples, T))
-        for k, c in enumerate(costs):
-            c_mat[k, :len(c)] = c
+        reused = best_samples(pool, cfg.reuse_samples)
+        batch = [*fresh, *reused]
+        T = max(len(b["cost"]) for b in batch)
+        c_mat = np.zeros((len(batch), T))
         g = np.zeros((T, idx.size))
-        for a in acts:  # the steps' activations agree across samples (same skill)
-            g[:len(a)] = np.maximum(g[:len(a)], a)
+        for k, b in enumerate(batch):
+            c_mat[k, :len(b["cost"])] = b["cost"]
+            # the steps' activations agree across samples (same skill)
+            g[:len(b["acts"])] = np.maximum(g[:len(b["acts"])], b["acts"])
+        # the new samples' own draws (bit for bit the loop without reuse), then the
+        # reused samples' offsets from the current mean
+        eps_b = np.concatenate([eps, np.reshape([np.asarray(b["params"]) - theta
+                                                 for b in reused], (-1, idx.size))])
         new_theta, new_cov = pi2_time_update_cov(
-            theta, cov, eps, c_mat, g, kl_bound=cfg.kl_bound, projection=cfg.projection,
+            theta, cov, eps_b, c_mat, g, kl_bound=cfg.kl_bound, projection=cfg.projection,
             cov_damping=cfg.cov_damping)
         theta = np.clip(new_theta, -1.0, 1.0)
         if cfg.adapt_covariance:
             cov = floor_covariance(new_cov, cfg.min_sigma)
-    return theta, cov, rolls
+        pool = best_samples([*pool, *fresh], cfg.reuse_samples)
+    return theta, cov, rolls, pool
 
 
 def kept_share(closed: float | None, improved: float | None, retrained: float | None
@@ -638,7 +675,7 @@ def train_pi2_retrain(ctx: RunContext) -> TrainOutput:
     state = load_checkpoint(ckpt) if ctx.resume else None
     if state is None:
         state = {"iteration": 0, "episodes": 0, "steps": 0, "bundle": str(bundle0),
-                 "rng": ctx.rng("loop", repr(tilt)), "history": [], "cov": None,
+                 "rng": ctx.rng("loop", repr(tilt)), "history": [], "cov": None, "pool": [],
                  "carry": [], "stage_new": [],
                  "curve": [curve_point(bundle_factory(bundle0), env_id=ctx.env_id,
                                        tilts=[tilt], seeds=ctx.curve_seeds, episodes=0,
@@ -672,8 +709,9 @@ def train_pi2_retrain(ctx: RunContext) -> TrainOutput:
             idx = _weight_index(kp, prims)
             cov = state["cov"] if (i_stage > 0 and state["cov"] is not None) else \
                 cfg.sigma ** 2 * np.eye(idx.size)
-            theta, cov, samples = _pi2_samples(episodes, task, kp, w_all, idx, cov, prims,
-                                               cfg)
+            pool = state.get("pool", []) if i_stage > 0 else []
+            theta, cov, samples, pool = _pi2_samples(episodes, task, kp, w_all, idx, cov,
+                                                     prims, cfg, pool)
             # 4. the improved coupling term
             w_new = w_all.copy()
             w_new[idx] = theta
@@ -704,6 +742,7 @@ def train_pi2_retrain(ctx: RunContext) -> TrainOutput:
             state["carry"] = retrained if cfg.reuse_closed_loop else []
             state["stage_new"] = new_rolls if cfg.accumulate else []
             state["cov"] = cov
+            state["pool"] = pool
             state["episodes"] += episodes.episodes
             state["steps"] += episodes.steps
             state["iteration"] = it + 1

@@ -410,10 +410,62 @@ def test_residual_sac_budget_counts_the_prefill_episodes(tmp_path, demos_and_pmn
     assert [p["episodes"] for p in out.curve] == [0, 2, 4]
     prefills: list[int] = []
     real_prefill = rs.prefill
-    monkeypatch.setattr(rs, "prefill", lambda m, e, n, rng: (prefills.append(n),
-                                                             real_prefill(m, e, n, rng)))
+    monkeypatch.setattr(rs, "prefill", lambda m, e, n, rng, **kw: (
+        prefills.append(n), real_prefill(m, e, n, rng, **kw)))
     with pytest.raises(ValueError, match="more than the 1 episodes the replay-buffer "
                                          "prefill takes"):
         get_method("residual_sac").train(_context("residual_sac", tmp_path / "s",
                                                   **{**kw, "episodes": 1}))
     assert prefills == []  # refused before the prefill spent its episode
+
+
+@pytest.mark.slow
+def test_residual_sac_critic_warmup_freezes_the_actor_and_prefill_noise_varies_actions(
+        tmp_path, demos_and_pmnn, monkeypatch):
+    """``critic_warmup_steps`` longer than the run: the actor ends with its initial
+    parameters while the critics learned; without it the actor moved too. With
+    ``prefill_noise`` the prefilled residuals vary about 0 (the initial noise), without
+    it they are all 0."""
+    import torch
+
+    import baselines.residual_sac as rs
+    from baselines.common import load_sb3
+    from baselines.registry import get_method
+
+    _, bundle = demos_and_pmnn
+    buffers: list[np.ndarray] = []
+    real_prefill = rs.prefill
+
+    def spy(m, e, n, rng, **kw):
+        real_prefill(m, e, n, rng, **kw)
+        buffers.append(m.replay_buffer.actions[:m.replay_buffer.pos].copy())
+
+    monkeypatch.setattr(rs, "prefill", spy)
+    built: list[dict] = []
+    real_build = rs.build_residual_sac
+
+    def build(*a, **kw):
+        model = real_build(*a, **kw)
+        built.append({k: v.clone() for k, v in model.policy.state_dict().items()})
+        return model
+
+    monkeypatch.setattr(rs, "build_residual_sac", build)
+
+    def run(name, knobs):
+        kw = {"episodes": 2, "tilt_deg": 12.0, "pmnn_bundle": bundle,
+              "override": {"learning_starts": 0, "batch_size": 32,
+                           "method": {"prefill_episodes": 1, **knobs}}}
+        get_method("residual_sac").train(_context("residual_sac", tmp_path / name, **kw))
+        end = load_sb3("sac", str(tmp_path / name / "model.zip")).policy.state_dict()
+        start = built[-1]
+
+        def moved(prefix):
+            return any(not torch.equal(start[k], end[k]) for k in start
+                       if k.startswith(prefix))
+        return moved("actor."), moved("critic.")
+
+    assert run("frozen", {"critic_warmup_steps": 10**6, "prefill_noise": True}) == \
+        (False, True)
+    assert np.std(buffers[-1]) > 0.05 and abs(np.mean(buffers[-1])) < 0.1
+    assert run("free", {}) == (True, True)
+    assert np.all(buffers[-1] == 0.0)

@@ -212,3 +212,48 @@ def test_the_budget_stops_the_schedule_after_whole_iterations(tmp_path, demos_an
                   {"preset": "smoke", "iterations": 3}, episodes=13)
     assert out.extra["iterations"] == 2 and out.episodes == 12  # a third would make 18
     assert out.extra["planned_iterations"] == 3
+
+
+def test_best_samples_takes_the_lowest_summed_costs_earliest_first_on_a_tie():
+    from baselines.retrain_loop import best_samples
+
+    pool = [{"cost": np.array(c), "k": k} for k, c in
+            enumerate(([3.0, 1.0], [1.0], [2.0, 2.0], [0.25, 0.5], [1.0]))]
+    assert [p["k"] for p in best_samples(pool, 3)] == [3, 1, 4]
+    assert best_samples(pool, 0) == [] and len(best_samples(pool, 9)) == 5
+
+
+@pytest.mark.slow
+def test_reused_samples_are_the_best_of_the_stage_and_carry_over(tmp_path, demos_and_pmnn,
+                                                                  monkeypatch):
+    """Two updates of 2 samples with ``reuse_samples=2``: the second update weighs its 2
+    new samples and the 2 best of the first (4 in all), the pool carried on holds the 2
+    lowest-cost samples of the 4 drawn, as the stage weights they ran with; without
+    reuse every update weighs its own 2 only."""
+    import baselines.retrain_loop as loop
+
+    seen = []
+    real = loop.pi2_time_update_cov
+
+    def spy(theta, cov, eps, *a, **kw):
+        seen.append(np.array(eps))
+        return real(theta, cov, eps, *a, **kw)
+
+    monkeypatch.setattr(loop, "pi2_time_update_cov", spy)
+    knobs = {"preset": "smoke", "stages": [[3]], "updates": 2, "reuse_samples": 2}
+    out, _ = _run(tmp_path / "reuse", demos_and_pmnn, monkeypatch, knobs, episodes=8)
+    assert [e.shape[0] for e in seen] == [2, 4]
+    state = loop.load_checkpoint(tmp_path / "reuse" / "checkpoint.npz")
+    costs = out.extra["history"][0]["samples"]["cost"]
+    assert len(costs) == 4
+    pool_costs = sorted(float(np.sum(p["cost"])) for p in state["pool"])
+    assert pool_costs == pytest.approx(sorted(costs)[:2])
+    assert all(np.shape(p["params"]) == (25,) for p in state["pool"])
+    # the reused rows of the second update are the pool's weights about its mean
+    first_two = seen[1][2:]
+    assert first_two.shape == (2, 25) and np.all(np.isfinite(first_two))
+
+    seen.clear()
+    _run(tmp_path / "plain", demos_and_pmnn, monkeypatch,
+         {**knobs, "reuse_samples": 0}, episodes=8)
+    assert [e.shape[0] for e in seen] == [2, 2]

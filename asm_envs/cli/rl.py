@@ -1,9 +1,10 @@
 """RL baselines: the benchmark over methods and seeds, or a single run.
 
-Two sub-subcommands, each with its own options:
+Three sub-subcommands, each with its own options:
 
   asm-envs rl benchmark --preset smoke --out runs/rl_smoke     every method, every seed
   asm-envs rl train --method ppo --seed 0 --out runs/rl/ppo_s0  one run, resumable
+  asm-envs rl select --grid G.yml --out runs/rl_select/M       settings on validation tilts
 
 The work is in baselines (baselines.benchmark_run, baselines.single_run); see
 docs/baselines.md.
@@ -20,12 +21,13 @@ from asm_envs.cli.nested import add_kinds, kind_extras, run_kind
 KINDS: dict[str, str] = {
     "benchmark": "rl_benchmark",
     "train": "rl_train",
+    "select": "rl_select",
 }
 
 #: The presets of ``baselines.config.PRESETS``, for the help texts (listing them from
 #: there would import baselines and yaml; ``run`` checks against the real ones, and
 #: tests/test_baselines_benchmark.py checks that the two agree).
-PRESET_NAMES: tuple[str, ...] = ("smoke", "standard", "full")
+PRESET_NAMES: tuple[str, ...] = ("smoke", "standard", "validation", "full")
 #: The methods of ``baselines.registry.METHODS``, for the help texts (as above).
 METHOD_NAMES: tuple[str, ...] = ("ppo", "sac", "ppo_prim3", "sac_prim3", "cmaes", "pi2",
                                  "pmnn", "ppo_pmnn", "residual_sac", "pi2_retrain")

@@ -1,0 +1,265 @@
+"""Choosing a fine-tuner's settings on the validation tilts, never on the test tilts.
+
+Issue 33, item 1. A *grid* names one method and its candidate settings, each an
+RL-Zoo-format override entry (:func:`baselines.config.merge` semantics: ``method`` and
+``policy_kwargs`` key by key). Every candidate runs the ``validation`` preset
+(:data:`baselines.config.PRESETS`: the fine-tuning tilts 11 and -4 deg, with the
+``standard`` preset's seeds, evaluation, budgets, per-preset knobs and demo PMNN) through
+the benchmark itself (:func:`baselines.benchmark_run.run_rl_benchmark`, one output
+directory per candidate, resumable unit by unit), and is scored on the benchmark's own
+targets (:mod:`baselines.stats`):
+
+* ``final_cut_of_mean``, per validation tilt: the cut of the mean primitive-3
+  misalignment at the end of the runs (3 seeds x 10 env seeds) against the demo PMNN on
+  the same episodes;
+* ``max_final_vs_start``: the worst seed's end against its own start.
+
+The chosen candidate is the one of highest mean cut over the validation tilts among those
+whose every seed ends at most 10 % worse than its start at both tilts (issue 33's second
+target); if none does, the highest mean cut, flagged. Ties go to the earlier candidate in
+the grid. Nothing here reads a test tilt.
+
+The grid file::
+
+    method: pi2_retrain
+    candidates:
+      row: {}                          # the method's row as it is
+      few_samples:
+        method: {samples: 10, updates: 4}
+"""
+
+from __future__ import annotations
+
+import math
+import shutil
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from asm_envs.atomic import atomic_write_json, atomic_write_text
+from asm_envs.errors import ConfigError
+from asm_envs.parallel import DEFAULT_BACKEND
+
+__all__ = ["VALIDATION_PRESET", "choose", "format_selection", "load_grid", "plot_selection",
+           "run_selection"]
+
+#: The preset every candidate runs.
+VALIDATION_PRESET = "validation"
+#: The worst seed's end may be this much worse than its start (issue 33, item 5).
+WORSE_TARGET = 0.10
+
+
+def load_grid(path: str | Path) -> tuple[str, dict[str, dict[str, Any]]]:
+    """The method and the candidates (name -> override entry) of a grid file.
+
+    Raises
+    ------
+    ConfigError
+        If the file is missing, not YAML, or not ``{method: NAME, candidates: {name:
+        mapping}}`` with a registered fine-tuning method, at least one candidate and
+        candidate names usable as directory names.
+    """
+    from .config import read_yaml
+    from .registry import METHODS
+
+    p = Path(path)
+    doc = read_yaml(p, "grid")
+    if not isinstance(doc, dict) or set(doc) != {"method", "candidates"}:
+        raise ConfigError(f"{p}: expected exactly the keys 'method' and 'candidates'")
+    method, cands = doc["method"], doc["candidates"]
+    if method not in METHODS or METHODS[method].kind != "finetune":
+        fine = [m for m, row in METHODS.items() if row.kind == "finetune"]
+        raise ConfigError(f"{p}: method={method!r} is not a fine-tuning method; "
+                          f"allowed: {fine}")
+    if not isinstance(cands, dict) or not cands:
+        raise ConfigError(f"{p}: candidates must be a non-empty mapping of name -> entry")
+    for name, entry in cands.items():
+        if not isinstance(name, str) or not name.replace("_", "").replace("-", "").isalnum():
+            raise ConfigError(f"{p}: candidate name {name!r} is not a plain name "
+                              "(letters, digits, '_' and '-')")
+        if entry is None:
+            cands[name] = {}
+        elif not isinstance(entry, dict):
+            raise ConfigError(f"{p}: candidate {name!r} is not a mapping")
+    return str(method), {str(k): dict(v or {}) for k, v in cands.items()}
+
+
+def _candidate_file(out: Path, method: str, entry: Mapping[str, Any]) -> Path:
+    """``OUT/hyperparams.yml`` of a candidate, written once; a different one is refused
+    (the finished units would belong to other settings)."""
+    path = out / "hyperparams.yml"
+    text = yaml.safe_dump({method: dict(entry)}, sort_keys=True)
+    if path.is_file():
+        old = yaml.safe_load(path.read_text(encoding="utf-8"))
+        if old != {method: dict(entry)}:
+            raise ConfigError(f"{path}: holds other settings than the grid's ({old!r}); "
+                              "remove the candidate's directory to run it again")
+    else:
+        out.mkdir(parents=True, exist_ok=True)
+        atomic_write_text(path, text)
+    return path
+
+
+def _share_nominal(out: Path, names: list[str], name: str) -> None:
+    """Copy another candidate's finished nominal units into ``name``'s directory: they
+    evaluate the nominal skill, which no setting changes (same env ids, tilts, seeds)."""
+    mine = out / name / "units" / "nominal"
+    if mine.exists():
+        return
+    for other in names:
+        theirs = out / other / "units" / "nominal"
+        if other != name and theirs.is_dir() and all(
+                (d / "result.json").is_file() for d in theirs.iterdir()):
+            shutil.copytree(theirs, mine)
+            return
+
+
+def _summary(name: str, entry: Mapping[str, Any], doc: Mapping[str, Any], method: str
+             ) -> dict[str, Any]:
+    """One candidate's row: per validation tilt its targets' numbers, and the mean cut."""
+    targets = doc["statistics"]["targets"][method]
+    tilts = {}
+    for t, v in targets.items():
+        start = float(sum(r["pmnn_misalignment_deg"] for r in v["runs"]) / len(v["runs"]))
+        end = float(sum(r["final_misalignment_deg"] for r in v["runs"]) / len(v["runs"]))
+        tilts[t] = {"pmnn_deg": start, "final_deg": end,
+                    "final_cut_of_mean": float(v["final_cut_of_mean"]),
+                    "max_final_vs_start": float(v["max_final_vs_start"]),
+                    "final_cut_per_seed": [float(r["final_cut"]) for r in v["runs"]]}
+    cuts = [v["final_cut_of_mean"] for v in tilts.values()]
+    return {"name": name, "override": dict(entry), "tilts": tilts,
+            "mean_cut": float(sum(cuts) / len(cuts)),
+            "no_worse": all(v["max_final_vs_start"] <= WORSE_TARGET for v in tilts.values()),
+            "wall_time_s": float(doc["wall_time_s"])}
+
+
+def choose(rows: list[Mapping[str, Any]]) -> tuple[str, bool]:
+    """The chosen candidate's name, and whether it meets the no-worse rule (see the module
+    docstring); ties go to the earlier row."""
+    if not rows:
+        raise ValueError("no candidates to choose from")
+    ok = [r for r in rows if r["no_worse"]]
+    pool = ok or list(rows)
+    best = max(range(len(pool)), key=lambda k: (pool[k]["mean_cut"], -k))
+    return str(pool[best]["name"]), bool(ok)
+
+
+def format_selection(doc: Mapping[str, Any]) -> str:
+    """The selection table as Markdown (one row per candidate, the chosen one in bold)."""
+    tilts = list(doc["tilts_deg"])
+    head = ["candidate", "override"] + [f"{t:g} deg: PMNN -> end [deg] (cut)"
+                                        for t in tilts] + [
+        "worst seed's end vs start", "mean cut", "wall [s]"]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for r in doc["candidates"]:
+        cells = [r["name"], "`" + yaml.safe_dump(r["override"], default_flow_style=True,
+                                                  sort_keys=True).strip() + "`"]
+        for t in tilts:
+            v = r["tilts"][f"{t:g}"]
+            cells.append(f"{v['pmnn_deg']:.2f} -> {v['final_deg']:.2f} "
+                         f"({v['final_cut_of_mean']:+.0%})")
+        worst = max(v["max_final_vs_start"] for v in r["tilts"].values())
+        cells += [f"{worst:+.0%}", f"{r['mean_cut']:+.0%}", f"{r['wall_time_s']:.0f}"]
+        if r["name"] == doc["chosen"]:
+            cells = [f"**{c}**" for c in cells]
+        lines.append("| " + " | ".join(cells) + " |")
+    note = "" if doc["chosen_meets_no_worse"] else (
+        " No candidate kept every seed within +10 % of its start; the chosen one is the "
+        "best mean cut regardless.")
+    lines.append("")
+    lines.append(f"Chosen on the validation tilts ({', '.join(f'{t:g}' for t in tilts)} "
+                 f"deg): **{doc['chosen']}**.{note}")
+    return "\n".join(lines)
+
+
+def plot_selection(doc: Mapping[str, Any], path: Path) -> Path:
+    """Bar chart of each candidate's final cut per validation tilt (seeds as dots)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    rows = doc["candidates"]
+    tilts = [f"{t:g}" for t in doc["tilts_deg"]]
+    x = np.arange(len(rows))
+    width = 0.8 / max(1, len(tilts))
+    fig, ax = plt.subplots(figsize=(max(5.0, 1.1 * len(rows) + 2.0), 3.6))
+    for j, t in enumerate(tilts):
+        cut = [100 * r["tilts"][t]["final_cut_of_mean"] for r in rows]
+        pos = x + (j - (len(tilts) - 1) / 2) * width
+        ax.bar(pos, cut, width, label=f"{t} deg")
+        for i, r in enumerate(rows):
+            seeds = [100 * c for c in r["tilts"][t]["final_cut_per_seed"]]
+            ax.plot([pos[i]] * len(seeds), seeds, "k.", ms=3)
+    ax.axhline(50, color="g", ls="--", lw=1, label="target 50 %")
+    ax.axhline(0, color="k", lw=0.8)
+    ax.set_xticks(x, [r["name"] for r in rows], rotation=30, ha="right")
+    ax.set_ylabel("cut of mean p3 misalignment [%]")
+    ax.set_title(f"{doc['method']}: validation tilts (chosen: {doc['chosen']})")
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def run_selection(grid: str | Path, out: str | Path, *, pmnn: Path | None = None,
+                  dataset: Path | None = None, cache: Path = Path("runs/baselines_cache"),
+                  backend: str = DEFAULT_BACKEND, workers: int = 2,
+                  ray_address: str | None = None, progress: bool = True) -> dict[str, Any]:
+    """Run (or resume) every candidate of ``grid`` on the validation tilts; choose one.
+
+    Parameters
+    ----------
+    grid : path-like
+        The grid file (:func:`load_grid`).
+    out : path-like
+        Output directory: ``OUT/<candidate>/`` (its ``hyperparams.yml`` and the
+        benchmark's files), then ``OUT/selection.json``, ``OUT/selection.md`` and
+        ``OUT/selection.png``.
+    pmnn, dataset, cache, backend, workers, ray_address, progress
+        As in :func:`baselines.benchmark_run.run_rl_benchmark`.
+
+    Returns
+    -------
+    dict
+        The ``selection.json`` document: ``method``, ``preset``, ``tilts_deg``,
+        ``candidates`` (rows, grid order), ``chosen``, ``chosen_meets_no_worse``,
+        ``table``.
+
+    Raises
+    ------
+    ConfigError
+        For a bad grid, or a candidate directory that holds other settings.
+    """
+    from .benchmark_run import run_rl_benchmark
+    from .config import get_preset
+
+    method, cands = load_grid(grid)
+    root = Path(out)
+    preset = get_preset(VALIDATION_PRESET)
+    rows = []
+    names = list(cands)
+    for name, entry in cands.items():
+        hp = _candidate_file(root / name, method, entry)
+        _share_nominal(root, names, name)
+        doc = run_rl_benchmark(VALIDATION_PRESET, root / name, methods=[method], pmnn=pmnn,
+                               dataset=dataset, cache=cache, hyperparams=hp, backend=backend,
+                               workers=workers, ray_address=ray_address, speed=False,
+                               progress=progress)
+        rows.append(_summary(name, entry, doc, method))
+    chosen, meets = choose(rows)
+    doc = {"method": method, "preset": VALIDATION_PRESET,
+           "tilts_deg": [float(t) for t in preset.finetune_tilts], "grid": str(grid),
+           "candidates": rows, "chosen": chosen, "chosen_meets_no_worse": meets}
+    doc["table"] = format_selection(doc)
+    doc["figure"] = str(plot_selection(doc, root / "selection.png"))
+    if not all(math.isfinite(r["mean_cut"]) for r in rows):
+        raise RuntimeError("a candidate's cut is not finite; see its results.json")
+    atomic_write_json(root / "selection.json", doc)
+    atomic_write_text(root / "selection.md", doc["table"] + "\n")
+    return doc

@@ -1,0 +1,29 @@
+# Issue 33, item 1-2: the PI2 + retraining loop's settings, chosen on the validation tilts
+# (11 and -4 deg) by `asm-envs rl select`, with the standard preset's 100-episode budget.
+# Written before any candidate ran, from the budget: the row spends 81 episodes on one
+# PI2 update of 38 samples; the others fit several updates of fewer samples, with and
+# without PoWER's reuse of the best earlier samples, distilled at the end (one
+# iteration) or after each of three iterations, and vary the stage and the exploration.
+# Episode counts per run are in the comments (closed loop + open loop + samples x updates
+# + improved + retrained).
+method: pi2_retrain
+candidates:
+  row: {}                                  # 8 + 3 + 38 + 24 + 8 = 81
+  updates5:                                # 8 + 0 + 12 x 5 + 24 + 0 = 92
+    method: {open_loop_rollouts: 0, samples: 12, updates: 5, retrained_rollouts: 0}
+  updates5_reuse:                          # as updates5, each update also weighs the 12 best earlier samples
+    method: {open_loop_rollouts: 0, samples: 12, updates: 5, reuse_samples: 12,
+             retrained_rollouts: 0}
+  updates8_reuse:                          # 6 + 0 + 8 x 8 + 24 + 0 = 94
+    method: {closed_loop_rollouts: 6, open_loop_rollouts: 0, samples: 8, updates: 8,
+             reuse_samples: 8, retrained_rollouts: 0}
+  iterations3_reuse:                       # (4 + 0 + 10 x 2 + 8 + 4) + 2 x (0 + 0 + 20 + 8 + 4) = 100
+    method: {closed_loop_rollouts: 4, open_loop_rollouts: 0, samples: 10, updates: 2,
+             reuse_samples: 10, improved_rollouts: 8, retrained_rollouts: 4,
+             reuse_closed_loop: true, accumulate: true}
+  updates5_reuse_p3:                       # updates5_reuse on primitive 3 alone (the scored one)
+    method: {open_loop_rollouts: 0, samples: 12, updates: 5, reuse_samples: 12,
+             retrained_rollouts: 0, stages: [[3]]}
+  updates5_reuse_sigma02:                  # updates5_reuse with twice the initial exploration
+    method: {open_loop_rollouts: 0, samples: 12, updates: 5, reuse_samples: 12,
+             retrained_rollouts: 0, sigma: 0.2}
