@@ -64,7 +64,8 @@ def _env(target: Path) -> dict[str, str]:
 def test_the_wheel_ships_the_package_data_and_no_scripts_or_tests(installed):
     names = zipfile.ZipFile(installed["wheel"]).namelist()
     for needed in ("asm_envs/data/default_skill.npz", "asm_envs/data/biotac_electrodes.csv",
-                   "baselines/hyperparams.yml", "asm_envs/cli/registry.py",
+                   "baselines/hyperparams.yml", "baselines/selection_grids/pi2_retrain.yml",
+                   "asm_envs/cli/registry.py",
                    "asm_envs/__main__.py"):
         assert needed in names, needed
     assert any(n.startswith("asm_envs/data/real_robot/") for n in names)
