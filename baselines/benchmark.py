@@ -20,7 +20,7 @@ from asm_envs.evaluation import builtin, evaluate
 from asm_envs.parallel import DEFAULT_BACKEND, InvalidResult, Job, JsonStore, run_jobs
 
 from .common import eval_seeds_for
-from .config import Preset, load_hyperparams, merge
+from .config import Preset, effective_hyperparams, load_hyperparams
 from .registry import METHODS, get_method
 from .runner import make_context, train_and_evaluate
 
@@ -239,8 +239,10 @@ def run_benchmark(preset: Preset, out: str | Path, *, methods: list[str] | None 
     return list(docs)
 
 
-def budgets_for(preset: Preset, methods: list[str]) -> dict[str, Any]:
-    """Per method, the episode budget and the merged hyperparameters (for the record)."""
+def budgets_for(preset: Preset, methods: list[str], hyperparams: Path | None = None
+                ) -> dict[str, Any]:
+    """Per method, the episode budget and the hyperparameters its runs train with (for the
+    record: the row, the preset's knobs, then the ``hyperparams`` file's entry)."""
     return {m: {"episodes": preset.budgets.get(m),
-                "hyperparams": merge(load_hyperparams(m), preset.overrides.get(m))}
+                "hyperparams": effective_hyperparams(m, preset.overrides.get(m), hyperparams)}
             for m in methods}

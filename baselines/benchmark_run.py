@@ -105,7 +105,7 @@ def run_rl_benchmark(preset_name: str, out: Path, *, methods: Sequence[str] | No
     n_reps = reps or default_reps(preset.name)
     stats = aggregate(docs, trained=list(preset.trained_tilts),
                       unseen=list(preset.unseen_tilts), reps=n_reps, curve_reps=curve_reps)
-    budgets = budgets_for(preset, names)
+    budgets = budgets_for(preset, names, hyperparams)
     table = format_table(stats, budgets=budgets)
     figures = [str(plot_curves(stats, out / "curves.png")),
                str(plot_profiles(stats, out / "profiles.png"))]

@@ -23,8 +23,9 @@ from asm_envs.errors import ConfigError
 
 from .registry import METHODS, get_method
 
-__all__ = ["DEFAULT_HYPERPARAMS", "PRESETS", "Preset", "check_sac_kwargs", "get_preset",
-           "load_hyperparams", "read_overrides", "read_yaml"]
+__all__ = ["DEFAULT_HYPERPARAMS", "PRESETS", "Preset", "check_sac_kwargs",
+           "effective_hyperparams", "get_preset", "load_hyperparams", "read_overrides",
+           "read_yaml"]
 
 DEFAULT_HYPERPARAMS = Path(__file__).resolve().parent / "hyperparams.yml"
 #: Keys of a method's entry that are not SB3 constructor kwargs.
@@ -101,6 +102,27 @@ def load_hyperparams(method: str, path: str | os.PathLike | None = None) -> dict
     """
     row = get_method(method)
     entry = merge(dict(row.hyperparams), read_overrides(path).get(method))
+    entry.setdefault("method", {})
+    entry.setdefault("policy_kwargs", {})
+    return entry
+
+
+def effective_hyperparams(method: str, preset_override: dict[str, Any] | None = None,
+                          path: str | os.PathLike | None = None) -> dict[str, Any]:
+    """What a run of ``method`` trains with: its row, then a preset's (or caller's)
+    override, then the override file's entry, each merged over the last (:func:`merge`).
+
+    The file comes last so that a user's ``--hyperparams`` (e.g. a candidate of
+    ``asm-envs rl select``) wins over a preset's knobs: the standard preset's
+    ``pi2_retrain`` stages once silently replaced a candidate's.
+
+    Raises
+    ------
+    ValueError
+        As :func:`load_hyperparams`.
+    """
+    entry = merge(merge(dict(get_method(method).hyperparams), preset_override),
+                  read_overrides(path).get(method))
     entry.setdefault("method", {})
     entry.setdefault("policy_kwargs", {})
     return entry

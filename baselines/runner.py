@@ -20,7 +20,7 @@ from asm_envs.evaluation import evaluate
 from asm_envs.safe_io import read_json_file
 
 from .common import RunContext, SB3Factory, TrainOutput, eval_seeds_for, set_torch_threads
-from .config import load_hyperparams, merge
+from .config import effective_hyperparams
 from .registry import METHODS, get_method, resolve
 
 __all__ = ["RUN_FORMAT", "evaluate_output", "factory_from_json", "factory_to_json",
@@ -145,9 +145,10 @@ def load_run(path: str | os.PathLike[str]) -> tuple[dict[str, Any], TrainOutput]
 
 def make_context(method: str, seed: int, out_dir: str | Path, *, hyperparams: str | Path | None
                  = None, override: dict[str, Any] | None = None, **kwargs: Any) -> RunContext:
-    """A :class:`RunContext` with the method's hyperparameters (and ``override``) loaded."""
-    get_method(method)
-    hp = merge(load_hyperparams(method, hyperparams), override)
+    """A :class:`RunContext` with the method's hyperparameters loaded: its row, then
+    ``override`` (a preset's knobs), then the ``hyperparams`` file's entry
+    (:func:`baselines.config.effective_hyperparams`)."""
+    hp = effective_hyperparams(method, override, hyperparams)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     return RunContext(method=method, seed=int(seed), out_dir=out, hp=hp, **kwargs)

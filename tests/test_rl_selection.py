@@ -139,3 +139,28 @@ def test_a_small_selection_runs_every_candidate_and_chooses_the_best(tmp_path,
                           backend="serial", workers=1, progress=False)
     assert again["candidates"] == [{**r, "wall_time_s": again["candidates"][k][
         "wall_time_s"]} for k, r in enumerate(doc["candidates"])]  # resumed, same numbers
+
+
+def test_an_override_file_wins_over_the_presets_knobs(tmp_path):
+    """A candidate's ``--hyperparams`` entry is merged after the preset's knobs: the
+    standard preset's pi2_retrain stages once silently replaced a candidate's (and the
+    record listed the preset's). Keys the file does not name keep the preset's value."""
+    from baselines.benchmark import budgets_for
+    from baselines.config import get_preset
+    from baselines.runner import make_context
+
+    path = tmp_path / "hp.yml"
+    path.write_text(yaml.safe_dump({"pi2_retrain": {"method": {"stages": [[3]],
+                                                                 "samples": 12}}}))
+    preset = get_preset("validation")
+    assert preset.overrides["pi2_retrain"]["method"]["stages"] == [[2, 3]]
+    ctx = make_context("pi2_retrain", 0, tmp_path / "run", hyperparams=path,
+                       override=preset.overrides["pi2_retrain"], tilt_deg=11.0)
+    assert ctx.hp["method"]["stages"] == [[3]] and ctx.hp["method"]["samples"] == 12
+    assert ctx.hp["method"]["preset"] == "authors_more_improved"  # the row's, kept
+    recorded = budgets_for(preset, ["pi2_retrain"], path)["pi2_retrain"]["hyperparams"]
+    assert recorded == ctx.hp
+    plain = make_context("pi2_retrain", 0, tmp_path / "run2",
+                         override=preset.overrides["pi2_retrain"], tilt_deg=11.0)
+    assert plain.hp["method"]["stages"] == [[2, 3]]
+    assert budgets_for(preset, ["pi2_retrain"])["pi2_retrain"]["hyperparams"] == plain.hp
