@@ -108,9 +108,11 @@ def load_hyperparams(method: str, path: str | os.PathLike | None = None) -> dict
 
 
 def effective_hyperparams(method: str, preset_override: dict[str, Any] | None = None,
-                          path: str | os.PathLike | None = None) -> dict[str, Any]:
+                          path: str | os.PathLike | None = None, *,
+                          entry: dict[str, Any] | None = None) -> dict[str, Any]:
     """What a run of ``method`` trains with: its row, then a preset's (or caller's)
-    override, then the override file's entry, each merged over the last (:func:`merge`).
+    override, then the override file's entry (or ``entry``, if given, instead of the
+    file's), each merged over the last (:func:`merge`).
 
     The file comes last so that a user's ``--hyperparams`` (e.g. a candidate of
     ``asm-envs rl select``) wins over a preset's knobs: the standard preset's
@@ -121,11 +123,11 @@ def effective_hyperparams(method: str, preset_override: dict[str, Any] | None = 
     ValueError
         As :func:`load_hyperparams`.
     """
-    entry = merge(merge(dict(get_method(method).hyperparams), preset_override),
-                  read_overrides(path).get(method))
-    entry.setdefault("method", {})
-    entry.setdefault("policy_kwargs", {})
-    return entry
+    last = read_overrides(path).get(method) if entry is None else entry
+    out = merge(merge(dict(get_method(method).hyperparams), preset_override), last)
+    out.setdefault("method", {})
+    out.setdefault("policy_kwargs", {})
+    return out
 
 
 def sb3_kwargs(entry: dict[str, Any]) -> dict[str, Any]:

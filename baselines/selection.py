@@ -19,9 +19,13 @@ whose every seed ends at most 10 % worse than its start at both tilts (issue 33'
 target); if none does, the highest mean cut, flagged. Ties go to the earlier candidate in
 the grid. Nothing here reads a test tilt.
 
-The grid file::
+The grid file (``base``, optional, is merged under every candidate: it names each knob
+the grid varies at the value it had when the grid was written, so that adopting a chosen
+value into the method's row later changes no candidate)::
 
     method: pi2_retrain
+    base:
+      method: {preset: authors_more_improved, stages: [[2, 3]]}
     candidates:
       row: {}                          # the method's row as it is
       few_samples:
@@ -30,9 +34,11 @@ The grid file::
 
 from __future__ import annotations
 
+import json
 import math
 import shutil
 from collections.abc import Mapping
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -41,8 +47,9 @@ import yaml
 from asm_envs.atomic import atomic_write_json, atomic_write_text
 from asm_envs.errors import ConfigError
 from asm_envs.parallel import DEFAULT_BACKEND
+from asm_envs.safe_io import read_json_file
 
-__all__ = ["VALIDATION_PRESET", "choose", "format_selection", "load_grid", "plot_selection",
+__all__ = ["VALIDATION_PRESET", "Grid", "choose", "format_selection", "load_grid", "plot_selection",
            "run_selection"]
 
 #: The preset every candidate runs.
@@ -51,54 +58,97 @@ VALIDATION_PRESET = "validation"
 WORSE_TARGET = 0.10
 
 
-def load_grid(path: str | Path) -> tuple[str, dict[str, dict[str, Any]]]:
-    """The method and the candidates (name -> override entry) of a grid file.
+@dataclass(frozen=True)
+class Grid:
+    """A grid file's contents.
+
+    Attributes
+    ----------
+    method : str
+        The fine-tuning method.
+    base : dict
+        The override entry every candidate is relative to (merged under each), naming
+        every knob the grid varies at the value it had when the grid was written, so
+        that adopting a chosen value into the method's row or preset later changes no
+        candidate's settings.
+    candidates : dict
+        Name -> override entry, in the file's order.
+    """
+
+    method: str
+    base: dict[str, Any]
+    candidates: dict[str, dict[str, Any]]
+
+    def entry(self, name: str) -> dict[str, Any]:
+        """The full override entry of candidate ``name``: ``base``, then its own."""
+        from .config import merge
+
+        return merge(self.base, self.candidates[name])
+
+
+def load_grid(path: str | Path) -> Grid:
+    """The grid of a grid file (see the module docstring; ``base`` is optional).
 
     Raises
     ------
     ConfigError
-        If the file is missing, not YAML, or not ``{method: NAME, candidates: {name:
-        mapping}}`` with a registered fine-tuning method, at least one candidate and
-        candidate names usable as directory names.
+        If the file is missing, not YAML, or not ``{method: NAME, [base: mapping,]
+        candidates: {name: mapping}}`` with a registered fine-tuning method, at least one
+        candidate and candidate names usable as directory names.
     """
     from .config import read_yaml
     from .registry import METHODS
 
     p = Path(path)
     doc = read_yaml(p, "grid")
-    if not isinstance(doc, dict) or set(doc) != {"method", "candidates"}:
-        raise ConfigError(f"{p}: expected exactly the keys 'method' and 'candidates'")
-    method, cands = doc["method"], doc["candidates"]
+    if not isinstance(doc, dict) or not {"method", "candidates"} <= set(doc) or \
+            not set(doc) <= {"method", "base", "candidates"}:
+        raise ConfigError(f"{p}: expected the keys 'method' and 'candidates' (and "
+                          "optionally 'base')")
+    method, cands, base = doc["method"], doc["candidates"], doc.get("base") or {}
     if method not in METHODS or METHODS[method].kind != "finetune":
         fine = [m for m, row in METHODS.items() if row.kind == "finetune"]
         raise ConfigError(f"{p}: method={method!r} is not a fine-tuning method; "
                           f"allowed: {fine}")
+    if not isinstance(base, dict):
+        raise ConfigError(f"{p}: base is not a mapping")
     if not isinstance(cands, dict) or not cands:
         raise ConfigError(f"{p}: candidates must be a non-empty mapping of name -> entry")
     for name, entry in cands.items():
         if not isinstance(name, str) or not name.replace("_", "").replace("-", "").isalnum():
             raise ConfigError(f"{p}: candidate name {name!r} is not a plain name "
                               "(letters, digits, '_' and '-')")
-        if entry is None:
-            cands[name] = {}
-        elif not isinstance(entry, dict):
+        if entry is not None and not isinstance(entry, dict):
             raise ConfigError(f"{p}: candidate {name!r} is not a mapping")
-    return str(method), {str(k): dict(v or {}) for k, v in cands.items()}
+    return Grid(str(method), dict(base), {str(k): dict(v or {}) for k, v in cands.items()})
 
 
-def _candidate_file(out: Path, method: str, entry: Mapping[str, Any]) -> Path:
-    """``OUT/hyperparams.yml`` of a candidate, written once; a different one is refused
-    (the finished units would belong to other settings)."""
-    path = out / "hyperparams.yml"
-    text = yaml.safe_dump({method: dict(entry)}, sort_keys=True)
-    if path.is_file():
-        old = yaml.safe_load(path.read_text(encoding="utf-8"))
-        if old != {method: dict(entry)}:
-            raise ConfigError(f"{path}: holds other settings than the grid's ({old!r}); "
-                              "remove the candidate's directory to run it again")
+def _candidate_file(out: Path, method: str, entry: Mapping[str, Any],
+                    preset_override: Mapping[str, Any] | None = None) -> Path:
+    """``OUT/hyperparams.yml`` of a candidate, and ``OUT/effective.json``, the
+    hyperparameters its runs train with (:func:`baselines.config.effective_hyperparams`).
+
+    A directory whose runs trained with other hyperparameters is refused: its finished
+    units would belong to other settings. (A directory from before ``effective.json``
+    is checked against the settings of its ``hyperparams.yml`` today.)
+    """
+    from .config import effective_hyperparams
+
+    over = None if preset_override is None else dict(preset_override)
+    want = json.loads(json.dumps(effective_hyperparams(method, over, entry=dict(entry))))
+    path, eff = out / "hyperparams.yml", out / "effective.json"
+    if eff.is_file():
+        had = read_json_file(eff)
+    elif path.is_file():
+        had = json.loads(json.dumps(effective_hyperparams(method, over, path)))
     else:
-        out.mkdir(parents=True, exist_ok=True)
-        atomic_write_text(path, text)
+        had = want
+    if had != want:
+        raise ConfigError(f"{out}: its runs trained with other settings than the grid's "
+                          f"({had!r}); remove the candidate's directory to run it again")
+    out.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(path, yaml.safe_dump({method: dict(entry)}, sort_keys=True))
+    atomic_write_json(eff, want)
     return path
 
 
@@ -132,7 +182,9 @@ def _summary(name: str, entry: Mapping[str, Any], doc: Mapping[str, Any], method
     return {"name": name, "override": dict(entry), "tilts": tilts,
             "mean_cut": float(sum(cuts) / len(cuts)),
             "no_worse": all(v["max_final_vs_start"] <= WORSE_TARGET for v in tilts.values()),
-            "wall_time_s": float(doc["wall_time_s"])}
+            # the runs' own wall times, summed (a resumed benchmark's wall_time_s is only
+            # the resumption's)
+            "wall_time_s": float(doc["statistics"]["methods"][method]["wall_time_s"])}
 
 
 def choose(rows: list[Mapping[str, Any]]) -> tuple[str, bool]:
@@ -151,11 +203,12 @@ def format_selection(doc: Mapping[str, Any]) -> str:
     tilts = list(doc["tilts_deg"])
     head = ["candidate", "override"] + [f"{t:g} deg: PMNN -> end [deg] (cut)"
                                         for t in tilts] + [
-        "worst seed's end vs start", "mean cut", "wall [s]"]
+        "worst seed's end vs start", "mean cut", "runs' wall time [s]"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in doc["candidates"]:
+        # one line per cell (a wrapped flow mapping would break the Markdown row)
         cells = [r["name"], "`" + yaml.safe_dump(r["override"], default_flow_style=True,
-                                                  sort_keys=True).strip() + "`"]
+                                                  sort_keys=True, width=10**6).strip() + "`"]
         for t in tilts:
             v = r["tilts"][f"{t:g}"]
             cells.append(f"{v['pmnn_deg']:.2f} -> {v['final_deg']:.2f} "
@@ -165,9 +218,14 @@ def format_selection(doc: Mapping[str, Any]) -> str:
         if r["name"] == doc["chosen"]:
             cells = [f"**{c}**" for c in cells]
         lines.append("| " + " | ".join(cells) + " |")
+    base = yaml.safe_dump(doc.get("base") or {}, default_flow_style=True, sort_keys=True,
+                          width=10**6).strip()
     note = "" if doc["chosen_meets_no_worse"] else (
         " No candidate kept every seed within +10 % of its start; the chosen one is the "
         "best mean cut regardless.")
+    lines.append("")
+    lines.append(f"Every candidate's override is merged over the grid's base, `{base}`, "
+                 f"over the method's row and the {doc['preset']} preset's knobs.")
     lines.append("")
     lines.append(f"Chosen on the validation tilts ({', '.join(f'{t:g}' for t in tilts)} "
                  f"deg): **{doc['chosen']}**.{note}")
@@ -239,13 +297,15 @@ def run_selection(grid: str | Path, out: str | Path, *, pmnn: Path | None = None
     from .benchmark_run import run_rl_benchmark
     from .config import get_preset
 
-    method, cands = load_grid(grid)
+    g = load_grid(grid)
+    method = g.method
     root = Path(out)
     preset = get_preset(VALIDATION_PRESET)
     rows = []
-    names = list(cands)
-    for name, entry in cands.items():
-        hp = _candidate_file(root / name, method, entry)
+    names = list(g.candidates)
+    for name, entry in g.candidates.items():
+        hp = _candidate_file(root / name, method, g.entry(name),
+                             preset.overrides.get(method))
         _share_nominal(root, names, name)
         doc = run_rl_benchmark(VALIDATION_PRESET, root / name, methods=[method], pmnn=pmnn,
                                dataset=dataset, cache=cache, hyperparams=hp, backend=backend,
@@ -255,6 +315,7 @@ def run_selection(grid: str | Path, out: str | Path, *, pmnn: Path | None = None
     chosen, meets = choose(rows)
     doc = {"method": method, "preset": VALIDATION_PRESET,
            "tilts_deg": [float(t) for t in preset.finetune_tilts], "grid": str(grid),
+           "base": g.base,
            "candidates": rows, "chosen": chosen, "chosen_meets_no_worse": meets}
     doc["table"] = format_selection(doc)
     doc["figure"] = str(plot_selection(doc, root / "selection.png"))

@@ -45,9 +45,23 @@ def test_every_committed_grid_loads(tmp_path):
 
     grids = sorted((ROOT / "baselines" / "selection_grids").glob("*.yml"))
     assert grids
-    for g in grids:
-        method, cands = load_grid(g)
-        assert cands and g.stem == method
+    for path in grids:
+        g = load_grid(path)
+        assert g.candidates and path.stem == g.method
+        # the base names every knob a candidate varies (pi2_retrain's loop knobs come
+        # whole from its named LoopConfig preset, which the base names)
+        for name in g.candidates:
+            entry = g.candidates[name]
+            for key in ("method", "policy_kwargs"):
+                assert set(entry.get(key, {})) - {"samples", "updates", "reuse_samples",
+                                                   "sigma", "closed_loop_rollouts",
+                                                   "open_loop_rollouts",
+                                                   "retrained_rollouts",
+                                                   "improved_rollouts",
+                                                   "reuse_closed_loop", "accumulate",
+                                                   "new_share", "stages"} <= \
+                    set(g.base.get(key, {})), (path.name, name, key)
+            assert set(entry) - {"method", "policy_kwargs"} <= set(g.base), (path, name)
 
 
 def test_bad_grids_are_clear_errors(tmp_path):
@@ -59,7 +73,9 @@ def test_bad_grids_are_clear_errors(tmp_path):
              "empty": ({"method": "pi2_retrain", "candidates": {}}, "non-empty"),
              "name": ({"method": "pi2_retrain", "candidates": {"a/b": {}}},
                       "not a plain name"),
-             "keys": ({"method": "pi2_retrain"}, "exactly the keys"),
+             "keys": ({"method": "pi2_retrain"}, "expected the keys"),
+             "base": ({"method": "pi2_retrain", "base": 3, "candidates": {"a": {}}},
+                      "base is not a mapping"),
              "entry": ({"method": "pi2_retrain", "candidates": {"a": 3}}, "not a mapping")}
     for name, (doc, msg) in cases.items():
         path = tmp_path / f"{name}.yml"
@@ -83,13 +99,25 @@ def test_the_choice_prefers_candidates_no_seed_of_which_ends_worse():
 
 
 def test_a_candidate_directory_with_other_settings_is_refused(tmp_path):
+    from baselines.config import get_preset
     from baselines.selection import _candidate_file
 
-    p = _candidate_file(tmp_path / "c", "pi2_retrain", {"method": {"samples": 4}})
+    knobs = get_preset("validation").overrides["pi2_retrain"]
+    p = _candidate_file(tmp_path / "c", "pi2_retrain", {"method": {"samples": 4}}, knobs)
     assert yaml.safe_load(p.read_text()) == {"pi2_retrain": {"method": {"samples": 4}}}
-    assert _candidate_file(tmp_path / "c", "pi2_retrain", {"method": {"samples": 4}}) == p
-    with pytest.raises(ConfigError, match="holds other settings"):
-        _candidate_file(tmp_path / "c", "pi2_retrain", {"method": {"samples": 5}})
+    eff = json.loads((tmp_path / "c" / "effective.json").read_text())
+    assert eff["method"]["samples"] == 4 and eff["method"]["stages"] == [[2, 3]]
+    assert _candidate_file(tmp_path / "c", "pi2_retrain", {"method": {"samples": 4}},
+                           knobs) == p
+    # the same settings spelt out (e.g. a base added later) are the same candidate
+    _candidate_file(tmp_path / "c", "pi2_retrain",
+                    {"method": {"samples": 4, "stages": [[2, 3]]}}, knobs)
+    with pytest.raises(ConfigError, match="trained with other settings"):
+        _candidate_file(tmp_path / "c", "pi2_retrain", {"method": {"samples": 5}}, knobs)
+    # a preset whose knobs changed since the runs: refused too
+    with pytest.raises(ConfigError, match="trained with other settings"):
+        _candidate_file(tmp_path / "c", "pi2_retrain", {"method": {"samples": 4}},
+                        {"method": {"stages": [[3]]}})
 
 
 def test_the_command_refuses_a_missing_grid(tmp_path):
@@ -133,12 +161,15 @@ def test_a_small_selection_runs_every_candidate_and_chooses_the_best(tmp_path,
     assert [p.read_bytes() for p in nominal[0]] == [p.read_bytes() for p in nominal[1]]
     best = max(doc["candidates"], key=lambda r: (r["no_worse"], r["mean_cut"]))
     assert doc["chosen"] == best["name"]
-    assert f"**{doc['chosen']}**" in (tmp_path / "sel" / "selection.md").read_text()
+    table = (tmp_path / "sel" / "selection.md").read_text()
+    assert f"**{doc['chosen']}**" in table
+    rows = [line for line in table.splitlines() if line.startswith("|")]
+    assert len(rows) == 2 + 2 and all(r.endswith("|") for r in rows)  # one line per row
     assert (tmp_path / "sel" / "selection.png").stat().st_size > 0
     again = run_selection(grid, tmp_path / "sel", pmnn=bundle, dataset=dataset,
                           backend="serial", workers=1, progress=False)
-    assert again["candidates"] == [{**r, "wall_time_s": again["candidates"][k][
-        "wall_time_s"]} for k, r in enumerate(doc["candidates"])]  # resumed, same numbers
+    # resumed from the finished runs: the same rows, the runs' wall times included
+    assert again["candidates"] == doc["candidates"] and again["chosen"] == doc["chosen"]
 
 
 def test_an_override_file_wins_over_the_presets_knobs(tmp_path):

@@ -7,6 +7,9 @@
 # Episode counts per run are in the comments (closed loop + open loop + samples x updates
 # + improved + retrained).
 method: pi2_retrain
+# the row and the standard preset's knobs when this grid was written
+base:
+  method: {preset: authors_more_improved, stages: [[2, 3]]}
 candidates:
   row: {}                                  # 8 + 3 + 38 + 24 + 8 = 81
   updates5:                                # 8 + 0 + 12 x 5 + 24 + 0 = 92
@@ -27,3 +30,20 @@ candidates:
   updates5_reuse_sigma02:                  # updates5_reuse with twice the initial exploration
     method: {open_loop_rollouts: 0, samples: 12, updates: 5, reuse_samples: 12,
              retrained_rollouts: 0, sigma: 0.2}
+  # Round 2, written after round 1 had run (its table: docs/records/rl_selection/):
+  # twice the initial exploration did most, so it is crossed with the other structure
+  # choices (no reuse, 8 updates), raised once more (0.3; the kernel weights live in
+  # [-1, 1]; the cmaes and pi2 rows start at 0.2), and tried with the distillation
+  # option of issue 22 (the new setting weighted to half the training rows).
+  updates5_sigma02:
+    method: {open_loop_rollouts: 0, samples: 12, updates: 5, retrained_rollouts: 0,
+             sigma: 0.2}
+  updates8_reuse_sigma02:
+    method: {closed_loop_rollouts: 6, open_loop_rollouts: 0, samples: 8, updates: 8,
+             reuse_samples: 8, retrained_rollouts: 0, sigma: 0.2}
+  updates5_reuse_sigma03:
+    method: {open_loop_rollouts: 0, samples: 12, updates: 5, reuse_samples: 12,
+             retrained_rollouts: 0, sigma: 0.3}
+  updates5_reuse_sigma02_share05:
+    method: {open_loop_rollouts: 0, samples: 12, updates: 5, reuse_samples: 12,
+             retrained_rollouts: 0, sigma: 0.2, new_share: 0.5}

@@ -5,6 +5,11 @@
 # critic learns from the first rollouts before the actor moves), alone and with the
 # larger rate.
 method: ppo_pmnn
+# the row's values of the knobs this grid varies, when it was written
+base:
+  learning_rate: 1.0e-4
+  policy_kwargs: {log_std_init: -3.0}
+  method: {critic_warmup_rollouts: 2}
 candidates:
   row: {}                                  # lr 1e-4, log_std_init -3, 2 warm-up rollouts
   lr3e-4:

@@ -9,6 +9,9 @@
 # primitive, at most 0.51; alpha 0.2 lets the residual add up to 0.2), with the same
 # initial noise on the combined action.
 method: residual_sac
+# the row's values of the knobs this grid varies, when it was written
+base:
+  method: {alpha: 0.2, critic_warmup_steps: 0, prefill_noise: false}
 candidates:
   row: {}
   warmup_noise:
