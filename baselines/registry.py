@@ -193,7 +193,7 @@ def _sac_hp(env_id: str, n_timesteps: int, *, learning_rate: float = 3.0e-4,
 # Budgets: `smoke` runs every method for one tiny iteration (one episode or one PPO/SAC
 # update, two CMA-ES/PI-BB generations, one PI2 + retraining iteration of 6 episodes);
 # `standard` has issue 22's budgets: 100 env episodes per fine-tuner per (seed, tilt)
-# (pi2_retrain: one iteration of 81, on primitives 2 and 3 together), CMA-ES and PI-BB
+# (pi2_retrain: one iteration of 94, its settings chosen on validation tilts), CMA-ES and PI-BB
 # at the same 100, and 300 for each from-scratch method (reported as "> budget" if it
 # never reaches the PMNN's misalignment); `full` runs the authors' whole loop (810) and
 # more seeds. The smoke hyperparameters shrink what one iteration is; SAC: a few gradient
@@ -281,13 +281,14 @@ _BUILTIN = (
             # benchmark's own tilt (docs/baselines.md)
             "method": {"preset": "authors_more_improved"}},
            budgets={"smoke": 6, "standard": 100, "full": 810},
-           # `standard`'s 100 episodes hold one iteration (81). With the authors' stages
-           # that iteration would improve primitive 2 alone while the benchmark scores
-           # primitive 3's misalignment, so `standard` improves both in one stage (their
-           # 50 kernel weights, the episodic env's parametrisation); `full` keeps the
-           # authors' primitive 2 then 3. Chosen from the budget, before any run.
+           # `standard`'s 100 episodes: retrain_loop.VALIDATED_100, chosen on the
+           # validation tilts (11 and -4 deg) by `asm-envs rl select` (issue 33;
+           # docs/records/rl_selection/pi2_retrain/): one iteration on primitives 2 and 3
+           # together (the benchmark scores primitive 3), 8 PI2 updates of 8 samples with
+           # PoWER's reuse of the 8 best earlier ones, sigma 0.2, 94 episodes. `full`
+           # keeps the authors' loop, primitive 2 then 3.
            preset_hyperparams={"smoke": {"method": {"preset": "smoke"}},
-                               "standard": {"method": {"stages": [[2, 3]]}}},
+                               "standard": {"method": {"preset": "validated_100"}}},
            needs_pmnn=True, needs_dataset=True),
 )
 for _method in _BUILTIN:

@@ -80,7 +80,8 @@ from .episodic import KernelWeightsPolicy
 from .pi2 import pi2_time_update_cov
 from .pmnn import load_pmnns, warm_start_copy
 
-__all__ = ["AUTHORS", "AUTHORS_MORE_IMPROVED", "COSTS", "LOOP_PRESETS", "SMOKE", "LoopConfig",
+__all__ = ["AUTHORS", "AUTHORS_MORE_IMPROVED", "COSTS", "LOOP_PRESETS", "SMOKE",
+           "VALIDATED_100", "LoopConfig",
            "best_samples", "distillation_table", "fit_kernel_weights", "floor_covariance",
            "kept_share", "new_setting_repeat", "record_rollout", "retrain_pmnn", "rollout_summary",
            "step_costs", "train_pi2_retrain"]
@@ -309,8 +310,22 @@ SMOKE = LoopConfig(closed_loop_rollouts=1, open_loop_rollouts=1, samples=2,
 #: together, it keeps 41 % and 33 % of primitive 3's gain and the new-setting weighting
 #: 56 % and 51 % (asm-envs distillation, docs/baselines.md).
 AUTHORS_MORE_IMPROVED = dataclasses.replace(AUTHORS, improved_rollouts=24)
+#: Issue 33's setting for a 100-episode budget, chosen on the validation tilts (11 and
+#: -4 deg) by ``asm-envs rl select --grid baselines/selection_grids/pi2_retrain.yml``
+#: among 11 candidates (docs/records/rl_selection/pi2_retrain/): one iteration on
+#: primitives 2 and 3 together of 6 closed-loop rollouts, 8 PI2 updates of 8 samples
+#: each, every update also weighing the 8 best earlier samples (PoWER's reuse), twice the
+#: authors' initial exploration (sigma 0.2), and 24 improved rollouts distilled into the
+#: PMNN at the end: 94 episodes. It cut the validation tilts' mean primitive-3
+#: misalignment by 72 % and 81 %; the authors' single update (the row before) by 19 % and
+#: 23 %.
+VALIDATED_100 = dataclasses.replace(AUTHORS_MORE_IMPROVED, stages=((2, 3),),
+                                    closed_loop_rollouts=6, open_loop_rollouts=0, samples=8,
+                                    updates=8, reuse_samples=8, retrained_rollouts=0,
+                                    sigma=0.2)
 LOOP_PRESETS: dict[str, LoopConfig] = {"authors": AUTHORS,
                                        "authors_more_improved": AUTHORS_MORE_IMPROVED,
+                                       "validated_100": VALIDATED_100,
                                        "smoke": SMOKE}
 
 

@@ -286,8 +286,9 @@ def run_selection(grid: str | Path, out: str | Path, *, pmnn: Path | None = None
     -------
     dict
         The ``selection.json`` document: ``method``, ``preset``, ``tilts_deg``,
-        ``candidates`` (rows, grid order), ``chosen``, ``chosen_meets_no_worse``,
-        ``table``.
+        ``base``, ``candidates`` (rows, grid order), ``chosen``,
+        ``chosen_meets_no_worse``, ``chosen_hyperparams`` (what its runs trained with),
+        ``table``, ``figure``.
 
     Raises
     ------
@@ -316,7 +317,9 @@ def run_selection(grid: str | Path, out: str | Path, *, pmnn: Path | None = None
     doc = {"method": method, "preset": VALIDATION_PRESET,
            "tilts_deg": [float(t) for t in preset.finetune_tilts], "grid": str(grid),
            "base": g.base,
-           "candidates": rows, "chosen": chosen, "chosen_meets_no_worse": meets}
+           "candidates": rows, "chosen": chosen, "chosen_meets_no_worse": meets,
+           # what adopting the choice means: the hyperparameters its runs trained with
+           "chosen_hyperparams": read_json_file(root / chosen / "effective.json")}
     doc["table"] = format_selection(doc)
     doc["figure"] = str(plot_selection(doc, root / "selection.png"))
     if not all(math.isfinite(r["mean_cut"]) for r in rows):

@@ -18,6 +18,7 @@ from baselines.retrain_loop import (  # noqa: E402
     AUTHORS,
     LOOP_PRESETS,
     SMOKE,
+    VALIDATED_100,
     LoopConfig,
     new_setting_repeat,
     retrain_pmnn,
@@ -57,14 +58,33 @@ def test_the_row_and_the_smoke_preset_read_the_config():
     small = LoopConfig.from_knobs(merge(hp, smoke.overrides["pi2_retrain"])["method"])
     assert small.rollouts_per_iteration == SMOKE.rollouts_per_iteration == 6
     assert smoke.budgets["pi2_retrain"] >= small.rollouts_per_iteration  # one iteration
-    # a standard run affords one iteration, and since it is the only one, it improves
-    # the primitive the benchmark scores (3) together with primitive 2
+    # a standard run affords one iteration of the validated loop, which improves the
+    # primitive the benchmark scores (3) together with primitive 2
     standard = get_preset("standard")
     one = LoopConfig.from_knobs(merge(hp, standard.overrides["pi2_retrain"])["method"])
-    assert one.stages == ((2, 3),) and one.rollouts_per_iteration == 81
-    assert one == dataclasses.replace(cfg, stages=((2, 3),))
-    assert cfg.rollouts_per_iteration <= standard.budgets["pi2_retrain"] \
+    assert one == VALIDATED_100 and one.stages == ((2, 3),)
+    assert one.rollouts_per_iteration == 6 + 8 * 8 + 24 == 94
+    assert one.rollouts_per_iteration <= standard.budgets["pi2_retrain"] \
         < 2 * one.rollouts_per_iteration
+
+
+def test_the_standard_loop_is_the_candidate_the_validation_record_chose():
+    """The adopted loop is what the committed selection record's chosen candidate trained
+    with on the validation tilts (and that record never ran a test tilt)."""
+    import json
+    from pathlib import Path
+
+    from baselines.config import effective_hyperparams, get_preset
+
+    rec = json.loads((Path(__file__).resolve().parents[1] / "docs" / "records" /
+                      "rl_selection" / "pi2_retrain" / "selection.json").read_text())
+    assert rec["preset"] == "validation" and rec["tilts_deg"] == [11.0, -4.0]
+    chosen = LoopConfig.from_knobs(rec["chosen_hyperparams"]["method"])
+    standard = effective_hyperparams("pi2_retrain",
+                                     get_preset("standard").overrides["pi2_retrain"])
+    assert LoopConfig.from_knobs(standard["method"]) == chosen == VALIDATED_100
+    assert {k: v for k, v in standard.items() if k != "method"} == \
+        {k: v for k, v in rec["chosen_hyperparams"].items() if k != "method"}
 
 
 def test_knobs_override_the_preset_and_bad_ones_are_clear_errors():
