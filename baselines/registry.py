@@ -245,8 +245,11 @@ _BUILTIN = (
             "batch_size": 197, "n_epochs": 5, "gamma": 0.99, "gae_lambda": 0.95,
             "learning_rate": 1.0e-4, "clip_range": 0.1, "target_kl": 0.01, "ent_coef": 0.0,
             "policy_kwargs": {"critic_arch": [64, 64], "log_std_init": -3.0},
-            # rollouts with the actor frozen (the critic learns first)
-            "method": {"critic_warmup_rollouts": 2}},
+            # rollouts with the actor frozen (the critic learns first): 10, chosen on the
+            # validation tilts by `asm-envs rl select` (issue 33;
+            # docs/records/rl_selection/ppo_pmnn/; it was 2), the best mean cut of its
+            # grid, though no candidate kept every seed within +10 % of its start
+            "method": {"critic_warmup_rollouts": 10}},
            budgets={"smoke": 1, "standard": 100, "full": 100},
            preset_hyperparams={"smoke": {"method": {"critic_warmup_rollouts": 0}}},
            needs_pmnn=True),

@@ -195,3 +195,17 @@ def test_an_override_file_wins_over_the_presets_knobs(tmp_path):
                          override=preset.overrides["pi2_retrain"], tilt_deg=11.0)
     assert plain.hp["method"]["stages"] == [[2, 3]]
     assert budgets_for(preset, ["pi2_retrain"])["pi2_retrain"]["hyperparams"] == plain.hp
+
+
+@pytest.mark.parametrize("method", ["ppo_pmnn"])
+def test_the_standard_settings_are_the_candidate_the_validation_record_chose(method):
+    """What a standard run of ``method`` trains with is what the committed selection
+    record's chosen candidate trained with on the validation tilts (pi2_retrain's loop:
+    tests/test_retrain_loop.py, through its named LoopConfig preset)."""
+    from baselines.config import effective_hyperparams, get_preset
+
+    rec = json.loads((ROOT / "docs" / "records" / "rl_selection" / method /
+                      "selection.json").read_text())
+    assert rec["preset"] == "validation" and rec["tilts_deg"] == [11.0, -4.0]
+    standard = effective_hyperparams(method, get_preset("standard").overrides.get(method))
+    assert json.loads(json.dumps(standard)) == rec["chosen_hyperparams"]
