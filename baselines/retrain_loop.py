@@ -42,7 +42,11 @@ The method's row (``baselines.registry``) runs :data:`AUTHORS_MORE_IMPROVED`, th
 authors' loop with 24 improved rollouts: in issue 22's first measurement it kept the most
 of PI2's gain (none kept all of it). ``asm-envs distillation`` measures the options
 again (``baselines.distillation_study``); at ``-v1`` it finds the new-setting
-weighting (``new_share=0.5``) keeps more in primitive 3 (docs/baselines.md).
+weighting (``new_share=0.5``) keeps more in primitive 3 (docs/baselines.md). The
+standard benchmark's 100 episodes run :data:`VALIDATED_100`, chosen on the validation
+tilts (``asm-envs rl select``, issue 33): several PI2 updates of few samples
+(``updates``), each also weighing the best earlier samples (``reuse_samples``), distilled
+once at the end.
 
 Every iteration's PMNN is saved as a ``CouplingPolicy`` bundle (``OUT/iter{k}/bundle``)
 and evaluated on the run's curve seeds (a learning-curve point).
