@@ -11,6 +11,7 @@
 method: residual_sac
 # the row's values of the knobs this grid varies, when it was written
 base:
+  ent_coef: auto                 # SB3's default, learned from an initial 1.0
   method: {alpha: 0.2, critic_warmup_steps: 0, prefill_noise: false}
 candidates:
   row: {}
@@ -18,3 +19,13 @@ candidates:
     method: {critic_warmup_steps: 4925, prefill_noise: true}
   warmup_noise_alpha01:
     method: {critic_warmup_steps: 4925, prefill_noise: true, alpha: 0.1}
+  # Round 2, written after the row had run and before any other candidate finished: the
+  # row's logs show SB3's entropy coefficient starting at 1.0 and falling by about a third
+  # per episode (0.67, 0.45, 0.30, ... 1e-4), while the per-step reward is 0.007-0.009:
+  # for its first episodes the actor maximises entropy, not reward (actor loss -9 to -15,
+  # the entropy term), and at 11 deg (seed 0) the misalignment went 2.42, 2.32, 2.80,
+  # 3.38 deg at 0, 20, 40 and 60 episodes. An
+  # initial coefficient of the reward's size (SB3: the coefficient is the inverse of the
+  # SAC paper's reward scale) tests that cause alone.
+  ent001:
+    ent_coef: auto_0.01
