@@ -106,18 +106,18 @@ def test_a_candidate_directory_with_other_settings_is_refused(tmp_path):
     p = _candidate_file(tmp_path / "c", "pi2_retrain", {"method": {"samples": 4}}, knobs)
     assert yaml.safe_load(p.read_text()) == {"pi2_retrain": {"method": {"samples": 4}}}
     eff = json.loads((tmp_path / "c" / "effective.json").read_text())
-    assert eff["method"]["samples"] == 4 and eff["method"]["stages"] == [[2, 3]]
+    assert eff["method"]["samples"] == 4 and eff["method"]["preset"] == "validated_100"
     assert _candidate_file(tmp_path / "c", "pi2_retrain", {"method": {"samples": 4}},
                            knobs) == p
     # the same settings spelt out (e.g. a base added later) are the same candidate
     _candidate_file(tmp_path / "c", "pi2_retrain",
-                    {"method": {"samples": 4, "stages": [[2, 3]]}}, knobs)
+                    {"method": {"samples": 4, "preset": "validated_100"}}, knobs)
     with pytest.raises(ConfigError, match="trained with other settings"):
         _candidate_file(tmp_path / "c", "pi2_retrain", {"method": {"samples": 5}}, knobs)
     # a preset whose knobs changed since the runs: refused too
     with pytest.raises(ConfigError, match="trained with other settings"):
         _candidate_file(tmp_path / "c", "pi2_retrain", {"method": {"samples": 4}},
-                        {"method": {"stages": [[3]]}})
+                        {"method": {"preset": "authors"}})
 
 
 def test_the_command_refuses_a_missing_grid(tmp_path):
@@ -175,25 +175,29 @@ def test_a_small_selection_runs_every_candidate_and_chooses_the_best(tmp_path,
 def test_an_override_file_wins_over_the_presets_knobs(tmp_path):
     """A candidate's ``--hyperparams`` entry is merged after the preset's knobs: the
     standard preset's pi2_retrain stages once silently replaced a candidate's (and the
-    record listed the preset's). Keys the file does not name keep the preset's value."""
+    record listed the preset's). Keys the file does not name keep the preset's value
+    (here the standard preset's named loop, ``validated_100``)."""
     from baselines.benchmark import budgets_for
     from baselines.config import get_preset
+    from baselines.retrain_loop import VALIDATED_100, LoopConfig
     from baselines.runner import make_context
 
     path = tmp_path / "hp.yml"
     path.write_text(yaml.safe_dump({"pi2_retrain": {"method": {"stages": [[3]],
                                                                  "samples": 12}}}))
     preset = get_preset("validation")
-    assert preset.overrides["pi2_retrain"]["method"]["stages"] == [[2, 3]]
+    assert preset.overrides["pi2_retrain"]["method"] == {"preset": "validated_100"}
     ctx = make_context("pi2_retrain", 0, tmp_path / "run", hyperparams=path,
                        override=preset.overrides["pi2_retrain"], tilt_deg=11.0)
     assert ctx.hp["method"]["stages"] == [[3]] and ctx.hp["method"]["samples"] == 12
-    assert ctx.hp["method"]["preset"] == "authors_more_improved"  # the row's, kept
+    assert ctx.hp["method"]["preset"] == "validated_100"  # the preset's, kept
+    assert LoopConfig.from_knobs(ctx.hp["method"]) == dataclasses.replace(
+        VALIDATED_100, stages=((3,),), samples=12)
     recorded = budgets_for(preset, ["pi2_retrain"], path)["pi2_retrain"]["hyperparams"]
     assert recorded == ctx.hp
     plain = make_context("pi2_retrain", 0, tmp_path / "run2",
                          override=preset.overrides["pi2_retrain"], tilt_deg=11.0)
-    assert plain.hp["method"]["stages"] == [[2, 3]]
+    assert LoopConfig.from_knobs(plain.hp["method"]) == VALIDATED_100
     assert budgets_for(preset, ["pi2_retrain"])["pi2_retrain"]["hyperparams"] == plain.hp
 
 
