@@ -1,4 +1,4 @@
-"""RL baselines: the benchmark over methods and seeds, or a single run.
+"""RL baselines: the benchmark over methods and seeds, a single run, or a settings selection.
 
 Three sub-subcommands, each with its own options:
 
@@ -6,8 +6,8 @@ Three sub-subcommands, each with its own options:
   asm-envs rl train --method ppo --seed 0 --out runs/rl/ppo_s0  one run, resumable
   asm-envs rl select --grid G.yml --out runs/rl_select/M       settings on validation tilts
 
-The work is in baselines (baselines.benchmark_run, baselines.single_run); see
-docs/baselines.md.
+The work is in baselines (baselines.benchmark_run, baselines.single_run,
+baselines.selection); see docs/baselines.md.
 """
 
 from __future__ import annotations
