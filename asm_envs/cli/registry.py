@@ -89,7 +89,8 @@ SUBCOMMANDS: tuple[Subcommand, ...] = (
                "Score simulation-trained feedback models on the authors' real trials.",
                ("models", "viz")),
     Subcommand("rl", "rl",
-               "RL baselines: the benchmark over methods and seeds, or a single run.",
+               "RL baselines: the benchmark over methods and seeds, a single run, or a "
+               "settings selection.",
                ("rl",)),
     Subcommand("distillation", "distillation",
                "How much of PI2's gain each distillation option keeps in the PMNN.",
