@@ -100,11 +100,7 @@ def load_hyperparams(method: str, path: str | os.PathLike | None = None) -> dict
     ValueError
         If ``method`` is not registered, or the file is missing or malformed.
     """
-    row = get_method(method)
-    entry = merge(dict(row.hyperparams), read_overrides(path).get(method))
-    entry.setdefault("method", {})
-    entry.setdefault("policy_kwargs", {})
-    return entry
+    return effective_hyperparams(method, None, path)
 
 
 def effective_hyperparams(method: str, preset_override: dict[str, Any] | None = None,
@@ -123,8 +119,9 @@ def effective_hyperparams(method: str, preset_override: dict[str, Any] | None = 
     ValueError
         As :func:`load_hyperparams`.
     """
+    row = dict(get_method(method).hyperparams)
     last = read_overrides(path).get(method) if entry is None else entry
-    out = merge(merge(dict(get_method(method).hyperparams), preset_override), last)
+    out = merge(merge(row, preset_override), last)
     out.setdefault("method", {})
     out.setdefault("policy_kwargs", {})
     return out

@@ -30,7 +30,7 @@ import gymnasium as gym
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
-from asm_envs._checks import check_finite, fail
+from asm_envs._checks import check_finite, check_int, fail
 from feedback_models.policy import CouplingPolicy
 
 from .common import RunContext, TrainOutput, load_sb3, make_step_env, set_torch_threads
@@ -323,9 +323,8 @@ def train_residual_sac(ctx: RunContext) -> TrainOutput:
     noisy = knobs.get("prefill_noise", False)
     if not isinstance(noisy, bool):
         raise fail("residual_sac.method.prefill_noise", noisy, "True, False")
-    warm = knobs.get("critic_warmup_steps", 0)
-    if isinstance(warm, bool) or not isinstance(warm, int) or warm < 0:
-        raise fail("residual_sac.method.critic_warmup_steps", warm, "an integer >= 0")
+    warm = check_int("residual_sac.method.critic_warmup_steps",
+                     knobs.get("critic_warmup_steps", 0), 0)
     model, state = run_sb3(
         ctx, algo="sac", env=env, build=build, curve_factory=curve_factory,
         curve_env_id=ctx.env_id, curve_tilts=[float(ctx.tilt_deg)], start_point=True,

@@ -54,8 +54,6 @@ __all__ = ["VALIDATION_PRESET", "Grid", "choose", "format_selection", "load_grid
 
 #: The preset every candidate runs.
 VALIDATION_PRESET = "validation"
-#: The worst seed's end may be this much worse than its start (issue 33, item 5).
-WORSE_TARGET = 0.10
 
 
 @dataclass(frozen=True)
@@ -177,11 +175,13 @@ def _summary(name: str, entry: Mapping[str, Any], doc: Mapping[str, Any], method
         tilts[t] = {"pmnn_deg": start, "final_deg": end,
                     "final_cut_of_mean": float(v["final_cut_of_mean"]),
                     "max_final_vs_start": float(v["max_final_vs_start"]),
+                    # the benchmark's own rule (baselines.stats: no seed ends > 10 % worse)
+                    "meets_no_worse_target": bool(v["meets_no_worse_target"]),
                     "final_cut_per_seed": [float(r["final_cut"]) for r in v["runs"]]}
     cuts = [v["final_cut_of_mean"] for v in tilts.values()]
     return {"name": name, "override": dict(entry), "tilts": tilts,
             "mean_cut": float(sum(cuts) / len(cuts)),
-            "no_worse": all(v["max_final_vs_start"] <= WORSE_TARGET for v in tilts.values()),
+            "no_worse": all(v["meets_no_worse_target"] for v in tilts.values()),
             # the runs' own wall times, summed (a resumed benchmark's wall_time_s is only
             # the resumption's)
             "wall_time_s": float(doc["statistics"]["methods"][method]["wall_time_s"])}
@@ -313,6 +313,8 @@ def run_selection(grid: str | Path, out: str | Path, *, pmnn: Path | None = None
                                workers=workers, ray_address=ray_address, speed=False,
                                progress=progress)
         rows.append(_summary(name, entry, doc, method))
+    if not all(math.isfinite(r["mean_cut"]) for r in rows):
+        raise RuntimeError("a candidate's cut is not finite; see its results.json")
     chosen, meets = choose(rows)
     doc = {"method": method, "preset": VALIDATION_PRESET,
            "tilts_deg": [float(t) for t in preset.finetune_tilts], "grid": str(grid),
@@ -322,8 +324,6 @@ def run_selection(grid: str | Path, out: str | Path, *, pmnn: Path | None = None
            "chosen_hyperparams": read_json_file(root / chosen / "effective.json")}
     doc["table"] = format_selection(doc)
     doc["figure"] = str(plot_selection(doc, root / "selection.png"))
-    if not all(math.isfinite(r["mean_cut"]) for r in rows):
-        raise RuntimeError("a candidate's cut is not finite; see its results.json")
     atomic_write_json(root / "selection.json", doc)
     atomic_write_text(root / "selection.md", doc["table"] + "\n")
     return doc
